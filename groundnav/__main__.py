@@ -1,0 +1,3 @@
+from groundnav.cli import main
+
+raise SystemExit(main())

@@ -1,0 +1,3 @@
+from vehicle_sim.cli import main
+
+raise SystemExit(main())
