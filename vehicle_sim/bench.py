@@ -12,6 +12,7 @@ and the spread of each key. Each component registers its provider in
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import json
 import statistics
@@ -101,6 +102,14 @@ def format_table(result: dict) -> str:
         lines.append(f"{'.'.join(key).ljust(width)}  {value:12.3f}  {spread[key]:10.3f}")
     lines.append(f"({result['repeats']} interleaved repeats)")
     return "\n".join(lines)
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register `vehicle-sim bench`."""
+    p = sub.add_parser("bench", help="speed figures: medians over interleaved repeats")
+    p.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
+    p.add_argument("--long", action="store_true", help="more repeats (slower, tighter)")
+    p.set_defaults(func=lambda args: main(args.json, args.long))
 
 
 def main(json_path: str | None, long: bool) -> int:
