@@ -26,7 +26,9 @@ import numpy as np
 Figures = dict[str, float | dict[str, float]]
 
 #: (component, "module:function") in the order they run within a round.
-PROVIDERS: list[tuple[str, str]] = []
+PROVIDERS: list[tuple[str, str]] = [
+    ("world", "vehicle_sim.world.bench:measure"),
+]
 
 
 def reference_workload_us() -> float:

@@ -13,6 +13,7 @@ import importlib
 #: Modules providing one subcommand each, in the order ``--help`` lists them.
 COMMAND_MODULES: list[str] = [
     "vehicle_sim.fly",
+    "vehicle_sim.run",
     "vehicle_sim.bench",
 ]
 

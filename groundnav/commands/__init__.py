@@ -1,0 +1,1 @@
+"""`groundnav` subcommands, one module each (registered in `groundnav.cli.COMMAND_MODULES`)."""

@@ -1,0 +1,108 @@
+"""Options and plumbing every `groundnav` command that talks to a vehicle shares.
+
+`add_link_options` gives a subparser ``--connect``, ``--sysid``, ``--wait``,
+``--log-dir``, ``--no-log`` and ``--config``; `connect` turns the parsed
+arguments into an open `Station` and the vehicle's system id, printing progress
+on stderr so stdout stays clean for results and ``--json``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from groundnav.config import Config, ConfigError, LinkConfig, load_config, with_overrides
+
+if TYPE_CHECKING:
+    from groundnav.station import Station
+
+EXIT_OK = 0
+EXIT_FAILED = 1
+
+
+class CommandFailed(Exception):
+    """A command could not do what was asked; the message is shown to the user (exit code 1)."""
+
+
+def add_link_options(parser: argparse.ArgumentParser) -> None:
+    """Add the connection and logging options to a subcommand's parser."""
+    group = parser.add_argument_group("connection")
+    group.add_argument(
+        "--connect",
+        metavar="URL",
+        help=f"pymavlink URL: udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
+        f"or a serial DEVICE[,BAUD] (default {LinkConfig.url})",
+    )
+    group.add_argument("--sysid", type=int, metavar="N", help="vehicle system id (default: the first heard)")
+    group.add_argument("--wait", type=float, metavar="S", help="seconds to wait for the vehicle (default 10)")
+    group.add_argument("--config", type=Path, metavar="FILE", help="TOML configuration file")
+    logs = parser.add_argument_group("telemetry log")
+    logs.add_argument("--log-dir", type=Path, metavar="DIR",
+                      help="where to write YYYYmmdd-HHMMSS-<command>.tlog (default ./logs)")
+    logs.add_argument("--no-log", action="store_true", help="do not record a .tlog")
+
+
+def config_from_args(args: argparse.Namespace) -> Config:
+    """The configuration file (if any) with the command-line overrides applied.
+
+    Raises:
+        CommandFailed: invalid configuration.
+    """
+    try:
+        config = load_config(args.config)
+        link: dict = {}
+        log: dict = {}
+        command: dict = {}
+        if args.connect:
+            link["url"] = args.connect
+        if args.log_dir is not None:
+            log["log_dir"] = str(args.log_dir)
+        if args.no_log:
+            log["enabled"] = False
+        if args.wait is not None:
+            command["vehicle_wait_s"] = args.wait
+        return with_overrides(config, link=link, log=log, command=command)
+    except ConfigError as exc:
+        raise CommandFailed(str(exc)) from None
+
+
+def progress(line: str) -> None:
+    """Show a progress line on the terminal (stderr)."""
+    print(line, file=sys.stderr, flush=True)
+
+
+@contextmanager
+def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, int]]:
+    """Open the station and wait for the vehicle.
+
+    Yields:
+        (station, sysid).
+
+    Raises:
+        CommandFailed: link cannot be opened or no vehicle within the wait.
+    """
+    from groundnav.link.mavlink_io import LinkError
+    from groundnav.station import Station
+
+    config = config_from_args(args)
+    try:
+        station = Station.open(config, log_name=log_name)
+    except (LinkError, OSError) as exc:
+        raise CommandFailed(str(exc)) from None
+    try:
+        if station.tlog_path is not None:
+            progress(f"recording {station.tlog_path}")
+        wait_s = config.command.vehicle_wait_s
+        progress(f"waiting for vehicle on {config.link.url} ({wait_s:.0f} s)...")
+        sysid = station.wait_vehicle(wait_s, args.sysid)
+        if sysid is None:
+            who = "a vehicle" if args.sysid is None else f"vehicle {args.sysid}"
+            raise CommandFailed(f"no heartbeat from {who} on {config.link.url} within {wait_s:.0f} s")
+        progress(f"connected to vehicle {sysid}")
+        yield station, sysid
+    finally:
+        station.close()

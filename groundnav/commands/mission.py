@@ -1,0 +1,156 @@
+"""`groundnav mission upload FILE | download FILE | clear | start`: mission transfer from the shell.
+
+Files are QGC ``.plan`` or ``QGC WPL 110`` ``.waypoints`` (`groundnav.formats`); the
+transfers are the sans-IO machines of `groundnav.protocol.mission` driven over the
+link. Each exits 0 only when the vehicle accepted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
+
+#: Overall safety limit per item on top of the machines' own per-item timeouts, s.
+_LIMIT_PER_ITEM_S = 6.0
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``mission`` and its subcommands."""
+    parser = subparsers.add_parser("mission", help="upload, download, clear or start the vehicle's mission",
+                                   description="Mission transfer to and from the vehicle.")
+    sub = parser.add_subparsers(dest="mission_command", required=True, metavar="ACTION")
+    upload = sub.add_parser("upload", help="upload a .plan or .waypoints file",
+                            description="Validate a mission file and upload its items to the vehicle.")
+    upload.add_argument("file", type=Path, metavar="FILE", help=".plan, .waypoints, .txt or .mission file")
+    download = sub.add_parser("download", help="download the vehicle's mission to a file",
+                              description="Download the vehicle's mission and save it (format by extension).")
+    download.add_argument("file", type=Path, metavar="FILE", help="where to save (.plan or .waypoints)")
+    sub.add_parser("clear", help="clear the vehicle's mission", description="Clear the vehicle's mission.")
+    start = sub.add_parser("start", help="start (or resume) the mission",
+                           description="Switch the vehicle to mission mode (PX4 AUTO.MISSION).")
+    start.add_argument("--item", type=int, metavar="N", help="make item N current first")
+    for p in (upload, download, sub.choices["clear"], start):
+        add_link_options(p)
+        p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of every ``mission`` subcommand."""
+    handler = {"upload": _upload, "download": _download, "clear": _clear, "start": _start}[args.mission_command]
+    return handler(args)
+
+
+def _log_name(args: argparse.Namespace) -> str:
+    return f"mission-{args.mission_command}"
+
+
+class _Progress:
+    """Prints transfer progress on stderr: a rewritten line on a terminal, every 10 % otherwise."""
+
+    def __init__(self, verb: str) -> None:
+        self.verb = verb
+        self._last_decile = -1
+        self._tty = sys.stderr.isatty()
+
+    def __call__(self, done: int, total: int) -> None:
+        if self._tty:
+            end = "\n" if done >= total else ""
+            print(f"\r{self.verb} {done}/{total}", end=end, file=sys.stderr, flush=True)
+            return
+        decile = 10 if total == 0 else done * 10 // total
+        if decile != self._last_decile:
+            self._last_decile = decile
+            progress(f"{self.verb} {done}/{total}")
+
+
+def _report(result) -> int:
+    print(str(result))
+    return EXIT_OK if result.ok else EXIT_FAILED
+
+
+def _upload(args: argparse.Namespace) -> int:
+    from groundnav.formats.errors import FileFormatError
+    from groundnav.formats.mission_file import load_mission
+    from groundnav.model.mission import MissionValidationError, validate_mission
+    from groundnav.protocol.mission import MissionUpload
+
+    try:
+        mission = validate_mission(load_mission(args.file))
+    except FileFormatError as exc:
+        raise CommandFailed(str(exc)) from None
+    except MissionValidationError as exc:
+        lines = "\n  ".join(str(p) for p in exc.problems)
+        raise CommandFailed(f"{args.file}: invalid mission:\n  {lines}") from None
+    except OSError as exc:
+        raise CommandFailed(f"cannot read {args.file}: {exc.strerror or exc}") from None
+    progress(f"{args.file}: {len(mission.items)} items")
+    with connect(args, log_name=_log_name(args)) as (station, sysid):
+        upload = MissionUpload(
+            mission.items,
+            target_system=sysid,
+            target_component=1,
+            on_progress=_Progress("uploaded"),
+            own_system=station.config.link.source_system,
+        )
+        result = station.run(upload, timeout_s=10.0 + _LIMIT_PER_ITEM_S * max(1, len(mission.items)))
+    return _report(result)
+
+
+def _download(args: argparse.Namespace) -> int:
+    from groundnav.formats.mission_file import MISSION_EXTENSIONS, save_mission
+    from groundnav.model.mission import Mission, planned_home
+    from groundnav.protocol.mission import MissionDownload
+
+    if args.file.suffix.lower() not in MISSION_EXTENSIONS:
+        raise CommandFailed(f"{args.file}: unknown extension; use one of {', '.join(MISSION_EXTENSIONS)}")
+    with connect(args, log_name=_log_name(args)) as (station, sysid):
+        download = MissionDownload(
+            target_system=sysid,
+            target_component=1,
+            on_progress=_Progress("downloaded"),
+            own_system=station.config.link.source_system,
+        )
+        result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
+        snap = station.snapshot(sysid)
+    if not result.ok:
+        return _report(result)
+    home = None
+    if snap is not None and snap.home_lat_deg is not None:
+        home = planned_home(snap.home_lat_deg, snap.home_lon_deg, snap.home_alt_amsl_m)
+    try:
+        save_mission(Mission(items=download.items, planned_home=home), args.file)
+    except (OSError, ValueError) as exc:
+        raise CommandFailed(f"cannot save {args.file}: {exc}") from None
+    print(f"{result}; {len(download.items)} items saved to {args.file}")
+    return EXIT_OK
+
+
+def _clear(args: argparse.Namespace) -> int:
+    from groundnav.protocol.mission import MissionClear
+
+    with connect(args, log_name=_log_name(args)) as (station, sysid):
+        clear = MissionClear(target_system=sysid, target_component=1,
+                             own_system=station.config.link.source_system)
+        result = station.run(clear, timeout_s=30.0)
+    return _report(result)
+
+
+def _start(args: argparse.Namespace) -> int:
+    from groundnav.commands.action import send_command
+    from groundnav.protocol.command import mission_start
+    from groundnav.protocol.mission import MissionSetCurrent
+
+    if args.item is not None and args.item < 0:
+        raise CommandFailed(f"--item must be >= 0, got {args.item}")
+    with connect(args, log_name=_log_name(args)) as (station, sysid):
+        if args.item is not None:
+            current = MissionSetCurrent(args.item, target_system=sysid, target_component=1,
+                                        own_system=station.config.link.source_system)
+            result = station.run(current, timeout_s=30.0)
+            print(str(result))
+            if not result.ok:
+                return EXIT_FAILED
+        return send_command(station, sysid, mission_start())

@@ -1,0 +1,137 @@
+"""`groundnav status [--json]`: wait for the vehicle, print one telemetry snapshot, exit.
+
+With ``--json`` stdout carries only one JSON object whose fixed keys are
+``sysid mode armed landed_state lat_deg lon_deg alt_rel_m battery{voltage_v,
+remaining_pct} gps{fix_type, satellites} estimator{grade, ratios, findings}``
+(more keys are added; unknown values are null).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+from groundnav.commands.common import EXIT_OK, add_link_options, connect, progress
+
+#: Messages a complete snapshot wants; status waits up to --settle for them.
+_WANTED = ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE")
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    """Register ``status``."""
+    parser = subparsers.add_parser(
+        "status",
+        help="print one snapshot of the vehicle's state and exit",
+        description="Wait for the vehicle, collect its telemetry for a moment, print one snapshot, exit.",
+    )
+    parser.add_argument("--json", action="store_true", help="print only a JSON object on stdout")
+    parser.add_argument("--settle", type=float, default=3.0, metavar="S",
+                        help="wait up to S seconds for position, GPS, SYS_STATUS and ESTIMATOR_STATUS (default 3)")
+    add_link_options(parser)
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``groundnav status``."""
+    from groundnav.model.health import grade_vehicle
+
+    with connect(args, log_name="status") as (station, sysid):
+        snap = station.wait_for(sysid, lambda s: all(m in s.message_counts for m in _WANTED), args.settle)
+        if snap is None:
+            snap = station.snapshot(sysid)
+            missing = [m for m in _WANTED if m not in snap.message_counts]
+            progress(f"no {', '.join(missing)} within {args.settle:.0f} s; printing what arrived")
+        health = grade_vehicle(snap, station.config.health)
+        stats = station.link.stats(sysid)
+    data = status_dict(snap, health, stats)
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print(format_status(data))
+    return EXIT_OK
+
+
+def status_dict(snap, health, stats) -> dict:
+    """The ``status --json`` object from a snapshot, its health and the link stats."""
+    gps = snap.gps
+    estimator = health.estimator.to_dict()
+    return {
+        "sysid": snap.sysid,
+        "mode": snap.mode,
+        "armed": snap.armed,
+        "landed_state": snap.landed_state_name,
+        "lat_deg": snap.lat_deg,
+        "lon_deg": snap.lon_deg,
+        "alt_rel_m": snap.alt_rel_m,
+        "alt_amsl_m": snap.alt_amsl_m,
+        "heading_deg": snap.heading_deg,
+        "groundspeed_mps": snap.groundspeed_mps,
+        "battery": {
+            "voltage_v": snap.battery.voltage_v,
+            "remaining_pct": snap.battery.remaining_pct,
+            "current_a": snap.battery.current_a,
+        },
+        "gps": {
+            "fix_type": None if gps is None else gps.fix_type,
+            "fix_name": None if gps is None else gps.fix_name,
+            "satellites": None if gps is None else gps.satellites,
+            "hdop": None if gps is None else gps.hdop,
+        },
+        "estimator": {
+            **estimator,
+            "flags": None if snap.estimator is None else snap.estimator.flags,
+        },
+        "sensors": health.sensors.to_dict(),
+        "vibration": health.vibration.to_dict(),
+        "health_grade": health.grade.value,
+        "mission": {
+            "current_seq": snap.mission.current_seq,
+            "total": snap.mission.total,
+            "state": snap.mission.state_name,
+            "last_reached_seq": snap.mission.last_reached_seq,
+        },
+        "home": None if snap.home_lat_deg is None else {
+            "lat_deg": snap.home_lat_deg, "lon_deg": snap.home_lon_deg, "alt_amsl_m": snap.home_alt_amsl_m,
+        },
+        "link": None if stats is None else {
+            "loss_pct": stats.loss_pct,
+            "messages_received": stats.messages_received,
+            "heartbeat_age_s": _finite_or_none(stats.heartbeat_age_s),
+        },
+        "statustext": [
+            {"severity": t.severity_name, "text": t.text} for t in snap.statustexts[-10:]
+        ],
+    }
+
+
+def _finite_or_none(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def format_status(data: dict) -> str:
+    """The human-readable form of `status_dict`."""
+
+    def num(value, fmt: str, unit: str = "") -> str:
+        return "?" if value is None else f"{value:{fmt}}{unit}"
+
+    gps, bat, est = data["gps"], data["battery"], data["estimator"]
+    lines = [
+        f"vehicle {data['sysid']}: {data['mode'] or '?'}  {'ARMED' if data['armed'] else 'disarmed'}  "
+        f"{data['landed_state']}",
+        f"position  {num(data['lat_deg'], '.7f')} {num(data['lon_deg'], '.7f')}  "
+        f"alt {num(data['alt_rel_m'], '.1f', ' m')} rel / {num(data['alt_amsl_m'], '.1f', ' m')} AMSL",
+        f"gps       {gps['fix_name'] or '?'}  {num(gps['satellites'], 'd')} sats",
+        f"battery   {num(bat['voltage_v'], '.2f', ' V')}  {num(bat['remaining_pct'], '.0f', ' %')}",
+        f"estimator {est['grade'].upper()}  "
+        + "  ".join(f"{k} {v:.2f}" for k, v in sorted(est["ratios"].items())),
+    ]
+    lines += [f"  - {f}" for f in est["findings"]]
+    for key in ("sensors", "vibration"):
+        lines += [f"{key}: {f}" for f in data[key]["findings"]]
+    mission = data["mission"]
+    if mission["total"] is not None:
+        lines.append(f"mission   item {mission['current_seq']} of {mission['total']}  {mission['state']}")
+    if data["link"] is not None:
+        lines.append(f"link      {data['link']['loss_pct']:.1f} % loss")
+    return "\n".join(lines)

@@ -1,0 +1,326 @@
+"""QGroundControl `.plan` missions (JSON), read and written.
+
+Read: `fileType "Plan"`, `version 1`; `mission` (version 2) with `plannedHomePosition
+[lat, lon, alt_amsl]` and `SimpleItem`s (`command`, `frame`, `params[7]` with JSON
+null for NaN, `autoContinue`, optional `doJumpId`); `geoFence` and `rallyPoints` are
+kept as opaque JSON. A `ComplexItem` (survey, corridor, structure scan) is refused with
+the item named, never dropped. Written the way QGC writes it (sorted keys, 4-space
+indent, `Altitude`/`AltitudeMode`/`AMSLAltAboveTerrain` on positional items,
+`doJumpId` = index + 1), so QGC and MAVSDK read it back.
+
+DO_JUMP param1 is the target's `doJumpId` in the file and the target item index in the
+model. An empty fence and rally object are read as None, and a missing planned home is
+written as `[0, 0, 0]` and read back as None, so a round trip is lossless.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.errors import FileFormatError
+from groundnav.model.mission import (
+    GLOBAL_FRAMES,
+    MavCmd,
+    MavFrame,
+    Mission,
+    MissionItem,
+    PlanMeta,
+    planned_home,
+)
+
+_EMPTY_FENCE: dict[str, Any] = {"circles": [], "polygons": [], "version": 2}
+_EMPTY_RALLY: dict[str, Any] = {"points": [], "version": 2}
+#: QGC AltitudeMode per frame: 1 relative, 2 absolute (AMSL), 4 terrain frame.
+_ALTITUDE_MODE = {
+    MavFrame.GLOBAL: 2,
+    MavFrame.GLOBAL_INT: 2,
+    MavFrame.GLOBAL_RELATIVE_ALT: 1,
+    MavFrame.GLOBAL_RELATIVE_ALT_INT: 1,
+    MavFrame.GLOBAL_TERRAIN_ALT: 4,
+    MavFrame.GLOBAL_TERRAIN_ALT_INT: 4,
+}
+
+
+class _Reader:
+    """Typed access to parsed JSON that names the JSON path on any mismatch."""
+
+    def __init__(self, source: str) -> None:
+        self.source = source
+
+    def fail(self, path: str, reason: str) -> FileFormatError:
+        return FileFormatError(self.source, reason, json_path=path)
+
+    def obj(self, value: Any, path: str) -> dict[str, Any]:
+        if not isinstance(value, dict):
+            raise self.fail(path, f"expected an object, found {_kind(value)}")
+        return value
+
+    def key(self, parent: dict[str, Any], key: str, path: str) -> Any:
+        if key not in parent:
+            raise self.fail(f"{path}.{key}" if path else key, "missing")
+        return parent[key]
+
+    def number(self, value: Any, path: str, allow_null: bool = False) -> float:
+        if value is None and allow_null:
+            return math.nan
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise self.fail(path, f"expected a number, found {_kind(value)}")
+        return float(value)
+
+    def integer(self, value: Any, path: str) -> int:
+        number = self.number(value, path)
+        if not (math.isfinite(number) and number == int(number)):
+            raise self.fail(path, f"expected an integer, found {value!r}")
+        return int(number)
+
+
+def parse_plan(text: str, source: str = "<text>") -> Mission:
+    """Parse `.plan` JSON text.
+
+    Args:
+        text: The file contents.
+        source: Name used in error messages.
+
+    Returns:
+        The mission with planned home, fence, rally and plan settings.
+
+    Raises:
+        FileFormatError: Invalid JSON (names the line) or wrong structure (names the
+            JSON path, e.g. "mission.items[2].params").
+    """
+    try:
+        doc = json.loads(text.removeprefix("\ufeff"))
+    except json.JSONDecodeError as exc:
+        raise FileFormatError(source, f"invalid JSON: {exc.msg}", line=exc.lineno) from None
+    r = _Reader(source)
+    top = r.obj(doc, "$")
+    if r.key(top, "fileType", "") != "Plan":
+        raise r.fail("fileType", f"expected \"Plan\", found {top['fileType']!r}")
+    if r.integer(r.key(top, "version", ""), "version") != 1:
+        raise r.fail("version", f"unsupported plan version {top['version']!r}, expected 1")
+    ground_station = top.get("groundStation", PlanMeta.ground_station)
+    if not isinstance(ground_station, str):
+        raise r.fail("groundStation", f"expected a string, found {_kind(ground_station)}")
+    mission = r.obj(r.key(top, "mission", ""), "mission")
+    if r.integer(r.key(mission, "version", "mission"), "mission.version") != 2:
+        raise r.fail("mission.version", f"unsupported version {mission['version']!r}, expected 2")
+
+    defaults = PlanMeta()
+    meta = PlanMeta(
+        ground_station=ground_station,
+        firmware_type=_optional_int(r, mission, "firmwareType", defaults.firmware_type),
+        vehicle_type=_optional_int(r, mission, "vehicleType", defaults.vehicle_type),
+        cruise_speed_mps=_optional_number(r, mission, "cruiseSpeed", defaults.cruise_speed_mps),
+        hover_speed_mps=_optional_number(r, mission, "hoverSpeed", defaults.hover_speed_mps),
+        global_plan_altitude_mode=_optional_int(
+            r, mission, "globalPlanAltitudeMode", defaults.global_plan_altitude_mode
+        ),
+    )
+
+    home = None
+    if "plannedHomePosition" in mission:
+        home_path = "mission.plannedHomePosition"
+        position = mission["plannedHomePosition"]
+        if not isinstance(position, list) or len(position) != 3:
+            raise r.fail(home_path, "expected [lat, lon, alt_amsl]")
+        lat, lon, alt = (
+            r.number(v, f"{home_path}[{i}]", allow_null=True) for i, v in enumerate(position)
+        )
+        if (lat, lon, alt) != (0.0, 0.0, 0.0):
+            home = planned_home(lat, lon, alt)
+
+    raw_items = r.key(mission, "items", "mission")
+    if not isinstance(raw_items, list):
+        raise r.fail("mission.items", f"expected a list, found {_kind(raw_items)}")
+    items: list[MissionItem] = []
+    jump_ids: dict[int, int] = {}
+    for index, raw in enumerate(raw_items):
+        path = f"mission.items[{index}]"
+        item, jump_id = _parse_item(r, raw, path, index)
+        if jump_id in jump_ids:
+            raise r.fail(f"{path}.doJumpId", f"doJumpId {jump_id} is used twice")
+        jump_ids[jump_id] = index
+        items.append(item)
+    for index, item in enumerate(items):
+        if item.command == MavCmd.DO_JUMP and _is_whole(item.param1):
+            # An unknown doJumpId maps as if ids were index + 1, which is what the writer
+            # uses, so even an out-of-range target survives a round trip (and is then
+            # reported by validation).
+            target = jump_ids.get(int(item.param1), item.param1 - 1)
+            items[index] = replace(item, param1=float(target))
+
+    return Mission(
+        items=tuple(items),
+        planned_home=home,
+        fence_json=_opaque(r, top, "geoFence", _EMPTY_FENCE),
+        rally_json=_opaque(r, top, "rallyPoints", _EMPTY_RALLY),
+        meta=meta,
+    )
+
+
+def format_plan(mission: Mission) -> str:
+    """Render a mission as `.plan` JSON text, as QGC writes it.
+
+    Args:
+        mission: The mission.
+
+    Returns:
+        The file contents.
+    """
+    home = mission.planned_home
+    home_position = [0, 0, 0] if home is None else [home.lat_deg, home.lon_deg, home.alt_m]
+    home_position = [v if math.isfinite(v) else None for v in home_position]
+    items = []
+    for index, item in enumerate(mission.items):
+        params = list(item.params)
+        if item.command == MavCmd.DO_JUMP and _is_whole(item.param1):
+            params[0] = item.param1 + 1
+        entry: dict[str, Any] = {
+            "autoContinue": bool(item.autocontinue),
+            "command": int(item.command),
+            "doJumpId": index + 1,
+            "frame": int(item.frame),
+            "params": [v if math.isfinite(v) else None for v in params],
+            "type": "SimpleItem",
+        }
+        if item.frame in GLOBAL_FRAMES:
+            entry["AMSLAltAboveTerrain"] = None
+            entry["Altitude"] = item.alt_m if math.isfinite(item.alt_m) else None
+            entry["AltitudeMode"] = _ALTITUDE_MODE[MavFrame(item.frame)]
+        items.append(entry)
+    meta = mission.meta
+    doc = {
+        "fileType": "Plan",
+        "geoFence": _EMPTY_FENCE if mission.fence_json is None else json.loads(mission.fence_json),
+        "groundStation": meta.ground_station,
+        "mission": {
+            "cruiseSpeed": meta.cruise_speed_mps,
+            "firmwareType": meta.firmware_type,
+            "globalPlanAltitudeMode": meta.global_plan_altitude_mode,
+            "hoverSpeed": meta.hover_speed_mps,
+            "items": items,
+            "plannedHomePosition": home_position,
+            "vehicleType": meta.vehicle_type,
+            "version": 2,
+        },
+        "rallyPoints": (
+            _EMPTY_RALLY if mission.rally_json is None else json.loads(mission.rally_json)
+        ),
+        "version": 1,
+    }
+    return json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n"
+
+
+def read_plan(path: str | os.PathLike[str]) -> Mission:
+    """Read a `.plan` file.
+
+    Args:
+        path: The file.
+
+    Returns:
+        The mission.
+
+    Raises:
+        FileFormatError: The file is malformed (names the line or JSON path).
+        OSError: The file cannot be read.
+    """
+    p = Path(path)
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise FileFormatError(str(p), f"not UTF-8 text ({exc.reason})") from exc
+    return parse_plan(text, source=str(p))
+
+
+def write_plan(mission: Mission, path: str | os.PathLike[str]) -> None:
+    """Write a `.plan` file atomically.
+
+    Args:
+        mission: The mission.
+        path: The file to create or replace.
+
+    Raises:
+        OSError: The file could not be written; an existing file is unchanged.
+    """
+    write_text_atomic(path, format_plan(mission))
+
+
+def _parse_item(r: _Reader, raw: Any, path: str, index: int) -> tuple[MissionItem, int]:
+    entry = r.obj(raw, path)
+    kind = r.key(entry, "type", path)
+    if kind == "ComplexItem":
+        name = entry.get("complexItemType", "complex item")
+        raise r.fail(
+            path,
+            f"{name!s} is a QGC ComplexItem, which groundnav does not expand; "
+            "convert it to waypoints in QGC first",
+        )
+    if kind != "SimpleItem":
+        raise r.fail(f"{path}.type", f"unknown item type {kind!r}")
+    command = r.integer(r.key(entry, "command", path), f"{path}.command")
+    frame = r.integer(r.key(entry, "frame", path), f"{path}.frame")
+    if not 0 <= command <= 65535:
+        raise r.fail(f"{path}.command", f"command {command} is outside 0..65535")
+    if not 0 <= frame <= 255:
+        raise r.fail(f"{path}.frame", f"frame {frame} is outside 0..255")
+    params = r.key(entry, "params", path)
+    if not isinstance(params, list) or len(params) != 7:
+        raise r.fail(f"{path}.params", "expected a list of 7 numbers (null = unset)")
+    p = [r.number(v, f"{path}.params[{i}]", allow_null=True) for i, v in enumerate(params)]
+    auto_continue = r.key(entry, "autoContinue", path)
+    if not isinstance(auto_continue, bool):
+        raise r.fail(f"{path}.autoContinue", f"expected true or false, found {_kind(auto_continue)}")
+    jump_id = index + 1
+    if "doJumpId" in entry:
+        jump_id = r.integer(entry["doJumpId"], f"{path}.doJumpId")
+    item = MissionItem(
+        command=command,
+        frame=frame,
+        param1=p[0],
+        param2=p[1],
+        param3=p[2],
+        param4=p[3],
+        lat_deg=p[4],
+        lon_deg=p[5],
+        alt_m=p[6],
+        autocontinue=auto_continue,
+    )
+    return item, jump_id
+
+
+def _optional_int(r: _Reader, parent: dict[str, Any], key: str, default: int) -> int:
+    return r.integer(parent[key], f"mission.{key}") if key in parent else default
+
+
+def _optional_number(r: _Reader, parent: dict[str, Any], key: str, default: float) -> float:
+    return r.number(parent[key], f"mission.{key}") if key in parent else default
+
+
+def _opaque(r: _Reader, top: dict[str, Any], key: str, empty: dict[str, Any]) -> str | None:
+    if key not in top:
+        return None
+    value = r.obj(top[key], key)
+    if value == empty:
+        return None
+    try:
+        return json.dumps(value, separators=(",", ":"), allow_nan=False)
+    except ValueError:
+        raise r.fail(key, "contains NaN or Infinity, which JSON does not allow") from None
+
+
+def _is_whole(value: float) -> bool:
+    return math.isfinite(value) and value == int(value)
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "null"
+    return {bool: "a boolean", str: "a string", list: "a list", dict: "an object"}.get(
+        type(value), "a number" if isinstance(value, (int, float)) else type(value).__name__
+    )

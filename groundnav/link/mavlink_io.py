@@ -1,0 +1,332 @@
+"""The MAVLink link: the only groundnav module that imports pymavlink's ``mavutil``.
+
+``mavutil`` supplies the transports users know by URL (``udpin:``, ``udpout:``,
+``tcp:``, ``tcpin:``, serial devices); framing, MAVLink version, sequence numbers
+and the tlog are ours (`groundnav.link.messages`, `groundnav.link.tlog`), so the
+wire version is the `LinkConfig.mavlink2` argument and no environment variable is
+read. `open_link` returns a started `MavlinkLink`: a receive thread that never
+raises (corrupt frames are dropped and counted), a 1 Hz GCS heartbeat, per-vehicle
+link quality (`groundnav.link.monitor`), subscriber callbacks and a tlog of every
+frame in and out.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import sys
+import threading
+import time
+from collections.abc import Callable
+from typing import Any
+
+from groundnav.config import LinkConfig
+from groundnav.link import messages as mav
+from groundnav.link.monitor import LinkEvent, LinkEventKind, LinkMonitor, LinkStats
+from groundnav.link.tlog import TlogWriter
+
+logger = logging.getLogger(__name__)
+
+MessageCallback = Callable[[Any, float], None]
+EventCallback = Callable[[LinkEvent], None]
+
+_RECV_CHUNK_BYTES = 65535
+_SELECT_TIMEOUT_S = 0.05
+_NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+
+
+class LinkError(OSError):
+    """The connection URL is invalid or the transport cannot be opened."""
+
+
+def open_link(
+    config: LinkConfig,
+    tlog: TlogWriter | None = None,
+    clock: Callable[[], float] = time.monotonic,
+) -> MavlinkLink:
+    """Open the transport named by ``config.url`` and start receiving and heartbeating.
+
+    Args:
+        config: URL, our ids, MAVLink version, heartbeat period and timeout.
+        tlog: where to record every frame in and out (None: no recording).
+        clock: monotonic time source, s.
+
+    Returns:
+        The running link; close it with `MavlinkLink.close` (or use it as a context manager).
+
+    Raises:
+        LinkError: malformed URL, port in use, host unreachable, device missing.
+    """
+    conn = _open_transport(config)
+    link = MavlinkLink(conn, config, tlog=tlog, clock=clock)
+    link.start()
+    return link
+
+
+def _open_transport(config: LinkConfig) -> Any:
+    from pymavlink import mavutil  # deferred: mavutil's import has side effects of its own
+
+    url = config.url.strip()
+    if url.startswith(_NETWORK_PREFIXES):
+        host_port = url.split(":", 1)[1]
+        host, _, port = host_port.rpartition(":")
+        if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
+            raise LinkError(f"bad connection URL {url!r}: expected PREFIX:HOST:PORT, e.g. udpin:0.0.0.0:14550")
+    try:
+        # mavutil prints retry chatter on stdout; keep stdout clean for --json output.
+        with contextlib.redirect_stdout(sys.stderr):
+            conn = mavutil.mavlink_connection(
+                url,
+                baud=config.baud,
+                source_system=config.source_system,
+                source_component=config.source_component,
+                retries=1,
+            )
+    except Exception as exc:  # socket.gaierror, OSError, serial.SerialException, ValueError
+        raise LinkError(f"cannot open {url!r}: {exc}") from None
+    # pymavlink's own parser is never used: stop it switching versions via os.environ.
+    conn.first_byte = False
+    # TCP end-of-file handlers print on stdout; the receive loop handles EOF itself.
+    conn.handle_eof = _ignore
+    conn.handle_disconnect = _ignore
+    return conn
+
+
+def _ignore() -> None:
+    return None
+
+
+class MavlinkLink:
+    """A running MAVLink connection. Thread-safe: `send` may be called from any thread."""
+
+    def __init__(
+        self,
+        conn: Any,
+        config: LinkConfig,
+        tlog: TlogWriter | None = None,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        """Wrap an opened mavutil connection; call `start` to run it (`open_link` does both)."""
+        self.config = config
+        self.tlog = tlog
+        self._conn = conn
+        self._clock = clock
+        self._encoder = mav.Encoder(config.source_system, config.source_component, config.mavlink2)
+        self._parser = mav.Parser()
+        self._monitor = LinkMonitor(config.heartbeat_timeout_s, config.rate_window_s)
+        self._send_lock = threading.Lock()
+        self._state_lock = threading.Lock()
+        self._vehicle_seen = threading.Condition(self._state_lock)
+        self._subscribers: list[MessageCallback] = []
+        self._event_subscribers: list[EventCallback] = []
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._next_heartbeat_s = 0.0
+        self.messages_sent = 0
+        self.messages_received = 0
+        self.callback_errors = 0
+        self.transport_errors = 0
+
+    # -- lifecycle ---------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Start the receive/heartbeat thread (once)."""
+        if self._thread is not None:
+            return
+        self._thread = threading.Thread(target=self._run, name="mavlink-rx", daemon=True)
+        self._thread.start()
+
+    def close(self) -> None:
+        """Stop the thread, close the transport and flush the tlog (idempotent)."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        with contextlib.suppress(Exception):
+            self._conn.close()
+        if self.tlog is not None:
+            self.tlog.close()
+
+    def __enter__(self) -> MavlinkLink:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    # -- sending -----------------------------------------------------------------------------
+
+    def send(self, msg: Any) -> None:
+        """Encode and transmit one message (also recorded in the tlog)."""
+        with self._send_lock:
+            frame = self._encoder.encode(msg)
+            try:
+                self._conn.write(frame)
+            except Exception as exc:  # a dead socket or device must not kill the caller
+                self.transport_errors += 1
+                logger.debug("write failed: %s", exc)
+                return
+            self.messages_sent += 1
+        if self.tlog is not None:
+            self.tlog.write(frame)
+
+    def send_all(self, msgs: list[Any]) -> None:
+        """Send several messages in order."""
+        for msg in msgs:
+            self.send(msg)
+
+    def send_heartbeat(self) -> None:
+        """Send one GCS HEARTBEAT (MAV_TYPE_GCS, MAV_AUTOPILOT_INVALID, MAV_STATE_ACTIVE)."""
+        self.send(
+            mav.make(
+                "HEARTBEAT",
+                type=mav.const("MAV_TYPE_GCS"),
+                autopilot=mav.const("MAV_AUTOPILOT_INVALID"),
+                base_mode=0,
+                custom_mode=0,
+                system_status=mav.const("MAV_STATE_ACTIVE"),
+                mavlink_version=3,
+            )
+        )
+
+    # -- receiving ---------------------------------------------------------------------------
+
+    def subscribe(self, callback: MessageCallback) -> Callable[[], None]:
+        """Call ``callback(msg, now_s)`` on the receive thread for every valid message.
+
+        Returns:
+            A function that removes the subscription.
+        """
+        with self._state_lock:
+            self._subscribers = [*self._subscribers, callback]
+
+        def unsubscribe() -> None:
+            with self._state_lock:
+                self._subscribers = [c for c in self._subscribers if c is not callback]
+
+        return unsubscribe
+
+    def subscribe_events(self, callback: EventCallback) -> Callable[[], None]:
+        """Call ``callback(event)`` on the receive thread for link found/lost/regained."""
+        with self._state_lock:
+            self._event_subscribers = [*self._event_subscribers, callback]
+
+        def unsubscribe() -> None:
+            with self._state_lock:
+                self._event_subscribers = [c for c in self._event_subscribers if c is not callback]
+
+        return unsubscribe
+
+    def now_s(self) -> float:
+        """The link's clock, s."""
+        return self._clock()
+
+    def vehicles(self) -> list[int]:
+        """System ids of the vehicles heard so far."""
+        with self._state_lock:
+            return self._monitor.vehicles()
+
+    def stats(self, sysid: int) -> LinkStats | None:
+        """Link quality of one system now, or None if never heard."""
+        with self._state_lock:
+            return self._monitor.stats(sysid, self._clock())
+
+    @property
+    def bad_frames(self) -> int:
+        """Corrupt frames or garbage runs dropped so far."""
+        return self._parser.bad_frames
+
+    @property
+    def unknown_frames(self) -> int:
+        """Well-formed frames of unknown message ids dropped so far."""
+        return self._parser.unknown_frames
+
+    def wait_vehicle(self, timeout_s: float, sysid: int | None = None) -> int | None:
+        """Block until a vehicle (or the given `sysid`) has sent a heartbeat.
+
+        Returns:
+            Its system id, or None on timeout.
+        """
+        deadline = time.monotonic() + timeout_s
+        with self._vehicle_seen:
+            while True:
+                found = [s for s in self._monitor.vehicles() if sysid is None or s == sysid]
+                if found:
+                    return found[0]
+                remaining = deadline - time.monotonic()
+                if remaining <= 0:
+                    return None
+                self._vehicle_seen.wait(remaining)
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                self._service_once()
+            except Exception as exc:  # the receive loop never dies
+                self.transport_errors += 1
+                logger.debug("receive loop error: %s", exc)
+                self._stop.wait(0.1)
+
+    def _service_once(self) -> None:
+        now = self._clock()
+        if now >= self._next_heartbeat_s:
+            self._next_heartbeat_s = now + self.config.heartbeat_period_s
+            self.send_heartbeat()
+        readable = self._conn.select(_SELECT_TIMEOUT_S)
+        data = self._conn.recv(_RECV_CHUNK_BYTES) if readable else b""
+        if isinstance(data, str):
+            data = data.encode("latin-1")
+        now = self._clock()
+        events: list[LinkEvent] = []
+        if data:
+            t_unix = time.time()
+            msgs = self._parser.feed(bytes(data))
+            if msgs:
+                self._dispatch(msgs, now, t_unix, events)
+        elif readable:
+            self._on_empty_read()
+        with self._state_lock:
+            events.extend(self._monitor.on_tick(now))
+        self._emit(events)
+
+    def _on_empty_read(self) -> None:
+        """Readable but no bytes: a TCP peer closed (or a UDP error); never busy-loop."""
+        conn = self._conn
+        listener = getattr(conn, "listen", None)
+        if listener is not None and getattr(conn, "port", None) is not None:
+            # tcpin: drop the dead client and accept the next one
+            with contextlib.suppress(Exception):
+                conn.port.close()
+            conn.port = None
+            conn.fd = listener.fileno()
+        self._stop.wait(0.05)
+
+    def _dispatch(self, msgs: list[Any], now: float, t_unix: float, events: list[LinkEvent]) -> None:
+        tlog = self.tlog
+        with self._state_lock:
+            for msg in msgs:
+                events.extend(self._monitor.on_message(msg, now))
+            if any(e.kind is LinkEventKind.FOUND for e in events):
+                self._vehicle_seen.notify_all()
+            subscribers = self._subscribers
+        self.messages_received += len(msgs)
+        for msg in msgs:
+            if tlog is not None:
+                tlog.write(msg.get_msgbuf(), t_unix)
+            for callback in subscribers:
+                try:
+                    callback(msg, now)
+                except Exception:
+                    self.callback_errors += 1
+                    logger.exception("message subscriber failed on %s", msg.get_type())
+
+    def _emit(self, events: list[LinkEvent]) -> None:
+        if not events:
+            return
+        with self._state_lock:
+            subscribers = self._event_subscribers
+        for event in events:
+            for callback in subscribers:
+                try:
+                    callback(event)
+                except Exception:
+                    self.callback_errors += 1
+                    logger.exception("event subscriber failed on %s", event)

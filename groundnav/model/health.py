@@ -1,0 +1,315 @@
+"""Health grading: estimator, sensors and vibration turned into green/amber/red plus findings.
+
+Estimator (estimator.md section 4.7): the worst test ratio over ESTIMATOR_STATUS
+and the vehicle's per-source NAMED_VALUE_FLOAT ``<source>_tr`` values sets the
+grade (green < 0.5, amber 0.5 to < 1, red >= 1, thresholds in `HealthConfig`);
+red also when a required solution flag is missing or GPS_GLITCH / ACCEL_ERROR is
+set. Each problem becomes a plain-language `Finding` ("GPS position rejected:
+test ratio 1.8"). SYS_STATUS and VIBRATION are graded the same way.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from enum import Enum
+from types import MappingProxyType
+
+from groundnav.config import HealthConfig
+from groundnav.model.telemetry import EstimatorState, SensorStatus, VehicleSnapshot, VibrationState
+
+
+class Grade(Enum):
+    """Traffic-light grade; compare with `worst`."""
+
+    GREEN = "green"
+    AMBER = "amber"
+    RED = "red"
+
+
+_RANK = {Grade.GREEN: 0, Grade.AMBER: 1, Grade.RED: 2}
+
+
+def worst(*grades: Grade) -> Grade:
+    """The most severe of `grades` (green if none)."""
+    return max(grades, key=_RANK.__getitem__, default=Grade.GREEN)
+
+
+@dataclass(frozen=True)
+class Finding:
+    """One problem worth telling the user.
+
+    Attributes:
+        grade: amber or red.
+        source: what it is about (``"gps_p_tr"``, ``"flags"``, ``"SYS_STATUS"``, ``"VIBRATION"``).
+        text: plain-language sentence.
+    """
+
+    grade: Grade
+    source: str
+    text: str
+
+
+@dataclass(frozen=True)
+class HealthReport:
+    """A grade with the figures and findings behind it.
+
+    Attributes:
+        grade: the worst of the ratios and findings.
+        ratios: every test ratio considered, by name.
+        findings: amber/red findings, red first.
+    """
+
+    grade: Grade
+    ratios: MappingProxyType
+    findings: tuple[Finding, ...]
+
+    def to_dict(self) -> dict:
+        """``{"grade", "ratios", "findings": [text, ...]}`` for JSON output."""
+        return {
+            "grade": self.grade.value,
+            "ratios": dict(self.ratios),
+            "findings": [f.text for f in self.findings],
+        }
+
+
+@dataclass(frozen=True)
+class VehicleHealth:
+    """All three gradings of one vehicle and their worst."""
+
+    estimator: HealthReport
+    sensors: HealthReport
+    vibration: HealthReport
+
+    @property
+    def grade(self) -> Grade:
+        """The worst of the three."""
+        return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade)
+
+
+# ESTIMATOR_STATUS_FLAGS
+ATTITUDE = 1
+VELOCITY_HORIZ = 2
+VELOCITY_VERT = 4
+POS_HORIZ_REL = 8
+POS_HORIZ_ABS = 16
+POS_VERT_ABS = 32
+POS_VERT_AGL = 64
+CONST_POS_MODE = 128
+PRED_POS_HORIZ_REL = 256
+PRED_POS_HORIZ_ABS = 512
+GPS_GLITCH = 1024
+ACCEL_ERROR = 2048
+
+#: (bit, plain-language meaning when set), in bit order.
+ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = (
+    (ATTITUDE, "attitude valid"),
+    (VELOCITY_HORIZ, "horizontal velocity valid"),
+    (VELOCITY_VERT, "vertical velocity valid"),
+    (POS_HORIZ_REL, "relative horizontal position valid"),
+    (POS_HORIZ_ABS, "absolute horizontal position valid"),
+    (POS_VERT_ABS, "absolute height valid"),
+    (POS_VERT_AGL, "height above ground valid"),
+    (CONST_POS_MODE, "constant-position mode (no horizontal aiding)"),
+    (PRED_POS_HORIZ_REL, "predicted relative position good for takeoff"),
+    (PRED_POS_HORIZ_ABS, "predicted absolute position good for takeoff"),
+    (GPS_GLITCH, "GPS glitch"),
+    (ACCEL_ERROR, "accelerometer error"),
+)
+
+_GPS_FIX_3D = 3
+NAMED_RATIO_SUFFIX = "_tr"
+
+_RATIO_LABELS = {
+    "vel_ratio": "Velocity",
+    "pos_horiz_ratio": "Horizontal position",
+    "pos_vert_ratio": "Vertical position",
+    "mag_ratio": "Magnetometer",
+    "hagl_ratio": "Height above ground",
+    "tas_ratio": "Airspeed",
+}
+_SOURCE_LABELS = {
+    "gps": "GPS",
+    "gps_p": "GPS position",
+    "gps_v": "GPS velocity",
+    "gps_pos": "GPS position",
+    "gps_vel": "GPS velocity",
+    "baro": "Baro height",
+    "baro_h": "Baro height",
+    "mag": "Magnetometer",
+    "flow": "Optical flow",
+    "acc": "Accelerometer tilt",
+    "accel": "Accelerometer tilt",
+    "rng": "Range finder",
+    "hagl": "Height above ground",
+}
+
+#: MAV_SYS_STATUS_SENSOR bits: (bit, label, grade when unhealthy).
+SENSOR_BITS: tuple[tuple[int, str, Grade], ...] = (
+    (0x1, "Gyro", Grade.RED),
+    (0x2, "Accelerometer", Grade.RED),
+    (0x4, "Magnetometer", Grade.RED),
+    (0x8, "Barometer", Grade.RED),
+    (0x10, "Airspeed sensor", Grade.RED),
+    (0x20, "GPS", Grade.RED),
+    (0x40, "Optical flow", Grade.RED),
+    (0x80, "Vision position", Grade.RED),
+    (0x100, "Laser position", Grade.RED),
+    (0x200, "External ground truth", Grade.AMBER),
+    (0x400, "Angular rate control", Grade.RED),
+    (0x800, "Attitude stabilization", Grade.RED),
+    (0x1000, "Yaw position control", Grade.RED),
+    (0x2000, "Altitude control", Grade.RED),
+    (0x4000, "Position control", Grade.RED),
+    (0x8000, "Motor outputs", Grade.RED),
+    (0x10000, "RC receiver", Grade.AMBER),
+    (0x20000, "Gyro 2", Grade.AMBER),
+    (0x40000, "Accelerometer 2", Grade.AMBER),
+    (0x80000, "Magnetometer 2", Grade.AMBER),
+    (0x100000, "Geofence (breached)", Grade.AMBER),
+    (0x200000, "AHRS", Grade.RED),
+    (0x400000, "Terrain", Grade.AMBER),
+    (0x800000, "Reverse motor", Grade.AMBER),
+    (0x1000000, "Logging", Grade.AMBER),
+    (0x2000000, "Battery", Grade.RED),
+    (0x4000000, "Proximity sensor", Grade.AMBER),
+    (0x8000000, "Satellite communication", Grade.AMBER),
+    (0x10000000, "Pre-arm checks", Grade.AMBER),
+    (0x20000000, "Obstacle avoidance", Grade.AMBER),
+    (0x40000000, "Propulsion", Grade.RED),
+)
+
+
+def describe_flags(flags: int) -> list[str]:
+    """The meanings of the ESTIMATOR_STATUS flag bits that are set."""
+    return [text for bit, text in ESTIMATOR_FLAG_NAMES if flags & bit]
+
+
+def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
+    """Grade one test ratio: green below amber, red at or above red (NaN counts as red)."""
+    if ratio >= config.ratio_red or ratio != ratio:
+        return Grade.RED
+    if ratio >= config.ratio_amber:
+        return Grade.AMBER
+    return Grade.GREEN
+
+
+def ratio_label(name: str) -> str:
+    """Plain-language name of a ratio: ``"gps_p_tr"`` -> ``"GPS position"``."""
+    if name in _RATIO_LABELS:
+        return _RATIO_LABELS[name]
+    source = name.removesuffix(NAMED_RATIO_SUFFIX)
+    return _SOURCE_LABELS.get(source, source.replace("_", " ").upper())
+
+
+def grade_estimator(
+    estimator: EstimatorState | None,
+    named_values: Mapping[str, float],
+    now_s: float,
+    gps_fix_type: int | None,
+    config: HealthConfig,
+) -> HealthReport:
+    """Grade the navigation solution.
+
+    Args:
+        estimator: the latest ESTIMATOR_STATUS (None if never received).
+        named_values: the latest NAMED_VALUE_FLOAT values; names ending ``_tr`` are test ratios.
+        now_s: current time on the same clock as ``estimator.t_s``, s.
+        gps_fix_type: GPS_RAW_INT fix type (absolute position is required from a 3D fix on).
+        config: thresholds.
+    """
+    ratios: dict[str, float] = {}
+    findings: list[Finding] = []
+    if estimator is None:
+        findings.append(Finding(Grade.AMBER, "ESTIMATOR_STATUS", "No ESTIMATOR_STATUS received yet"))
+    else:
+        ratios.update(estimator.ratios)
+        age_s = now_s - estimator.t_s
+        if age_s > config.estimator_stale_s:
+            findings.append(
+                Finding(Grade.AMBER, "ESTIMATOR_STATUS", f"Estimator status stale: last received {age_s:.0f} s ago")
+            )
+        findings.extend(_flag_findings(estimator.flags, gps_fix_type))
+    for name, value in named_values.items():
+        if name.endswith(NAMED_RATIO_SUFFIX) and math.isfinite(value):
+            ratios[name] = value
+    for name, value in ratios.items():
+        grade = ratio_grade(value, config)
+        if grade is Grade.RED:
+            findings.append(Finding(grade, name, f"{ratio_label(name)} rejected: test ratio {value:.1f}"))
+        elif grade is Grade.AMBER:
+            findings.append(Finding(grade, name, f"{ratio_label(name)} innovation high: test ratio {value:.2f}"))
+    return _report(ratios, findings)
+
+
+def _flag_findings(flags: int, gps_fix_type: int | None) -> list[Finding]:
+    out = []
+
+    def add(grade: Grade, text: str) -> None:
+        out.append(Finding(grade, "flags", text))
+
+    if not flags & ATTITUDE:
+        add(Grade.RED, "Attitude estimate not valid")
+    if not flags & VELOCITY_HORIZ:
+        add(Grade.RED, "Horizontal velocity estimate not valid")
+    if gps_fix_type is not None and gps_fix_type >= _GPS_FIX_3D and not flags & POS_HORIZ_ABS:
+        add(Grade.RED, "Absolute horizontal position not valid although GPS has a 3D fix")
+    if not flags & VELOCITY_VERT:
+        add(Grade.AMBER, "Vertical velocity estimate not valid")
+    if not flags & POS_VERT_ABS:
+        add(Grade.AMBER, "Absolute height estimate not valid")
+    if flags & CONST_POS_MODE:
+        add(Grade.AMBER, "No horizontal aiding: estimator in constant-position mode")
+    if flags & GPS_GLITCH:
+        add(Grade.RED, "GPS glitch: GPS measurements are being rejected")
+    if flags & ACCEL_ERROR:
+        add(Grade.RED, "Accelerometer error detected by the estimator")
+    return out
+
+
+def grade_sensors(sensors: SensorStatus | None) -> HealthReport:
+    """Grade SYS_STATUS: every present and enabled sensor whose health bit is clear is a finding."""
+    if sensors is None:
+        return _report({}, [Finding(Grade.AMBER, "SYS_STATUS", "No SYS_STATUS received yet")])
+    findings = []
+    for bit, label, grade in SENSOR_BITS:
+        if sensors.present & bit and sensors.enabled & bit and not sensors.health & bit:
+            text = "Pre-arm checks failing" if bit == 0x10000000 else f"{label} unhealthy"
+            findings.append(Finding(grade, "SYS_STATUS", text))
+    return _report({}, findings)
+
+
+def grade_vibration(vibration: VibrationState | None, config: HealthConfig) -> HealthReport:
+    """Grade VIBRATION levels (amber/red thresholds in m/s^2) and accelerometer clipping."""
+    if vibration is None:
+        return _report({}, [])
+    findings = []
+    for axis, level in zip("xyz", vibration.vibration_mps2):
+        if level >= config.vibration_red_mps2:
+            findings.append(Finding(Grade.RED, "VIBRATION", f"Vibration very high on {axis}: {level:.0f} m/s²"))
+        elif level >= config.vibration_amber_mps2:
+            findings.append(Finding(Grade.AMBER, "VIBRATION", f"Vibration high on {axis}: {level:.0f} m/s²"))
+    for index, clips in enumerate(vibration.clipping):
+        if clips > 0:
+            findings.append(Finding(Grade.AMBER, "VIBRATION", f"Accelerometer {index} clipped {clips} times"))
+    return _report({}, findings)
+
+
+def grade_vehicle(snapshot: VehicleSnapshot, config: HealthConfig) -> VehicleHealth:
+    """All gradings of a telemetry snapshot."""
+    fix = None if snapshot.gps is None else snapshot.gps.fix_type
+    return VehicleHealth(
+        estimator=grade_estimator(snapshot.estimator, snapshot.named_values, snapshot.t_s, fix, config),
+        sensors=grade_sensors(snapshot.sensors),
+        vibration=grade_vibration(snapshot.vibration, config),
+    )
+
+
+def _report(ratios: dict[str, float], findings: list[Finding]) -> HealthReport:
+    findings.sort(key=lambda f: -_RANK[f.grade])
+    return HealthReport(
+        grade=worst(*(f.grade for f in findings)),
+        ratios=MappingProxyType(ratios),
+        findings=tuple(findings),
+    )

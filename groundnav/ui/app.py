@@ -1,0 +1,310 @@
+"""The groundnav Textual app: status line, link banner, four screens and the `:` command line.
+
+The app never waits for the link: a fixed `set_interval` poll (10 Hz) copies one
+`Snapshot` from the session into the widgets inside `batch_update()`, plots refresh at
+half that rate, and urgent events (link lost/regained, failsafe messages) arrive as
+messages posted from the link thread. Every key is a `Binding` with a description;
+anything that can move motors goes through `widgets/confirm.py`.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+from pathlib import Path
+
+from textual.app import App, ComposeResult
+from textual.binding import Binding
+from textual.message import Message
+from textual.widgets import ContentSwitcher, Footer, Input
+
+from groundnav.model.mission import Mission
+from groundnav.ui.commands import Command, CommandError, parse_command
+from groundnav.ui.screens.fly import FlyPane
+from groundnav.ui.screens.health import HealthPane
+from groundnav.ui.screens.help import HelpScreen
+from groundnav.ui.screens.params import ParamsPane
+from groundnav.ui.screens.plan import PlanPane
+from groundnav.ui.session import OfflineSession, Outcome, Session, UrgentEvent
+from groundnav.ui.views import LINK_LOST, LogLine, MapView, Snapshot
+from groundnav.ui.widgets.confirm import ConfirmDialog
+from groundnav.ui.widgets.link_banner import LinkBanner
+from groundnav.ui.widgets.messages_log import MessagesLog
+from groundnav.ui.widgets.status_line import StatusLine
+
+#: Widget refresh period, s (10 Hz); plots refresh every `PLOT_EVERY` polls.
+REFRESH_PERIOD_S = 0.1
+PLOT_EVERY = 2
+#: MAV_SEVERITY used for the ground station's own notes.
+SEV_ERROR, SEV_WARNING, SEV_INFO = 3, 4, 6
+
+PANES = ("fly", "plan", "health", "params")
+
+#: Confirmation questions for motor-moving commands.
+_QUESTIONS = {
+    "arm": "ARM the motors",
+    "disarm": "DISARM the motors (in the air this drops the vehicle)",
+    "takeoff": "TAKE OFF",
+    "mission_start": "START the mission (the vehicle will fly it)",
+}
+
+
+class GroundnavApp(App[None]):
+    """The terminal ground station.
+
+    Args:
+        session: The vehicle connection; `OfflineSession()` (planning only) when None.
+        mission: A mission to open in the planner at start.
+        mission_path: The file it came from (for saving).
+        start_screen: "fly", "plan", "health" or "params".
+        refresh_period_s: Poll period, s.
+    """
+
+    CSS_PATH = "groundnav.tcss"
+    TITLE = "groundnav"
+
+    BINDINGS = [
+        Binding("f1,1", "show_pane('fly')", "Fly"),
+        Binding("f2,2", "show_pane('plan')", "Plan"),
+        Binding("f3,3", "show_pane('health')", "Health"),
+        Binding("f4,4", "show_pane('params')", "Params"),
+        Binding("colon", "command_line", "Command"),
+        Binding("question_mark,f10", "help", "Help"),
+        Binding("escape", "close_command_line", "Close command line", show=False),
+    ]
+
+    class Urgent(Message):
+        """An urgent event from the link thread."""
+
+        def __init__(self, event: UrgentEvent) -> None:
+            super().__init__()
+            self.event = event
+
+    class CommandDone(Message):
+        """A vehicle command finished (posted from the link thread)."""
+
+        def __init__(self, command: Command, outcome: Outcome) -> None:
+            super().__init__()
+            self.command = command
+            self.outcome = outcome
+
+    def __init__(
+        self,
+        session: Session | None = None,
+        mission: Mission | None = None,
+        mission_path: Path | None = None,
+        start_screen: str = "fly",
+        refresh_period_s: float = REFRESH_PERIOD_S,
+    ) -> None:
+        super().__init__()
+        self.session: Session = session if session is not None else OfflineSession()
+        self._initial_mission = mission
+        self._initial_path = mission_path
+        self._start_screen = start_screen
+        self.refresh_period_s = refresh_period_s
+        self.snapshot = Snapshot()
+        self.polls = 0
+        self._messages_seen = 0
+        self._t0 = time.monotonic()
+        self._last_link_state = ""
+
+    def compose(self) -> ComposeResult:
+        """Status line and banner on top, the screens, the command line, the footer."""
+        yield StatusLine(id="status")
+        yield LinkBanner(id="banner")
+        with ContentSwitcher(initial=self._start_screen, id="panes"):
+            yield FlyPane(id="fly")
+            yield PlanPane(id="plan")
+            yield HealthPane(id="health")
+            yield ParamsPane(id="params")
+        yield Input(placeholder=": command (help for the list, Esc to close)", id="command-line", classes="hidden")
+        yield Footer()
+
+    def on_mount(self) -> None:
+        """Open the initial mission, start the poll, focus the first screen."""
+        # Held directly: while a dialog is on top, app.query_one would search the dialog.
+        self.status_line = self.query_one(StatusLine)
+        self.banner = self.query_one(LinkBanner)
+        self.fly = self.query_one(FlyPane)
+        self.plan = self.query_one(PlanPane)
+        self.health = self.query_one(HealthPane)
+        self.params = self.query_one(ParamsPane)
+        self.messages_log = self.query_one("#fly-messages", MessagesLog)
+        self.switcher = self.query_one(ContentSwitcher)
+        self.command_input = self.query_one("#command-line", Input)
+        if self._initial_mission is not None:
+            self.plan.set_mission(self._initial_mission, self._initial_path)
+        self.session.set_urgent_handler(lambda event: self.post_message(self.Urgent(event)))
+        self.set_interval(self.refresh_period_s, self.poll)
+        self.action_show_pane(self._start_screen)
+        self.poll()
+
+    # ----- the poll ---------------------------------------------------------------
+
+    def poll(self) -> None:
+        """Copy one snapshot from the session into every widget."""
+        snap = self.session.snapshot()
+        self.snapshot = snap
+        self.polls += 1
+        with self.batch_update():
+            self.status_line.status = snap.status
+            self._show_link(snap.status.link_state, snap.status.heartbeat_age_s)
+            self.fly.show(replace(snap, map=self._fly_map(snap)))
+            new = snap.message_count - self._messages_seen
+            if new > 0:
+                self.messages_log.add(snap.messages[-new:])
+                self._messages_seen = snap.message_count
+            self.health.show(snap.health, plots=self.polls % PLOT_EVERY == 0)
+            self.params.show(snap.params, snap.params_expected)
+
+    def _fly_map(self, snap: Snapshot) -> MapView:
+        """The fly map: the session's map with the planner's waypoints when it has none."""
+        m = snap.map
+        if m.waypoints_ne_m:
+            return m
+        ref = (m.home_lat_deg, m.home_lon_deg) if math.isfinite(m.home_lat_deg) else None
+        pts, radii = self.plan.editor.local_waypoints(ref)
+        return replace(m, waypoints_ne_m=pts, acceptance_radius_m=radii)
+
+    def _show_link(self, state: str, age_s: float) -> None:
+        banner = self.banner
+        banner.link_state = state
+        banner.heartbeat_age_s = age_s
+        if state != self._last_link_state:
+            if state == LINK_LOST:
+                self.bell()
+            self._last_link_state = state
+
+    def on_groundnav_app_urgent(self, message: Urgent) -> None:
+        """Show an urgent event now, without waiting for the poll."""
+        event = message.event
+        if event.link_state:
+            self._show_link(event.link_state, self.snapshot.status.heartbeat_age_s)
+        if event.line is not None:
+            self.messages_log.add([event.line])
+
+    def log_note(self, text: str, severity: int = SEV_INFO) -> None:
+        """Add a ground-station note to the messages log."""
+        line = LogLine(time.monotonic() - self._t0, severity, f"[gcs] {text}")
+        self.messages_log.add([line])
+
+    # ----- screens and the command line -----------------------------------------------
+
+    def action_show_pane(self, name: str) -> None:
+        """Switch to one of the four screens and focus it."""
+        self.switcher.current = name
+        if name == "plan":
+            self.plan.table.focus()
+        elif name == "params":
+            self.params.query_one("#params-table").focus()
+        else:
+            self.switcher.query_one(f"#{name}").focus()
+
+    def action_command_line(self) -> None:
+        """Open the `:` command line."""
+        line = self.command_input
+        line.remove_class("hidden")
+        line.value = ""
+        line.focus()
+
+    def action_close_command_line(self) -> None:
+        """Close the command line without running anything."""
+        line = self.command_input
+        if not line.has_class("hidden"):
+            line.add_class("hidden")
+            self.action_show_pane(self.switcher.current or "fly")
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        """Run the typed command line."""
+        if event.input.id != "command-line":
+            return
+        self.action_close_command_line()
+        self.run_command_line(event.value)
+
+    def on_fly_pane_command_requested(self, message: FlyPane.CommandRequested) -> None:
+        """A flight key was pressed."""
+        self.run_command_line(message.text)
+
+    def run_command_line(self, text: str) -> Command | None:
+        """Parse and run one command line; parse errors are reported, not raised."""
+        try:
+            command = parse_command(text)
+        except CommandError as exc:
+            self.notify(str(exc), severity="error")
+            self.log_note(f"{text}: {exc}", SEV_ERROR)
+            return None
+        self.execute(command)
+        return command
+
+    def execute(self, command: Command) -> None:
+        """Run a command, asking first when it can move motors."""
+        if command.moves_motors:
+            question = _QUESTIONS.get(command.action, command.text.upper())
+            if command.action == "set_mode":
+                question = f"Switch to {command.mode}"
+            elif command.action == "wp_set":
+                question = f"Make item {int(command.value)} the current item"
+            self.push_screen(ConfirmDialog(question), lambda yes: self._confirmed(command, yes))
+        else:
+            self._dispatch(command)
+
+    def _confirmed(self, command: Command, yes: bool | None) -> None:
+        if yes:
+            self._dispatch(command)
+        else:
+            self.log_note(f"{command.text}: cancelled", SEV_INFO)
+
+    def _dispatch(self, command: Command) -> None:
+        plan, params = self.plan, self.params
+        action = command.action
+        if action == "screen":
+            self.action_show_pane(command.name)
+        elif action == "help":
+            self.action_help()
+        elif action == "wp_load":
+            if plan.open_path(Path(command.path).expanduser()):
+                self.action_show_pane("plan")
+        elif action == "wp_save":
+            plan.save_path(Path(command.path).expanduser())
+        elif action == "wp_changealt":
+            n = plan.change_altitude(command.first, command.last, command.value)
+            self.log_note(f"{command.text}: {n} item(s) changed")
+        elif action == "wp_upload":
+            plan.action_upload()
+        elif action == "wp_download":
+            plan.action_download()
+        elif action == "param_show":
+            self.action_show_pane("params")
+            params.search(command.name)
+        elif action == "param_set":
+            self.action_show_pane("params")
+            params.request_set(command.name, command.value)
+        elif action == "param_load":
+            self.action_show_pane("params")
+            params.load_path(Path(command.path).expanduser())
+        elif action == "param_save":
+            params.save_path(Path(command.path).expanduser())
+        else:  # a vehicle command: arm, disarm, set_mode, takeoff, mission_start, wp_set, wp_clear, param_fetch
+            self.log_note(f"{command.text}: sent")
+            self.session.run_command(command, lambda outcome: self.post_message(self.CommandDone(command, outcome)))
+
+    def on_groundnav_app_command_done(self, message: CommandDone) -> None:
+        """Report a vehicle command's result."""
+        outcome = message.outcome
+        self.log_note(f"{message.command.text}: {outcome.text}", SEV_INFO if outcome.ok else SEV_ERROR)
+        self.notify(f"{message.command.text}: {outcome.text}", severity="information" if outcome.ok else "error")
+
+    def action_help(self) -> None:
+        """Show every key binding and the command vocabulary."""
+        groups = [
+            ("Everywhere", _describe(self.BINDINGS) + [("ctrl+q", "Quit"), ("ctrl+p", "Command palette")]),
+            ("Fly screen", _describe(FlyPane.BINDINGS)),
+            ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell")]),
+            ("Params screen", _describe(ParamsPane.BINDINGS) + [("enter", "Edit value")]),
+        ]
+        self.push_screen(HelpScreen(groups))
+
+
+def _describe(bindings: list[Binding]) -> list[tuple[str, str]]:
+    return [(b.key.replace(",", " / "), b.description) for b in bindings if b.description]

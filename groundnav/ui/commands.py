@@ -1,0 +1,219 @@
+"""The `:` command line: MAVProxy's vocabulary parsed into typed commands.
+
+`parse_command("mode auto")` returns a `Command`; unknown verbs or bad arguments raise
+`CommandError` with a message naming what was wrong. Whether a command can move
+motors is decided here, once, so every path to the vehicle (keys and the command
+line) asks for confirmation the same way.
+"""
+
+from __future__ import annotations
+
+import math
+import shlex
+from dataclasses import dataclass
+
+from groundnav.model.modes import mode_from_name
+
+#: Actions that can start, stop or redirect the motors: always confirmed.
+MOTOR_ACTIONS = frozenset({"arm", "disarm", "set_mode", "takeoff", "mission_start", "wp_set"})
+
+SCREENS = ("fly", "plan", "health", "params")
+
+#: (usage, description) for the help screen, in the order shown.
+VOCABULARY: tuple[tuple[str, str], ...] = (
+    ("arm", "arm the motors (confirm)"),
+    ("disarm", "disarm the motors (confirm)"),
+    ("mode NAME", "PX4 mode: auto|mission, hold|loiter, rtl, land, takeoff, posctl, altctl, manual... (confirm)"),
+    ("auto | hold | loiter | rtl | land", "bare mode names, as in MAVProxy (confirm)"),
+    ("takeoff [ALT_M]", "take off, optionally to ALT_M metres above home (confirm)"),
+    ("mission start", "start the uploaded mission from its first item (confirm)"),
+    ("wp load FILE", "open a .plan or .waypoints file in the planner (no upload)"),
+    ("wp save FILE", "save the planner's mission to a .plan or .waypoints file"),
+    ("wp upload | wp write", "send the planner's mission to the vehicle"),
+    ("wp download | wp list", "read the vehicle's mission into the planner"),
+    ("wp clear", "clear the vehicle's mission"),
+    ("wp set N", "make item N the vehicle's current item (confirm)"),
+    ("wp changealt FIRST LAST ALT_M", "set the altitude of planner items FIRST..LAST"),
+    ("param fetch", "download every parameter"),
+    ("param set NAME VALUE", "set a parameter (checked, echo confirmed)"),
+    ("param show [PATTERN]", "filter the parameter list"),
+    ("param load FILE", "load a parameter file and review the differences"),
+    ("param save FILE", "save the vehicle's parameters to a file"),
+    ("screen fly|plan|health|params", "switch screen"),
+    ("help", "this list"),
+)
+
+
+class CommandError(ValueError):
+    """A command line that cannot be run; the message says why."""
+
+
+@dataclass(frozen=True)
+class Command:
+    """A parsed command line.
+
+    Attributes:
+        action: What to do, e.g. ``"set_mode"``, ``"wp_load"``.
+        text: The canonical command text, shown in confirmations.
+        mode: PX4 mode display name for ``set_mode`` (``groundnav.model.modes``: MISSION, HOLD, RTL...).
+        path: File path for load/save actions.
+        name: Parameter name, filter pattern or screen name.
+        value: Numeric argument (altitude m, item index, parameter value); NaN if none.
+        first: First item of a range (``wp changealt``).
+        last: Last item of a range (``wp changealt``).
+    """
+
+    action: str
+    text: str
+    mode: str = ""
+    path: str = ""
+    name: str = ""
+    value: float = math.nan
+    first: int = -1
+    last: int = -1
+
+    @property
+    def moves_motors(self) -> bool:
+        """True when running this command can start, stop or redirect the motors."""
+        return self.action in MOTOR_ACTIONS
+
+
+def _number(word: str, what: str) -> float:
+    try:
+        value = float(word)
+    except ValueError:
+        raise CommandError(f"{what} must be a number, got {word!r}") from None
+    if not math.isfinite(value):
+        raise CommandError(f"{what} must be finite, got {word!r}")
+    return value
+
+
+def _index(word: str, what: str) -> int:
+    value = _number(word, what)
+    if value != int(value) or value < 0:
+        raise CommandError(f"{what} must be a whole number >= 0, got {word!r}")
+    return int(value)
+
+
+def _need(words: list[str], n: int, usage: str) -> None:
+    if len(words) != n:
+        raise CommandError(f"usage: {usage}")
+
+
+def _mode_command(word: str) -> Command:
+    try:
+        mode = mode_from_name(word).name
+    except ValueError as exc:
+        raise CommandError(str(exc)) from None
+    return Command("set_mode", f"mode {mode}", mode=mode)
+
+
+def _wp(words: list[str]) -> Command:
+    if not words:
+        raise CommandError("usage: wp load|save|upload|download|clear|set|changealt ...")
+    sub, rest = words[0].lower(), words[1:]
+    if sub in ("load", "save"):
+        _need(rest, 1, f"wp {sub} FILE")
+        return Command(f"wp_{sub}", f"wp {sub} {rest[0]}", path=rest[0])
+    if sub in ("upload", "write", "send"):
+        _need(rest, 0, "wp upload")
+        return Command("wp_upload", "wp upload")
+    if sub in ("download", "list", "read"):
+        _need(rest, 0, "wp download")
+        return Command("wp_download", "wp download")
+    if sub == "clear":
+        _need(rest, 0, "wp clear")
+        return Command("wp_clear", "wp clear")
+    if sub == "set":
+        _need(rest, 1, "wp set N")
+        n = _index(rest[0], "item N")
+        return Command("wp_set", f"wp set {n}", value=float(n))
+    if sub == "changealt":
+        _need(rest, 3, "wp changealt FIRST LAST ALT_M")
+        first, last = _index(rest[0], "FIRST"), _index(rest[1], "LAST")
+        if last < first:
+            raise CommandError(f"LAST ({last}) must be >= FIRST ({first})")
+        alt = _number(rest[2], "ALT_M")
+        return Command("wp_changealt", f"wp changealt {first} {last} {alt:g}", value=alt, first=first, last=last)
+    raise CommandError(f"unknown wp command {sub!r}")
+
+
+def _param(words: list[str]) -> Command:
+    if not words:
+        raise CommandError("usage: param fetch|set|show|load|save ...")
+    sub, rest = words[0].lower(), words[1:]
+    if sub in ("fetch", "download"):
+        _need(rest, 0, "param fetch")
+        return Command("param_fetch", "param fetch")
+    if sub == "set":
+        _need(rest, 2, "param set NAME VALUE")
+        name = rest[0].upper()
+        return Command("param_set", f"param set {name} {rest[1]}", name=name, value=_number(rest[1], "VALUE"))
+    if sub == "show":
+        if len(rest) > 1:
+            raise CommandError("usage: param show [PATTERN]")
+        pattern = rest[0] if rest else ""
+        return Command("param_show", f"param show {pattern}".strip(), name=pattern)
+    if sub in ("load", "save"):
+        _need(rest, 1, f"param {sub} FILE")
+        return Command(f"param_{sub}", f"param {sub} {rest[0]}", path=rest[0])
+    raise CommandError(f"unknown param command {sub!r}")
+
+
+def parse_command(line: str) -> Command:
+    """Parse one command line.
+
+    Args:
+        line: The text typed after ``:``, e.g. ``"wp load missions/loop.plan"``.
+
+    Returns:
+        The typed command.
+
+    Raises:
+        CommandError: Unknown verb, missing or malformed argument.
+    """
+    try:
+        words = shlex.split(line)
+    except ValueError as exc:
+        raise CommandError(f"cannot split command line: {exc}") from None
+    if not words:
+        raise CommandError("empty command")
+    verb, rest = words[0].lower(), words[1:]
+    if verb == "arm":
+        if rest not in ([], ["throttle"]):
+            raise CommandError("usage: arm [throttle]")
+        return Command("arm", "arm")
+    if verb == "disarm":
+        _need(rest, 0, "disarm")
+        return Command("disarm", "disarm")
+    if verb == "mode":
+        _need(rest, 1, "mode NAME")
+        return _mode_command(rest[0])
+    if verb == "takeoff":
+        if len(rest) > 1:
+            raise CommandError("usage: takeoff [ALT_M]")
+        if rest:
+            alt = _number(rest[0], "ALT_M")
+            if alt <= 0:
+                raise CommandError(f"ALT_M must be > 0, got {rest[0]!r}")
+            return Command("takeoff", f"takeoff {alt:g}", value=alt)
+        return Command("takeoff", "takeoff")
+    if verb in ("rtl", "land", "hold", "loiter", "auto"):
+        _need(rest, 0, verb)
+        return _mode_command(verb)
+    if verb == "mission":
+        if rest != ["start"]:
+            raise CommandError("usage: mission start")
+        return Command("mission_start", "mission start")
+    if verb == "wp":
+        return _wp(rest)
+    if verb == "param":
+        return _param(rest)
+    if verb == "screen":
+        _need(rest, 1, "screen fly|plan|health|params")
+        if rest[0].lower() not in SCREENS:
+            raise CommandError(f"unknown screen {rest[0]!r}; known: {', '.join(SCREENS)}")
+        return Command("screen", f"screen {rest[0].lower()}", name=rest[0].lower())
+    if verb in ("help", "?"):
+        return Command("help", "help")
+    raise CommandError(f"unknown command {verb!r}; type help for the list")

@@ -1,0 +1,1 @@
+"""The TUI's screens: fly, plan, health, params, plus the modal dialogs."""

@@ -1,0 +1,101 @@
+"""The health screen: test-ratio bars, flags and findings, sensors, vibration, arming checks, innovations."""
+
+from __future__ import annotations
+
+import math
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.widgets import Static
+
+from groundnav.ui.views import HealthView
+from groundnav.ui.widgets.health_bars import GRADE_COLOUR, HealthBars
+from groundnav.ui.widgets.history_plot import HistoryPlot
+
+#: Vibration levels, m/s^2: green below the first, amber below the second, red above (Mission Planner).
+VIBE_AMBER_MPS2 = 30.0
+VIBE_RED_MPS2 = 60.0
+
+
+def group_innovations(series: tuple[tuple[str, tuple[float, ...]], ...]) -> dict[str, tuple[tuple[str, tuple[float, ...]], ...]]:
+    """Group innovation series by aiding source, the name's first word (``gps_p_inn`` -> ``gps``)."""
+    groups: dict[str, list[tuple[str, tuple[float, ...]]]] = {}
+    for name, samples in series:
+        groups.setdefault(name.split("_", 1)[0], []).append((name, samples))
+    return {k: tuple(v) for k, v in groups.items()}
+
+
+def status_text(h: HealthView) -> Text:
+    """Flags, findings, sensors, vibration and arming-check reasons as text."""
+    out = Text()
+    out.append("Estimator: ")
+    out.append(h.grade.upper(), f"bold {GRADE_COLOUR.get(h.grade, 'grey50')}")
+    out.append("\nFlags: ", "bold")
+    out.append(", ".join(h.flags) if h.flags else "none reported", "" if h.flags else "dim")
+    out.append("\nFindings:", "bold")
+    for finding in h.findings or ("none",):
+        out.append(f"\n  - {finding}", "" if h.findings else "dim")
+    out.append("\nSensors:", "bold")
+    if not h.sensors:
+        out.append(" no SYS_STATUS yet", "dim")
+    for s in h.sensors:
+        if not s.present:
+            continue
+        state, style = ("ok", "green") if s.healthy else ("UNHEALTHY", "bold red")
+        if not s.enabled:
+            state, style = "disabled", "dim"
+        out.append(f"\n  {s.name:<14}")
+        out.append(state, style)
+    out.append("\nVibration: ", "bold")
+    for axis, v in zip("xyz", h.vibration_mps2):
+        style = "grey50" if not math.isfinite(v) else ("green" if v < VIBE_AMBER_MPS2 else "yellow" if v < VIBE_RED_MPS2 else "red")
+        out.append(f"{axis} {v:5.1f} " if math.isfinite(v) else f"{axis}   -  ", style)
+    out.append("m/s2  clipping ")
+    out.append(" ".join(str(c) for c in h.clipping), "red" if any(h.clipping) else "")
+    out.append("\nArming checks:", "bold")
+    if not h.arming_reasons:
+        out.append(" no refusals reported", "dim")
+    for reason in h.arming_reasons:
+        out.append(f"\n  - {reason}", "yellow")
+    return out
+
+
+class HealthPane(Horizontal, can_focus=True):
+    """Estimator and sensor health you can read at a glance and drill into."""
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self._plots: dict[str, HistoryPlot] = {}
+
+    def compose(self) -> ComposeResult:
+        """Bars and status text on the left, innovation plots on the right."""
+        with Vertical(id="health-left"):
+            yield Static("Test ratios (| = gate 1.0; green < 0.5, amber < 1, red >= 1)", classes="section-title")
+            yield HealthBars()
+            yield Static(id="health-status")
+        yield VerticalScroll(Static("Innovations per aiding source", classes="section-title"), id="health-plots")
+
+    def on_mount(self) -> None:
+        """Keep the widgets the poll writes to."""
+        self._bars = self.query_one(HealthBars)
+        self._status = self.query_one("#health-status", Static)
+        self._plot_box = self.query_one("#health-plots", VerticalScroll)
+        self._shown: HealthView | None = None
+
+    def show(self, h: HealthView, plots: bool) -> None:
+        """Copy one poll's health data in; plots only when `plots` (they refresh slower)."""
+        self._bars.ratios = h.ratios
+        if h != self._shown:
+            self._shown = h
+            self._status.update(status_text(h))
+        if not plots:
+            return
+        container = self._plot_box
+        for source, series in group_innovations(h.innovations).items():
+            plot = self._plots.get(source)
+            if plot is None:
+                plot = self._plots[source] = HistoryPlot(id=f"plot-{source}")
+                plot.border_title = source
+                container.mount(plot)
+            plot.series = series

@@ -1,0 +1,393 @@
+"""The plan screen: keyboard waypoint table, map preview, files, upload and download.
+
+Works with no vehicle connected. The mission lives in a `MissionEditor`; the table,
+the map and the summary are redrawn from it after every edit.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+from rich.text import Text
+from textual.app import ComposeResult
+from textual.binding import Binding
+from textual.containers import Horizontal, Vertical
+from textual.message import Message
+from textual.widgets import Input, Label, ProgressBar, Static
+
+from groundnav.formats.mission_file import load_mission, save_mission
+from groundnav.model.mission import DEFAULT_ACCEPTANCE_RADIUS_M, Mission, planned_home
+from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
+from groundnav.ui.session import Outcome
+from groundnav.ui.views import MapView
+from groundnav.ui.widgets.file_picker import FilePicker
+from groundnav.ui.widgets.local_map import LocalMap
+from groundnav.ui.widgets.mission_table import MissionTable
+from groundnav.ui.widgets.status_line import format_flight_time
+
+MISSION_SUFFIXES = (".plan", ".waypoints", ".txt")
+
+
+class PlanPane(Vertical):
+    """The mission planner. Keys act on the item (or range) under the cursor."""
+
+    BINDINGS = [
+        Binding("a", "add", "Add"),
+        Binding("i,insert", "insert", "Insert after"),
+        Binding("x,delete", "delete", "Delete"),
+        Binding("shift+up,alt+up", "move(-1)", "Move up"),
+        Binding("shift+down,alt+down", "move(1)", "Move down"),
+        Binding("e", "edit", "Edit cell"),
+        Binding("v", "select_range", "Select range"),
+        Binding("c", "change_alt", "Range altitude"),
+        Binding("u,ctrl+z", "undo", "Undo"),
+        Binding("H", "edit_home", "Planned home"),
+        Binding("ctrl+o", "open", "Open"),
+        Binding("ctrl+s", "save", "Save"),
+        Binding("ctrl+w", "upload", "Upload"),
+        Binding("ctrl+r", "download", "Download"),
+        Binding("escape", "cancel", "Cancel", show=False),
+    ]
+
+    class TransferProgress(Message):
+        """Upload/download progress, fraction 0..1 (posted from the link thread)."""
+
+        def __init__(self, fraction: float) -> None:
+            super().__init__()
+            self.fraction = fraction
+
+    class TransferDone(Message):
+        """Upload/download finished with the vehicle's result; `mission` for a download."""
+
+        def __init__(self, what: str, outcome: Outcome, mission: Mission | None = None) -> None:
+            super().__init__()
+            self.what = what
+            self.outcome = outcome
+            self.mission = mission
+
+    def __init__(self, start_dir: Path | None = None, **kwargs) -> None:
+        super().__init__(**kwargs)
+        self.editor = MissionEditor()
+        self.path: Path | None = None
+        self.start_dir = start_dir or Path.cwd()
+        self.dirty = False
+        #: (row, field) -> (text the user typed that is not a value, why).
+        self.rejected: dict[tuple[int, str], tuple[str, str]] = {}
+        self.range_anchor: int | None = None
+        self._edit: tuple[str, int, str] | None = None  # (kind, row, field)
+        self.transfer_busy = False
+        self._shown_range: tuple[int, int] | None = None
+
+    def compose(self) -> ComposeResult:
+        """Summary, table and map side by side, error line, edit field, transfer bar."""
+        yield Static(id="plan-summary")
+        with Horizontal(id="plan-body"):
+            yield MissionTable(id="plan-table")
+            yield LocalMap(id="plan-map")
+        yield Static(id="plan-error")
+        yield Input(id="plan-edit", classes="hidden")
+        with Horizontal(id="plan-transfer"):
+            yield ProgressBar(total=1.0, show_eta=False, id="plan-progress")
+            yield Label("no transfer yet", id="plan-result")
+
+    def on_mount(self) -> None:
+        """Draw the empty plan."""
+        self.refresh_view()
+
+    # ----- drawing -------------------------------------------------------------
+
+    @property
+    def table(self) -> MissionTable:
+        """The waypoint table."""
+        return self.query_one(MissionTable)
+
+    def selected_range(self) -> tuple[int, int] | None:
+        """Inclusive row range between the range anchor and the cursor, or None."""
+        if self.range_anchor is None:
+            return None
+        row = self.table.cursor_coordinate.row
+        return (min(self.range_anchor, row), max(self.range_anchor, row))
+
+    def refresh_view(self) -> None:
+        """Redraw table, map, summary and the error line from the editor."""
+        problems = self.editor.problems()
+        typed = {cell: text for cell, (text, _) in self.rejected.items()}
+        self._shown_range = self.selected_range()
+        self.table.show(self.editor.items, problems, typed, self._shown_range)
+        pts, radii = self.editor.local_waypoints()
+        self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii)
+        self.query_one("#plan-summary", Static).update(self.summary_text())
+        error = self.query_one("#plan-error", Static)
+        lines = [f"item {row}, {COLUMN_BY_FIELD[field].label}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
+        lines += [str(p) for p in problems]
+        if lines:
+            more = f" (+{len(lines) - 3} more)" if len(lines) > 3 else ""
+            error.update(Text(f"{len(lines)} problem(s): " + "; ".join(lines[:3]) + more, "bold red"))
+        else:
+            error.update(Text("mission valid", "green"))
+
+    def summary_text(self) -> Text:
+        """File, planned home, default radius, totals."""
+        m = self.editor.mission
+        stats = self.editor.stats()
+        out = Text(no_wrap=True, overflow="ellipsis")
+        name = self.path.name if self.path else "(unsaved plan)"
+        out.append(name + ("*" if self.dirty else ""), "bold")
+        home = m.planned_home
+        if home is None:
+            out.append("  home: not set (H)", "yellow")
+        else:
+            out.append(f"  home {home.lat_deg:.7f} {home.lon_deg:.7f} {home.alt_m:.1f} m AMSL")
+        out.append(f"  {len(m.items)} items  default accept {DEFAULT_ACCEPTANCE_RADIUS_M:g} m")
+        out.append(f"  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {m.meta.hover_speed_mps:g} m/s")
+        return out
+
+    def _after_edit(self, cursor_row: int | None = None) -> None:
+        self.dirty = True
+        self.refresh_view()
+        if cursor_row is not None and self.editor.items:
+            self.table.move_cursor(row=cursor_row)
+
+    # ----- mission replacement (files, downloads) -------------------------------
+
+    def set_mission(self, mission: Mission, path: Path | None, dirty: bool = False) -> None:
+        """Show a mission from a file or the vehicle (undoable)."""
+        self.editor.load(mission)
+        self.path = path
+        self.dirty = dirty
+        self.rejected.clear()
+        self.range_anchor = None
+        self.refresh_view()
+
+    def open_path(self, path: Path) -> bool:
+        """Load a mission file into the planner; errors go to the error line."""
+        try:
+            mission = load_mission(path)
+        except (OSError, ValueError) as exc:
+            self._error(f"cannot open {path}: {exc}")
+            return False
+        self.set_mission(mission, path)
+        self.app.notify(f"opened {path} ({len(mission.items)} items)")
+        return True
+
+    def save_path(self, path: Path) -> bool:
+        """Save the planner's mission to a file (.plan or .waypoints by suffix)."""
+        try:
+            save_mission(self.editor.mission, path)
+        except (OSError, ValueError) as exc:
+            self._error(f"cannot save {path}: {exc}")
+            return False
+        self.path = path
+        self.dirty = False
+        self.refresh_view()
+        self.app.notify(f"saved {path}")
+        return True
+
+    def change_altitude(self, first: int, last: int, alt_m: float) -> int:
+        """Set the altitude of items first..last; returns how many changed."""
+        try:
+            n = self.editor.set_altitude(first, last, alt_m)
+        except CellError as exc:
+            self._error(str(exc))
+            return 0
+        self.range_anchor = None
+        self._after_edit()
+        return n
+
+    def _error(self, text: str) -> None:
+        self.query_one("#plan-error", Static).update(Text(text, "bold red"))
+        self.app.notify(text, severity="error")
+
+    # ----- key actions ----------------------------------------------------------
+
+    def action_add(self) -> None:
+        """Append a waypoint 10 m north of the last one."""
+        self._after_edit(self.editor.add())
+
+    def action_insert(self) -> None:
+        """Insert a waypoint after the cursor row."""
+        row = self.table.cursor_coordinate.row if self.editor.items else -1
+        self._after_edit(self.editor.insert_after(row))
+
+    def action_delete(self) -> None:
+        """Delete the item under the cursor."""
+        row = self.table.cursor_coordinate.row
+        if self.editor.delete(row):
+            self.rejected = {k: v for k, v in self.rejected.items() if k[0] != row}
+            self._after_edit(min(row, len(self.editor.items) - 1))
+
+    def action_move(self, delta: int) -> None:
+        """Move the item under the cursor up or down."""
+        row = self.table.cursor_coordinate.row
+        to = self.editor.move(row, delta)
+        if to != row:
+            self._after_edit(to)
+
+    def action_undo(self) -> None:
+        """Undo the last edit."""
+        if self.editor.undo():
+            self.rejected.clear()
+            self._after_edit()
+        else:
+            self.app.notify("nothing to undo")
+
+    def action_select_range(self) -> None:
+        """Start (or end) a row range at the cursor for a range edit."""
+        self.range_anchor = None if self.range_anchor is not None else self.table.cursor_coordinate.row
+        self.refresh_view()
+
+    def on_data_table_cell_highlighted(self, event: MissionTable.CellHighlighted) -> None:
+        """Keep the range highlight following the cursor."""
+        if self.selected_range() != self._shown_range:
+            self.refresh_view()
+
+    def _open_editor(self, kind: str, row: int, field: str, prompt: str, value: str) -> None:
+        self._edit = (kind, row, field)
+        edit = self.query_one("#plan-edit", Input)
+        edit.placeholder = prompt
+        edit.border_title = prompt
+        edit.value = value
+        edit.remove_class("hidden")
+        edit.focus()
+
+    def action_edit(self) -> None:
+        """Edit the cell under the cursor."""
+        if self.editor.items:
+            self.on_mission_table_edit_requested(MissionTable.EditRequested(self.table.cursor_coordinate.row, self.table.cursor_field))
+
+    def on_mission_table_edit_requested(self, event: MissionTable.EditRequested) -> None:
+        """Open the edit field on a cell, pre-filled with its value (or the rejected text)."""
+        column = COLUMN_BY_FIELD[event.field]
+        rejected = self.rejected.get((event.row, event.field))
+        current = rejected[0] if rejected else column.fmt(getattr(self.editor.items[event.row], event.field))
+        self._open_editor("cell", event.row, event.field, f"item {event.row} {column.label} (Enter to set, Esc to cancel)", current)
+
+    def action_change_alt(self) -> None:
+        """Ask for an altitude for the selected range (or the cursor row)."""
+        if not self.editor.items:
+            return
+        first, last = self.selected_range() or (self.table.cursor_coordinate.row,) * 2
+        self._open_editor("alt", first, str(last), f"altitude m for items {first}..{last}", "")
+
+    def action_edit_home(self) -> None:
+        """Edit the planned home as "lat lon alt_amsl"."""
+        home = self.editor.mission.planned_home
+        value = f"{home.lat_deg:.7f} {home.lon_deg:.7f} {home.alt_m:.1f}" if home else ""
+        self._open_editor("home", -1, "", "planned home: lat_deg lon_deg alt_amsl_m", value)
+
+    def action_cancel(self) -> None:
+        """Close the edit field or clear the range selection."""
+        if self._edit is not None:
+            self._close_editor()
+        elif self.range_anchor is not None:
+            self.range_anchor = None
+            self.refresh_view()
+
+    def _close_editor(self) -> None:
+        self._edit = None
+        edit = self.query_one("#plan-edit", Input)
+        edit.add_class("hidden")
+        self.table.focus()
+
+    def on_input_submitted(self, event: Input.Submitted) -> None:
+        """Apply the edit field."""
+        if event.input.id != "plan-edit" or self._edit is None:
+            return
+        event.stop()
+        kind, row, field = self._edit
+        self._close_editor()
+        text = event.value.strip()
+        if kind == "cell":
+            try:
+                self.editor.set_cell(row, field, text)
+            except CellError as exc:
+                self.rejected[(row, field)] = (text, exc.reason)
+                self.refresh_view()
+                return
+            self.rejected.pop((row, field), None)
+            self._after_edit(row)
+        elif kind == "alt":
+            try:
+                alt = float(text)
+            except ValueError:
+                self._error(f"altitude {text!r} is not a number")
+                return
+            self.change_altitude(row, int(field), alt)
+        elif kind == "home":
+            words = text.split()
+            try:
+                lat, lon, alt = (float(w) for w in words)
+            except ValueError:
+                self._error(f"planned home needs three numbers: lat_deg lon_deg alt_amsl_m, got {text!r}")
+                return
+            self.editor.set_home(planned_home(lat, lon, alt))
+            self._after_edit()
+
+    def action_open(self) -> None:
+        """Pick a mission file to open."""
+        start = self.path.parent if self.path else self.start_dir
+        self.app.push_screen(FilePicker("Open mission", start, MISSION_SUFFIXES), self._opened)
+
+    def _opened(self, path: Path | None) -> None:
+        if path is not None:
+            self.open_path(path)
+
+    def action_save(self) -> None:
+        """Pick a file name to save to (.plan or .waypoints)."""
+        start = self.path.parent if self.path else self.start_dir
+        name = self.path.name if self.path else "mission.plan"
+        self.app.push_screen(FilePicker("Save mission as", start, MISSION_SUFFIXES, name), self._saved)
+
+    def _saved(self, path: Path | None) -> None:
+        if path is not None:
+            self.save_path(path)
+
+    # ----- transfers ---------------------------------------------------------------
+
+    def action_upload(self) -> None:
+        """Send the mission to the vehicle (refused while the plan has problems)."""
+        problems = self.editor.problems()
+        if problems:
+            self._error(f"not uploaded: fix {len(problems)} problem(s) first - {problems[0]}")
+            return
+        if not self.editor.items:
+            self._error("not uploaded: the plan is empty (use wp clear to clear the vehicle)")
+            return
+        self._start_transfer("upload")
+        self.app.session.upload_mission(
+            self.editor.mission,
+            lambda f: self.post_message(self.TransferProgress(f)),
+            lambda outcome: self.post_message(self.TransferDone("upload", outcome)),
+        )
+
+    def action_download(self) -> None:
+        """Read the vehicle's mission into the planner."""
+        self._start_transfer("download")
+        self.app.session.download_mission(
+            lambda f: self.post_message(self.TransferProgress(f)),
+            lambda outcome, mission: self.post_message(self.TransferDone("download", outcome, mission)),
+        )
+
+    def _start_transfer(self, what: str) -> None:
+        self.transfer_busy = True
+        self.query_one(ProgressBar).update(progress=0.0)
+        self.query_one("#plan-result", Label).update(f"{what}ing...")
+
+    def on_plan_pane_transfer_progress(self, event: TransferProgress) -> None:
+        """Move the progress bar."""
+        if math.isfinite(event.fraction):
+            self.query_one(ProgressBar).update(progress=min(max(event.fraction, 0.0), 1.0))
+
+    def on_plan_pane_transfer_done(self, event: TransferDone) -> None:
+        """Show the vehicle's result; load a downloaded mission."""
+        self.transfer_busy = False
+        style = "bold green" if event.outcome.ok else "bold red"
+        self.query_one("#plan-result", Label).update(Text(f"{event.what}: {event.outcome.text}", style))
+        if event.outcome.ok:
+            self.query_one(ProgressBar).update(progress=1.0)
+            if event.mission is not None:
+                home = self.editor.mission.planned_home
+                mission = event.mission if event.mission.planned_home is not None or home is None else Mission(items=event.mission.items, planned_home=home)
+                self.set_mission(mission, None, dirty=True)
+        self.app.log_note(f"mission {event.what}: {event.outcome.text}", 6 if event.outcome.ok else 3)

@@ -1,0 +1,147 @@
+"""Frozen view data the TUI shows: what one 10 Hz poll of a session returns.
+
+Widgets render these and nothing else, so every screen can be driven by frozen
+data in tests and snapshots. `groundnav/ui/live.py` builds them from the
+ground-station core; tests build them by hand.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+#: Link states shown in the status line.
+LINK_OFFLINE = "offline"  # no link opened: planning only
+LINK_WAITING = "waiting"  # link open, no heartbeat seen yet
+LINK_OK = "ok"
+LINK_LOST = "lost"
+
+#: MAV_SEVERITY names, indexed by value (0 = EMERGENCY ... 7 = DEBUG).
+SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+
+
+@dataclass(frozen=True)
+class StatusView:
+    """The always-visible status line."""
+
+    link_state: str = LINK_OFFLINE
+    link_loss_pct: float = 0.0
+    heartbeat_age_s: float = float("nan")
+    mode: str = "-"
+    armed: bool = False
+    gps_fix_type: int = 0
+    satellites: int = 0
+    battery_v: float = float("nan")
+    battery_pct: float = float("nan")
+    estimator_grade: str = "unknown"  # "green" | "amber" | "red" | "unknown"
+    wp_current: int = -1
+    wp_total: int = 0
+    wp_dist_m: float = float("nan")
+    flight_time_s: float = 0.0
+
+
+@dataclass(frozen=True)
+class AttitudeView:
+    """Vehicle attitude, radians."""
+
+    roll_rad: float = 0.0
+    pitch_rad: float = 0.0
+    yaw_rad: float = 0.0
+
+
+@dataclass(frozen=True)
+class FlightView:
+    """Position, altitude and speeds."""
+
+    lat_deg: float = float("nan")
+    lon_deg: float = float("nan")
+    alt_rel_m: float = float("nan")
+    alt_amsl_m: float = float("nan")
+    groundspeed_mps: float = float("nan")
+    climb_mps: float = float("nan")
+    landed_state: str = "-"
+
+
+@dataclass(frozen=True)
+class MapView:
+    """The local map in metres north/east of home (home is the origin)."""
+
+    vehicle_ne_m: tuple[float, float] | None = None
+    heading_rad: float = 0.0
+    track_ne_m: tuple[tuple[float, float], ...] = ()
+    waypoints_ne_m: tuple[tuple[float, float], ...] = ()
+    acceptance_radius_m: tuple[float, ...] = ()
+    current_wp: int = -1
+    #: The vehicle's home (the map origin), deg; NaN until HOME_POSITION arrives.
+    home_lat_deg: float = float("nan")
+    home_lon_deg: float = float("nan")
+
+
+@dataclass(frozen=True)
+class LogLine:
+    """One vehicle or ground-station message."""
+
+    t_s: float
+    severity: int
+    text: str
+
+
+@dataclass(frozen=True)
+class RatioView:
+    """One estimator test ratio (dimensionless, 1.0 is the gate)."""
+
+    name: str
+    value: float
+
+
+@dataclass(frozen=True)
+class SensorView:
+    """One SYS_STATUS sensor: present, enabled, healthy."""
+
+    name: str
+    present: bool
+    enabled: bool
+    healthy: bool
+
+
+@dataclass(frozen=True)
+class HealthView:
+    """Everything the health screen shows."""
+
+    grade: str = "unknown"
+    ratios: tuple[RatioView, ...] = ()
+    flags: tuple[str, ...] = ()
+    findings: tuple[str, ...] = ()
+    sensors: tuple[SensorView, ...] = ()
+    vibration_mps2: tuple[float, float, float] = (float("nan"),) * 3
+    clipping: tuple[int, int, int] = (0, 0, 0)
+    arming_reasons: tuple[str, ...] = ()
+    #: Innovation history per aiding-source value name, oldest first.
+    innovations: tuple[tuple[str, tuple[float, ...]], ...] = ()
+
+
+@dataclass(frozen=True)
+class ParamView:
+    """One vehicle parameter as last reported."""
+
+    name: str
+    value: float
+    is_int: bool = False
+    #: Allowed range when the session knows it (NaN = unknown).
+    min_value: float = float("nan")
+    max_value: float = float("nan")
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """One poll of a session: everything the screens render."""
+
+    status: StatusView = field(default_factory=StatusView)
+    attitude: AttitudeView = field(default_factory=AttitudeView)
+    flight: FlightView = field(default_factory=FlightView)
+    map: MapView = field(default_factory=MapView)
+    health: HealthView = field(default_factory=HealthView)
+    #: Total messages ever logged; the app appends those it has not shown yet.
+    message_count: int = 0
+    messages: tuple[LogLine, ...] = ()
+    params: tuple[ParamView, ...] = ()
+    params_expected: int = 0

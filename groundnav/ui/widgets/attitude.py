@@ -1,0 +1,92 @@
+"""A text attitude indicator: artificial horizon, roll/pitch figures and a heading tape."""
+
+from __future__ import annotations
+
+import math
+
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from groundnav.ui.views import AttitudeView
+
+SKY = "on dodger_blue3"
+GROUND = "on dark_orange3"
+#: Pitch scale of the horizon, rows per degree of pitch.
+ROWS_PER_DEG = 0.15
+_CARDINALS = {0: "N", 45: "NE", 90: "E", 135: "SE", 180: "S", 225: "SW", 270: "W", 315: "NW"}
+
+
+def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
+    """Draw the horizon ball: sky above the tilted horizon line, ground below.
+
+    Args:
+        att: Attitude, radians (roll right and pitch up positive).
+        width: Cells across.
+        height: Rows.
+    """
+    roll, pitch = att.roll_rad, att.pitch_rad
+    if not (math.isfinite(roll) and math.isfinite(pitch)):
+        return Text("\n".join("?" * width for _ in range(height)), "dim")
+    cx, cy = (width - 1) / 2, (height - 1) / 2
+    slope = math.tan(max(-1.5, min(1.5, roll)))
+    shift = math.degrees(pitch) * ROWS_PER_DEG
+    wing = "-=(+)=-"
+    w0 = int(round(cx - len(wing) // 2))
+    out = Text(no_wrap=True)
+    for row in range(height):
+        for col in range(width):
+            x_rows = (col - cx) / 2.0  # cells are about twice as tall as wide
+            y_horizon = cy + shift - slope * x_rows
+            style = SKY if row < y_horizon - 0.5 else GROUND
+            ch = " "
+            if abs(row - y_horizon) < 0.5:
+                ch = "_" if abs(slope) < 0.3 else ("/" if slope > 0 else "\\")
+            if row == round(cy) and w0 <= col < w0 + len(wing):
+                ch, style = wing[col - w0], f"bold yellow {style}"
+            out.append(ch, style)
+        if row < height - 1:
+            out.append("\n")
+    return out
+
+
+def heading_tape(yaw_rad: float, width: int) -> Text:
+    """A compass tape centred on the heading, 5 degrees per cell."""
+    if not math.isfinite(yaw_rad):
+        return Text("HDG ?")
+    hdg = math.degrees(yaw_rad) % 360.0
+    cells = [" "] * width
+    centre = width // 2
+    for col in range(width):
+        deg = (round(hdg / 5) * 5 + (col - centre) * 5) % 360
+        if deg % 45 == 0:
+            label = _CARDINALS[deg]
+            for i, ch in enumerate(label):
+                if col + i < width:
+                    cells[col + i] = ch
+        elif deg % 15 == 0 and cells[col] == " ":
+            cells[col] = "."
+    cells[centre] = "|" if cells[centre] == " " or cells[centre] == "." else cells[centre]
+    return Text("".join(cells), "bold")
+
+
+class AttitudeIndicator(Widget):
+    """Roll, pitch and heading drawn in text, with the values in degrees."""
+
+    DEFAULT_CSS = """
+    AttitudeIndicator { width: 27; height: 12; }
+    """
+
+    attitude: reactive[AttitudeView] = reactive(AttitudeView)
+
+    def render(self) -> Text:
+        """Draw horizon, figures and tape to fit the widget."""
+        width = max(9, self.size.width)
+        height = max(3, self.size.height - 3)
+        a = self.attitude
+        text = horizon_text(a, width, height)
+        text.append("\n")
+        text.append(f"roll {math.degrees(a.roll_rad):+6.1f}  pitch {math.degrees(a.pitch_rad):+6.1f}\n")
+        text.append(f"HDG {math.degrees(a.yaw_rad) % 360.0:05.1f}\n" if math.isfinite(a.yaw_rad) else "HDG ?\n")
+        text.append_text(heading_tape(a.yaw_rad, width))
+        return text

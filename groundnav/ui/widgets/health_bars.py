@@ -1,0 +1,72 @@
+"""Estimator test ratios as coloured bars with their values (green < 0.5, amber < 1, red >= 1)."""
+
+from __future__ import annotations
+
+import math
+
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from groundnav.ui.views import RatioView
+
+#: Bar full scale (test ratio); the gate (1.0) sits at half width.
+FULL_SCALE = 2.0
+
+
+def ratio_grade(value: float) -> str:
+    """Grade one test ratio: "green" < 0.5 <= "amber" < 1.0 <= "red"; NaN is "unknown"."""
+    if not math.isfinite(value):
+        return "unknown"
+    if value < 0.5:
+        return "green"
+    return "amber" if value < 1.0 else "red"
+
+
+GRADE_COLOUR = {"green": "green", "amber": "yellow", "red": "red", "unknown": "grey50"}
+
+
+def ratio_bar(r: RatioView, bar_cells: int, name_cells: int) -> Text:
+    """One row: name, bar (with a mark at the gate) and value."""
+    grade = ratio_grade(r.value)
+    colour = GRADE_COLOUR[grade]
+    out = Text(no_wrap=True)
+    out.append(f"{r.name:<{name_cells}} ")
+    filled = 0 if not math.isfinite(r.value) else int(round(min(r.value, FULL_SCALE) / FULL_SCALE * bar_cells))
+    gate = bar_cells // 2
+    for i in range(bar_cells):
+        if i < filled:
+            out.append("█", colour)
+        else:
+            out.append("|" if i == gate else "·", "grey50")
+    value = f"{r.value:5.2f}" if math.isfinite(r.value) else "  n/a"
+    out.append(f" {value} ", f"bold {colour}")
+    out.append(grade, colour)
+    return out
+
+
+class HealthBars(Widget):
+    """Every estimator test ratio as a bar; the | mark is the gate (ratio 1)."""
+
+    DEFAULT_CSS = """
+    HealthBars { height: auto; min-height: 3; }
+    """
+
+    ratios: reactive[tuple[RatioView, ...]] = reactive((), layout=True)
+
+    def render(self) -> Text:
+        """Draw one bar per ratio."""
+        if not self.ratios:
+            return Text("no estimator status received yet", "dim")
+        name_cells = max(len(r.name) for r in self.ratios)
+        bar_cells = max(10, self.size.width - name_cells - 15)
+        out = Text()
+        for i, r in enumerate(self.ratios):
+            if i:
+                out.append("\n")
+            out.append_text(ratio_bar(r, bar_cells, name_cells))
+        return out
+
+    def get_content_height(self, container, viewport, width: int) -> int:
+        """One row per ratio."""
+        return max(1, len(self.ratios))

@@ -1,0 +1,86 @@
+"""The local map: home, vehicle, its track, waypoints and their acceptance circles, in braille."""
+
+from __future__ import annotations
+
+import math
+
+from rich.text import Text
+from textual.reactive import reactive
+from textual.widget import Widget
+
+from groundnav.ui.braille import Canvas
+from groundnav.ui.views import MapView
+
+#: A character cell is about twice as tall as wide: dots per metre are kept equal on both axes.
+_MIN_SPAN_M = 20.0
+
+
+def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
+    """Render a map view as styled braille text, north up, scaled to fit everything.
+
+    Args:
+        view: The map content, metres north/east of home.
+        width_cells: Columns available.
+        height_cells: Rows available (one is used for the scale line).
+    """
+    rows = max(2, height_cells - 1)
+    canvas = Canvas(max(4, width_cells), rows)
+    points = [(0.0, 0.0), *view.track_ne_m, *view.waypoints_ne_m]
+    if view.vehicle_ne_m is not None:
+        points.append(view.vehicle_ne_m)
+    finite = [(n, e) for n, e in points if math.isfinite(n) and math.isfinite(e)]
+    radius = max(view.acceptance_radius_m, default=0.0)
+    n_lo = min(n for n, _ in finite) - radius
+    n_hi = max(n for n, _ in finite) + radius
+    e_lo = min(e for _, e in finite) - radius
+    e_hi = max(e for _, e in finite) + radius
+    span_n = max(n_hi - n_lo, _MIN_SPAN_M)
+    span_e = max(e_hi - e_lo, _MIN_SPAN_M)
+    # Braille dots are square enough (2 wide, 4 tall per 1:2 cell): one scale for both axes.
+    scale = 0.9 * min(canvas.width_dots / span_e, canvas.height_dots / span_n)  # dots per metre
+    n_mid, e_mid = (n_lo + n_hi) / 2, (e_lo + e_hi) / 2
+
+    def to_dot(ne: tuple[float, float]) -> tuple[float, float]:
+        return (canvas.width_dots / 2 + (ne[1] - e_mid) * scale, canvas.height_dots / 2 - (ne[0] - n_mid) * scale)
+
+    if len(view.waypoints_ne_m) > 1:
+        canvas.polyline([to_dot(p) for p in view.waypoints_ne_m], "grey50")
+    for i, wp in enumerate(view.waypoints_ne_m):
+        r_m = view.acceptance_radius_m[i] if i < len(view.acceptance_radius_m) else 0.0
+        x, y = to_dot(wp)
+        colour = "bold magenta" if i == view.current_wp else "cyan"
+        canvas.circle(x, y, r_m * scale, r_m * scale, colour)
+    if view.track_ne_m:
+        canvas.polyline([to_dot(p) for p in view.track_ne_m], "yellow")
+    for i, wp in enumerate(view.waypoints_ne_m):
+        x, y = to_dot(wp)
+        canvas.text(int(x // 2), int(y // 4), str(i + 1), "bold magenta" if i == view.current_wp else "bold cyan")
+    hx, hy = to_dot((0.0, 0.0))
+    canvas.text(int(hx // 2), int(hy // 4), "H", "bold green")
+    if view.vehicle_ne_m is not None and all(math.isfinite(v) for v in view.vehicle_ne_m):
+        vx, vy = to_dot(view.vehicle_ne_m)
+        arrows = "^>v<"  # north, east, south, west
+        arrow = arrows[int(((math.degrees(view.heading_rad) % 360) + 45) // 90) % 4]
+        canvas.text(int(vx // 2), int(vy // 4), arrow, "bold white on red")
+    out = Text(no_wrap=True)
+    for row in canvas.cells():
+        for ch, colour in row:
+            out.append(ch, colour or "")
+        out.append("\n")
+    metres_per_cell = 2 / scale
+    out.append(f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints in acceptance circles", "dim")
+    return out
+
+
+class LocalMap(Widget):
+    """Braille map of the flight around home."""
+
+    DEFAULT_CSS = """
+    LocalMap { height: 1fr; min-height: 8; }
+    """
+
+    view: reactive[MapView] = reactive(MapView)
+
+    def render(self) -> Text:
+        """Draw the map to fit the widget."""
+        return map_text(self.view, self.size.width, self.size.height)

@@ -1,0 +1,86 @@
+"""The planner's waypoint table: a view of a mission with problems marked on their cells."""
+
+from __future__ import annotations
+
+from rich.text import Text
+from textual.message import Message
+from textual.widgets import DataTable
+
+from groundnav.model.mission import MissionItem, MissionValidationError
+from groundnav.ui.mission_edit import COLUMNS
+
+#: Style of a cell holding an invalid value or rejected text.
+ERROR_STYLE = "bold white on red"
+RANGE_STYLE = "on grey30"
+
+
+class MissionTable(DataTable):
+    """One row per mission item, one column per editable field.
+
+    The table never edits the mission itself: Enter on a cell posts `EditRequested`
+    and the plan screen decides.
+    """
+
+    DEFAULT_CSS = """
+    MissionTable { height: 1fr; }
+    """
+
+    class EditRequested(Message):
+        """Enter was pressed on a cell: edit `field` of item `row`."""
+
+        def __init__(self, row: int, field: str) -> None:
+            super().__init__()
+            self.row = row
+            self.field = field
+
+    def __init__(self, **kwargs) -> None:
+        super().__init__(cursor_type="cell", zebra_stripes=True, **kwargs)
+
+    def on_mount(self) -> None:
+        """Create the columns."""
+        self.add_column("#", key="seq")
+        for column in COLUMNS:
+            self.add_column(column.label, key=column.field)
+
+    def show(
+        self,
+        items: tuple[MissionItem, ...],
+        problems: list[MissionValidationError],
+        rejected: dict[tuple[int, str], str],
+        selected: tuple[int, int] | None,
+    ) -> None:
+        """Redraw every row.
+
+        Args:
+            items: The mission's items.
+            problems: Validation problems; their cells are marked.
+            rejected: (row, field) -> text the user typed that was not a value; shown in place.
+            selected: Inclusive row range selected for a range edit, or None.
+        """
+        bad = {(p.item_index, p.field) for p in problems if p.item_index is not None}
+        cursor = self.cursor_coordinate
+        self.clear()
+        for i, item in enumerate(items):
+            in_range = selected is not None and selected[0] <= i <= selected[1]
+            cells = [Text(str(i), RANGE_STYLE if in_range else "")]
+            for column in COLUMNS:
+                if (i, column.field) in rejected:
+                    cells.append(Text(rejected[(i, column.field)], ERROR_STYLE))
+                    continue
+                style = ERROR_STYLE if (i, column.field) in bad else (RANGE_STYLE if in_range else "")
+                cells.append(Text(column.fmt(getattr(item, column.field)), style))
+            self.add_row(*cells, key=str(i))
+        if items:
+            self.cursor_coordinate = cursor
+            self.move_cursor(row=min(cursor.row, len(items) - 1), column=max(cursor.column, 1))
+
+    @property
+    def cursor_field(self) -> str:
+        """The `MissionItem` field under the cursor (the # column counts as "command")."""
+        col = self.cursor_coordinate.column
+        return COLUMNS[max(col, 1) - 1].field
+
+    def action_select_cursor(self) -> None:
+        """Enter: ask to edit the cell under the cursor."""
+        if self.row_count:
+            self.post_message(self.EditRequested(self.cursor_coordinate.row, self.cursor_field))

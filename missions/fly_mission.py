@@ -1,0 +1,120 @@
+#!/usr/bin/env python3
+"""Fly a mission file with MAVSDK: connect, wait for health, upload, arm, start, RTL, land.
+
+Works against ``vehicle-sim run`` and PX4 SITL alike::
+
+    vehicle-sim run &                          # pushes MAVLink to 127.0.0.1:14540
+    python missions/fly_mission.py missions/loop.plan
+    python missions/fly_mission.py missions/hover.waypoints --connect udpin://0.0.0.0:14541
+
+A ``QGC WPL 110`` file's row 0 is the planned home (as QGroundControl reads
+it), so it is not uploaded. Exit status 0 when every item was reached and the
+vehicle is landed and disarmed, 1 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import sys
+from pathlib import Path
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+
+async def load_items(mission_raw: MissionRawAsync, path: Path) -> list[MissionItem]:
+    """The MISSION_ITEM_INTs to upload from a .plan or .waypoints file."""
+    if path.suffix == ".plan":
+        return list((await mission_raw.import_qgroundcontrol_mission(str(path))).mission_items)
+    items = list((await mission_raw.import_mission_planner_mission(str(path))).mission_items)
+    if path.read_text().startswith("QGC WPL 110") and items:
+        items = items[1:]  # row 0 is the planned home, not a mission item
+    for seq, item in enumerate(items):
+        item.seq, item.current = seq, int(seq == 0)
+    return items
+
+
+async def wait_until(stream, predicate, timeout_s: float, what: str):
+    """First value of an async stream satisfying ``predicate``, or exit naming ``what``."""
+
+    async def first():
+        async for value in stream:
+            if predicate(value):
+                return value
+
+    try:
+        return await asyncio.wait_for(first(), timeout_s)
+    except TimeoutError:
+        sys.exit(f"fly_mission: timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+async def fly(path: Path, url: str, timeout_s: float) -> bool:
+    """Fly ``path`` on the autopilot at ``url``; True when it ended landed and disarmed."""
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as mavsdk:
+        await mavsdk.add_any_connection(url)
+        system = await mavsdk.first_autopilot(timeout_s=30.0)
+        if system is None:
+            sys.exit(f"fly_mission: no autopilot on {url}")
+        telemetry, action = TelemetryAsync(system), ActionAsync(system)
+        mission_raw = MissionRawAsync(system)
+        print("connected; waiting for global position and home")
+        await wait_until(
+            telemetry.subscribe_health(),
+            lambda h: h.is_global_position_ok and h.is_home_position_ok,
+            60.0,
+            "global position and home",
+        )
+        items = await load_items(mission_raw, path)
+        print(f"uploading {len(items)} items from {path.name}")
+        await mission_raw.upload_mission(items)
+        await action.arm()
+        await mission_raw.start_mission()
+        print("mission started")
+
+        async def progress() -> None:
+            # Poll: MAVSDK may emit the last progress update just before it
+            # counts the mission as finished.
+            last = None
+            while not await mission_raw.is_mission_finished():
+                p = await mission_raw.mission_progress()
+                if (p.current, p.total) != last:
+                    last = (p.current, p.total)
+                    print(f"mission progress {p.current}/{p.total}", flush=True)
+                await asyncio.sleep(0.2)
+
+        try:
+            await asyncio.wait_for(progress(), timeout_s)
+        except TimeoutError:
+            sys.exit(f"fly_mission: mission not finished after {timeout_s:.0f} s")
+        print("mission finished")
+        if await telemetry.in_air():
+            print("returning to launch")
+            await action.return_to_launch()
+        await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing")
+        await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
+        print("landed and disarmed")
+        return True
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Command line entry point."""
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("mission", type=Path, help="a QGC .plan or QGC WPL 110 .waypoints file")
+    parser.add_argument(
+        "--connect", default="udpin://0.0.0.0:14540", help="MAVSDK connection URL (default %(default)s)"
+    )
+    parser.add_argument(
+        "--timeout", type=float, default=1200.0, help="longest the mission may take, s (default %(default)s)"
+    )
+    args = parser.parse_args(argv)
+    if not args.mission.is_file():
+        parser.error(f"mission file {args.mission} not found")
+    return 0 if asyncio.run(fly(args.mission, args.connect, args.timeout)) else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

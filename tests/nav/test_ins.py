@@ -1,0 +1,132 @@
+"""The 16-state model: manifold hooks, process model, EKF Jacobians."""
+
+import numpy as np
+import pytest
+
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.ekf import InsEkf, measurement_jacobian, process_jacobian
+from vehicle_sim.nav.ins import (
+    SENSOR_DIM,
+    InsSrcdkf,
+    boxminus,
+    boxplus,
+    ins_step,
+    observe,
+    quat_from_euler,
+    quat_to_euler,
+)
+
+
+def _state(rng):
+    x = np.zeros(st.N_STATES)
+    x[st.POS] = rng.normal(size=3)
+    x[st.VEL] = rng.normal(size=3)
+    x[st.QUAT] = quat_from_euler(*rng.uniform(-0.6, 0.6, 3))
+    x[st.BA] = 0.05 * rng.normal(size=3)
+    x[st.BG] = 0.01 * rng.normal(size=3)
+    return x
+
+
+@pytest.mark.parametrize("mode", [st.MODE_ERROR15, st.MODE_ADDITIVE16])
+def test_boxminus_inverts_boxplus(mode):
+    rng = np.random.default_rng(0)
+    x = _state(rng)
+    d = 0.1 * rng.normal(size=st.n_err(mode))
+    y = np.empty(16)
+    boxplus(x, d, mode, y)
+    back = np.empty(st.n_err(mode))
+    boxminus(y, x, mode, back)
+    assert np.allclose(back, d, atol=1e-12)
+
+
+def test_euler_round_trip():
+    q = quat_from_euler(0.2, -0.3, 2.5)
+    assert np.allclose(quat_to_euler(q), (0.2, -0.3, 2.5))
+
+
+def test_level_vehicle_at_rest_stays_at_rest():
+    x = np.zeros(16)
+    x[st.QUAT] = quat_from_euler(0, 0, 1.0)
+    out = np.empty(16)
+    for _ in range(250):
+        ins_step(x, np.zeros(6), np.zeros(3), np.array([0, 0, -9.80665]), 0.004, out)
+        x = out.copy()
+    assert np.allclose(x[st.VEL], 0, atol=1e-12)
+    assert np.allclose(x[st.POS], 0, atol=1e-12)
+
+
+def test_process_jacobian_matches_central_differences():
+    rng = np.random.default_rng(1)
+    x = _state(rng)
+    gyro, accel, dt = np.array([0.3, -0.2, 0.5]), np.array([0.5, -0.3, -9.5]), 0.004
+    F = process_jacobian(x, gyro, accel, dt)
+    f0 = np.empty(16)
+    ins_step(x, np.zeros(6), gyro, accel, dt, f0)
+    J = np.zeros((15, 15))
+    eps = 1e-6
+    for j in range(15):
+        cols = []
+        for sgn in (1, -1):
+            d = np.zeros(15)
+            d[j] = sgn * eps
+            xp, fp, e = np.empty(16), np.empty(16), np.empty(15)
+            boxplus(x, d, st.MODE_ERROR15, xp)
+            ins_step(xp, np.zeros(6), gyro, accel, dt, fp)
+            boxminus(fp, f0, st.MODE_ERROR15, e)
+            cols.append(e)
+        J[:, j] = (cols[0] - cols[1]) / (2 * eps)
+    assert np.allclose(F, J, atol=2e-5)
+
+
+@pytest.mark.parametrize("sensor", sorted(SENSOR_DIM))
+def test_measurement_jacobians_match_central_differences(sensor):
+    rng = np.random.default_rng(2)
+    x = _state(rng)
+    par = np.array([0.33, -0.03, 0.37]) if sensor == 1 else np.array([4.0])
+    ny = SENSOR_DIM[sensor]
+    H = measurement_jacobian(sensor, x, par, ny)
+    J = np.zeros((ny, 15))
+    eps = 1e-6
+    for j in range(15):
+        ys = []
+        for sgn in (1, -1):
+            d = np.zeros(15)
+            d[j] = sgn * eps
+            xp, y = np.empty(16), np.empty(ny)
+            boxplus(x, d, st.MODE_ERROR15, xp)
+            observe(sensor, xp, par, y)
+            ys.append(y)
+        J[:, j] = (ys[0] - ys[1]) / (2 * eps)
+    assert np.allclose(H, J, atol=1e-6)
+
+
+def test_srcdkf_and_ekf_time_updates_agree_for_small_uncertainty():
+    rng = np.random.default_rng(3)
+    x = _state(rng)
+    P = np.diag(np.r_[np.full(6, 0.1), np.full(3, 1e-3), np.full(6, 1e-3)] ** 2)
+    sig = np.r_[np.full(3, 0.2), np.full(3, 0.005)]
+    Sq = np.zeros((15, 6))
+    Sq[9:, :] = 1e-4 * np.eye(6)
+    a, b = InsSrcdkf(x, P, st.MODE_ERROR15), InsEkf(x, P, st.MODE_ERROR15)
+    for _ in range(50):
+        for f in (a, b):
+            f.predict(np.array([0.2, 0.1, -0.3]), np.array([0.4, 0.2, -9.6]), 0.004, sig, Sq)
+    assert np.allclose(a.x, b.x, atol=1e-5)
+    assert np.allclose(a.covariance(), b.covariance(), rtol=1e-2, atol=1e-8)
+
+
+def test_additive16_keeps_a_unit_quaternion_and_full_rank_factor():
+    rng = np.random.default_rng(4)
+    x = _state(rng)
+    f = InsSrcdkf(x, np.eye(16) * 1e-2, st.MODE_ADDITIVE16)
+    Sq = np.zeros((16, 4))
+    Sq[6:10, :] = 1e-5 * np.eye(4)
+    for _ in range(20):
+        f.predict(np.array([0.5, 0, 0]), np.array([0, 0, -9.8]), 0.004, np.r_[np.full(3, 0.2), np.full(3, 0.01)], Sq)
+    assert np.linalg.norm(f.x[st.QUAT]) == pytest.approx(1.0, abs=1e-12)
+    assert np.all(np.diag(f.S) > 0)
+
+
+def test_ekf_refuses_additive16():
+    with pytest.raises(ValueError, match="error15"):
+        InsEkf(np.zeros(16), np.eye(16), st.MODE_ADDITIVE16)

@@ -1,0 +1,224 @@
+"""The flight computer: estimator + autopilot + guidance + control, driven by sensor samples.
+
+`FlightComputer.handle(sample)` is the whole board: every sample goes to the
+estimator; each IMU sample (250 Hz) also ticks the control cascade — the
+autopilot every 25th tick (10 Hz), guidance and the position loop every 5th
+(50 Hz), the attitude and rate loops and the mixer every tick — and
+`motor_cmd_rad_s` holds the motor speeds until the next IMU sample. Control
+and autopilot fly on the estimator's `NavSolution` and the raw gyro minus the
+estimated bias; nothing here reads truth.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Protocol
+
+import numpy as np
+
+from vehicle_sim.autopilot.commander import Autopilot, AutopilotInputs
+from vehicle_sim.autopilot.params import NAV_CONFIG_FIELDS, ParamStore
+from vehicle_sim.autopilot.status import BatteryState
+from vehicle_sim.control.attitude import MOTORS_FLY, MOTORS_IDLE, MOTORS_OFF
+from vehicle_sim.control.controller import Controller
+from vehicle_sim.control.gains import ControlGains
+from vehicle_sim.control.guidance import GoalKind, Guidance
+from vehicle_sim.control.vehicle import VehicleModel
+from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.solution import NavSolution
+from vehicle_sim.samples import GpsSample, ImuSample, Sample
+
+#: IMU ticks per position-loop tick (250 Hz / 50 Hz) and per autopilot tick (/ 10 Hz).
+POSITION_DIVIDER = 5
+AUTOPILOT_DIVIDER = 25
+
+
+class NavEstimator(Protocol):
+    """What the flight computer needs from an estimator (`vehicle_sim.nav.estimator.Estimator`)."""
+
+    def handle(self, sample: Sample) -> None:
+        """Take one sensor sample."""
+        ...
+
+    def solution(self) -> NavSolution:
+        """The current navigation solution."""
+        ...
+
+
+def gains_from_params(params: ParamStore) -> ControlGains:
+    """The controller gains and limits the parameter table sets."""
+    p = params
+    return ControlGains(
+        pos_p_xy=p["MPC_XY_P"],
+        pos_p_z=p["MPC_Z_P"],
+        pos_i_xy=p["MPC_XY_POS_I"],
+        pos_i_z=p["MPC_Z_POS_I"],
+        vel_max_xy_mps=p["MPC_XY_VEL_MAX"],
+        vel_max_up_mps=max(p["MPC_Z_VEL_MAX_UP"], p["MPC_TKO_SPEED"]),
+        vel_max_down_mps=max(p["MPC_Z_VEL_MAX_DN"], p["MPC_LAND_SPEED"]),
+        vel_p_xy=p["MPC_XY_VEL_P_ACC"],
+        vel_i_xy=p["MPC_XY_VEL_I_ACC"],
+        vel_d_xy=p["MPC_XY_VEL_D_ACC"],
+        vel_p_z=p["MPC_Z_VEL_P_ACC"],
+        vel_i_z=p["MPC_Z_VEL_I_ACC"],
+        vel_d_z=p["MPC_Z_VEL_D_ACC"],
+        tilt_max_rad=math.radians(p["MPC_TILTMAX_AIR"]),
+        thrust_min_frac=p["MPC_THR_MIN"],
+        thrust_max_frac=p["MPC_THR_MAX"],
+        att_p_roll=p["MC_ROLL_P"],
+        att_p_pitch=p["MC_PITCH_P"],
+        att_p_yaw=p["MC_YAW_P"],
+        att_i=p["MC_ATT_I"],
+        yaw_weight=p["MC_YAW_WEIGHT"],
+        rate_max_roll_rad_s=math.radians(p["MC_ROLLRATE_MAX"]),
+        rate_max_pitch_rad_s=math.radians(p["MC_PITCHRATE_MAX"]),
+        rate_max_yaw_rad_s=math.radians(p["MC_YAWRATE_MAX"]),
+        rate_p_rp=p["MC_RATE_RP_P"],
+        rate_d_rp=p["MC_RATE_RP_D"],
+        rate_p_yaw=p["MC_RATE_Y_P"],
+        rate_d_yaw=p["MC_RATE_Y_D"],
+        rate_d_lpf_hz=p["MC_RATE_D_LPF"],
+    )
+
+
+def nav_config_from_params(params: ParamStore, base: NavConfig | None = None) -> NavConfig:
+    """`base` (default `NavConfig()`) with the CDKF_* parameters applied.
+
+    The estimator reads its tuning when it is built, so CDKF_* changes take
+    effect at the next flight computer start.
+    """
+    base = base or NavConfig()
+    changes = {}
+    for name, field in NAV_CONFIG_FIELDS.items():
+        current = getattr(base, field)
+        value = params[name]
+        changes[field] = type(current)(value)
+    return dataclasses.replace(base, **changes)
+
+
+def _yaw_of(q: np.ndarray) -> float:
+    w, x, y, z = float(q[0]), float(q[1]), float(q[2]), float(q[3])
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+
+
+class FlightComputer:
+    """The simulated board.
+
+    Args:
+        params: the parameter table (default: all defaults).
+        estimator: the navigation filter; default a `vehicle_sim.nav.estimator.Estimator`
+            tuned from the CDKF_* parameters.
+        vehicle: the nominal airframe the controllers are tuned for.
+
+    Attributes:
+        autopilot: modes, mission and failsafes (the MAVLink layer's command API).
+        controller, guidance: the control cascade.
+        nav: the last navigation solution the controllers used.
+        motor_cmd_rad_s: (4,) motor speed commands, M1..M4, held between IMU samples.
+        last_gps: the last GPS sample (None before the first).
+        last_imu: the last IMU sample (None before the first).
+    """
+
+    def __init__(
+        self,
+        params: ParamStore | None = None,
+        estimator: NavEstimator | None = None,
+        vehicle: VehicleModel | None = None,
+    ) -> None:
+        self.params = params if params is not None else ParamStore()
+        if estimator is None:
+            from vehicle_sim.nav.estimator import Estimator
+
+            estimator = Estimator(config=nav_config_from_params(self.params))
+        self.estimator = estimator
+        self.vehicle = vehicle or VehicleModel()
+        self.autopilot = Autopilot(self.params)
+        self.controller = Controller(self.vehicle, gains_from_params(self.params))
+        self.guidance = Guidance()
+        self._params_version = self.params.version
+        self.nav: NavSolution = estimator.solution()
+        self.motor_cmd_rad_s = np.zeros(4)
+        self.last_gps: GpsSample | None = None
+        self.last_imu: ImuSample | None = None
+        self._t_last_fix_s = -math.inf
+        self._tick = 0
+        self._t_last_pos_s: float | None = None
+        self._flying = False
+        self._battery: BatteryState | None = None
+
+    @property
+    def t_s(self) -> float:
+        """Flight-computer time: the last IMU sample's, s."""
+        return self.last_imu.t_s if self.last_imu is not None else 0.0
+
+    def on_battery(self, battery: BatteryState) -> None:
+        """A battery monitor reading (voltage, current, state of charge)."""
+        self._battery = battery
+
+    def handle(self, sample: Sample) -> None:
+        """Take one sensor sample; IMU samples also run the control cascade."""
+        self.estimator.handle(sample)
+        if isinstance(sample, ImuSample):
+            self._control_tick(sample)
+        elif isinstance(sample, GpsSample):
+            self.last_gps = sample
+            if sample.fix_type >= 3:
+                self._t_last_fix_s = sample.t_s
+
+    def _estimator_ok(self) -> bool:
+        flags = getattr(self.estimator, "fault_flags", 0)
+        return not flags & 1  # FAULT_NONFINITE_RESET: the filter had to be restarted
+
+    def _control_tick(self, imu: ImuSample) -> None:
+        self.last_imu = imu
+        t = imu.t_s
+        nav = self.estimator.solution()
+        self.nav = nav
+        ap = self.autopilot
+        k = self._tick
+        self._tick += 1
+        if k % AUTOPILOT_DIVIDER == 0:
+            ap.update(
+                AutopilotInputs(
+                    t_s=t,
+                    nav=nav,
+                    estimator_ok=self._estimator_ok(),
+                    gps_fix_type=self.last_gps.fix_type if self.last_gps else 0,
+                    t_last_gps_fix_s=self._t_last_fix_s,
+                    thrust_fraction_of_hover=self.controller.thrust_fraction_of_hover,
+                    battery=self._battery,
+                )
+            )
+        goal = ap.goal
+        flying = ap.armed and goal.kind != GoalKind.IDLE
+        if flying and not self._flying:
+            # Lift-off (or re-engaging after a landing): start from rest where we are.
+            self.controller.reset()
+            self.guidance.reset(nav.pos_ned_m, _yaw_of(nav.q_wxyz))
+            self._t_last_pos_s = None
+        self._flying = flying
+        if k % POSITION_DIVIDER == 0:
+            if self.params.version != self._params_version:
+                self._params_version = self.params.version
+                self.controller.set_gains(gains_from_params(self.params))
+            dt = POSITION_DIVIDER * imu.dt_s if self._t_last_pos_s is None else t - self._t_last_pos_s
+            self._t_last_pos_s = t
+            if flying:
+                p = self.params
+                self.guidance.update(
+                    goal, nav.pos_ned_m, dt, p["MPC_ACC_HOR"], p["MPC_ACC_VERT"], p["NAV_LOOKAHEAD"]
+                )
+                self.controller.position_update(
+                    self.guidance, nav.pos_ned_m, nav.vel_ned_mps, ap.in_air, dt
+                )
+        if not ap.armed:
+            mode = MOTORS_OFF
+        elif not flying:
+            mode = MOTORS_IDLE
+        else:
+            mode = MOTORS_FLY
+        gyro = imu.gyro_rad_s - nav.gyro_bias_rad_s
+        self.motor_cmd_rad_s = self.controller.attitude_update(
+            mode, nav.q_wxyz, gyro, ap.in_air, imu.dt_s
+        )

@@ -1,0 +1,240 @@
+"""Attitude control at IMU rate: angle PID (outer), rate PD (inner), then the mixer.
+
+Outer loop (PX4 `AttitudeControl`): the reduced attitude that only tilts the
+thrust axis is tracked first and the yaw part is mixed in with weight
+``yaw_weight``; ``omega_des = K_att * 2 sign(q_e,w) q_e,v + K_i * int(e)``, with
+q_e = q^-1 (x) q_des, clamped to the rate limits. Inner loop in physical units:
+``tau = J (K_p e_omega - K_d d(omega)/dt) + omega x J omega`` on the
+bias-corrected gyro. The collective is the thrust vector projected on the
+current body z axis, T = -F . (R e3), so height holds through tilt transients.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from vehicle_sim.control.gains import (
+    G_ATT_I,
+    G_ATT_I_LIM,
+    G_ATT_P_PITCH,
+    G_ATT_P_ROLL,
+    G_ATT_P_YAW,
+    G_RATE_D_LPF,
+    G_RATE_D_RP,
+    G_RATE_D_YAW,
+    G_RATE_MAX_PITCH,
+    G_RATE_MAX_ROLL,
+    G_RATE_MAX_YAW,
+    G_RATE_P_RP,
+    G_RATE_P_YAW,
+    G_THR_MAX,
+    G_THR_MIN,
+    G_YAW_WEIGHT,
+)
+from vehicle_sim.control.mixer import mix
+from vehicle_sim.control.vehicle import V_JX, V_JY, V_JZ, V_KT, V_TIDLE, V_TMAX
+
+# Motor modes for `attitude_step`.
+MOTORS_OFF, MOTORS_IDLE, MOTORS_FLY = 0, 1, 2
+
+# Layout of the attitude controller's state vector.
+S_ATT_I = slice(0, 3)
+S_GYRO_PREV = slice(3, 6)
+S_GYRO_DOT = slice(6, 9)
+S_PRIMED = 9
+N_ATT_STATE = 10
+
+# Layout of the attitude controller's log output.
+L_RATE_SP = slice(0, 3)
+L_TORQUE = slice(3, 6)
+L_THRUST = 6
+L_YAW_KEPT = 7
+N_ATT_LOG = 8
+
+
+@njit(cache=True)
+def quat_mul(a0, a1, a2, a3, b0, b1, b2, b3):
+    """Hamilton product a (x) b of two scalar-first quaternions given as components."""
+    return (
+        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+    )
+
+
+@njit(cache=True)
+def quat_dcm_z(q0, q1, q2, q3):
+    """Third column of R(q) (body z axis in NED) for a unit quaternion body->NED."""
+    return (
+        2.0 * (q1 * q3 + q0 * q2),
+        2.0 * (q2 * q3 - q0 * q1),
+        q0 * q0 - q1 * q1 - q2 * q2 + q3 * q3,
+    )
+
+
+@njit(cache=True)
+def _normalise4(q0, q1, q2, q3):
+    n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+    return q0 / n, q1 / n, q2 / n, q3 / n
+
+
+@njit(cache=True)
+def attitude_error(q, q_des, yaw_weight):
+    """PX4's yaw-deprioritised attitude error 2 sign(q_e,w) q_e,v, rad, body FRD.
+
+    Args:
+        q: (4,) current attitude body->NED, scalar first.
+        q_des: (4,) desired attitude.
+        yaw_weight: 0..1, how much of the yaw error is kept relative to tilt.
+
+    Returns:
+        (ex, ey, ez) with the yaw component already divided back by yaw_weight's
+        scaling (so the yaw gain keeps its meaning, as in PX4).
+    """
+    c0, c1, c2, c3 = _normalise4(q[0], q[1], q[2], q[3])
+    d0, d1, d2, d3 = _normalise4(q_des[0], q_des[1], q_des[2], q_des[3])
+    ez0, ez1, ez2 = quat_dcm_z(c0, c1, c2, c3)
+    dz0, dz1, dz2 = quat_dcm_z(d0, d1, d2, d3)
+    # Shortest rotation taking the current thrust axis onto the desired one (NED).
+    cx = ez1 * dz2 - ez2 * dz1
+    cy = ez2 * dz0 - ez0 * dz2
+    cz = ez0 * dz1 - ez1 * dz0
+    dot = ez0 * dz0 + ez1 * dz1 + ez2 * dz2
+    r0, r1, r2, r3 = _normalise4(dot + 1.0, cx, cy, cz)
+    if abs(r1) > 1.0 - 1e-5 or abs(r2) > 1.0 - 1e-5:
+        red0, red1, red2, red3 = d0, d1, d2, d3
+    else:
+        red0, red1, red2, red3 = quat_mul(r0, r1, r2, r3, c0, c1, c2, c3)
+    # Yaw left between the reduced and the full setpoint, scaled by the weight.
+    m0, m1, m2, m3 = quat_mul(red0, -red1, -red2, -red3, d0, d1, d2, d3)
+    if m0 < 0.0:
+        m0, m1, m2, m3 = -m0, -m1, -m2, -m3
+    m0 = min(max(m0, -1.0), 1.0)
+    m3 = min(max(m3, -1.0), 1.0)
+    w = min(max(yaw_weight, 0.0), 1.0)
+    y0 = math.cos(w * math.acos(m0))
+    y3 = math.sin(w * math.asin(m3))
+    f0, f1, f2, f3 = quat_mul(red0, red1, red2, red3, y0, 0.0, 0.0, y3)
+    e0, e1, e2, e3 = quat_mul(c0, -c1, -c2, -c3, f0, f1, f2, f3)
+    if e0 < 0.0:
+        e1, e2, e3 = -e1, -e2, -e3
+    ez = 2.0 * e3
+    if w > 1e-4:
+        ez /= w
+    return 2.0 * e1, 2.0 * e2, ez
+
+
+@njit(cache=True)
+def attitude_step(
+    motor_mode, q_des, thrust_ned_n, q, gyro_rad_s, integrate, state, gains, vehicle, dt_s,
+    omega_out, log_out,
+):
+    """One 250 Hz tick: angle PID -> rate PD -> mixer -> motor speeds.
+
+    Args:
+        motor_mode: MOTORS_OFF (0 rad/s), MOTORS_IDLE (idle spin, state reset)
+            or MOTORS_FLY.
+        q_des: (4,) attitude setpoint body->NED, scalar first.
+        thrust_ned_n: (3,) desired thrust force in NED, N (points up: F_z < 0).
+        q: (4,) estimated attitude.
+        gyro_rad_s: (3,) bias-corrected body rate FRD.
+        integrate: False holds the angle integrator (on the ground, spool-up).
+        state: (N_ATT_STATE,) controller memory, updated in place.
+        gains: `ControlGains.as_array()`.
+        vehicle: `VehicleModel.as_array()`.
+        dt_s: tick length.
+        omega_out: (4,) output, motor speed commands M1..M4, rad/s.
+        log_out: (N_ATT_LOG,) output: rate setpoint, torque, collective, yaw kept.
+    """
+    if motor_mode != MOTORS_FLY:
+        for i in range(N_ATT_STATE):
+            state[i] = 0.0
+        for i in range(N_ATT_LOG):
+            log_out[i] = 0.0
+        w = 0.0
+        if motor_mode == MOTORS_IDLE:
+            w = math.sqrt(vehicle[V_TIDLE] / vehicle[V_KT])
+        for i in range(4):
+            omega_out[i] = w
+        return
+    ex, ey, ez = attitude_error(q, q_des, gains[G_YAW_WEIGHT])
+    ki = gains[G_ATT_I]
+    lim_i = gains[G_ATT_I_LIM]
+    if integrate and ki > 0.0:
+        imax = lim_i / ki
+        state[0] = min(max(state[0] + ex * dt_s, -imax), imax)
+        state[1] = min(max(state[1] + ey * dt_s, -imax), imax)
+        state[2] = min(max(state[2] + ez * dt_s, -imax), imax)
+    rmax_x = gains[G_RATE_MAX_ROLL]
+    rmax_y = gains[G_RATE_MAX_PITCH]
+    rmax_z = gains[G_RATE_MAX_YAW]
+    wx = min(max(gains[G_ATT_P_ROLL] * ex + ki * state[0], -rmax_x), rmax_x)
+    wy = min(max(gains[G_ATT_P_PITCH] * ey + ki * state[1], -rmax_y), rmax_y)
+    wz = min(max(gains[G_ATT_P_YAW] * ez + ki * state[2], -rmax_z), rmax_z)
+    gx = gyro_rad_s[0]
+    gy = gyro_rad_s[1]
+    gz = gyro_rad_s[2]
+    if state[S_PRIMED] == 0.0:
+        state[3] = gx
+        state[4] = gy
+        state[5] = gz
+        state[S_PRIMED] = 1.0
+    # First-order low-pass on the gyro derivative (the D term's noise filter).
+    alpha = 1.0 - math.exp(-2.0 * math.pi * gains[G_RATE_D_LPF] * dt_s)
+    state[6] += alpha * ((gx - state[3]) / dt_s - state[6])
+    state[7] += alpha * ((gy - state[4]) / dt_s - state[7])
+    state[8] += alpha * ((gz - state[5]) / dt_s - state[8])
+    state[3] = gx
+    state[4] = gy
+    state[5] = gz
+    jx = vehicle[V_JX]
+    jy = vehicle[V_JY]
+    jz = vehicle[V_JZ]
+    ax = gains[G_RATE_P_RP] * (wx - gx) - gains[G_RATE_D_RP] * state[6]
+    ay = gains[G_RATE_P_RP] * (wy - gy) - gains[G_RATE_D_RP] * state[7]
+    az = gains[G_RATE_P_YAW] * (wz - gz) - gains[G_RATE_D_YAW] * state[8]
+    # tau = J alpha + omega x J omega
+    tx = jx * ax + (gy * jz * gz - gz * jy * gy)
+    ty = jy * ay + (gz * jx * gx - gx * jz * gz)
+    tz = jz * az + (gx * jy * gy - gy * jx * gx)
+    bz0, bz1, bz2 = quat_dcm_z(q[0], q[1], q[2], q[3])
+    thrust = -(thrust_ned_n[0] * bz0 + thrust_ned_n[1] * bz1 + thrust_ned_n[2] * bz2)
+    t_all = 4.0 * vehicle[V_TMAX]
+    thrust = min(max(thrust, gains[G_THR_MIN] * t_all), gains[G_THR_MAX] * t_all)
+    kept = mix(thrust, tx, ty, tz, vehicle, omega_out)
+    log_out[0] = wx
+    log_out[1] = wy
+    log_out[2] = wz
+    log_out[3] = tx
+    log_out[4] = ty
+    log_out[5] = tz
+    log_out[6] = thrust
+    log_out[7] = kept
+
+
+def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """Body->NED quaternion (scalar first) from ZYX Euler angles, rad."""
+    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
+    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
+    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
+    """ZYX Euler angles (roll, pitch, yaw), rad, of a body->NED quaternion."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw

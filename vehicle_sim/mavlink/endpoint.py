@@ -1,0 +1,223 @@
+"""The vehicle's MAVLink endpoint: every microservice behind one sans-IO object.
+
+Feed it received bytes per link with :meth:`Endpoint.receive`, call
+:meth:`Endpoint.tick` often (it reads one vehicle snapshot and runs every
+timer on the wall clock you pass), and send what :meth:`Endpoint.drain`
+returns. Nothing a peer sends can raise out of :meth:`receive`: undecodable
+frames, messages for another system or component, and messages a handler
+choked on are dropped and counted in :attr:`Endpoint.stats`.
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from vehicle_sim.mavlink.commands import CommandService
+from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
+from vehicle_sim.mavlink.identity import build_autopilot_version
+from vehicle_sim.mavlink.mission import MissionService
+from vehicle_sim.mavlink.params import ParamService
+from vehicle_sim.mavlink.px4_modes import mode_from_custom
+from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Out, Sender, addressed_to_us
+from vehicle_sim.mavlink.statustext import StatusTextService
+from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
+from vehicle_sim.mavlink.telemetry import BUILDERS
+from vehicle_sim.mavlink.timesync import on_ping, on_timesync
+from vehicle_sim.mavlink.vehicle import ItemReached, StatusMessage, Vehicle
+from vehicle_sim.mavlink.wire import Decoder, Encoder, Message, mav
+
+log = logging.getLogger(__name__)
+
+#: Mission messages may also target the mission-planner component (PX4 accepts it).
+_MISSION_EXTRA_COMPONENTS = (mav.MAV_COMP_ID_MISSIONPLANNER,)
+_MISSION_TYPES = frozenset(
+    {
+        "MISSION_COUNT", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_REQUEST_LIST",
+        "MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ACK", "MISSION_CLEAR_ALL",
+        "MISSION_SET_CURRENT",
+    }
+)  # fmt: skip
+_PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+
+
+@dataclass
+class EndpointStats:
+    """Counters for the status line and tests.
+
+    Attributes:
+        frames_ok: messages decoded.
+        frames_bad: frames dropped by the decoder (bad CRC, unknown id, truncated).
+        own_echo: messages carrying our own system id (a loop or an impostor).
+        wrong_target: messages addressed to another system or component.
+        handler_errors: messages whose handler raised (a bug; logged).
+        encode_errors: outgoing messages that could not be packed (a bug; logged).
+        sent: messages queued for sending.
+    """
+
+    frames_ok: int = 0
+    frames_bad: int = 0
+    own_echo: int = 0
+    wrong_target: int = 0
+    handler_errors: int = 0
+    encode_errors: int = 0
+    sent: int = 0
+
+
+class Endpoint:
+    """All vehicle-side microservices over a fixed set of links.
+
+    Args:
+        vehicle: the flight computer behind the narrow interface.
+        link_kinds: one entry per link, its default stream set; links are
+            addressed by index.
+    """
+
+    def __init__(self, vehicle: Vehicle, link_kinds: Sequence[LinkKind]) -> None:
+        self.vehicle = vehicle
+        self.stats = EndpointStats()
+        n = len(link_kinds)
+        self._decoders = [Decoder() for _ in range(n)]
+        self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
+        self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
+        self._text = StatusTextService()
+        self._heartbeat = HeartbeatService()
+        self._mission = MissionService(vehicle, self._text)
+        self._params = ParamService(vehicle.params, self._text)
+        self._commands = CommandService(
+            vehicle, self._mission, self._text, self._schedulers, self._one_shot
+        )
+        self._out: list[tuple[int, bytes]] = []
+
+    # ----- I/O boundary ---------------------------------------------------
+
+    def receive(self, link: int, data: bytes, now_s: float, datagram: bool = True) -> None:
+        """Process bytes received on ``link``.
+
+        Args:
+            link: link index.
+            data: one UDP datagram (``datagram`` True) or a chunk of a TCP stream.
+            now_s: wall clock, s.
+            datagram: whether ``data`` is a whole datagram.
+        """
+        decoder = self._decoders[link]
+        bad_before = decoder.stats.frames_bad
+        msgs = decoder.decode_datagram(data) if datagram else decoder.decode_stream(data)
+        self.stats.frames_bad += decoder.stats.frames_bad - bad_before
+        self.stats.frames_ok += len(msgs)
+        for msg in msgs:
+            try:
+                self._dispatch(msg, link, now_s)
+            except Exception:  # a handler bug must not take the link down
+                self.stats.handler_errors += 1
+                log.exception("handler failed on %s", msg.get_type())
+
+    def drain(self) -> list[tuple[int, bytes]]:
+        """(link, frame bytes) queued since the last call."""
+        out, self._out = self._out, []
+        return out
+
+    def gcs_silence_s(self, now_s: float) -> float | None:
+        """Wall seconds since the last ground-station heartbeat (None: never seen)."""
+        return self._heartbeat.gcs_silence_s(now_s)
+
+    def _queue(self, outs: Sequence[Out], link: int) -> None:
+        for out in outs:
+            if out.broadcast:
+                targets: Sequence[int] = range(len(self._encoders))
+            else:
+                targets = (link if out.link is None else out.link,)
+            for target in targets:
+                try:
+                    frame = self._encoders[target].pack(out.msg)
+                except Exception:  # a field out of its wire range: a bug, never fatal
+                    self.stats.encode_errors += 1
+                    log.exception("cannot encode %s", out.msg.get_type())
+                    continue
+                self._out.append((target, frame))
+                self.stats.sent += 1
+
+    def _broadcast(self, msgs: Sequence[Message]) -> None:
+        self._queue([Out(m, broadcast=True) for m in msgs], 0)
+
+    # ----- receive --------------------------------------------------------
+
+    def _dispatch(self, msg: Message, link: int, now_s: float) -> None:
+        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent())
+        if sender.system_id == OWN_SYSTEM_ID:
+            self.stats.own_echo += 1
+            return
+        kind = msg.get_type()
+        if kind not in ("PING", "SET_MODE") and hasattr(msg, "target_system"):
+            extra = _MISSION_EXTRA_COMPONENTS if kind in _MISSION_TYPES else ()
+            if not addressed_to_us(msg.target_system, getattr(msg, "target_component", 0), extra):
+                self.stats.wrong_target += 1
+                return
+        if kind == "HEARTBEAT":
+            self._heartbeat.on_heartbeat(msg, sender, now_s)
+        elif kind in ("COMMAND_LONG", "COMMAND_INT"):
+            self._queue(self._commands.on_message(msg, sender, now_s), link)
+        elif kind in _MISSION_TYPES:
+            self._queue(self._mission.on_message(msg, sender, now_s), link)
+        elif kind in _PARAM_TYPES:
+            self._queue(self._params.on_message(msg, sender, now_s), link)
+        elif kind == "TIMESYNC":
+            self._queue(on_timesync(msg, self.vehicle.snapshot().t_boot_s), link)
+        elif kind == "PING":
+            self._queue(on_ping(msg, sender), link)
+        elif kind == "SET_MODE":
+            self._on_set_mode(msg)
+
+    def _on_set_mode(self, msg: Message) -> None:
+        """SET_MODE (legacy, no ACK): the custom mode packs PX4 main/sub."""
+        if msg.target_system != OWN_SYSTEM_ID:
+            self.stats.wrong_target += 1
+            return
+        if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
+            mode = mode_from_custom((msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+            if mode is not None:
+                self.vehicle.set_mode(mode)
+
+    def _one_shot(self, msg_id: int) -> list[Message] | None:
+        """Messages for REQUEST_MESSAGE ``msg_id``, None when we cannot send it now."""
+        if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
+            return [build_autopilot_version()]
+        snap = self.vehicle.snapshot()
+        if msg_id == mav.MAVLINK_MSG_ID_HEARTBEAT:
+            return [build_heartbeat(snap)]
+        builder = BUILDERS.get(msg_id)
+        if builder is None:
+            return None
+        built = builder(snap)
+        if built is None or built == []:
+            return None
+        return built if isinstance(built, list) else [built]
+
+    # ----- periodic -------------------------------------------------------
+
+    def tick(self, now_s: float) -> None:
+        """Run timers: heartbeat, events, mission protocol, telemetry streams.
+
+        Args:
+            now_s: wall clock, s.
+        """
+        vehicle = self.vehicle
+        vehicle.set_gcs_silence(self._heartbeat.gcs_silence_s(now_s))
+        snap = vehicle.snapshot()
+        for event in vehicle.drain_events():
+            if isinstance(event, ItemReached):
+                self._queue(self._mission.on_reached(event.seq, now_s), 0)
+            elif isinstance(event, StatusMessage):
+                self._broadcast(self._text.build(event.severity, event.text))
+        heartbeat = self._heartbeat.due(snap, now_s)
+        if heartbeat is not None:
+            self._broadcast([heartbeat])
+        self._queue(self._mission.on_tick(snap, now_s), 0)
+        for link, scheduler in self._schedulers.items():
+            for msg_id in scheduler.due(now_s):
+                built = BUILDERS[msg_id](snap)
+                if built is None:
+                    continue
+                msgs = built if isinstance(built, list) else [built]
+                self._queue([Out(m) for m in msgs], link)

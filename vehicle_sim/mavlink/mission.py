@@ -1,0 +1,346 @@
+"""Mission microservice, vehicle side: upload, download, clear, set current, progress.
+
+Sans-IO: :meth:`MissionService.on_message` and :meth:`on_tick` take the wall
+clock and return messages. The vehicle drives retransmission as PX4 does: while
+receiving it re-requests the expected item every 250 ms and gives up after 5 s
+of silence. An upload is staged and handed to the vehicle only when the last
+item arrived and the whole mission validates, so a failed, cancelled or
+timed-out upload leaves the old mission flying. Fence and rally are refused
+(uploads get MISSION_ACK UNSUPPORTED, downloads an empty list).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+from vehicle_sim.autopilot.mission import (
+    MAX_MISSION_ITEMS,
+    MissionItem,
+    MissionResult,
+    check_item,
+    check_mission,
+)
+from vehicle_sim.mavlink.px4_modes import Px4Mode
+from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.statustext import StatusTextService
+from vehicle_sim.autopilot.status import MissionState
+from vehicle_sim.mavlink.vehicle import Vehicle, VehicleSnapshot
+from vehicle_sim.mavlink.wire import Message, mav
+
+RESEND_S = 0.25
+TIMEOUT_S = 5.0
+CURRENT_PERIOD_S = 1.0
+#: MISSION_ITEM_REACHED of the item the vehicle stays on is sent this many times
+#: in all, at 1 Hz (PX4: 10), so a lost datagram cannot leave a mission unfinished.
+REACHED_REPEATS = 10
+NO_MISSION_TOTAL = 65535
+
+_MISSION = mav.MAV_MISSION_TYPE_MISSION
+_ALL = mav.MAV_MISSION_TYPE_ALL
+#: Frames that carry a position in float messages (x/y degrees), by their INT twin.
+_FLOAT_POSITION_FRAMES = {0: 5, 3: 6, 10: 11}
+#: PX4 stores "absolute or relative" and re-emits INT frames on download.
+_DOWNLOAD_FRAME = {0: 5, 3: 6}
+
+
+@dataclass
+class _Receiving:
+    partner: Sender
+    count: int
+    staging: list[MissionItem] = field(default_factory=list)
+    t_last_rx_s: float = 0.0
+    t_last_req_s: float = 0.0
+
+    @property
+    def next_seq(self) -> int:
+        return len(self.staging)
+
+
+@dataclass
+class _Sending:
+    partner: Sender
+    count: int
+    t_last_rx_s: float = 0.0
+
+
+def _same_partner(a: Sender, b: Sender) -> bool:
+    return (a.link, a.system_id, a.component_id) == (b.link, b.system_id, b.component_id)
+
+
+def _int_or(value: float, default: int) -> int:
+    """``round(value)`` for finite values within int32, else ``default``."""
+    if not math.isfinite(value) or abs(value) >= 2**31:
+        return default
+    return int(round(value))
+
+
+def item_from_message(msg: Message) -> MissionItem:
+    """A stored item from MISSION_ITEM_INT, or from legacy MISSION_ITEM (degrees)."""
+    if msg.get_type() == "MISSION_ITEM":
+        frame = msg.frame
+        if frame in _FLOAT_POSITION_FRAMES:
+            x, y = _int_or(msg.x * 1e7, 2**31 - 1), _int_or(msg.y * 1e7, 2**31 - 1)
+        else:
+            x, y = _int_or(msg.x, 0), _int_or(msg.y, 0)
+    else:
+        frame, x, y = msg.frame, msg.x, msg.y
+    return MissionItem(
+        seq=msg.seq, frame=frame, command=msg.command, current=msg.current,
+        autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
+        param3=msg.param3, param4=msg.param4, x=x, y=y, z=msg.z,
+        mission_type=msg.mission_type,
+    )  # fmt: skip
+
+
+def item_to_message(item: MissionItem, partner: Sender, current_seq: int) -> Message:
+    """MISSION_ITEM_INT for a download, ``current`` set only on ``current_seq``."""
+    return mav.MAVLink_mission_item_int_message(
+        partner.system_id, partner.component_id, item.seq,
+        _DOWNLOAD_FRAME.get(item.frame, item.frame), item.command,
+        int(item.seq == current_seq), item.autocontinue,
+        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, _MISSION,
+    )  # fmt: skip
+
+
+class MissionService:
+    """The vehicle end of the mission protocol for one vehicle, over all links.
+
+    Args:
+        vehicle: where the committed mission is stored and executed.
+        text: shared STATUSTEXT builder.
+    """
+
+    def __init__(self, vehicle: Vehicle, text: StatusTextService) -> None:
+        self._vehicle = vehicle
+        self._text = text
+        self._transfer: _Receiving | _Sending | None = None
+        # (partner, count) of the last completed upload, to re-ACK a repeated last item.
+        self._last_upload: tuple[Sender, int] | None = None
+        self._current_key: tuple[int, int, int, int] | None = None
+        self._t_current_s: float | None = None
+        self._reached: tuple[int, int] | None = None  # (seq, sends left)
+        self._t_reached_s = 0.0
+
+    # ----- incoming -------------------------------------------------------
+
+    def on_message(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        """Handle one mission-protocol message addressed to us.
+
+        Args:
+            msg: MISSION_* message.
+            sender: who sent it.
+            now_s: wall clock, s.
+        """
+        kind = msg.get_type()
+        handler = {
+            "MISSION_COUNT": self._on_count,
+            "MISSION_ITEM_INT": self._on_item,
+            "MISSION_ITEM": self._on_item,
+            "MISSION_REQUEST_LIST": self._on_request_list,
+            "MISSION_REQUEST_INT": self._on_request,
+            "MISSION_REQUEST": self._on_request,
+            "MISSION_ACK": self._on_ack,
+            "MISSION_CLEAR_ALL": self._on_clear,
+            "MISSION_SET_CURRENT": self._on_set_current,
+        }.get(kind)
+        return [] if handler is None else handler(msg, sender, now_s)
+
+    def _ack(self, to: Sender, result: int, mission_type: int = _MISSION) -> Out:
+        return Out(
+            mav.MAVLink_mission_ack_message(to.system_id, to.component_id, result, mission_type),
+            link=to.link,
+        )
+
+    def _statustext(self, severity: int, text: str) -> list[Out]:
+        return [Out(m, broadcast=True) for m in self._text.build(severity, text)]
+
+    def _busy_with_other(self, sender: Sender) -> bool:
+        return self._transfer is not None and not _same_partner(self._transfer.partner, sender)
+
+    def _on_count(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        if msg.mission_type != _MISSION:
+            result = MissionResult.ACCEPTED if msg.count == 0 else MissionResult.UNSUPPORTED
+            return [self._ack(sender, result, msg.mission_type)]
+        if self._busy_with_other(sender):
+            return [self._ack(sender, MissionResult.ERROR)]
+        if msg.count > MAX_MISSION_ITEMS:
+            self._transfer = None
+            return [self._ack(sender, MissionResult.NO_SPACE)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"Mission of {msg.count} items > {MAX_MISSION_ITEMS}"
+            )
+        if msg.count == 0:
+            self._transfer = None
+            return self._replace((), sender)
+        # A new or repeated COUNT from the same partner (re)starts the transfer.
+        self._transfer = _Receiving(sender, msg.count, t_last_rx_s=now_s, t_last_req_s=now_s)
+        self._last_upload = None
+        return [self._request(self._transfer)]
+
+    def _request(self, rx: _Receiving) -> Out:
+        return Out(
+            mav.MAVLink_mission_request_int_message(
+                rx.partner.system_id, rx.partner.component_id, rx.next_seq, _MISSION
+            ),
+            link=rx.partner.link,
+        )
+
+    def _on_item(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        rx = self._transfer
+        if not isinstance(rx, _Receiving) or not _same_partner(rx.partner, sender):
+            done = self._last_upload
+            if done is not None and _same_partner(done[0], sender) and msg.seq == done[1] - 1:
+                return [self._ack(sender, MissionResult.ACCEPTED)]  # our ACK was lost
+            return [self._ack(sender, MissionResult.ERROR, msg.mission_type)] if rx is None else []
+        if msg.mission_type != _MISSION:
+            self._transfer = None
+            return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
+        if msg.seq >= rx.count:
+            self._transfer = None
+            return [self._ack(sender, MissionResult.INVALID_SEQUENCE)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"Mission item {msg.seq} beyond count {rx.count}"
+            )
+        if msg.seq != rx.next_seq:
+            return []  # duplicate or out of order: the next request repairs it
+        item = item_from_message(msg)
+        problem = check_item(item)
+        if problem is not None:
+            self._transfer = None
+            return [self._ack(sender, problem.result)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"Mission rejected: {problem.reason}"
+            )
+        rx.staging.append(item)
+        rx.t_last_rx_s = now_s
+        if rx.next_seq < rx.count:
+            rx.t_last_req_s = now_s
+            return [self._request(rx)]
+        self._transfer = None
+        return self._replace(tuple(rx.staging), sender)
+
+    def _replace(self, items: tuple[MissionItem, ...], sender: Sender) -> list[Out]:
+        """Validate and commit a complete upload (empty = clear), then ACK it."""
+        problem = check_mission(items)
+        if problem is not None:
+            return [self._ack(sender, problem.result)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"Mission rejected: {problem.reason}"
+            )
+        outcome = self._vehicle.replace_mission(items)
+        if not outcome.accepted:
+            return [self._ack(sender, MissionResult.DENIED)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"Mission refused: {outcome.reason}"
+            )
+        self._last_upload = (sender, len(items)) if items else None
+        self._current_key = None  # force an immediate MISSION_CURRENT
+        return [self._ack(sender, MissionResult.ACCEPTED)]
+
+    def _on_request_list(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        if msg.mission_type != _MISSION:
+            return [Out(mav.MAVLink_mission_count_message(
+                sender.system_id, sender.component_id, 0, msg.mission_type))]  # fmt: skip
+        if self._busy_with_other(sender):
+            return [self._ack(sender, MissionResult.ERROR)]
+        count = len(self._vehicle.mission())
+        self._transfer = _Sending(sender, count, now_s) if count else None
+        return [Out(mav.MAVLink_mission_count_message(
+            sender.system_id, sender.component_id, count, _MISSION))]  # fmt: skip
+
+    def _on_request(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        if msg.mission_type != _MISSION:
+            return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
+        if self._busy_with_other(sender):
+            return [self._ack(sender, MissionResult.ERROR)]
+        items = self._vehicle.mission()
+        if msg.seq >= len(items):
+            self._transfer = None
+            return [self._ack(sender, MissionResult.INVALID_SEQUENCE)]
+        if isinstance(self._transfer, _Sending):
+            self._transfer.t_last_rx_s = now_s
+        snap = self._vehicle.snapshot()
+        return [Out(item_to_message(items[msg.seq], sender, snap.mission_seq))]
+
+    def _on_ack(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        # Ends a download (ACCEPTED) or cancels an upload (any code) from the partner.
+        if self._transfer is not None and _same_partner(self._transfer.partner, sender):
+            self._transfer = None
+        return []
+
+    def _on_clear(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        if msg.mission_type not in (_MISSION, _ALL):
+            return [self._ack(sender, MissionResult.ACCEPTED, msg.mission_type)]
+        if self._busy_with_other(sender):
+            return [self._ack(sender, MissionResult.ERROR, msg.mission_type)]
+        self._transfer = None
+        outcome = self._vehicle.replace_mission(())
+        self._current_key = None
+        result = MissionResult.ACCEPTED if outcome.accepted else MissionResult.DENIED
+        return [self._ack(sender, result, msg.mission_type)]
+
+    def _on_set_current(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        return self.set_current(msg.seq, now_s)
+
+    def set_current(self, seq: int, now_s: float) -> list[Out]:
+        """Make ``seq`` current (MISSION_SET_CURRENT or DO_SET_MISSION_CURRENT).
+
+        Returns:
+            MISSION_CURRENT at once on success, else a STATUSTEXT saying why.
+        """
+        if not 0 <= seq < len(self._vehicle.mission()):
+            return self._statustext(mav.MAV_SEVERITY_WARNING, "WP CURR CMD: Not in list")
+        outcome = self._vehicle.set_mission_current(seq)
+        if not outcome.accepted:
+            return self._statustext(mav.MAV_SEVERITY_WARNING, f"WP CURR CMD: {outcome.reason}")
+        return [self._current(self._vehicle.snapshot(), now_s)]
+
+    # ----- periodic -------------------------------------------------------
+
+    def on_reached(self, seq: int, now_s: float) -> list[Out]:
+        """A NAV item was reached: MISSION_ITEM_REACHED now, repeated at 1 Hz."""
+        self._reached = (seq, REACHED_REPEATS - 1)
+        self._t_reached_s = now_s
+        return [Out(mav.MAVLink_mission_item_reached_message(seq), broadcast=True)]
+
+    def _current_fields(self, snap: VehicleSnapshot) -> tuple[int, int, int, int]:
+        """MISSION_CURRENT (seq, total, mission_state, mission_mode)."""
+        total = len(self._vehicle.mission())
+        state = snap.mission_state if total else MissionState.NO_MISSION
+        mode = 1 if snap.mode is Px4Mode.AUTO_MISSION else (2 if total else 0)
+        seq = min(max(snap.mission_seq, 0), 65535)
+        return seq, total if total else NO_MISSION_TOTAL, int(state), mode
+
+    def _current(self, snap: VehicleSnapshot, now_s: float) -> Out:
+        self._current_key = self._current_fields(snap)
+        self._t_current_s = now_s
+        return Out(mav.MAVLink_mission_current_message(*self._current_key), broadcast=True)
+
+    def on_tick(self, snap: VehicleSnapshot, now_s: float) -> list[Out]:
+        """Resends, timeouts, MISSION_CURRENT (1 Hz and on change), reached repeats."""
+        out: list[Out] = []
+        rx = self._transfer
+        if isinstance(rx, _Receiving):
+            if now_s - rx.t_last_rx_s > TIMEOUT_S:
+                self._transfer = None
+                out.append(self._ack(rx.partner, MissionResult.OPERATION_CANCELLED))
+                out.extend(self._statustext(mav.MAV_SEVERITY_WARNING, "Mission upload timeout"))
+            elif now_s - rx.t_last_req_s >= RESEND_S:
+                rx.t_last_req_s = now_s
+                out.append(self._request(rx))
+        elif isinstance(rx, _Sending) and now_s - rx.t_last_rx_s > TIMEOUT_S:
+            self._transfer = None
+        if (
+            self._current_fields(snap) != self._current_key
+            or self._t_current_s is None
+            or now_s - self._t_current_s >= CURRENT_PERIOD_S
+        ):
+            out.append(self._current(snap, now_s))
+        if self._reached is not None and now_s - self._t_reached_s >= 1.0:
+            seq, left = self._reached
+            # Repeat only while the vehicle stays on that item (mission complete or
+            # holding there): once it moved on, MAVSDK would read an old REACHED as
+            # progress going backwards.
+            if seq != snap.mission_seq:
+                self._reached = None
+            else:
+                self._t_reached_s = now_s
+                out.append(Out(mav.MAVLink_mission_item_reached_message(seq), broadcast=True))
+                self._reached = (seq, left - 1) if left > 1 else None
+        return out

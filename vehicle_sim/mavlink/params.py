@@ -1,0 +1,109 @@
+"""Parameter microservice: PARAM_REQUEST_LIST / _READ / PARAM_SET -> PARAM_VALUE.
+
+Integers travel PX4-style, bytewise: the int32 bit pattern is carried in the
+float field (capability PARAM_ENCODE_BYTEWISE), so 4001 is sent as 5.6e-42 and
+MAVSDK, QGC and MAVProxy decode it back. Each parameter keeps its own type; a
+PARAM_SET of the wrong type or out of range changes nothing and is answered
+with the stored value (MAVSDK then reports WRONG_TYPE / a failed set) plus a
+STATUSTEXT naming the reason. An unknown name gets no PARAM_VALUE, as PX4.
+"""
+
+from __future__ import annotations
+
+import math
+import struct
+
+from vehicle_sim.autopilot.params import ParamStore, ParamType
+from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.statustext import StatusTextService
+from vehicle_sim.mavlink.wire import Message, mav
+
+#: MAV_PARAM_TYPE values that are integers (UINT8 ... INT64) and travel bytewise.
+_INTEGER_TYPES = frozenset(range(1, 9))
+
+
+def int32_to_wire(value: int) -> float:
+    """The float whose bits are the int32 ``value`` (bytewise encoding)."""
+    return struct.unpack("<f", struct.pack("<i", value))[0]
+
+
+def wire_to_int32(value: float) -> int:
+    """The int32 carried bytewise in a float param field."""
+    return struct.unpack("<i", struct.pack("<f", value))[0]
+
+
+def _param_id(msg: Message) -> str:
+    raw = msg.param_id
+    if isinstance(raw, bytes):
+        raw = raw.decode("ascii", "replace")
+    return raw.split("\x00", 1)[0]
+
+
+class ParamService:
+    """Serves a :class:`ParamStore` over MAVLink.
+
+    Args:
+        store: the live parameter table (its order is the PARAM index).
+        text: shared STATUSTEXT builder.
+    """
+
+    def __init__(self, store: ParamStore, text: StatusTextService) -> None:
+        self._store = store
+        self._text = text
+        self._names = list(store)
+
+    def value_message(self, name: str) -> Message:
+        """PARAM_VALUE for one parameter with its type, index and the count."""
+        spec = self._store.spec(name)
+        value = self._store[name]
+        wire = int32_to_wire(int(value)) if spec.type == ParamType.INT32 else float(value)
+        return mav.MAVLink_param_value_message(
+            name.encode("ascii"), wire, int(spec.type), len(self._names), self._store.index(name)
+        )
+
+    def on_message(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
+        """Handle PARAM_REQUEST_LIST, PARAM_REQUEST_READ or PARAM_SET addressed to us."""
+        kind = msg.get_type()
+        if kind == "PARAM_REQUEST_LIST":
+            return [Out(self.value_message(name)) for name in self._names]
+        if kind == "PARAM_REQUEST_READ":
+            return self._on_read(msg)
+        if kind == "PARAM_SET":
+            return self._on_set(msg)
+        return []
+
+    def _on_read(self, msg: Message) -> list[Out]:
+        if msg.param_index == -1:
+            name = _param_id(msg)
+            return [Out(self.value_message(name))] if name in self._store else []
+        if 0 <= msg.param_index < len(self._names):
+            return [Out(self.value_message(self._names[msg.param_index]))]
+        return []
+
+    def _on_set(self, msg: Message) -> list[Out]:
+        name = _param_id(msg)
+        if name not in self._store:
+            return self._warn(f"PARAM_SET: unknown parameter {name!r}")
+        spec = self._store.spec(name)
+        if msg.param_type in _INTEGER_TYPES:
+            if spec.type != ParamType.INT32:
+                return self._refuse(name, f"{name} is REAL32, got an integer type")
+            value: float = wire_to_int32(msg.param_value)
+        elif msg.param_type == mav.MAV_PARAM_TYPE_REAL32:
+            if spec.type != ParamType.REAL32:
+                return self._refuse(name, f"{name} is INT32, got REAL32")
+            value = msg.param_value
+        else:
+            return self._refuse(name, f"{name}: unsupported param type {msg.param_type}")
+        if not math.isfinite(value):
+            return self._refuse(name, f"{name}: value is not finite")
+        result = self._store.set(name, value)
+        if not result.ok:
+            return self._refuse(name, result.reason)
+        return [Out(self.value_message(name), broadcast=True)]
+
+    def _refuse(self, name: str, reason: str) -> list[Out]:
+        return [Out(self.value_message(name), broadcast=True)] + self._warn(reason)
+
+    def _warn(self, text: str) -> list[Out]:
+        return [Out(m, broadcast=True) for m in self._text.build(mav.MAV_SEVERITY_WARNING, text)]

@@ -1,0 +1,47 @@
+"""Who sent a request and where a reply goes: shared by every microservice."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from vehicle_sim.mavlink.wire import Message
+
+#: Our MAVLink identity: system 1, MAV_COMP_ID_AUTOPILOT1.
+OWN_SYSTEM_ID = 1
+OWN_COMPONENT_ID = 1
+
+
+@dataclass(frozen=True, slots=True)
+class Sender:
+    """The origin of a received message.
+
+    Attributes:
+        link: index of the link it arrived on.
+        system_id, component_id: the sender's MAVLink ids.
+    """
+
+    link: int
+    system_id: int
+    component_id: int
+
+
+@dataclass(frozen=True, slots=True)
+class Out:
+    """A message to send.
+
+    Attributes:
+        msg: the message.
+        broadcast: True to send on every link.
+        link: the link to send on when not broadcast; None = the request's link.
+    """
+
+    msg: Message
+    broadcast: bool = False
+    link: int | None = None
+
+
+def addressed_to_us(target_system: int, target_component: int, extra_components: tuple[int, ...] = ()) -> bool:
+    """True when a targeted message is for this autopilot (0 is a wildcard)."""
+    return target_system in (0, OWN_SYSTEM_ID) and (
+        target_component in (0, OWN_COMPONENT_ID) or target_component in extra_components
+    )

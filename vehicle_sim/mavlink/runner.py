@@ -1,0 +1,211 @@
+"""The real-time loop: sockets <-> endpoint, the simulation paced against the wall clock.
+
+:func:`boot` heartbeats MAV_STATE_BOOT on every link while the flight computer
+is built (and compiled) in a worker thread; :class:`Runner` then steps the
+simulation ``speed`` times faster than the wall clock, feeds received bytes to
+the endpoint, ticks its timers on the wall clock (so every timer a peer sees is
+real time whatever ``speed`` is), and prints a one-line status every few
+seconds, including the speed really reached when the loop cannot keep up.
+"""
+
+from __future__ import annotations
+
+import select
+import threading
+import time
+from collections.abc import Callable, Sequence
+from typing import Protocol, TextIO
+
+from vehicle_sim.mavlink.endpoint import Endpoint
+from vehicle_sim.mavlink.heartbeat import build_boot_heartbeat
+from vehicle_sim.mavlink.streams import LinkKind
+from vehicle_sim.mavlink.transport import Link
+from vehicle_sim.mavlink.vehicle import Vehicle
+from vehicle_sim.mavlink.wire import Encoder
+
+STATUS_PERIOD_S = 5.0
+#: Longest the loop simulates before looking at the sockets again, s of wall clock.
+STEP_BUDGET_S = 0.02
+#: Longest the loop sleeps in select, s (the endpoint's timer resolution).
+MAX_WAIT_S = 0.005
+#: Simulation debt (in wall seconds) after which the loop stops trying to catch up.
+MAX_LAG_S = 0.5
+
+
+class SimulatedVehicle(Vehicle, Protocol):
+    """A vehicle whose simulation the loop advances one fixed step at a time."""
+
+    @property
+    def t_s(self) -> float:
+        """Simulation time, s."""
+        ...
+
+    @property
+    def step_s(self) -> float:
+        """Length of one :meth:`step`, s of simulation time."""
+        ...
+
+    def step(self) -> None:
+        """Advance the world and the flight computer by ``step_s``."""
+        ...
+
+
+class BootFailed(RuntimeError):
+    """Building the flight computer raised; the message names the cause."""
+
+
+def boot(
+    links: Sequence[Link],
+    build: Callable[[], SimulatedVehicle],
+    stop: threading.Event,
+    period_s: float = 1.0,
+) -> SimulatedVehicle | None:
+    """Build the vehicle in a worker thread while heartbeating MAV_STATE_BOOT.
+
+    Args:
+        links: open links; the first heartbeat goes out at once.
+        build: constructs (and warms up) the vehicle.
+        stop: set to abandon booting.
+        period_s: heartbeat period, s.
+
+    Returns:
+        The vehicle, or None if ``stop`` was set first.
+
+    Raises:
+        BootFailed: ``build`` raised.
+    """
+    result: dict[str, object] = {}
+
+    def work() -> None:
+        try:
+            result["vehicle"] = build()
+        except BaseException as exc:  # reported to the main thread
+            result["error"] = exc
+
+    worker = threading.Thread(target=work, name="vehicle-build", daemon=True)
+    worker.start()
+    encoders = [Encoder(1, 1) for _ in links]
+    next_beat = time.monotonic()
+    while worker.is_alive() and not stop.is_set():
+        now = time.monotonic()
+        if now >= next_beat:
+            for link, enc in zip(links, encoders):
+                link.send(enc.pack(build_boot_heartbeat()), now)
+            next_beat = now + period_s
+        socks = [s for link in links for s in link.sockets()]
+        readable, _, _ = select.select(socks, [], [], min(0.05, max(0.0, next_beat - now)))
+        for sock in readable:  # keep peers known and buffers empty; requests wait
+            for link in links:
+                if sock in link.sockets():
+                    link.read(sock, now)
+    if stop.is_set():
+        return None
+    if "error" in result:
+        exc = result["error"]
+        raise BootFailed(f"{type(exc).__name__}: {exc}") from exc
+    return result["vehicle"]  # type: ignore[return-value]
+
+
+class Runner:
+    """Runs one vehicle on its links until stopped.
+
+    Args:
+        vehicle: the built vehicle.
+        links: open links, in the order of ``kinds``.
+        kinds: each link's default stream set.
+        speed: simulation seconds per wall second.
+        out: where the ready line and status lines go.
+    """
+
+    def __init__(
+        self,
+        vehicle: SimulatedVehicle,
+        links: Sequence[Link],
+        kinds: Sequence[LinkKind],
+        speed: float,
+        out: TextIO,
+    ) -> None:
+        self.vehicle = vehicle
+        self.links = list(links)
+        self.endpoint = Endpoint(vehicle, kinds)
+        self.speed = speed
+        self.out = out
+        self._sock_link = {}
+        self.achieved_speed = speed
+
+    def _print(self, line: str) -> None:
+        self.out.write(line + "\n")
+        self.out.flush()
+
+    def run(self, stop: threading.Event) -> None:
+        """Loop until ``stop`` is set; prints ``vehicle-sim: ready`` once streaming."""
+        vehicle, endpoint = self.vehicle, self.endpoint
+        wall0 = time.monotonic()
+        sim0 = vehicle.t_s
+        next_status = wall0 + STATUS_PERIOD_S
+        status_wall, status_sim = wall0, sim0
+        ready = False
+        while not stop.is_set():
+            now = time.monotonic()
+            self._receive(now)
+            budget_end = now + STEP_BUDGET_S
+            target = sim0 + (now - wall0) * self.speed
+            while vehicle.t_s + 0.5 * vehicle.step_s < target and time.monotonic() < budget_end:
+                vehicle.step()
+            if target - vehicle.t_s > MAX_LAG_S * self.speed:
+                wall0, sim0 = time.monotonic(), vehicle.t_s  # cannot keep up: drop the debt
+            now = time.monotonic()
+            endpoint.tick(now)
+            self._send(now)
+            if not ready:
+                ready = True
+                self._print("vehicle-sim: ready")
+            if now >= next_status:
+                self.achieved_speed = (vehicle.t_s - status_sim) / max(now - status_wall, 1e-9)
+                self._print(self.status_line(now))
+                status_wall, status_sim = now, vehicle.t_s
+                next_status = now + STATUS_PERIOD_S
+            next_step_wall = wall0 + (vehicle.t_s + vehicle.step_s - sim0) / self.speed
+            self._wait(min(MAX_WAIT_S, max(0.0, next_step_wall - time.monotonic())))
+
+    def status_line(self, now_s: float) -> str:
+        """One line: sim time, real speed, mode, arming, altitude, link counters."""
+        snap = self.vehicle.snapshot()
+        stats = self.endpoint.stats
+        silence = self.endpoint.gcs_silence_s(now_s)
+        gcs = "none" if silence is None else f"{silence:.1f}s"
+        lag = "" if self.achieved_speed >= 0.95 * self.speed else f" (asked x{self.speed:g})"
+        return (
+            f"vehicle-sim: t={snap.t_boot_s:7.1f}s x{self.achieved_speed:.2f}{lag}"
+            f" {snap.mode.name} {'ARMED' if snap.armed else 'disarmed'}"
+            f" alt={snap.alt_rel_m:5.1f}m item={snap.mission_seq} {snap.mission_state.name}"
+            f" gcs_hb={gcs} rx={stats.frames_ok} bad={stats.frames_bad} tx={stats.sent}"
+        )
+
+    def _receive(self, now_s: float) -> None:
+        socks = self._sockets()
+        if not socks:
+            return
+        readable, _, _ = select.select(socks, [], [], 0)
+        self._read(readable, now_s)
+
+    def _wait(self, timeout_s: float) -> None:
+        socks = self._sockets()
+        readable, _, _ = select.select(socks, [], [], timeout_s)
+        self._read(readable, time.monotonic())
+
+    def _sockets(self) -> list:
+        self._sock_link = {s: i for i, link in enumerate(self.links) for s in link.sockets()}
+        return list(self._sock_link)
+
+    def _read(self, readable: list, now_s: float) -> None:
+        for sock in readable:
+            index = self._sock_link.get(sock)
+            if index is None:
+                continue
+            for data, datagram in self.links[index].read(sock, now_s):
+                self.endpoint.receive(index, data, now_s, datagram)
+
+    def _send(self, now_s: float) -> None:
+        for index, frame in self.endpoint.drain():
+            self.links[index].send(frame, now_s)

@@ -1,0 +1,45 @@
+"""Accelerometer gravity attitude update, gated on quasi-static flight (estimator.md 3.1).
+
+Model f = R(q)^T [0, 0, -g] + b_a + n. Fused only while the low-pass-filtered
+signals satisfy | |f| - g | < sigma_a, |w| < sigma_g and |dw/dt| < sigma_w
+(the seed's thresholds; parameters in ``NavConfig``). ``accel_mode`` chooses
+the paper's always-on gating, PX4's "only without horizontal aiding", or off.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_ACCEL
+
+_NO_PAR = np.zeros(1)
+
+
+def fuse_accel(
+    filt, accel_lp_mps2: np.ndarray, gyro_lp_norm_rad_s: float, gyro_rate_lp_norm_rad_s2: float,
+    horizontally_aided: bool, cfg: NavConfig, t_s: float, prev: AidStatus,
+) -> AidStatus:
+    """Try one gravity update.
+
+    Args:
+        filt: the core filter.
+        accel_lp_mps2: low-pass specific force, FRD (3,).
+        gyro_lp_norm_rad_s: |low-pass body rate|.
+        gyro_rate_lp_norm_rad_s2: |low-pass angular acceleration|.
+        horizontally_aided: GPS or flow fused within the no-aid timeout.
+        cfg: tuning. t_s: time, s. prev: previous status.
+    """
+    var = np.full(3, cfg.accel_noise_mps2**2)
+    if cfg.accel_mode == "off":
+        return skipped(prev, accel_lp_mps2, var, "accel: disabled")
+    if cfg.accel_mode == "unaided" and horizontally_aided:
+        return skipped(prev, accel_lp_mps2, var, "accel: off while horizontally aided")
+    static_ok = abs(float(np.linalg.norm(accel_lp_mps2)) - GRAVITY_MPS2) < cfg.accel_sigma_a_mps2
+    rate_ok = gyro_lp_norm_rad_s < cfg.accel_sigma_g_rad_s
+    rate_rate_ok = gyro_rate_lp_norm_rad_s2 < cfg.accel_sigma_w_rad_s2
+    if not (static_ok and rate_ok and rate_rate_ok):
+        return skipped(prev, accel_lp_mps2, var, "accel: not quasi-static, skipped")
+    sigma = np.full(3, cfg.accel_noise_mps2)
+    return try_fuse(filt, SENSOR_ACCEL, accel_lp_mps2, sigma, _NO_PAR, cfg.accel_gate_sigma, t_s, prev, "accel")

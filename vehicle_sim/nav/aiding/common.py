@@ -1,0 +1,102 @@
+"""The aid-source status record and the shared innovation-and-gate step (estimator.md 4.1).
+
+Every source in ``aiding/`` runs the same skeleton: validity -> innovation and
+gate -> fuse / reject / reset with a one-line reason, and returns an
+``AidStatus`` (the PX4 ``EstimatorAidSource`` shape).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vehicle_sim.nav.ins import UpdateCandidate
+
+
+@dataclass(frozen=True, slots=True)
+class AidStatus:
+    """One aiding source's latest verdict.
+
+    Attributes:
+        observation: what was measured, in the model's units (ny,).
+        observation_var: its variance (ny,).
+        innovation: measurement minus prediction (ny,).
+        innovation_var: innovation variance, diag P_yy (ny,).
+        test_ratio: nu^2 / (gate^2 * innovation_var) per component (> 1 rejects).
+        fused: the update was applied.
+        rejected: the gate refused it.
+        t_last_fuse_s: time of the last fusion, s (-inf if never).
+        reason: one line saying why it was fused, rejected or skipped.
+        nis: normalised innovation squared of the whole vector.
+    """
+
+    observation: np.ndarray
+    observation_var: np.ndarray
+    innovation: np.ndarray
+    innovation_var: np.ndarray
+    test_ratio: np.ndarray
+    fused: bool
+    rejected: bool
+    t_last_fuse_s: float
+    reason: str
+    nis: float = float("nan")
+
+    @property
+    def max_ratio(self) -> float:
+        """sqrt of the largest component test ratio: the ESTIMATOR_STATUS form."""
+        return float(np.sqrt(np.max(self.test_ratio))) if self.test_ratio.size else 0.0
+
+
+def never_status(ny: int, reason: str = "no data yet") -> AidStatus:
+    """The status of a source that has not produced anything yet."""
+    z = np.zeros(ny)
+    return AidStatus(z, z, z, z, z, False, False, float("-inf"), reason)
+
+
+def skipped(prev: AidStatus, y: np.ndarray, var: np.ndarray, reason: str) -> AidStatus:
+    """A measurement not tried (invalid or not applicable); innovations unknown."""
+    z = np.zeros(len(y))
+    return AidStatus(y, var, z, z, z, False, False, prev.t_last_fuse_s, reason)
+
+
+def test_ratios(c: UpdateCandidate, gate_sigma: float) -> np.ndarray:
+    """Component test ratios nu^2 / (gate^2 S_ii)."""
+    return c.innovation**2 / (gate_sigma**2 * np.maximum(c.innovation_var, 1e-300))
+
+
+def finish(
+    c: UpdateCandidate, y: np.ndarray, var: np.ndarray, tr: np.ndarray, fuse: bool, t_s: float,
+    prev: AidStatus, reason: str,
+) -> AidStatus:
+    """Build the status of a tried measurement."""
+    t_last = t_s if fuse else prev.t_last_fuse_s
+    return AidStatus(y, var, c.innovation, c.innovation_var, tr, fuse, not fuse, t_last, reason, c.nis)
+
+
+def try_fuse(
+    filt, sensor: int, y: np.ndarray, sigma: np.ndarray, par: np.ndarray, gate_sigma: float,
+    t_s: float, prev: AidStatus, name: str,
+) -> AidStatus:
+    """Innovation and gate, then fuse or reject (the shared middle of every source).
+
+    Args:
+        filt: the core filter (``InsSrcdkf`` or ``InsEkf``).
+        sensor: ``ins.SENSOR_*`` model. y: measurement. sigma: its 1-sigma noise.
+        par: model parameters. gate_sigma: gate in standard deviations.
+        t_s: time of validity, s. prev: the source's previous status. name: for the reason.
+
+    Returns:
+        The new status; the filter holds the posterior iff ``fused``.
+    """
+    c = filt.candidate(sensor, y, sigma, par)
+    var = sigma * sigma
+    tr = test_ratios(c, gate_sigma)
+    if not (np.all(np.isfinite(c.innovation_var)) and np.all(np.isfinite(c.x)) and np.all(np.isfinite(c.cov))):
+        return finish(c, y, var, np.zeros_like(tr), False, t_s, prev, f"{name}: non-finite update skipped")
+    if np.any(c.innovation_var < var * (1.0 - 1e-9)):
+        return finish(c, y, var, tr, False, t_s, prev, f"{name}: innovation variance below noise, skipped")
+    if np.max(tr) > 1.0:
+        return finish(c, y, var, tr, False, t_s, prev, f"{name}: rejected, test ratio {np.max(tr):.2f} > 1")
+    filt.commit(c)
+    return finish(c, y, var, tr, True, t_s, prev, f"{name}: fused")

@@ -1,0 +1,47 @@
+"""Optical flow with range finder: horizontal body velocity (estimator.md 3.4).
+
+Measured translational flow rate y = F - w_xy (MAVLink convention, body rate
+removed with the sensor's gyro, else the IMU's), model
+h(x) = [-v^b_y / r, v^b_x / r], v^b = R(q)^T v, r the range along the boresight.
+Noise grows from ``flow_noise_min_rad_s`` at quality 255 to ``flow_noise_max_rad_s``
+at quality 0 (PX4 EKF2_OF_N_MIN/MAX).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.ins import SENSOR_FLOW
+
+
+def fuse_flow(
+    filt, flow_rate_rad_s: np.ndarray, body_rate_rad_s: np.ndarray, range_m: float, quality: int,
+    tilt_rad: float, cfg: NavConfig, t_s: float, prev: AidStatus,
+) -> AidStatus:
+    """Try one flow update.
+
+    Args:
+        filt: the core filter.
+        flow_rate_rad_s: mean flow rate over the window, x/y (2,).
+        body_rate_rad_s: mean body rate about x/y over the same window (2,).
+        range_m: range along the boresight, m (negative or NaN: unknown).
+        quality: 0..255. tilt_rad: estimated tilt from level.
+        cfg: tuning. t_s: time, s. prev: previous status.
+    """
+    y = np.asarray(flow_rate_rad_s, dtype=float) - np.asarray(body_rate_rad_s, dtype=float)
+    q = min(max(quality, 0), 255) / 255.0
+    s = cfg.flow_noise_max_rad_s - q * (cfg.flow_noise_max_rad_s - cfg.flow_noise_min_rad_s)
+    sigma = np.array([s, s])
+    if quality < cfg.flow_min_quality:
+        return skipped(prev, y, sigma**2, f"flow: quality {quality} too low")
+    if not (math.isfinite(range_m) and cfg.flow_min_range_m <= range_m <= cfg.flow_max_range_m):
+        return skipped(prev, y, sigma**2, f"flow: range {range_m:.2f} m outside the valid band")
+    if float(np.max(np.abs(flow_rate_rad_s))) > cfg.flow_max_rate_rad_s:
+        return skipped(prev, y, sigma**2, "flow: rate above the sensor maximum")
+    if tilt_rad > cfg.flow_max_tilt_rad:
+        return skipped(prev, y, sigma**2, "flow: tilt too large")
+    return try_fuse(filt, SENSOR_FLOW, y, sigma, np.array([range_m]), cfg.flow_gate_sigma, t_s, prev, "flow")

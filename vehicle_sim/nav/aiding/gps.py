@@ -1,0 +1,106 @@
+"""GPS position and velocity (estimator.md 3.3).
+
+Model p_gps = p(t_pps) + n_p, v_gps = v(t_pps) + n_v; the caller (``delay.py``)
+puts the filter at the fix's PPS time first. Noise is the receiver's
+eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``.
+Position and velocity are gated separately (5 sigma): both pass -> one 6-dim
+update; one passes -> that half alone; none -> both rejected (GPS glitch).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vehicle_sim.nav.aiding.common import AidStatus, finish, skipped, test_ratios, try_fuse
+from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate
+from vehicle_sim.samples import GpsSample
+
+_NO_PAR = np.zeros(1)
+
+
+@dataclass(frozen=True, slots=True)
+class GpsObservation:
+    """A quality-checked GPS fix in the navigation frame.
+
+    Attributes:
+        t_pps_s: time of validity, s. pos_ned_m, vel_ned_mps: (3,) each.
+        pos_std_m, vel_std_mps: 1-sigma noise per axis (3,) each.
+    """
+
+    t_pps_s: float
+    pos_ned_m: np.ndarray
+    vel_ned_mps: np.ndarray
+    pos_std_m: np.ndarray
+    vel_std_mps: np.ndarray
+
+
+def quality_reason(s: GpsSample, cfg: NavConfig) -> str | None:
+    """Why a fix fails the quality checks (4.6), or None when it passes."""
+    if s.fix_type < cfg.gps_min_fix_type:
+        return f"gps: fix type {s.fix_type} < {cfg.gps_min_fix_type}"
+    if s.satellites < cfg.gps_min_sats:
+        return f"gps: {s.satellites} satellites < {cfg.gps_min_sats}"
+    if s.eph_m > cfg.gps_max_eph_m:
+        return f"gps: eph {s.eph_m:.1f} m > {cfg.gps_max_eph_m}"
+    if s.sacc_mps > cfg.gps_max_sacc_mps:
+        return f"gps: sacc {s.sacc_mps:.2f} m/s > {cfg.gps_max_sacc_mps}"
+    return None
+
+
+def observation(s: GpsSample, pos_ned_m: np.ndarray, cfg: NavConfig) -> GpsObservation:
+    """Attach the noise model to a fix already converted to NED."""
+    ph = max(s.eph_m, cfg.gps_pos_noise_min_m)
+    pv = max(s.epv_m, cfg.gps_pos_noise_min_m)
+    v = max(s.sacc_mps, cfg.gps_vel_noise_min_mps)
+    return GpsObservation(
+        s.t_pps_s, np.asarray(pos_ned_m, dtype=float), np.asarray(s.vel_ned_mps, dtype=float),
+        np.array([ph, ph, pv]), np.array([v, v, v]),
+    )
+
+
+def fuse_gps(
+    filt, obs: GpsObservation, cfg: NavConfig, t_s: float, prev_p: AidStatus, prev_v: AidStatus
+) -> tuple[AidStatus, AidStatus]:
+    """Gate and fuse one fix at the filter's current time.
+
+    Returns:
+        (position status, velocity status).
+    """
+    y = np.concatenate([obs.pos_ned_m, obs.vel_ned_mps])
+    sigma = np.concatenate([obs.pos_std_m, obs.vel_std_mps])
+    c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR)
+    if not (np.all(np.isfinite(c.x)) and np.all(np.isfinite(c.cov))):
+        return (skipped(prev_p, obs.pos_ned_m, obs.pos_std_m**2, "gps: non-finite update skipped"),
+                skipped(prev_v, obs.vel_ned_mps, obs.vel_std_mps**2, "gps: non-finite update skipped"))
+    tr = np.concatenate([test_ratios(c, cfg.gps_pos_gate_sigma)[:3], test_ratios(c, cfg.gps_vel_gate_sigma)[3:]])
+    p_ok = bool(np.max(tr[:3]) <= 1.0)
+    v_ok = bool(np.max(tr[3:]) <= 1.0)
+    var = sigma * sigma
+    if p_ok and v_ok and np.all(c.innovation_var >= var * (1.0 - 1e-9)):
+        filt.commit(c)
+        sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], True, t_s, prev_p, "gps_p: fused")
+        sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], True, t_s, prev_v, "gps_v: fused")
+        return sp, sv
+    if p_ok:
+        sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
+                    f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
+        sp = try_fuse(filt, SENSOR_GPS_P, obs.pos_ned_m, obs.pos_std_m, _NO_PAR, cfg.gps_pos_gate_sigma,
+                      t_s, prev_p, "gps_p")
+        return sp, sv
+    sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], False, t_s, prev_p,
+                f"gps_p: rejected, test ratio {np.max(tr[:3]):.2f} > 1 (glitch)")
+    if v_ok:
+        sv = try_fuse(filt, SENSOR_GPS_V, obs.vel_ned_mps, obs.vel_std_mps, _NO_PAR, cfg.gps_vel_gate_sigma,
+                      t_s, prev_v, "gps_v")
+    else:
+        sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
+                    f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
+    return sp, sv
+
+
+def _half(c: UpdateCandidate, start: int) -> UpdateCandidate:
+    """The position (start 0) or velocity (start 3) rows of a 6-dim candidate."""
+    return UpdateCandidate(c.innovation[start : start + 3], c.innovation_var[start : start + 3], c.nis, c.x, c.cov)

@@ -1,0 +1,112 @@
+"""Estimator tuning: one frozen dataclass, validated once (estimator.md 2.5, 3, 4).
+
+Filter noise is tuning, not truth: it is larger than the sensor datasheets to
+cover vibration, quantisation and model error. Gates are in standard deviations
+(PX4 convention), test ratio = nu^2 / (gate^2 * innovation variance).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as dt
+import math
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True, slots=True)
+class NavConfig:
+    """Estimator parameters; units in every name.
+
+    Attributes are grouped by source; see the README for the meaning of each.
+    """
+
+    # Process noise (densities; discrete std = density / sqrt(dt), 2.3).
+    gyro_noise_rad_s_rthz: float = 3e-4
+    accel_noise_mps2_rthz: float = 1.2e-2
+    gyro_bias_rw_rad_s2_rthz: float = 3e-5
+    accel_bias_rw_mps3_rthz: float = 6e-4
+    quat_noise_additive16: float = 1e-5
+    # Bias learning limits (4.4).
+    gyro_bias_limit_rad_s: float = 0.15
+    accel_bias_limit_mps2: float = 0.6
+    # Initial uncertainty (4.6).
+    init_tilt_std_rad: float = 0.05
+    init_yaw_std_rad: float = 0.15
+    init_pos_std_m: float = 0.5
+    init_vel_std_mps: float = 0.3
+    init_gyro_bias_std_rad_s: float = 0.01
+    init_accel_bias_std_mps2: float = 0.2
+    # Static alignment (4.6).
+    align_time_s: float = 1.0
+    align_accel_tol_mps2: float = 0.49
+    align_gyro_tol_rad_s: float = 0.05
+    align_wait_origin_s: float = 5.0
+    # Accelerometer gravity update (3.1): "always" (paper, gated), "unaided" (PX4), "off".
+    accel_mode: str = "always"
+    accel_noise_mps2: float = 0.5
+    accel_gate_sigma: float = 3.0
+    accel_sigma_a_mps2: float = 0.49
+    accel_sigma_g_rad_s: float = 0.15
+    accel_sigma_w_rad_s2: float = 1.5
+    accel_lowpass_tau_s: float = 0.2
+    accel_period_s: float = 0.1
+    # Magnetometer (3.2): "auto" (3-axis at rest, heading in flight), "heading", "3axis".
+    mag_mode: str = "auto"
+    mag_noise_gauss: float = 0.015
+    mag_gate_sigma: float = 3.0
+    heading_noise_rad: float = 0.05
+    heading_gate_sigma: float = 3.0
+    mag_strength_tol_gauss: float = 0.2
+    mag_incl_tol_rad: float = math.radians(20.0)
+    mag_reset_after_s: float = 5.0
+    field_date: dt.date = dt.date(2013, 6, 1)
+    declination_default_rad: float = 0.0
+    # GPS (3.3).
+    gps_pos_noise_min_m: float = 0.5
+    gps_vel_noise_min_mps: float = 0.3
+    gps_pos_gate_sigma: float = 5.0
+    gps_vel_gate_sigma: float = 5.0
+    gps_min_fix_type: int = 3
+    gps_min_sats: int = 6
+    gps_max_eph_m: float = 3.0
+    gps_max_sacc_mps: float = 0.5
+    gps_origin_checks: int = 5
+    gps_reset_timeout_s: float = 7.0
+    gps_max_delay_s: float = 0.5
+    gps_delay_compensation: bool = True
+    gps_updates_attitude: bool = True
+    # Barometer (3.5).
+    baro_noise_m: float = 0.3
+    baro_gate_sigma: float = 5.0
+    baro_offset_tau_s: float = 200.0
+    # Optical flow (3.4).
+    flow_noise_min_rad_s: float = 0.15
+    flow_noise_max_rad_s: float = 0.5
+    flow_gate_sigma: float = 3.0
+    flow_min_quality: int = 1
+    flow_max_rate_rad_s: float = 2.5
+    flow_min_range_m: float = 0.3
+    flow_max_range_m: float = 5.0
+    flow_max_tilt_rad: float = math.radians(45.0)
+    range_max_age_s: float = 0.2
+    # Health (4.5).
+    no_aid_timeout_s: float = 1.0
+    valid_timeout_s: float = 5.0
+    status_ratio_filter_tau_s: float = 0.0
+    # Delay buffer (3.3): slots at IMU rate.
+    buffer_slots: int = 128
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, float) and not math.isfinite(v):
+                raise ValueError(f"NavConfig.{f.name} must be finite, got {v}")
+            signed = f.name == "declination_default_rad"
+            if isinstance(v, (int, float)) and not isinstance(v, bool) and v < 0 and not signed:
+                raise ValueError(f"NavConfig.{f.name} must be >= 0, got {v}")
+        if self.accel_mode not in ("always", "unaided", "off"):
+            raise ValueError(f"NavConfig.accel_mode must be always|unaided|off, got {self.accel_mode!r}")
+        if self.mag_mode not in ("auto", "heading", "3axis"):
+            raise ValueError(f"NavConfig.mag_mode must be auto|heading|3axis, got {self.mag_mode!r}")
+        if self.buffer_slots < 8:
+            raise ValueError(f"NavConfig.buffer_slots must be >= 8, got {self.buffer_slots}")

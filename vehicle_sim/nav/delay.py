@@ -1,0 +1,103 @@
+"""State buffer for delayed GPS: fuse at the PPS time, then re-propagate (estimator.md 3.3).
+
+One slot per IMU window holds (t, IMU inputs, the state right after that time
+update, and the measurement updates fused on top of it, as callables). A fix
+valid at ``t_pps`` restores the newest slot at or before it, re-applies that
+slot's updates, fuses the fix, then replays every later IMU window *and every
+later mag/baro/flow/accel update* in order, so no in-window information is lost.
+The fix itself joins the slot's updates, so a later, older-stamped fix replays it.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass(slots=True)
+class Slot:
+    """One IMU window in the buffer (mutable: replays refresh ``snap``)."""
+
+    t_s: float
+    gyro_rad_s: np.ndarray
+    accel_mps2: np.ndarray
+    dt_s: float
+    snap: tuple
+    events: list[Callable[[], None]] = field(default_factory=list)
+
+
+class DelayBuffer:
+    """Fixed-lag ring buffer of filter snapshots.
+
+    Args:
+        slots: capacity in IMU windows (128 = 0.5 s at 250 Hz).
+    """
+
+    def __init__(self, slots: int) -> None:
+        self._slots: deque[Slot] = deque(maxlen=slots)
+
+    def __len__(self) -> int:
+        return len(self._slots)
+
+    def clear(self) -> None:
+        """Forget everything (after a reset)."""
+        self._slots.clear()
+
+    def push(self, t_s: float, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray, dt_s: float, snap: tuple) -> None:
+        """Record the state right after the time update of one IMU window."""
+        self._slots.append(Slot(t_s, gyro_rad_s, accel_mps2, dt_s, snap))
+
+    def attach(self, event: Callable[[], None]) -> None:
+        """Remember a measurement update just applied at the newest slot, for replays."""
+        if self._slots:
+            self._slots[-1].events.append(event)
+
+    def oldest_t_s(self) -> float:
+        """Time of the oldest slot, s (inf when empty)."""
+        return self._slots[0].t_s if self._slots else float("inf")
+
+    def fuse_delayed(
+        self,
+        t_pps_s: float,
+        restore: Callable[[tuple], None],
+        snapshot: Callable[[], tuple],
+        predict: Callable[[Slot], None],
+        fuse: Callable[[], None],
+    ) -> int:
+        """Fuse a measurement valid at ``t_pps_s`` and re-propagate to now.
+
+        Args:
+            t_pps_s: time of validity, s.
+            restore, snapshot: the filter's state get/set.
+            predict: runs one stored IMU window's time update.
+            fuse: applies the delayed measurement at the restored time.
+
+        Returns:
+            The number of IMU windows replayed, or -1 when ``t_pps_s`` is older
+            than the buffer (nothing done).
+        """
+        j = -1
+        for k in range(len(self._slots) - 1, -1, -1):
+            if self._slots[k].t_s <= t_pps_s:
+                j = k
+                break
+        if j < 0:
+            return -1
+        slot = self._slots[j]
+        restore(slot.snap)
+        for ev in slot.events:
+            ev()
+        fuse()
+        slot.events.append(fuse)
+        replayed = 0
+        for k in range(j + 1, len(self._slots)):
+            s = self._slots[k]
+            predict(s)
+            s.snap = snapshot()
+            for ev in s.events:
+                ev()
+            replayed += 1
+        return replayed

@@ -1,0 +1,610 @@
+"""The navigation estimator the flight computer calls: samples in, NavSolution out.
+
+``Estimator.handle(sample)`` takes any ``vehicle_sim.samples.Sample``:
+
+1. garbage (non-finite, out-of-range, time going backwards) is refused at the
+   door and counted in ``refused``;
+2. until aligned, samples feed the static alignment (roll/pitch from the mean
+   specific force, yaw from the mean field, gyro bias from the mean rate, 4.6);
+   the NED origin is the first GPS fix passing ``gps_origin_checks`` checks;
+3. then each IMU window runs the time update and each other sample its aiding
+   source (``aiding/``), asynchronously, in arrival order (1.7); GPS goes through
+   the delay buffer (``delay.py``) unless ``naive_gps``.
+
+The core filter is the SR-CDKF (``kind="srcdkf"``) or the EKF baseline
+(``kind="ekf"``), on the attitude mode ``"error15"`` (default) or ``"additive16"``.
+Divergence (a non-finite state or factor) restores the last good state with the
+initial covariance, raises a fault flag and counts a reset: NaN never leaves.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+
+from vehicle_sim import geodesy
+from vehicle_sim.nav import health
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.aiding import gps as gps_aid
+from vehicle_sim.nav.aiding.accel import fuse_accel
+from vehicle_sim.nav.aiding.baro import fuse_baro, updated_offset_m
+from vehicle_sim.nav.aiding.common import AidStatus, never_status, skipped
+from vehicle_sim.nav.aiding.flow import fuse_flow
+from vehicle_sim.nav.aiding.mag import fuse_mag, tilt_compensated_heading_rad
+from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.delay import DelayBuffer, Slot
+from vehicle_sim.nav.ekf import InsEkf
+from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, quat_from_euler, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.solution import NavSolution
+from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
+
+_FILTERS = {"srcdkf": InsSrcdkf, "ekf": InsEkf}
+
+
+def _ro(a: np.ndarray) -> np.ndarray:
+    out = np.array(a, dtype=float)
+    out.setflags(write=False)
+    return out
+
+
+def _finite(*values: float) -> bool:
+    return all(math.isfinite(float(v)) for v in values)
+
+
+def _finite_vec(v: np.ndarray | None, shape: tuple[int, ...], bound: float) -> bool:
+    if v is None:
+        return True
+    a = np.asarray(v)
+    return a.shape == shape and bool(np.all(np.isfinite(a))) and bool(np.all(np.abs(a) < bound))
+
+
+class Estimator:
+    """Navigation filter facade.
+
+    Args:
+        kind: "srcdkf" or "ekf".
+        attitude: "error15" or "additive16".
+        config: tuning; defaults to ``NavConfig()``.
+        naive_gps: fuse GPS as if measured at arrival (the delay comparison).
+
+    Raises:
+        ValueError: on an unknown kind/attitude, or EKF with additive16.
+    """
+
+    def __init__(
+        self, kind: str = "srcdkf", attitude: str = "error15", config: NavConfig | None = None,
+        naive_gps: bool = False,
+    ) -> None:
+        if kind not in _FILTERS:
+            raise ValueError(f"kind must be one of {sorted(_FILTERS)}, got {kind!r}")
+        if attitude not in st.ATTITUDE_MODES:
+            raise ValueError(f"attitude must be one of {sorted(st.ATTITUDE_MODES)}, got {attitude!r}")
+        if kind == "ekf" and attitude != "error15":
+            raise ValueError("the EKF baseline implements attitude='error15' only")
+        self.kind = kind
+        self.attitude = attitude
+        self.mode = st.ATTITUDE_MODES[attitude]
+        self.cfg = config or NavConfig()
+        self.naive_gps = naive_gps or not self.cfg.gps_delay_compensation
+        self.filt: InsSrcdkf | InsEkf | None = None
+        self.t_s = 0.0
+        self.refused: dict[str, int] = {}
+        self.resets = 0
+        self.fault_flags = 0
+        self.origin: geodesy.Home | None = None
+        self.replayed_windows = 0
+        self._origin_passes = 0
+        self._buffer = DelayBuffer(self.cfg.buffer_slots)
+        self._align_imu: deque[ImuSample] = deque()
+        self._align_mag: deque[MagSample] = deque()
+        self._align_baro: list[float] = []
+        self._t_first_imu: float | None = None
+        self._last_imu_t: float | None = None
+        self._field_ref_ned: np.ndarray | None = None
+        self._declination_rad = self.cfg.declination_default_rad
+        self._baro_offset_m = float("nan")
+        self._ground_down_m = float("nan")
+        self._range: RangeSample | None = None
+        self._gyro_hist: deque[tuple[float, np.ndarray]] = deque(maxlen=64)
+        self._accel_lp: np.ndarray | None = None
+        self._gyro_lp = np.zeros(3)
+        self._gyro_rate_lp = np.zeros(3)
+        self._next_accel_t = 0.0
+        self._sq_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+        self._last_good_x: np.ndarray | None = None
+        self._P0: np.ndarray | None = None
+        self._gps_reject_since: float | None = None
+        self._heading_reject_since: float | None = None
+        self.aid: dict[str, AidStatus] = {
+            "gps_p": never_status(3), "gps_v": never_status(3), "mag": never_status(1),
+            "baro": never_status(1), "flow": never_status(2), "accel": never_status(3),
+            "hagl": never_status(1),
+        }
+
+    # ------------------------------------------------------------ public API
+    @property
+    def aligned(self) -> bool:
+        """True once the static alignment has initialised the filter."""
+        return self.filt is not None
+
+    def handle(self, sample: object) -> None:
+        """Take one sensor sample of any type; refuse and count garbage."""
+        reason = self._refusal(sample)
+        if reason is not None:
+            self.refused[reason] = self.refused.get(reason, 0) + 1
+            return
+        if isinstance(sample, ImuSample):
+            self._on_imu(sample)
+        elif isinstance(sample, MagSample):
+            self._on_mag(sample)
+        elif isinstance(sample, GpsSample):
+            self._on_gps(sample)
+        elif isinstance(sample, BaroSample):
+            self._on_baro(sample)
+        elif isinstance(sample, FlowSample):
+            self._on_flow(sample)
+        elif isinstance(sample, RangeSample):
+            self._on_range(sample)
+
+    def solution(self) -> NavSolution:
+        """The current estimate (all validity flags False before alignment)."""
+        o = self.origin
+        olat, olon, oalt = (o.lat_deg, o.lon_deg, o.alt_amsl_m) if o else (None, None, None)
+        if self.filt is None:
+            z = _ro(np.zeros(3))
+            return NavSolution(self.t_s, z, z, _ro(np.array([1.0, 0, 0, 0])), z, z, float("inf"),
+                               float("inf"), False, False, False, False, olat, olon, oalt)
+        x = self.filt.x
+        P = self.covariance()
+        q = x[st.QUAT] / np.linalg.norm(x[st.QUAT])
+        flags = self._flags()
+        return NavSolution(
+            t_s=self.t_s,
+            pos_ned_m=_ro(x[st.POS]),
+            vel_ned_mps=_ro(x[st.VEL]),
+            q_wxyz=_ro(q),
+            gyro_bias_rad_s=_ro(x[st.BG]),
+            accel_bias_mps2=_ro(x[st.BA]),
+            pos_horiz_accuracy_m=float(np.sqrt(max(P[0, 0], P[1, 1]))),
+            pos_vert_accuracy_m=float(np.sqrt(P[2, 2])),
+            attitude_valid=bool(flags & health.FLAG_ATTITUDE),
+            velocity_valid=self._recent(("gps_v", "flow"), self.cfg.valid_timeout_s),
+            pos_horiz_valid=self._recent(("gps_p", "flow"), self.cfg.valid_timeout_s),
+            pos_vert_valid=self._recent(("gps_p", "baro"), self.cfg.valid_timeout_s),
+            origin_lat_deg=olat,
+            origin_lon_deg=olon,
+            origin_alt_m=oalt,
+        )
+
+    def status(self) -> health.EstimatorHealth:
+        """The ESTIMATOR_STATUS-shaped health summary."""
+        P = self.covariance() if self.filt is not None else np.full((15, 15), np.inf)
+        return health.summarise(self.t_s, self._flags(), self.aid, P[:3, :3], self.fault_flags,
+                                self.resets, sum(self.refused.values()))
+
+    def covariance(self) -> np.ndarray:
+        """Error-state covariance in the error15 layout (15, 15): p, v, dtheta, b_a, b_g.
+
+        In additive16 the quaternion block is mapped with P_theta = 4 Xi^T P_q Xi (2.2).
+        """
+        if self.filt is None:
+            raise RuntimeError("estimator not aligned yet")
+        P = self.filt.covariance()
+        if self.mode == st.MODE_ERROR15:
+            return P
+        q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
+        T = np.zeros((15, 16))
+        T[0:6, 0:6] = np.eye(6)
+        T[6:9, 6:10] = 2.0 * _xi(q).T
+        T[9:15, 10:16] = np.eye(6)
+        return T @ P @ T.T
+
+    def reset_yaw(self, yaw_rad: float, yaw_std_rad: float) -> None:
+        """Set the yaw (keeping roll/pitch) and its 1-sigma, e.g. after a heading failure."""
+        if self.filt is None:
+            raise RuntimeError("estimator not aligned yet")
+        roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
+        x = self.filt.x.copy()
+        x[st.QUAT] = quat_from_euler(roll, pitch, yaw_rad)
+        self.filt.x = x
+        P = self.covariance()
+        ia = st.IE_ATT + 2
+        P[ia, :] = 0.0
+        P[:, ia] = 0.0
+        P[ia, ia] = yaw_std_rad**2
+        self._set_cov15(P)
+        self._buffer.clear()
+
+    # ------------------------------------------------------------ the door
+    def _refusal(self, s: object) -> str | None:
+        if isinstance(s, ImuSample):
+            if not (_finite(s.t_s, s.dt_s, s.temperature_c) and 0.0 < s.dt_s <= 0.1):
+                return "imu: bad time or window"
+            if not (_finite_vec(s.gyro_rad_s, (3,), 50.0) and _finite_vec(s.accel_mps2, (3,), 250.0)):
+                return "imu: non-finite or out-of-range vector"
+            if self._last_imu_t is not None and s.t_s <= self._last_imu_t:
+                return "imu: time not increasing"
+            return None
+        if isinstance(s, MagSample):
+            ok = _finite(s.t_s) and _finite_vec(s.field_body_gauss, (3,), 4.0)
+            return None if ok else "mag: non-finite or out-of-range field"
+        if isinstance(s, GpsSample):
+            ok = (_finite(s.t_s, s.t_pps_s, s.lat_deg, s.lon_deg, s.alt_amsl_m, s.eph_m, s.epv_m, s.sacc_mps)
+                  and -90.0 <= s.lat_deg <= 90.0 and -180.0 <= s.lon_deg <= 360.0
+                  and -1000.0 < s.alt_amsl_m < 20000.0 and _finite_vec(s.vel_ned_mps, (3,), 150.0)
+                  and 0.0 <= s.eph_m < 1e4 and 0.0 <= s.epv_m < 1e4 and 0.0 <= s.sacc_mps < 1e3
+                  and s.t_pps_s <= s.t_s + 1e-6)
+            return None if ok else "gps: non-finite or out-of-range fix"
+        if isinstance(s, BaroSample):
+            ok = _finite(s.t_s, s.alt_m) and -1000.0 < s.alt_m < 20000.0
+            return None if ok else "baro: non-finite or out-of-range altitude"
+        if isinstance(s, FlowSample):
+            ok = (_finite(s.t_s, s.integration_time_s, s.distance_m) and 0.0 < s.integration_time_s <= 1.0
+                  and _finite_vec(s.integrated_flow_rad, (2,), 100.0)
+                  and _finite_vec(s.integrated_gyro_rad, (3,), 100.0) and abs(s.distance_m) < 1e4)
+            return None if ok else "flow: non-finite or out-of-range values"
+        if isinstance(s, RangeSample):
+            ok = _finite(s.t_s, s.distance_m, s.min_distance_m, s.max_distance_m) and abs(s.distance_m) < 1e4
+            return None if ok else "range: non-finite or out-of-range distance"
+        return f"unknown sample type {type(s).__name__}"
+
+    # ------------------------------------------------------------ IMU
+    def _noise(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        cached = self._sq_cache.get(dt)
+        if cached is not None:
+            return cached
+        c = self.cfg
+        sigma = np.concatenate([np.full(3, c.accel_noise_mps2_rthz), np.full(3, c.gyro_noise_rad_s_rthz)])
+        sigma = sigma / math.sqrt(dt)
+        n = st.n_err(self.mode)
+        blocks = st.err_blocks(self.mode)
+        cols = [(blocks["ba"].start + i, c.accel_bias_rw_mps3_rthz * math.sqrt(dt)) for i in range(3)]
+        cols += [(blocks["bg"].start + i, c.gyro_bias_rw_rad_s2_rthz * math.sqrt(dt)) for i in range(3)]
+        if self.mode == st.MODE_ADDITIVE16:
+            cols += [(st.I_QUAT + i, c.quat_noise_additive16) for i in range(4)]
+        Sq = np.zeros((n, len(cols)))
+        for j, (row, s) in enumerate(cols):
+            Sq[row, j] = s
+        if len(self._sq_cache) > 16:
+            self._sq_cache.clear()
+        self._sq_cache[dt] = (sigma, Sq)
+        return sigma, Sq
+
+    def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+        sigma, Sq = self._noise(dt)
+        self.filt.predict(gyro, accel, dt, sigma, Sq)
+
+    def _on_imu(self, s: ImuSample) -> None:
+        self._last_imu_t = s.t_s
+        if self._t_first_imu is None:
+            self._t_first_imu = s.t_s
+        gyro = np.asarray(s.gyro_rad_s, dtype=float)
+        accel = np.asarray(s.accel_mps2, dtype=float)
+        self._lowpass(gyro, accel, s.dt_s)
+        if self.filt is None:
+            self._align_step(s)
+            return
+        self.t_s = s.t_s
+        self._predict(gyro, accel, s.dt_s)
+        self._housekeeping()
+        self._buffer.push(s.t_s, gyro, accel, s.dt_s, self.filt.snapshot())
+        self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
+        if s.t_s >= self._next_accel_t:
+            self._next_accel_t = s.t_s + self.cfg.accel_period_s
+            args = (self._accel_lp.copy(), float(np.linalg.norm(self._gyro_lp)),
+                    float(np.linalg.norm(self._gyro_rate_lp)), self._horizontally_aided(), s.t_s)
+            self._event(lambda: self._fuse_accel(*args))
+
+    def _lowpass(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+        k = min(1.0, dt / self.cfg.accel_lowpass_tau_s)
+        if self._accel_lp is None:
+            self._accel_lp = accel.copy()
+            self._gyro_lp = gyro.copy()
+            return
+        prev = self._gyro_lp.copy()
+        self._accel_lp += k * (accel - self._accel_lp)
+        self._gyro_lp += k * (gyro - self._gyro_lp)
+        self._gyro_rate_lp += k * ((self._gyro_lp - prev) / dt - self._gyro_rate_lp)
+
+    def _fuse_accel(self, accel_lp, w_norm, wdot_norm, aided, t_s) -> None:
+        self.aid["accel"] = fuse_accel(self.filt, accel_lp, w_norm, wdot_norm, aided, self.cfg, t_s,
+                                       self.aid["accel"])
+
+    def _event(self, fn) -> None:
+        """Apply a measurement update now and remember it for GPS replays."""
+        fn()
+        self._housekeeping()
+        self._buffer.attach(fn)
+
+    def _housekeeping(self) -> None:
+        """Divergence check and bias limits after every step (4.4)."""
+        f = self.filt
+        if not f.is_finite():
+            self.resets += 1
+            self.fault_flags |= health.FAULT_NONFINITE_RESET
+            f.x = self._last_good_x.copy()
+            self._set_cov15(self._P0.copy())
+            self._buffer.clear()
+            return
+        ba, bg = f.x[st.BA], f.x[st.BG]
+        if np.max(np.abs(ba)) > self.cfg.accel_bias_limit_mps2 or np.max(np.abs(bg)) > self.cfg.gyro_bias_limit_rad_s:
+            x = f.x.copy()
+            x[st.BA] = np.clip(ba, -self.cfg.accel_bias_limit_mps2, self.cfg.accel_bias_limit_mps2)
+            x[st.BG] = np.clip(bg, -self.cfg.gyro_bias_limit_rad_s, self.cfg.gyro_bias_limit_rad_s)
+            f.x = x
+            self.fault_flags |= health.FAULT_BIAS_LIMIT
+        self._last_good_x = f.x
+
+    def _set_cov15(self, P15: np.ndarray) -> None:
+        """Set the filter covariance from an error15-layout matrix."""
+        P15 = 0.5 * (P15 + P15.T)
+        if self.mode == st.MODE_ERROR15:
+            self.filt.set_covariance(P15)
+            return
+        q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
+        T = np.zeros((16, 15))
+        T[0:6, 0:6] = np.eye(6)
+        T[6:10, 6:9] = 0.5 * _xi(q)
+        T[10:16, 9:15] = np.eye(6)
+        P = T @ P15 @ T.T + 1e-12 * np.outer(np.r_[np.zeros(6), q, np.zeros(6)], np.r_[np.zeros(6), q, np.zeros(6)])
+        self.filt.set_covariance(P + 1e-15 * np.eye(16))
+
+    # ------------------------------------------------------------ alignment
+    def _align_step(self, s: ImuSample) -> None:
+        c = self.cfg
+        self._align_imu.append(s)
+        while self._align_imu and self._align_imu[0].t_s < s.t_s - c.align_time_s:
+            self._align_imu.popleft()
+        still = (abs(float(np.linalg.norm(s.accel_mps2)) - GRAVITY_MPS2) < c.align_accel_tol_mps2
+                 and float(np.linalg.norm(s.gyro_rad_s)) < c.align_gyro_tol_rad_s)
+        if not still:
+            self._align_imu.clear()
+            return
+        span = self._align_imu[-1].t_s - self._align_imu[0].t_s + self._align_imu[0].dt_s
+        mags = [m for m in self._align_mag if m.t_s >= self._align_imu[0].t_s - c.align_time_s]
+        waited = s.t_s - self._t_first_imu >= c.align_wait_origin_s
+        if span + 1e-9 < c.align_time_s or len(mags) < 3 or (self.origin is None and not waited):
+            return
+        f = np.mean([m.accel_mps2 for m in self._align_imu], axis=0)
+        w = np.mean([m.gyro_rad_s for m in self._align_imu], axis=0)
+        mb = np.mean([m.field_body_gauss for m in mags], axis=0)
+        roll = math.atan2(-f[1], -f[2])
+        pitch = math.atan2(f[0], math.hypot(f[1], f[2]))
+        yaw = tilt_compensated_heading_rad(mb, roll, pitch, self._declination_rad)
+        x = np.zeros(st.N_STATES)
+        x[st.QUAT] = quat_from_euler(roll, pitch, yaw)
+        x[st.BG] = w
+        R = np.empty((3, 3))
+        quat_to_dcm(x[st.QUAT], R)
+        self._field_ref_ned = R @ mb
+        self._P0 = np.diag(np.concatenate([
+            np.full(3, c.init_pos_std_m), np.full(3, c.init_vel_std_mps),
+            [c.init_tilt_std_rad, c.init_tilt_std_rad, c.init_yaw_std_rad],
+            np.full(3, c.init_accel_bias_std_mps2), np.full(3, c.init_gyro_bias_std_rad_s),
+        ]) ** 2)
+        P = self._P0
+        if self.mode == st.MODE_ADDITIVE16:
+            q = x[st.QUAT]
+            T = np.zeros((16, 15))
+            T[0:6, 0:6] = np.eye(6)
+            T[6:10, 6:9] = 0.5 * _xi(q)
+            T[10:16, 9:15] = np.eye(6)
+            P = T @ P @ T.T + 1e-12 * np.eye(16)
+        self.filt = _FILTERS[self.kind](x, P, self.mode)
+        self.t_s = s.t_s
+        if self._align_baro:
+            self._baro_offset_m = float(np.mean(self._align_baro[-50:]))
+        if self._range is not None and self._range.valid:
+            self._ground_down_m = self._range.distance_m * math.cos(roll) * math.cos(pitch)
+        self._last_good_x = self.filt.x
+        self._align_imu.clear()
+        self._align_mag.clear()
+
+    # ------------------------------------------------------------ sources
+    def _on_mag(self, s: MagSample) -> None:
+        if self.filt is None:
+            self._align_mag.append(s)
+            while len(self._align_mag) > 500:
+                self._align_mag.popleft()
+            return
+        full = self.cfg.mag_mode == "3axis" or (self.cfg.mag_mode == "auto" and self._stationary())
+        field = np.asarray(s.field_body_gauss, dtype=float)
+        self._event(lambda: self._fuse_mag(field, full, s.t_s))
+        m = self.aid["mag"]
+        if not full and m.rejected and m.innovation.size == 1:
+            if self._heading_reject_since is None:
+                self._heading_reject_since = s.t_s
+            elif s.t_s - self._heading_reject_since > self.cfg.mag_reset_after_s:
+                # Persistent heading rejection: trust the magnetometer again (4.5).
+                self.reset_yaw(float(m.observation[0]), 3.0 * self.cfg.heading_noise_rad)
+                self.aid["mag"] = skipped(m, m.observation, m.observation_var, "heading: yaw reset to magnetometer")
+                self._heading_reject_since = None
+        else:
+            self._heading_reject_since = None
+
+    def _fuse_mag(self, field: np.ndarray, full: bool, t_s: float) -> None:
+        self.aid["mag"] = fuse_mag(self.filt, field, self._field_ref_ned, full, self.cfg, t_s, self.aid["mag"])
+
+    def _stationary(self) -> bool:
+        c = self.cfg
+        return (abs(float(np.linalg.norm(self._accel_lp)) - GRAVITY_MPS2) < 0.2
+                and float(np.linalg.norm(self._gyro_lp - self.filt.x[st.BG])) < c.align_gyro_tol_rad_s
+                and float(np.linalg.norm(self.filt.x[st.VEL])) < 0.3)
+
+    def _on_baro(self, s: BaroSample) -> None:
+        if self.filt is None:
+            self._align_baro.append(s.alt_m)
+            del self._align_baro[:-100]
+            return
+        if not math.isfinite(self._baro_offset_m):
+            self._baro_offset_m = s.alt_m + float(self.filt.x[st.I_POS + 2])
+        alt = s.alt_m
+        self._event(lambda: self._fuse_baro(alt, s.t_s))
+        if self._recent(("gps_p",), self.cfg.no_aid_timeout_s):
+            self._baro_offset_m = updated_offset_m(self._baro_offset_m, alt, -float(self.filt.x[st.I_POS + 2]),
+                                                   0.02, self.cfg)
+
+    def _fuse_baro(self, alt: float, t_s: float) -> None:
+        self.aid["baro"] = fuse_baro(self.filt, alt, self._baro_offset_m, self.cfg, t_s, self.aid["baro"])
+
+    def _on_range(self, s: RangeSample) -> None:
+        self._range = s
+        if self.filt is None or not s.valid:
+            return
+        roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
+        cos_tilt = max(math.cos(roll) * math.cos(pitch), 0.3)
+        if not math.isfinite(self._ground_down_m):
+            self._ground_down_m = float(self.filt.x[st.I_POS + 2]) + s.distance_m * cos_tilt
+        pred = (self._ground_down_m - float(self.filt.x[st.I_POS + 2])) / cos_tilt
+        P = self.covariance()
+        sig = 0.02 + 0.01 * s.distance_m
+        ivar = float(P[2, 2]) / cos_tilt**2 + sig**2
+        nu = s.distance_m - pred
+        tr = np.array([nu * nu / (25.0 * ivar)])
+        self.aid["hagl"] = AidStatus(np.array([s.distance_m]), np.array([sig**2]), np.array([nu]),
+                                     np.array([ivar]), tr, False, bool(tr[0] > 1.0), s.t_s,
+                                     "hagl: range checked against height (monitor only)")
+
+    def _on_flow(self, s: FlowSample) -> None:
+        if self.filt is None:
+            return
+        T = s.integration_time_s
+        rate = np.asarray(s.integrated_flow_rad, dtype=float) / T
+        if s.integrated_gyro_rad is not None:
+            body = np.asarray(s.integrated_gyro_rad, dtype=float)[:2] / T
+        else:
+            ws = [g for t, g in self._gyro_hist if s.t_s - T - 1e-9 <= t <= s.t_s + 1e-9]
+            body = np.mean(ws, axis=0)[:2] if ws else np.zeros(2)
+        rng = s.distance_m
+        if rng < 0.0:
+            r = self._range
+            ok = r is not None and r.valid and s.t_s - r.t_s <= self.cfg.range_max_age_s
+            rng = r.distance_m if ok else float("nan")
+        roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
+        tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+        q = s.quality
+        self._event(lambda: self._fuse_flow(rate, body, rng, q, tilt, s.t_s))
+
+    def _fuse_flow(self, rate, body, rng, quality, tilt, t_s) -> None:
+        self.aid["flow"] = fuse_flow(self.filt, rate, body, rng, quality, tilt, self.cfg, t_s, self.aid["flow"])
+
+    def _on_gps(self, s: GpsSample) -> None:
+        bad = gps_aid.quality_reason(s, self.cfg)
+        if bad is not None:
+            self._origin_passes = 0
+            self.aid["gps_p"] = skipped(self.aid["gps_p"], np.zeros(3), np.zeros(3), bad)
+            return
+        if self.origin is None:
+            self._origin_passes += 1
+            if self._origin_passes < self.cfg.gps_origin_checks:
+                return
+            self.origin = geodesy.Home(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.cfg.field_date)
+            field = geodesy.magnetic_field(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.cfg.field_date)
+            if self.filt is None:
+                self._declination_rad = math.radians(field.declination_deg)
+            else:
+                self._reset_to_gps(np.zeros(3), np.asarray(s.vel_ned_mps, float), s, "origin set after alignment")
+            return
+        if self.filt is None:
+            return
+        pos = geodesy.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.origin)
+        obs = gps_aid.observation(s, pos, self.cfg)
+        lag = s.t_s - s.t_pps_s
+        fuse = lambda: self._fuse_gps(obs, s.t_pps_s)  # noqa: E731
+        if self.naive_gps or lag <= 0.0:
+            self._event(fuse)
+        else:
+            n = self._buffer.fuse_delayed(s.t_pps_s, self.filt.restore, self.filt.snapshot,
+                                          self._replay_predict, fuse)
+            if n < 0:
+                self.aid["gps_p"] = skipped(self.aid["gps_p"], obs.pos_ned_m, obs.pos_std_m**2,
+                                            "gps: older than the delay buffer, dropped")
+                return
+            self.replayed_windows += n
+            self._housekeeping()
+        self._gps_glitch_check(obs, s)
+
+    def _replay_predict(self, slot: Slot) -> None:
+        self._predict(slot.gyro_rad_s, slot.accel_mps2, slot.dt_s)
+
+    def _fuse_gps(self, obs: gps_aid.GpsObservation, t_s: float) -> None:
+        self.aid["gps_p"], self.aid["gps_v"] = gps_aid.fuse_gps(
+            self.filt, obs, self.cfg, t_s, self.aid["gps_p"], self.aid["gps_v"])
+
+    def _gps_glitch_check(self, obs: gps_aid.GpsObservation, s: GpsSample) -> None:
+        if not self.aid["gps_p"].rejected:
+            self._gps_reject_since = None
+            return
+        if self._gps_reject_since is None:
+            self._gps_reject_since = s.t_s
+        elif s.t_s - self._gps_reject_since > self.cfg.gps_reset_timeout_s:
+            self._reset_to_gps(obs.pos_ned_m, obs.vel_ned_mps, s, "rejected too long")
+            self._gps_reject_since = None
+
+    def _reset_to_gps(self, pos: np.ndarray, vel: np.ndarray, s: GpsSample, why: str) -> None:
+        """Reset position and velocity to a fix (4.5), propagated over its lag."""
+        lag = max(0.0, self.t_s - s.t_pps_s)
+        x = self.filt.x.copy()
+        old_down = float(x[st.I_POS + 2])
+        x[st.POS] = pos + vel * lag
+        x[st.VEL] = vel
+        self.filt.x = x
+        if math.isfinite(self._baro_offset_m):
+            self._baro_offset_m += float(x[st.I_POS + 2]) - old_down
+        if math.isfinite(self._ground_down_m):
+            self._ground_down_m += float(x[st.I_POS + 2]) - old_down
+        P = self.covariance()
+        P[0:6, :] = 0.0
+        P[:, 0:6] = 0.0
+        ph = max(s.eph_m, self.cfg.gps_pos_noise_min_m)
+        pv = max(s.epv_m, self.cfg.gps_pos_noise_min_m)
+        sv = max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps)
+        P[0:6, 0:6] = np.diag([ph, ph, pv, sv, sv, sv]) ** 2
+        self._set_cov15(P)
+        self._buffer.clear()
+        self.aid["gps_p"] = skipped(self.aid["gps_p"], pos, np.array([ph, ph, pv]) ** 2, f"gps: reset ({why})")
+
+    # ------------------------------------------------------------ flags
+    def _recent(self, names: tuple[str, ...], timeout_s: float) -> bool:
+        return any(self.t_s - self.aid[n].t_last_fuse_s <= timeout_s for n in names)
+
+    def _horizontally_aided(self) -> bool:
+        return self._recent(("gps_p", "gps_v", "flow"), self.cfg.no_aid_timeout_s)
+
+    def _flags(self) -> int:
+        if self.filt is None:
+            return 0
+        c = self.cfg
+        fl = health.FLAG_ATTITUDE if not (self.fault_flags & health.FAULT_NONFINITE_RESET) else 0
+        if self._recent(("gps_v", "flow"), c.no_aid_timeout_s):
+            fl |= health.FLAG_VELOCITY_HORIZ
+        if self._recent(("gps_v", "baro"), c.no_aid_timeout_s):
+            fl |= health.FLAG_VELOCITY_VERT
+        if self._recent(("flow",), c.no_aid_timeout_s):
+            fl |= health.FLAG_POS_HORIZ_REL | health.FLAG_PRED_POS_HORIZ_REL
+        if self._recent(("gps_p",), c.valid_timeout_s):
+            fl |= health.FLAG_POS_HORIZ_ABS | health.FLAG_PRED_POS_HORIZ_ABS
+        if self._recent(("gps_p", "baro"), c.valid_timeout_s):
+            fl |= health.FLAG_POS_VERT_ABS
+        if self._range is not None and self._range.valid and self.t_s - self._range.t_s < c.no_aid_timeout_s:
+            fl |= health.FLAG_POS_VERT_AGL
+        if not self._horizontally_aided():
+            fl |= health.FLAG_CONST_POS_MODE
+        if self.aid["gps_p"].rejected:
+            fl |= health.FLAG_GPS_GLITCH
+        if self.fault_flags & health.FAULT_BIAS_LIMIT:
+            fl |= health.FLAG_ACCEL_ERROR
+        return fl
+
+
+def _xi(q: np.ndarray) -> np.ndarray:
+    """Xi(q) (4, 3): q (x) [0, w] = Xi(q) w (2.2)."""
+    w, x, y, z = q
+    return np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
+
+
+def heading_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> float:
+    """Signed yaw difference est - true, rad in (-pi, pi]."""
+    return wrap_pi(quat_to_euler(q_est_wxyz)[2] - quat_to_euler(q_true_wxyz)[2])

@@ -1,0 +1,513 @@
+"""16-state strapdown model and the compiled SR-CDKF INS filter (estimator.md 2, 3).
+
+Nominal state ``x`` (16,) as in ``state.py``; the factor ``S`` is (n, n) in the
+error space of the attitude mode (15 for error15, 16 for additive16).
+
+Process model per IMU window (2.3), with a = f - b_a - n_a, w = w_m - b_g - n_g::
+
+    v+ = v + (R(q) a + g e3) dt,  p+ = p + (v + v+) dt / 2,  q+ = q (x) Exp(w dt)
+
+The IMU noise ``[n_a, n_g]`` is augmented into the sigma points (it passes
+through R(q) and the quaternion); the bias random walks ``b+ = b + n_b`` are
+additive and linear, so their factor joins the QR as extra columns (exact, 1.5).
+
+Measurement models ``observe`` (3.1-3.5), all with additive noise:
+accel ``R^T [0,0,-g] + b_a``; mag ``R^T m_n``; heading ``psi(q)``; GPS ``p, v``;
+baro ``-p_D + offset``; flow ``[-v^b_y / r, v^b_x / r]`` (the translational part
+of the MAVLink-convention flow rate, body rate removed).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit
+
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.srcdkf import H_STEP, nis, predict_factor, row_sq_norms, tria, update_factor
+
+GRAVITY_MPS2 = 9.80665
+
+# Measurement model identifiers (the seed's per-sensor measurement matrix).
+SENSOR_ACCEL = 0
+SENSOR_MAG = 1
+SENSOR_HEADING = 2
+SENSOR_GPS_PV = 3
+SENSOR_GPS_P = 4
+SENSOR_GPS_V = 5
+SENSOR_BARO = 6
+SENSOR_FLOW = 7
+SENSOR_DIM = {0: 3, 1: 3, 2: 1, 3: 6, 4: 3, 5: 3, 6: 1, 7: 2}
+
+_IP, _IV, _IQ, _IBA, _IBG = st.I_POS, st.I_VEL, st.I_QUAT, st.I_BA, st.I_BG
+
+
+# ---------------------------------------------------------------- quaternions
+@njit(cache=True, inline="always")
+def _qmul(aw, ax, ay, az, bw, bx, by, bz):
+    """Hamilton product on scalars (no temporaries in the hot loops)."""
+    return (
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    )
+
+
+@njit(cache=True, inline="always")
+def _qexp(tx, ty, tz):
+    """Exp of a rotation vector on scalars.
+
+    Below 0.02 rad the Taylor series (truncation < 2e-15) replaces sin/cos:
+    sigma-point spreads and IMU steps live there, and it halves the cost.
+    """
+    a2 = tx * tx + ty * ty + tz * tz
+    if a2 < 4e-4:
+        c = 1.0 - a2 / 8.0 + a2 * a2 / 384.0
+        k = 0.5 - a2 / 48.0 + a2 * a2 / 3840.0
+        return c, k * tx, k * ty, k * tz
+    ang = math.sqrt(a2)
+    k = math.sin(0.5 * ang) / ang
+    return math.cos(0.5 * ang), k * tx, k * ty, k * tz
+
+
+@njit(cache=True)
+def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
+    """Hamilton product a (x) b (scalar first) into ``out``."""
+    aw, ax, ay, az = a[0], a[1], a[2], a[3]
+    bw, bx, by, bz = b[0], b[1], b[2], b[3]
+    out[0] = aw * bw - ax * bx - ay * by - az * bz
+    out[1] = aw * bx + ax * bw + ay * bz - az * by
+    out[2] = aw * by - ax * bz + ay * bw + az * bx
+    out[3] = aw * bz + ax * by - ay * bx + az * bw
+
+
+@njit(cache=True)
+def quat_exp(tx: float, ty: float, tz: float, out: np.ndarray) -> None:
+    """Exp of a rotation vector (rad) into a unit quaternion ``out`` (2.3)."""
+    ang = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if ang < 1e-12:
+        out[0] = 1.0
+        out[1] = 0.5 * tx
+        out[2] = 0.5 * ty
+        out[3] = 0.5 * tz
+        return
+    s = math.sin(0.5 * ang) / ang
+    out[0] = math.cos(0.5 * ang)
+    out[1] = s * tx
+    out[2] = s * ty
+    out[3] = s * tz
+
+
+@njit(cache=True)
+def quat_log(q: np.ndarray, out: np.ndarray) -> None:
+    """Log of a unit quaternion into a rotation vector (rad), shortest way round."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    vn = math.sqrt(x * x + y * y + z * z)
+    if vn < 1e-12:
+        k = 2.0 / w if w > 0.0 else 0.0
+    else:
+        k = 2.0 * math.atan2(vn, w) / vn
+    out[0] = k * x
+    out[1] = k * y
+    out[2] = k * z
+
+
+@njit(cache=True)
+def quat_to_dcm(q: np.ndarray, R: np.ndarray) -> None:
+    """R(q/|q|) = C_b^n into ``R`` (3, 3) (2.2)."""
+    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    w, x, y, z = q[0] / n, q[1] / n, q[2] / n, q[3] / n
+    R[0, 0] = 1.0 - 2.0 * (y * y + z * z)
+    R[0, 1] = 2.0 * (x * y - w * z)
+    R[0, 2] = 2.0 * (x * z + w * y)
+    R[1, 0] = 2.0 * (x * y + w * z)
+    R[1, 1] = 1.0 - 2.0 * (x * x + z * z)
+    R[1, 2] = 2.0 * (y * z - w * x)
+    R[2, 0] = 2.0 * (x * z - w * y)
+    R[2, 1] = 2.0 * (y * z + w * x)
+    R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
+
+
+@njit(cache=True)
+def quat_yaw(q: np.ndarray) -> float:
+    """ZYX yaw of q, rad in (-pi, pi]."""
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
+
+
+def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """ZYX Euler angles to q_wxyz (body -> NED)."""
+    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
+    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
+    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
+    return np.array(
+        [
+            cr * cp * cy + sr * sp * sy,
+            sr * cp * cy - cr * sp * sy,
+            cr * sp * cy + sr * cp * sy,
+            cr * cp * sy - sr * sp * cy,
+        ]
+    )
+
+
+def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
+    """q_wxyz to ZYX (roll, pitch, yaw), rad."""
+    w, x, y, z = (float(c) for c in q_wxyz / np.linalg.norm(q_wxyz))
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
+
+
+def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.ndarray:
+    """Body-frame rotation vector Log(q_est^-1 (x) q_true), rad (4.2)."""
+    qi = np.array(q_est_wxyz, dtype=float) / np.linalg.norm(q_est_wxyz)
+    qi[1:] = -qi[1:]
+    dq = np.empty(4)
+    quat_mul(qi, np.asarray(q_true_wxyz, dtype=float), dq)
+    out = np.empty(3)
+    quat_log(dq, out)
+    return out
+
+
+# ------------------------------------------------------------ manifold hooks
+@njit(cache=True)
+def boxplus(x: np.ndarray, d: np.ndarray, mode: int, out: np.ndarray) -> None:
+    """out = x (+) d: additive except the error15 attitude, q (x) Exp(dtheta)."""
+    if mode == st.MODE_ADDITIVE16:
+        for i in range(st.N_STATES):
+            out[i] = x[i] + d[i]
+        return
+    for i in range(6):
+        out[i] = x[i] + d[i]
+    ew, ex, ey, ez = _qexp(d[st.IE_ATT], d[st.IE_ATT + 1], d[st.IE_ATT + 2])
+    qw, qx, qy, qz = _qmul(x[_IQ], x[_IQ + 1], x[_IQ + 2], x[_IQ + 3], ew, ex, ey, ez)
+    out[_IQ], out[_IQ + 1], out[_IQ + 2], out[_IQ + 3] = qw, qx, qy, qz
+    for i in range(6):
+        out[_IBA + i] = x[_IBA + i] + d[st.IE_BA + i]
+
+
+@njit(cache=True)
+def boxminus(x1: np.ndarray, x0: np.ndarray, mode: int, out: np.ndarray) -> None:
+    """out = x1 (-) x0, the inverse of ``boxplus``."""
+    if mode == st.MODE_ADDITIVE16:
+        for i in range(st.N_STATES):
+            out[i] = x1[i] - x0[i]
+        return
+    for i in range(6):
+        out[i] = x1[i] - x0[i]
+    w, x, y, z = _qmul(x0[_IQ], -x0[_IQ + 1], -x0[_IQ + 2], -x0[_IQ + 3],
+                       x1[_IQ], x1[_IQ + 1], x1[_IQ + 2], x1[_IQ + 3])
+    if w < 0.0:
+        w, x, y, z = -w, -x, -y, -z
+    v2 = x * x + y * y + z * z
+    if v2 < 1e-4 * w * w:
+        # 2 atan(t)/t series, t = |v|/w < 0.01: truncation < 1e-17.
+        t2 = v2 / (w * w)
+        k = 2.0 / w * (1.0 - t2 / 3.0 + t2 * t2 / 5.0 - t2 * t2 * t2 / 7.0)
+    else:
+        vn = math.sqrt(v2)
+        k = 2.0 * math.atan2(vn, w) / vn
+    out[st.IE_ATT] = k * x
+    out[st.IE_ATT + 1] = k * y
+    out[st.IE_ATT + 2] = k * z
+    for i in range(6):
+        out[st.IE_BA + i] = x1[_IBA + i] - x0[_IBA + i]
+
+
+# ---------------------------------------------------------------- process f
+@njit(cache=True)
+def ins_step(
+    x: np.ndarray, noise: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, out: np.ndarray
+) -> None:
+    """One strapdown step x -> out with IMU noise [n_a, n_g] (2.3)."""
+    qw, qx, qy, qz = x[_IQ], x[_IQ + 1], x[_IQ + 2], x[_IQ + 3]
+    inv = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+    w, i, j, k = qw * inv, qx * inv, qy * inv, qz * inv
+    ax = accel[0] - x[_IBA] - noise[0]
+    ay = accel[1] - x[_IBA + 1] - noise[1]
+    az = accel[2] - x[_IBA + 2] - noise[2]
+    # a_n = R(q) a + g e3, R written out (2.2).
+    an0 = (1.0 - 2.0 * (j * j + k * k)) * ax + 2.0 * (i * j - w * k) * ay + 2.0 * (i * k + w * j) * az
+    an1 = 2.0 * (i * j + w * k) * ax + (1.0 - 2.0 * (i * i + k * k)) * ay + 2.0 * (j * k - w * i) * az
+    an2 = 2.0 * (i * k - w * j) * ax + 2.0 * (j * k + w * i) * ay + (1.0 - 2.0 * (i * i + j * j)) * az + GRAVITY_MPS2
+    v0, v1, v2 = x[_IV], x[_IV + 1], x[_IV + 2]
+    out[_IV] = v0 + an0 * dt
+    out[_IV + 1] = v1 + an1 * dt
+    out[_IV + 2] = v2 + an2 * dt
+    out[_IP] = x[_IP] + 0.5 * (v0 + out[_IV]) * dt
+    out[_IP + 1] = x[_IP + 1] + 0.5 * (v1 + out[_IV + 1]) * dt
+    out[_IP + 2] = x[_IP + 2] + 0.5 * (v2 + out[_IV + 2]) * dt
+    ew, ex, ey, ez = _qexp(
+        (gyro[0] - x[_IBG] - noise[3]) * dt,
+        (gyro[1] - x[_IBG + 1] - noise[4]) * dt,
+        (gyro[2] - x[_IBG + 2] - noise[5]) * dt,
+    )
+    out[_IQ], out[_IQ + 1], out[_IQ + 2], out[_IQ + 3] = _qmul(qw, qx, qy, qz, ew, ex, ey, ez)
+    for n in range(6):
+        out[_IBA + n] = x[_IBA + n]
+
+
+@njit(cache=True)
+def additive16_guard(x: np.ndarray, S: np.ndarray) -> np.ndarray:
+    """Normalise q and project S on the tangent space with a radial floor (2.4)."""
+    qn = math.sqrt(x[_IQ] ** 2 + x[_IQ + 1] ** 2 + x[_IQ + 2] ** 2 + x[_IQ + 3] ** 2)
+    for i in range(4):
+        x[_IQ + i] /= qn
+    n = S.shape[0]
+    M = np.zeros((n, n + 1))
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = S[i, j]
+    for j in range(n):
+        dot = 0.0
+        for k in range(4):
+            dot += x[_IQ + k] * S[_IQ + k, j]
+        for k in range(4):
+            M[_IQ + k, j] -= x[_IQ + k] * dot
+    for k in range(4):
+        M[_IQ + k, n] = 1e-6 * x[_IQ + k]
+    return tria(M)
+
+
+@njit(cache=True)
+def srcdkf_predict(
+    x: np.ndarray,
+    S: np.ndarray,
+    mode: int,
+    gyro: np.ndarray,
+    accel: np.ndarray,
+    dt: float,
+    sigma_noise: np.ndarray,
+    Sq: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """SR-CDKF time update over one IMU window (1.3).
+
+    Args:
+        x: nominal state (16,). S: factor (n, n).
+        mode: attitude mode (``state.MODE_*``).
+        gyro, accel: IMU means over the window, FRD, rad/s and m/s^2.
+        dt: window, s.
+        sigma_noise: discrete std of [n_a(3), n_g(3)] for this window.
+        Sq: (n, nq) factor of the additive process noise for this window.
+
+    Returns:
+        (x^-, S^-).
+    """
+    n = S.shape[0]
+    L = n + st.N_NOISE
+    npts = 2 * L + 1
+    h = H_STEP
+    Xp = np.empty((npts, st.N_STATES))
+    xs = np.empty(st.N_STATES)
+    d = np.zeros(n)
+    nz = np.zeros(st.N_NOISE)
+    ins_step(x, nz, gyro, accel, dt, Xp[0])
+    for k in range(2 * L):
+        col = k % L
+        sgn = h if k < L else -h
+        if col < n:
+            for r in range(n):
+                d[r] = sgn * S[r, col]
+            boxplus(x, d, mode, xs)
+            ins_step(xs, nz, gyro, accel, dt, Xp[1 + k])
+        else:
+            nz[col - n] = sgn * sigma_noise[col - n]
+            ins_step(x, nz, gyro, accel, dt, Xp[1 + k])
+            nz[col - n] = 0.0
+    D = np.empty((npts, n))
+    for i in range(npts):
+        boxminus(Xp[i], Xp[0], mode, D[i])
+    mean, S_new = predict_factor(D, Sq, h)
+    x_new = np.empty(st.N_STATES)
+    boxplus(Xp[0], mean, mode, x_new)
+    if mode == st.MODE_ADDITIVE16:
+        S_new = additive16_guard(x_new, S_new)
+    return x_new, S_new
+
+
+# ---------------------------------------------------------- observations h
+@njit(cache=True)
+def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
+    """Predicted observation of ``sensor`` for state x into ``out`` (3.1-3.5).
+
+    ``par``: mag -> m_n (3, gauss); baro -> [offset_m]; flow -> [range_m].
+    """
+    if sensor == SENSOR_GPS_PV or sensor == SENSOR_GPS_P:
+        for i in range(3):
+            out[i] = x[_IP + i]
+        if sensor == SENSOR_GPS_PV:
+            for i in range(3):
+                out[3 + i] = x[_IV + i]
+        return
+    if sensor == SENSOR_GPS_V:
+        for i in range(3):
+            out[i] = x[_IV + i]
+        return
+    if sensor == SENSOR_BARO:
+        out[0] = -x[_IP + 2] + par[0]
+        return
+    if sensor == SENSOR_HEADING:
+        out[0] = quat_yaw(x[_IQ : _IQ + 4])
+        return
+    R = np.empty((3, 3))
+    quat_to_dcm(x[_IQ : _IQ + 4], R)
+    if sensor == SENSOR_ACCEL:
+        for i in range(3):
+            out[i] = -GRAVITY_MPS2 * R[2, i] + x[_IBA + i]
+    elif sensor == SENSOR_MAG:
+        for i in range(3):
+            out[i] = R[0, i] * par[0] + R[1, i] * par[1] + R[2, i] * par[2]
+    elif sensor == SENSOR_FLOW:
+        vbx = R[0, 0] * x[_IV] + R[1, 0] * x[_IV + 1] + R[2, 0] * x[_IV + 2]
+        vby = R[0, 1] * x[_IV] + R[1, 1] * x[_IV + 1] + R[2, 1] * x[_IV + 2]
+        out[0] = -vby / par[0]
+        out[1] = vbx / par[0]
+
+
+@njit(cache=True)
+def wrap_pi(a: float) -> float:
+    """Wrap an angle to (-pi, pi]."""
+    return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
+
+
+@njit(cache=True)
+def srcdkf_measure(
+    x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray,
+    par: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
+    """SR-CDKF measurement update of one sensor, additive noise (1.4, 1.5).
+
+    Args:
+        x, S, mode: prior state, factor, attitude mode.
+        sensor: ``SENSOR_*``. y: measurement (ny,). sigma_y: its 1-sigma noise (ny,).
+        par: model parameters (see ``observe``).
+
+    Returns:
+        (x+, S+, innovation nu, innovation variances, NIS); the caller gates
+        and decides whether to keep x+, S+.
+    """
+    n = S.shape[0]
+    ny = y.shape[0]
+    npts = 2 * n + 1
+    h = H_STEP
+    Y = np.empty((npts, ny))
+    xs = np.empty(st.N_STATES)
+    d = np.zeros(n)
+    observe(sensor, x, par, Y[0])
+    for k in range(2 * n):
+        col = k % n
+        sgn = h if k < n else -h
+        for r in range(n):
+            d[r] = sgn * S[r, col]
+        boxplus(x, d, mode, xs)
+        observe(sensor, xs, par, Y[1 + k])
+    yy = y.copy()
+    if sensor == SENSOR_HEADING:
+        # Angles are averaged about the central point (ReBEL-style, 3.2).
+        for i in range(1, npts):
+            Y[i, 0] = Y[0, 0] + wrap_pi(Y[i, 0] - Y[0, 0])
+        yy[0] = Y[0, 0] + wrap_pi(y[0] - Y[0, 0])
+    Sn = np.zeros((ny, ny))
+    for i in range(ny):
+        Sn[i, i] = sigma_y[i]
+    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h)
+    x_new = np.empty(st.N_STATES)
+    boxplus(x, dx, mode, x_new)
+    if mode == st.MODE_ADDITIVE16:
+        S_new = additive16_guard(x_new, S_new)
+    return x_new, S_new, nu, row_sq_norms(Sy), nis(Sy, nu)
+
+
+# ------------------------------------------------------------ Python wrapper
+@dataclass(frozen=True, slots=True)
+class UpdateCandidate:
+    """A computed but not yet committed measurement update.
+
+    Attributes:
+        innovation: y - y_hat (ny,). innovation_var: diag of P_yy (ny,).
+        nis: nu^T P_yy^-1 nu. x, cov: posterior state and covariance factor
+            (S for the SR-CDKF, P for the EKF).
+    """
+
+    innovation: np.ndarray
+    innovation_var: np.ndarray
+    nis: float
+    x: np.ndarray
+    cov: np.ndarray
+
+
+class InsSrcdkf:
+    """The SR-CDKF on the 16-state INS model: state, factor and compiled steps.
+
+    Args:
+        x: nominal state (16,).
+        P: initial covariance in the error space of ``mode``.
+        mode: ``state.MODE_ERROR15`` or ``state.MODE_ADDITIVE16``.
+    """
+
+    kind = "srcdkf"
+
+    def __init__(self, x: np.ndarray, P: np.ndarray, mode: int) -> None:
+        self.mode = mode
+        self.n = st.n_err(mode)
+        self.x = np.array(x, dtype=float)
+        self.S = np.linalg.cholesky(P)
+
+    def covariance(self) -> np.ndarray:
+        """Error-space covariance P = S S^T."""
+        return self.S @ self.S.T
+
+    def set_covariance(self, P: np.ndarray) -> None:
+        """Replace the covariance (resets)."""
+        self.S = np.linalg.cholesky(P)
+
+    def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray,
+                Sq: np.ndarray) -> None:
+        """Time update over one IMU window (see ``srcdkf_predict``)."""
+        self.x, self.S = srcdkf_predict(self.x, self.S, self.mode, gyro, accel, dt, sigma_noise, Sq)
+
+    def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
+        """Compute the update for one measurement without committing it."""
+        x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par)
+        return UpdateCandidate(nu, ivar, e, x, S)
+
+    def commit(self, c: UpdateCandidate) -> None:
+        """Keep a candidate's posterior."""
+        self.x, self.S = c.x, c.cov
+
+    def snapshot(self) -> tuple[np.ndarray, np.ndarray]:
+        """(x, S) for the delay buffer (arrays are replaced, never mutated in place)."""
+        return self.x, self.S
+
+    def restore(self, snap: tuple[np.ndarray, np.ndarray]) -> None:
+        """Return to a snapshot."""
+        self.x, self.S = snap
+
+    def is_finite(self) -> bool:
+        """True when state and factor are finite and the factor non-singular."""
+        return factor_ok(self.x, self.S)
+
+
+@njit(cache=True)
+def factor_ok(x: np.ndarray, S: np.ndarray) -> bool:
+    """x and S finite, S's diagonal positive and not singular relative to its largest entry."""
+    for v in x:
+        if not math.isfinite(v):
+            return False
+    dmax = 0.0
+    dmin = math.inf
+    n = S.shape[0]
+    for i in range(n):
+        for j in range(i + 1):
+            if not math.isfinite(S[i, j]):
+                return False
+        d = abs(S[i, i])
+        dmax = max(dmax, d)
+        dmin = min(dmin, d)
+    return dmin > 1e-12 * dmax and dmax > 0.0

@@ -1,0 +1,260 @@
+"""Column arrays (as both readers extract them) -> the estimator's sample types.
+
+The readers pull per-sensor numpy columns out of a log, already in SI units,
+body FRD and NED; the functions here drop rows that cannot be used (non-finite
+values, time going backwards), build the frozen samples and say how many rows
+they dropped, so each reader reports it the same way.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from vehicle_sim.replay.logdata import increasing_mask, readonly
+from vehicle_sim.samples import (
+    BaroSample,
+    FlowSample,
+    GpsSample,
+    ImuSample,
+    MagSample,
+    RangeSample,
+)
+
+#: Above this |correlation| the sign of a flow channel against the IMU is trusted.
+_SIGN_EVIDENCE = 0.3
+
+
+@dataclass(frozen=True, slots=True)
+class Built:
+    """Samples of one sensor, with the count of rows that were unusable."""
+
+    samples: list
+    dropped: int
+
+
+def _keep(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
+    keep = np.isfinite(t_s)
+    for col in columns:
+        col = np.asarray(col, dtype=float)
+        keep &= np.all(np.isfinite(col.reshape(len(t_s), -1)), axis=1)
+    masked_t = np.where(keep, t_s, np.nan)
+    return keep & increasing_mask(masked_t)
+
+
+def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray) -> Built:
+    """IMU samples; a window length that is missing or not positive becomes the time step.
+
+    Args:
+        t_s: end of each averaging window, s, shape (N,).
+        dt_s: window lengths, s, shape (N,) (NaN where unknown).
+        gyro_rad_s: mean body rates FRD, rad/s, shape (N, 3).
+        accel_mps2: mean specific force FRD, m/s^2, shape (N, 3).
+    """
+    t_s = np.asarray(t_s, dtype=float)
+    keep = _keep(t_s, gyro_rad_s, accel_mps2)
+    t = t_s[keep]
+    dt = np.asarray(dt_s, dtype=float)[keep]
+    steps = np.diff(t)
+    nominal = float(np.median(steps)) if steps.size else 0.004
+    gap = np.concatenate([[nominal], steps])
+    dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, gap)
+    gyro = readonly(np.asarray(gyro_rad_s)[keep])
+    accel = readonly(np.asarray(accel_mps2)[keep])
+    samples = [
+        ImuSample(float(t[i]), float(dt[i]), gyro[i], accel[i]) for i in range(t.size)
+    ]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
+    """Magnetometer samples from body-frame fields in gauss, shape (N, 3)."""
+    t_s = np.asarray(t_s, dtype=float)
+    keep = _keep(t_s, field_body_gauss)
+    fields = readonly(np.asarray(field_body_gauss)[keep])
+    t = t_s[keep]
+    samples = [MagSample(float(t[i]), fields[i]) for i in range(t.size)]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperature_c: np.ndarray) -> Built:
+    """Barometer samples; a missing temperature becomes 25 deg C."""
+    t_s = np.asarray(t_s, dtype=float)
+    keep = _keep(t_s, alt_m, pressure_pa)
+    temp = np.asarray(temperature_c, dtype=float)[keep]
+    temp = np.where(np.isfinite(temp), temp, 25.0)
+    alt = np.asarray(alt_m, dtype=float)[keep]
+    press = np.asarray(pressure_pa, dtype=float)[keep]
+    t = t_s[keep]
+    samples = [
+        BaroSample(float(t[i]), float(alt[i]), float(press[i]), float(temp[i]))
+        for i in range(t.size)
+    ]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def gps(
+    t_s: np.ndarray,
+    t_epoch_s: np.ndarray,
+    delay_s: float,
+    lat_deg: np.ndarray,
+    lon_deg: np.ndarray,
+    alt_amsl_m: np.ndarray,
+    vel_ned_mps: np.ndarray,
+    fix_type: np.ndarray,
+    satellites: np.ndarray,
+    eph_m: np.ndarray,
+    epv_m: np.ndarray,
+    sacc_mps: np.ndarray,
+) -> Built:
+    """GPS samples: arrival at `t_s`, valid at ``t_epoch_s - delay_s``.
+
+    Args:
+        t_s: time the solution reached the flight computer (the log's timestamp), s.
+        t_epoch_s: the time the log says the solution was sampled (equal to
+            `t_s` when the log has no separate sample time), s.
+        delay_s: receiver latency not visible in the log (the GPS delay
+            parameter), s.
+        lat_deg, lon_deg: WGS-84 position, degrees.
+        alt_amsl_m: altitude above mean sea level, m.
+        vel_ned_mps: velocity NED, m/s, shape (N, 3).
+        fix_type: MAVLink GPS_FIX_TYPE.
+        satellites: satellites used.
+        eph_m, epv_m: position accuracy, m; sacc_mps: speed accuracy, m/s.
+    """
+    t_s = np.asarray(t_s, dtype=float)
+    fix = np.nan_to_num(np.asarray(fix_type, dtype=float), nan=0.0).astype(int)
+    has_position = fix >= 2
+    lat = np.where(has_position, lat_deg, 0.0)
+    lon = np.where(has_position, lon_deg, 0.0)
+    alt = np.where(has_position, alt_amsl_m, 0.0)
+    vel = np.where(has_position[:, None], np.asarray(vel_ned_mps, dtype=float), 0.0)
+    keep = _keep(t_s, lat, lon, alt, vel)
+    keep &= (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
+    epoch = np.asarray(t_epoch_s, dtype=float)
+    epoch = np.where(np.isfinite(epoch) & (epoch <= t_s), epoch, t_s) - delay_s
+    vel = readonly(vel[keep])
+    sats = np.nan_to_num(np.asarray(satellites, dtype=float), nan=0.0).astype(int)
+
+    def acc(values: np.ndarray) -> np.ndarray:
+        v = np.asarray(values, dtype=float)
+        return np.where(np.isfinite(v) & (v >= 0.0), v, 99.0)[keep]
+
+    eph, epv, sacc = acc(eph_m), acc(epv_m), acc(sacc_mps)
+    t, ep = t_s[keep], epoch[keep]
+    lat, lon, alt, fix, sats = lat[keep], lon[keep], alt[keep], fix[keep], sats[keep]
+    samples = [
+        GpsSample(
+            float(t[i]), float(ep[i]), float(lat[i]), float(lon[i]), float(alt[i]), vel[i],
+            int(fix[i]), int(sats[i]), float(eph[i]), float(epv[i]), float(sacc[i]),
+        )
+        for i in range(t.size)
+    ]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def flow(
+    t_s: np.ndarray,
+    integration_time_s: np.ndarray,
+    integrated_flow_rad: np.ndarray,
+    integrated_gyro_rad: np.ndarray,
+    quality: np.ndarray,
+    distance_m: np.ndarray,
+) -> Built:
+    """Optical-flow samples in the MAVLink OPTICAL_FLOW_RAD convention.
+
+    Args:
+        t_s: end of each integration window, s.
+        integration_time_s: window lengths, s; rows with none are dropped.
+        integrated_flow_rad: flow integrals about x, y, rad, shape (N, 2).
+        integrated_gyro_rad: the sensor's gyro integrals, rad, shape (N, 3);
+            NaN rows where the sensor has no gyro.
+        quality: 0-255.
+        distance_m: boresight range, m; NaN or negative when unknown.
+    """
+    t_s = np.asarray(t_s, dtype=float)
+    dt = np.asarray(integration_time_s, dtype=float)
+    keep = _keep(t_s, integrated_flow_rad, dt) & (dt > 0.0) & (dt < 1.0)
+    keep &= increasing_mask(np.where(keep, t_s, np.nan))
+    flows = readonly(np.asarray(integrated_flow_rad)[keep])
+    gyros = np.asarray(integrated_gyro_rad, dtype=float)[keep]
+    has_gyro = np.all(np.isfinite(gyros), axis=1)
+    gyros = readonly(np.where(has_gyro[:, None], gyros, 0.0))
+    qual = np.clip(np.nan_to_num(np.asarray(quality, dtype=float)[keep]), 0, 255).astype(int)
+    dist = np.asarray(distance_m, dtype=float)[keep]
+    dist = np.where(np.isfinite(dist) & (dist > 0.0), dist, -1.0)
+    t, dt = t_s[keep], dt[keep]
+    samples = [
+        FlowSample(
+            float(t[i]), float(dt[i]), flows[i], gyros[i] if has_gyro[i] else None,
+            int(qual[i]), float(dist[i]),
+        )
+        for i in range(t.size)
+    ]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def range_finder(
+    t_s: np.ndarray,
+    distance_m: np.ndarray,
+    min_distance_m: np.ndarray,
+    max_distance_m: np.ndarray,
+    signal_ok: np.ndarray,
+) -> Built:
+    """Range-finder samples; valid when in [min, max] and the signal is usable."""
+    t_s = np.asarray(t_s, dtype=float)
+    keep = _keep(t_s)
+    d = np.asarray(distance_m, dtype=float)[keep]
+    lo = np.nan_to_num(np.asarray(min_distance_m, dtype=float)[keep], nan=0.0)
+    hi = np.nan_to_num(np.asarray(max_distance_m, dtype=float)[keep], nan=np.inf)
+    ok = np.asarray(signal_ok, dtype=bool)[keep]
+    valid = ok & np.isfinite(d) & (d >= lo) & (d <= hi)
+    d = np.where(np.isfinite(d), d, -1.0)
+    hi = np.where(np.isfinite(hi), hi, 1e9)
+    t = t_s[keep]
+    samples = [
+        RangeSample(float(t[i]), float(d[i]), float(lo[i]), float(hi[i]), bool(valid[i]))
+        for i in range(t.size)
+    ]
+    return Built(samples, int(t_s.size - t.size))
+
+
+def flow_sign_vs_imu(
+    flow_t_s: np.ndarray,
+    flow_dt_s: np.ndarray,
+    integrated: np.ndarray,
+    imu_t_s: np.ndarray,
+    imu_gyro_rad_s: np.ndarray,
+) -> np.ndarray:
+    """Sign of each flow channel relative to the IMU's own rotation over the same window.
+
+    In the MAVLink convention a right-handed body rotation about x gives a
+    positive x flow (and a positive gyro integral), so during rotation the
+    integrals track ``gyro * dt`` with positive correlation. A log whose topic
+    uses the opposite convention shows a clear negative one.
+
+    Args:
+        flow_t_s, flow_dt_s: window ends and lengths, s, shape (N,).
+        integrated: the channels to test, shape (N, k) with k = 2 or 3, rad.
+        imu_t_s, imu_gyro_rad_s: the IMU history, s and rad/s FRD, (M,), (M, 3).
+
+    Returns:
+        +1, -1 per channel, or 0 where the log gives no clear evidence, shape (k,).
+    """
+    k = integrated.shape[1]
+    signs = np.zeros(k)
+    if flow_t_s.size < 10 or imu_t_s.size < 10:
+        return signs
+    rotation = np.column_stack(
+        [np.interp(flow_t_s, imu_t_s, imu_gyro_rad_s[:, j]) * flow_dt_s for j in range(k)]
+    )
+    for j in range(k):
+        a, b = integrated[:, j], rotation[:, j]
+        ok = np.isfinite(a) & np.isfinite(b)
+        if ok.sum() < 10 or np.std(a[ok]) == 0.0 or np.std(b[ok]) == 0.0:
+            continue
+        r = float(np.corrcoef(a[ok], b[ok])[0, 1])
+        if abs(r) >= _SIGN_EVIDENCE:
+            signs[j] = np.sign(r)
+    return signs

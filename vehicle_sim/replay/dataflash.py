@@ -1,0 +1,384 @@
+"""ArduPilot DataFlash (.bin) -> `LogData`, with pymavlink's DFReader.
+
+DFReader (the only importer of it here) parses the FMT definitions and indexes
+every message; the columns of the few message types used are then decoded in
+bulk with numpy from DFReader's own formats, which keeps a 30-minute log to a
+second or two instead of a minute of per-message attribute access.
+
+Messages used (first instance, ``I`` / ``C`` = 0, where the log has several):
+``IMU`` (GyrX.., AccX..), ``MAG`` (milligauss), ``BARO``, ``GPS`` (+ ``GPA``
+accuracies), ``ATT`` for the onboard attitude, ``XKF1`` / ``NKF1`` / ``EKF1``
+(or ``POS``) for its position and velocity, ``PARM`` for parameters. Time is
+``TimeUS``; older logs have ``TimeMS`` (ms since boot), except an old ``GPS``
+message whose ``TimeMS`` is GPS time of week and whose boot time is ``T``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import io
+import os
+import sys
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_sim.replay import build
+from vehicle_sim.replay.logdata import (
+    LogData,
+    LogReadError,
+    OnboardEstimate,
+    alt_to_pressure_pa,
+    assemble,
+    date_from_gps_week,
+    empty_onboard,
+    euler_to_q_wxyz,
+    geodetic_to_ned_m,
+    gps_delay_from_params,
+    increasing_mask,
+    interp_columns,
+)
+
+_MAG_MILLIGAUSS_PER_GAUSS = 1000.0
+#: numpy layout and multiplier of each DataFlash format character (DFReader's table).
+_FORMAT_CHARS: dict[str, tuple[str, float | None]] = {
+    "a": ("(32,)<i2", None), "b": ("i1", None), "B": ("u1", None), "g": ("<f2", None),
+    "h": ("<i2", None), "H": ("<u2", None), "i": ("<i4", None), "I": ("<u4", None),
+    "f": ("<f4", None), "n": ("S4", None), "N": ("S16", None), "Z": ("S64", None),
+    "c": ("<i2", 0.01), "C": ("<u2", 0.01), "e": ("<i4", 0.01), "E": ("<u4", 0.01),
+    "L": ("<i4", 1e-7), "d": ("<f8", None), "M": ("u1", None), "q": ("<i8", None),
+    "Q": ("<u8", None),
+}
+
+Columns = dict[str, np.ndarray]
+
+
+def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
+    """Read an ArduPilot DataFlash binary log.
+
+    Args:
+        path: the .bin file.
+        gps_delay_ms: GPS latency override; None uses ``EK3_GPS_DELAY`` /
+            ``EK2_GPS_DELAY`` (the active EKF's first) or ``GPS_DELAY_MS``,
+            else 110 ms.
+
+    Returns:
+        The log's samples, onboard estimate and parameters.
+
+    Raises:
+        LogReadError: the file is not a readable DataFlash log or holds no
+            IMU data.
+    """
+    path = Path(path)
+    warnings: list[str] = []
+    log = _Messages(path, warnings)
+    params = _params(log)
+    ekf3_first = params.get("AHRS_EKF_TYPE", 3.0) != 2.0
+    names = ["EK3_GPS_DELAY", "EK2_GPS_DELAY"] if ekf3_first else ["EK2_GPS_DELAY", "EK3_GPS_DELAY"]
+    delay_params = {k: v for k, v in params.items() if k in names}
+    if params.get("GPS_DELAY_MS", 0.0) > 0.0:  # 0 means "the driver's per-receiver default"
+        delay_params["GPS_DELAY_MS"] = params["GPS_DELAY_MS"]
+    delay_s, delay_source = gps_delay_from_params(delay_params, names + ["GPS_DELAY_MS"], gps_delay_ms)
+
+    sources: dict[str, str] = {}
+    imu_built = _imu(log, sources)
+    if imu_built is None or not imu_built.samples:
+        cut = " (the file is truncated)" if log.truncated else ""
+        raise LogReadError(
+            f"{path.name}: no IMU data{cut}: no usable IMU messages"
+            f" (found: {', '.join(log.names) or 'no messages'})"
+        )
+    built = {
+        "imu": imu_built,
+        "mag": _mag(log, sources),
+        "baro": _baro(log, sources),
+        "gps": _gps(log, delay_s, sources, warnings),
+    }
+    onboard = _onboard(log, ekf3_first)
+    gps = log.table("GPS")
+    utc_date = None
+    if gps is not None and "GWk" in gps and "GMS" in gps:
+        utc_date = date_from_gps_week(gps["GWk"], gps["GMS"])
+    elif gps is not None and "Week" in gps and "TimeMS" in gps:
+        utc_date = date_from_gps_week(gps["Week"], gps["TimeMS"])
+    return assemble(
+        path, "dataflash", built, onboard, params, delay_s, delay_source, sources, warnings,
+        utc_date,
+    )
+
+
+class _Messages:
+    """DFReader's index of a log plus bulk column decoding of one message type."""
+
+    def __init__(self, path: Path, warnings: list[str]) -> None:
+        # Heavy import inside: keeps `vehicle-sim --help` fast.
+        from pymavlink import DFReader
+
+        try:
+            self._blob = path.read_bytes()
+        except OSError as exc:
+            raise LogReadError(f"{path}: cannot read the file ({exc.strerror})") from None
+        try:
+            with _captured_output() as chatter:
+                reader = DFReader.DFReader_binary(str(path), zero_time_base=True)
+        except Exception as exc:  # DFReader raises bare Exception for a bad FMT
+            raise LogReadError(f"{path.name}: not a readable DataFlash log ({exc})") from None
+        self._formats = {fmt.name: fmt for fmt in reader.formats.values()}
+        self._offsets = {
+            fmt.name: np.asarray(reader.offsets[mtype], dtype=np.int64)
+            for mtype, fmt in reader.formats.items()
+            if mtype < len(reader.offsets)
+        }
+        reader.close()
+        self.names = sorted(n for n, o in self._offsets.items() if o.size and n != "FMT")
+        self._warnings = warnings
+        ends = [o[-1] + self._formats[n].len for n, o in self._offsets.items() if o.size]
+        self.truncated = bool(ends) and max(ends) > len(self._blob)
+        if self.truncated:
+            warnings.append(f"truncated DataFlash: the last message is cut at byte {len(self._blob)}")
+        if "bad header" in chatter.text or "Skipped" in chatter.text:
+            warnings.append("DataFlash: skipped corrupt bytes between messages")
+
+    def table(self, name: str) -> Columns | None:
+        """The numeric columns of every complete `name` message (multipliers applied)."""
+        fmt = self._formats.get(name)
+        offsets = self._offsets.get(name)
+        if fmt is None or offsets is None or offsets.size == 0:
+            return None
+        body = fmt.len - 3
+        complete = offsets + fmt.len <= len(self._blob)
+        offsets = offsets[complete]
+        try:
+            dtype = np.dtype(
+                {
+                    "names": fmt.columns,
+                    "formats": [_FORMAT_CHARS[c][0] for c in fmt.format],
+                }
+            )
+        except (KeyError, ValueError) as exc:
+            self._warnings.append(f"DataFlash: cannot decode {name} ({exc}); ignored")
+            return None
+        if dtype.itemsize != body:
+            self._warnings.append(
+                f"DataFlash: {name} is declared {fmt.len} bytes but its format {fmt.format!r}"
+                f" needs {dtype.itemsize + 3}; ignored"
+            )
+            return None
+        blob = self._blob
+        rows = np.frombuffer(b"".join(blob[o + 3:o + fmt.len] for o in offsets.tolist()), dtype)
+        cols: Columns = {}
+        for col, char in zip(fmt.columns, fmt.format):
+            mult = _FORMAT_CHARS[char][1]
+            if char in "nNZ":
+                cols[col] = rows[col]
+            elif char != "a":
+                cols[col] = rows[col].astype(float) * (mult if mult is not None else 1.0)
+        return cols
+
+
+class _Chatter:
+    text = ""
+
+
+@contextlib.contextmanager
+def _captured_output():
+    """Capture what DFReader prints, including its compiled indexer's C-level output.
+
+    DFReader reports corrupt bytes by printing, one line per byte; the replay
+    turns that into one warning instead of flooding the terminal.
+    """
+    chatter = _Chatter()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    with tempfile.TemporaryFile() as sink:
+        os.dup2(sink.fileno(), 1)
+        os.dup2(sink.fileno(), 2)
+        py_out = io.StringIO()
+        try:
+            with contextlib.redirect_stdout(py_out), contextlib.redirect_stderr(py_out):
+                yield chatter
+        finally:
+            os.dup2(saved[0], 1)
+            os.dup2(saved[1], 2)
+            os.close(saved[0])
+            os.close(saved[1])
+            sink.seek(0)
+            chatter.text = py_out.getvalue() + sink.read(65536).decode("ascii", "replace")
+
+
+def _time_s(cols: Columns, gps: bool = False) -> np.ndarray | None:
+    """Boot time of each row, s: TimeUS, else (old logs) TimeMS, or T for an old GPS."""
+    if "TimeUS" in cols:
+        return cols["TimeUS"] / 1e6
+    if gps and "T" in cols:
+        return cols["T"] / 1e3
+    if "TimeMS" in cols and not (gps and ("Week" in cols or "GWk" in cols)):
+        return cols["TimeMS"] / 1e3
+    return None
+
+
+def _first_instance(cols: Columns, field: str = "I") -> Columns:
+    if field not in cols:
+        return cols
+    first = np.min(cols[field])
+    keep = cols[field] == first
+    return {k: v[keep] for k, v in cols.items()}
+
+
+def _params(log: _Messages) -> dict[str, float]:
+    table = log.table("PARM")
+    params: dict[str, float] = {}
+    if table is None or "Name" not in table:
+        return params
+    for raw, value in zip(table["Name"].tolist(), table["Value"].tolist()):
+        params.setdefault(raw.split(b"\0")[0].decode("ascii", "replace"), float(value))
+    return params
+
+
+def _imu(log: _Messages, sources: dict[str, str]) -> build.Built | None:
+    cols = log.table("IMU")
+    if cols is None:
+        return None
+    cols = _first_instance(cols)
+    t = _time_s(cols)
+    axes = [f"Gyr{a}" for a in "XYZ"] + [f"Acc{a}" for a in "XYZ"]
+    if t is None or not all(a in cols for a in axes):
+        return None
+    sources["imu"] = "IMU"
+    gyro = np.column_stack([cols[a] for a in axes[:3]])
+    accel = np.column_stack([cols[a] for a in axes[3:]])
+    return build.imu(t, np.full(t.size, np.nan), gyro, accel)
+
+
+def _mag(log: _Messages, sources: dict[str, str]) -> build.Built | None:
+    cols = log.table("MAG")
+    if cols is None:
+        return None
+    cols = _first_instance(cols)
+    t = _time_s(cols)
+    if t is None or not all(f"Mag{a}" in cols for a in "XYZ"):
+        return None
+    if "Health" in cols:
+        t = np.where(cols["Health"] != 0, t, np.nan)
+    sources["mag"] = "MAG"
+    field = np.column_stack([cols[f"Mag{a}"] for a in "XYZ"]) / _MAG_MILLIGAUSS_PER_GAUSS
+    return build.mag(t, field)
+
+
+def _baro(log: _Messages, sources: dict[str, str]) -> build.Built | None:
+    cols = log.table("BARO")
+    if cols is None:
+        return None
+    cols = _first_instance(cols)
+    t = _time_s(cols)
+    if t is None or "Alt" not in cols:
+        return None
+    if "Health" in cols:
+        t = np.where(cols["Health"] != 0, t, np.nan)
+    sources["baro"] = "BARO"
+    alt = cols["Alt"]
+    press = cols.get("Press", alt_to_pressure_pa(alt))
+    return build.baro(t, alt, press, cols.get("Temp", np.full(t.size, np.nan)))
+
+
+def _gps(log: _Messages, delay_s: float, sources: dict[str, str], warnings: list[str]) -> build.Built | None:
+    cols = log.table("GPS")
+    if cols is None:
+        return None
+    cols = _first_instance(cols)
+    t = _time_s(cols, gps=True)
+    if t is None:
+        warnings.append("GPS messages carry GPS time of week but no boot time (T); GPS ignored")
+        return None
+    if not all(k in cols for k in ("Status", "Lat", "Lng", "Alt", "Spd", "GCrs", "VZ")):
+        warnings.append("GPS messages lack Status/Lat/Lng/Alt/Spd/GCrs/VZ; GPS ignored")
+        return None
+    sources["gps"] = "GPS"
+    course = np.radians(cols["GCrs"])
+    vel = np.column_stack([cols["Spd"] * np.cos(course), cols["Spd"] * np.sin(course), cols["VZ"]])
+    hdop = cols.get("HDop", np.full(t.size, np.nan))
+    eph, epv, sacc = hdop, 1.5 * hdop, np.full(t.size, 0.5)
+    gpa = log.table("GPA")
+    if gpa is not None and (t_gpa := _time_s(_first_instance(gpa))) is not None:
+        gpa = _first_instance(gpa)
+        acc = np.column_stack([gpa.get(k, np.full(t_gpa.size, np.nan)) for k in ("HAcc", "VAcc", "SAcc")])
+        keep = increasing_mask(t_gpa)
+        matched = _nearest(t, t_gpa[keep], acc[keep], max_dt_s=0.1)
+        eph = np.where(np.isfinite(matched[:, 0]), matched[:, 0], eph)
+        epv = np.where(np.isfinite(matched[:, 1]), matched[:, 1], epv)
+        sacc = np.where(np.isfinite(matched[:, 2]), matched[:, 2], sacc)
+        sources["gps"] = "GPS+GPA"
+    return build.gps(
+        t_s=t, t_epoch_s=t, delay_s=delay_s,
+        lat_deg=cols["Lat"], lon_deg=cols["Lng"], alt_amsl_m=cols["Alt"], vel_ned_mps=vel,
+        fix_type=cols["Status"], satellites=cols.get("NSats", np.zeros(t.size)),
+        eph_m=eph, epv_m=epv, sacc_mps=sacc,
+    )
+
+
+def _nearest(t: np.ndarray, tp: np.ndarray, values: np.ndarray, max_dt_s: float) -> np.ndarray:
+    """Rows of `values` (at increasing times `tp`) nearest each `t`; NaN when none is close."""
+    out = np.full((t.size, values.shape[1]), np.nan)
+    if tp.size == 0:
+        return out
+    idx = np.searchsorted(tp, t).clip(0, tp.size - 1)
+    prev = (idx - 1).clip(0)
+    idx = np.where(np.abs(t - tp[prev]) < np.abs(tp[idx] - t), prev, idx)
+    close = np.abs(tp[idx] - t) <= max_dt_s
+    out[close] = values[idx[close]]
+    return out
+
+
+def _onboard(log: _Messages, ekf3_first: bool) -> OnboardEstimate:
+    parts: list[str] = []
+    t_att = q = None
+    att = log.table("ATT")
+    if att is not None and (t := _time_s(att)) is not None and {"Roll", "Pitch", "Yaw"} <= att.keys():
+        t_att = t
+        q = euler_to_q_wxyz(*(np.radians(att[k]) for k in ("Roll", "Pitch", "Yaw")))
+        parts.append("ATT")
+    order = ["XKF1", "NKF1", "EKF1"] if ekf3_first else ["NKF1", "XKF1", "EKF1"]
+    t_pos = pos = vel = None
+    for name in order:
+        cols = log.table(name)
+        if cols is None or not {"PN", "PE", "PD", "VN", "VE", "VD"} <= cols.keys():
+            continue
+        cols = _first_instance(cols, "C")
+        if (t := _time_s(cols)) is None:
+            continue
+        t_pos = t
+        pos = np.column_stack([cols[k] for k in ("PN", "PE", "PD")])
+        vel = np.column_stack([cols[k] for k in ("VN", "VE", "VD")])
+        if q is None and {"Roll", "Pitch", "Yaw"} <= cols.keys():
+            t_att = t
+            q = euler_to_q_wxyz(*(np.radians(cols[k]) for k in ("Roll", "Pitch", "Yaw")))
+        parts.append(name)
+        break
+    if pos is None:
+        cols = log.table("POS")
+        if cols is not None and (t := _time_s(cols)) is not None and {"Lat", "Lng", "Alt"} <= cols.keys():
+            ok = np.flatnonzero(np.isfinite(cols["Lat"]) & (cols["Lat"] != 0.0))
+            if ok.size:
+                i0 = ok[0]
+                t_pos = t
+                pos = geodetic_to_ned_m(
+                    cols["Lat"], cols["Lng"], cols["Alt"],
+                    cols["Lat"][i0], cols["Lng"][i0], cols["Alt"][i0],
+                )
+                vel = np.full_like(pos, np.nan)
+                parts.append("POS")
+    if q is None and pos is None:
+        return empty_onboard()
+    if q is None:
+        t_att, q = t_pos, np.full((t_pos.size, 4), np.nan)
+    keep = increasing_mask(t_att)
+    t_att, q = t_att[keep], q[keep]
+    if pos is None:
+        pos_i = vel_i = np.full((t_att.size, 3), np.nan)
+    else:
+        keep_p = increasing_mask(t_pos)
+        pos_i = interp_columns(t_att, t_pos[keep_p], pos[keep_p])
+        vel_i = interp_columns(t_att, t_pos[keep_p], vel[keep_p])
+    return OnboardEstimate(t_att, q, pos_i, vel_i, "+".join(parts))

@@ -1,0 +1,142 @@
+"""`vehicle-sim run`: the closed-loop vehicle as a PX4-compatible MAVLink 2 endpoint.
+
+Like PX4 SITL it pushes to a ground station on UDP 14550 and to an API client
+(MAVSDK) on 14540 and answers whoever talks to it. It heartbeats MAV_STATE_BOOT
+within a second of start while the flight computer is built and compiled,
+prints ``vehicle-sim: ready`` once it streams and accepts commands, a status
+line every 5 s, and stops cleanly on Ctrl-C or SIGTERM.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+import threading
+from pathlib import Path
+
+
+def _home(text: str) -> tuple[float, float, float]:
+    parts = text.split(",")
+    try:
+        lat, lon, alt = (float(p) for p in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"--home {text!r}: expected LAT,LON,ALT in degrees and metres") from None
+    if not (-90 <= lat <= 90 and -180 <= lon <= 180 and -500 <= alt <= 10000):
+        raise argparse.ArgumentTypeError(f"--home {text!r}: latitude, longitude or altitude out of range")
+    return lat, lon, alt
+
+
+def _wind(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    try:
+        values = [float(p) for p in parts]
+    except ValueError:
+        values = []
+    if len(values) not in (1, 2) or values[0] < 0 or values[0] > 30:
+        raise argparse.ArgumentTypeError(
+            f"--wind {text!r}: expected SPEED[,FROM_DEG] (m/s 0-30, degrees clockwise from north)"
+        )
+    return values[0], values[1] if len(values) == 2 else 45.0
+
+
+def _speed(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = float("nan")
+    if not 0.01 <= value <= 1000:
+        raise argparse.ArgumentTypeError(f"--speed {text!r}: expected a number in [0.01, 1000]")
+    return value
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the ``run`` subcommand."""
+    p = sub.add_parser(
+        "run",
+        help="run the vehicle as a PX4-compatible MAVLink endpoint (MAVSDK, QGC, MAVProxy, groundnav)",
+        description=__doc__.splitlines()[0],
+    )
+    p.add_argument("--gcs", default="udpout:127.0.0.1:14550", metavar="URL",
+                   help="ground-station link, NORMAL stream rates (default %(default)s)")
+    p.add_argument("--api", default="udpout:127.0.0.1:14540", metavar="URL",
+                   help="API link (MAVSDK), ONBOARD stream rates (default %(default)s); "
+                        "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT")  # fmt: skip
+    p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
+                   help="simulate X times faster than real time (default 1)")
+    p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
+                   help="launch site, degrees and m AMSL (default the paper's, 32.06,118.79,20)")
+    p.add_argument("--wind", type=_wind, default=None, metavar="SPEED[,FROM_DEG]",
+                   help="mean wind, m/s, blowing from FROM_DEG (default 45); overrides the scenario's")
+    p.add_argument("--seed", type=int, default=0, help="the world's random seed (default 0)")
+    p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
+                   help="scenario TOML: wind and scheduled faults")
+    p.add_argument("--params", type=Path, default=None, metavar="FILE",
+                   help="parameter file (QGC .params or NAME VALUE lines) applied at boot")
+    p.set_defaults(func=run)
+
+
+def _build(args: argparse.Namespace):
+    """Construct and warm up the closed loop (runs in the boot worker thread)."""
+    from vehicle_sim.autopilot.params import ParamStore
+    from vehicle_sim.geodesy import Home
+    from vehicle_sim.mavlink.flight import FlightVehicle
+    from vehicle_sim.scenario import Scenario, load_scenario
+    from vehicle_sim.simulate import Simulation
+
+    scenario = load_scenario(args.scenario) if args.scenario else Scenario()
+    if args.wind is not None:
+        speed, from_deg = args.wind
+        wind = dataclasses.replace(scenario.wind, mean_speed_mps=speed, mean_from_deg=from_deg)
+        scenario = dataclasses.replace(scenario, wind=wind)
+    params = ParamStore()
+    if args.params:
+        problems = params.load_file(args.params)
+        if problems:
+            raise ValueError(f"{args.params}: " + "; ".join(problems))
+    home = Home(*args.home) if args.home else Home()
+    vehicle = FlightVehicle(Simulation(scenario=scenario, params=params, seed=args.seed, home=home))
+    vehicle.step()  # the first step compiles the numerical kernels
+    vehicle.snapshot()
+    return vehicle
+
+
+def run(args: argparse.Namespace) -> int:
+    """Handler of ``vehicle-sim run``; returns the exit code."""
+    from vehicle_sim.mavlink.runner import BootFailed, Runner, boot
+    from vehicle_sim.mavlink.streams import LinkKind
+    from vehicle_sim.mavlink.transport import Link, parse_url
+
+    for path, what in ((args.scenario, "scenario"), (args.params, "params")):
+        if path is not None and not path.is_file():
+            print(f"vehicle-sim run: {what} file {path} not found", file=sys.stderr)
+            return 2
+    try:
+        urls = [parse_url(args.api), parse_url(args.gcs)]
+        links = [Link(url) for url in urls]
+    except (ValueError, OSError) as exc:
+        print(f"vehicle-sim run: {exc}", file=sys.stderr)
+        return 2
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
+    try:
+        api, gcs = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
+        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}", flush=True)
+        try:
+            vehicle = boot(links, lambda: _build(args), stop)
+        except BootFailed as exc:
+            print(f"vehicle-sim run: cannot build the vehicle: {exc}", file=sys.stderr)
+            return 1
+        if vehicle is None:
+            return 0
+        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout)
+        runner.run(stop)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+        for link in links:
+            link.close()
+    print("vehicle-sim: stopped", flush=True)
+    return 0

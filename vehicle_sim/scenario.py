@@ -1,0 +1,169 @@
+"""Scenarios: the wind and the scheduled faults of one run, loadable from TOML.
+
+A scenario file looks like this (every key optional; see the dataclasses)::
+
+    name = "loop_gust_gps_loss"
+    description = "30 m square, 2 m/s breeze, a gust at 30 s, GPS lost 60-90 s"
+
+    [wind]
+    mean_speed_mps = 2.0
+    mean_from_deg = 45.0          # blowing from the north-east
+    turbulence = "dryden"         # "none" | "gauss_markov" | "dryden"
+    [[wind.gusts]]                # 1 - cos gust events
+    t_start_s = 30.0
+    duration_s = 2.0
+    amplitude_mps = 1.5
+
+    [[faults.gps_loss]]
+    t_start_s = 60.0
+    t_end_s = 90.0
+    [[faults.gps_jump]]
+    t_s = 120.0
+    duration_s = 5.0
+    offset_m = 10.0
+    bearing_deg = 90.0            # the jump points east
+    [[faults.mag_disturbance]]
+    t_start_s = 150.0
+    t_end_s = 170.0
+    axis = "x"
+    magnitude_gauss = 0.15
+    [[faults.baro_spike]]
+    t_s = 200.0
+    duration_s = 1.0
+    magnitude_m = 5.0
+    [[faults.flow_dropout]]
+    t_start_s = 220.0
+    t_end_s = 230.0
+
+The world applies the faults (`vehicle_sim.world.world.World`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from vehicle_sim.world.config import check, load_toml
+from vehicle_sim.world.wind import GustEvent, WindConfig
+
+__all__ = [
+    "BaroSpike",
+    "Faults",
+    "FlowDropout",
+    "GpsJump",
+    "GpsLoss",
+    "GustEvent",
+    "MagDisturbance",
+    "Scenario",
+    "WindConfig",
+    "load_scenario",
+]
+
+BODY_AXES = ("x", "y", "z")
+
+
+@dataclass(frozen=True, slots=True)
+class GpsLoss:
+    """No fix from t_start_s to t_end_s (the receiver reports fix type 0)."""
+
+    t_start_s: float = 0.0
+    t_end_s: float = 30.0
+
+    def __post_init__(self) -> None:
+        check(self.t_end_s > self.t_start_s, "t_end_s", "must be > t_start_s")
+
+
+@dataclass(frozen=True, slots=True)
+class GpsJump:
+    """The reported position jumps by offset_m towards bearing_deg for duration_s from t_s.
+
+    Attributes:
+        t_s: start (epoch time), s.
+        duration_s: how long the jump lasts, s.
+        offset_m: horizontal jump, m.
+        bearing_deg: its direction, degrees clockwise from north.
+        vertical_m: vertical jump (down positive), m.
+    """
+
+    t_s: float = 0.0
+    duration_s: float = 5.0
+    offset_m: float = 10.0
+    bearing_deg: float = 0.0
+    vertical_m: float = 0.0
+
+    def __post_init__(self) -> None:
+        check(self.duration_s > 0.0, "duration_s", "must be > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class MagDisturbance:
+    """A field step of magnitude_gauss along a body axis from t_start_s to t_end_s."""
+
+    t_start_s: float = 0.0
+    t_end_s: float = 20.0
+    axis: str = "x"
+    magnitude_gauss: float = 0.15
+
+    def __post_init__(self) -> None:
+        check(self.t_end_s > self.t_start_s, "t_end_s", "must be > t_start_s")
+        check(self.axis in BODY_AXES, "axis", f"must be one of x, y, z, got {self.axis!r}")
+
+
+@dataclass(frozen=True, slots=True)
+class BaroSpike:
+    """The baro reads magnitude_m high for duration_s from t_s."""
+
+    t_s: float = 0.0
+    duration_s: float = 1.0
+    magnitude_m: float = 5.0
+
+    def __post_init__(self) -> None:
+        check(self.duration_s > 0.0, "duration_s", "must be > 0")
+
+
+@dataclass(frozen=True, slots=True)
+class FlowDropout:
+    """Flow quality 0 (no flow) from t_start_s to t_end_s."""
+
+    t_start_s: float = 0.0
+    t_end_s: float = 10.0
+
+    def __post_init__(self) -> None:
+        check(self.t_end_s > self.t_start_s, "t_end_s", "must be > t_start_s")
+
+
+@dataclass(frozen=True, slots=True)
+class Faults:
+    """Scheduled sensor faults; times on the flight computer's clock, s."""
+
+    gps_loss: tuple[GpsLoss, ...] = ()
+    gps_jump: tuple[GpsJump, ...] = ()
+    mag_disturbance: tuple[MagDisturbance, ...] = ()
+    baro_spike: tuple[BaroSpike, ...] = ()
+    flow_dropout: tuple[FlowDropout, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class Scenario:
+    """What happens to the vehicle in one run besides its own flying.
+
+    Attributes:
+        name: short identifier.
+        description: one line for reports.
+        wind: mean wind, turbulence and gust events.
+        faults: scheduled sensor faults.
+    """
+
+    name: str = "calm"
+    description: str = "still air, no faults"
+    wind: WindConfig = field(default_factory=WindConfig)
+    faults: Faults = field(default_factory=Faults)
+
+
+def load_scenario(path: str | Path) -> Scenario:
+    """Read a scenario TOML file.
+
+    Raises:
+        vehicle_sim.world.config.ConfigError: naming the file and the offending key.
+    """
+    return load_toml(Scenario, path)

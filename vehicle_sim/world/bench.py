@@ -1,0 +1,41 @@
+"""Bench provider for `vehicle-sim bench`: the world's real-time factor.
+
+``world_realtime_factor``: simulated seconds per wall second of the world alone
+(1 kHz physics, Dryden turbulence, every sensor, samples built), driven the way
+the closed loop drives it: one `World.advance` per 4 ms control tick with the
+command held, hovering at 5 m. World construction and numba compilation (or
+cache load) happen before the clock starts.
+"""
+
+from __future__ import annotations
+
+import time
+
+#: Simulated seconds timed per repeat.
+BENCH_SIM_S = 10.0
+CONTROL_PERIOD_S = 0.004
+
+
+def measure() -> dict[str, float]:
+    """One repeat: build and warm a world, then time BENCH_SIM_S of hover."""
+    from vehicle_sim.scenario import Scenario
+    from vehicle_sim.world.wind import WindConfig
+    from vehicle_sim.world.world import InitialState, World
+
+    scenario = Scenario(name="bench", wind=WindConfig(mean_speed_mps=2.0, turbulence="dryden"))
+    probe = World(seed=0)
+    hover = probe.airframe.hover_omega_rad_s
+    world = World(
+        seed=0,
+        scenario=scenario,
+        initial=InitialState(pos_ned_m=(0.0, 0.0, -5.0), rotor_rad_s=(hover,) * 4),
+    )
+    cmd = [hover] * 4
+    world.advance(CONTROL_PERIOD_S, cmd)
+    n_ticks = int(round(BENCH_SIM_S / CONTROL_PERIOD_S))
+    t0 = world.t_s
+    start = time.perf_counter()
+    for i in range(1, n_ticks + 1):
+        world.advance(t0 + i * CONTROL_PERIOD_S, cmd)
+    wall = time.perf_counter() - start
+    return {"world_realtime_factor": BENCH_SIM_S / wall}

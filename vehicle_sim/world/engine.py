@@ -1,0 +1,340 @@
+"""The world's compiled main loop: physics at 1 kHz plus every sensor, in one call.
+
+`run` advances the physics (`dynamics.step`) and the wind (`wind.wind_step`)
+step by step with the motor command held, and at each sensor's epochs calls that
+sensor's kernel, writing one row per sample into ``out``. It contains no
+equations of its own: it schedules the modules' kernels, so the tests of those
+kernels test what the world runs. `World` (world.py) owns the arrays and turns
+rows into sample objects.
+
+All float state lives in one vector and all constants in another, with named
+offsets below (Python call overhead grows with the argument count, and `run` is
+called every 4 ms). Noise comes from per-stream blocks of standard normals (one
+stream per sensor, each from its own seeded generator); `run` stops at a step
+boundary when a stream cannot cover one more step, and `World` refills it.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+
+import numba
+import numpy as np
+
+from vehicle_sim.world import battery, dynamics, wind
+from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, rangefinder
+
+
+def _offsets(**sizes: int) -> dict[str, tuple[int, int]]:
+    out, at = {}, 0
+    for name, n in sizes.items():
+        out[name] = (at, at + n)
+        at += n
+    return out
+
+
+#: Max turbulence filter states (Dryden: 1 + 2 + 2).
+MAX_WIND_STATES = 5
+STATE_LAYOUT = _offsets(
+    x=dynamics.N_STATES,
+    wind_now=3,
+    force=3,
+    imu_omega_sum=3,
+    imu_force_sum=3,
+    imu=imu.N_STATE,
+    mag=mag.N_STATE,
+    baro=baro.N_STATE,
+    flow=flow.N_STATE,
+    flow_acc=flow.N_ACC,
+    gps=gps.N_STATE,
+    battery=battery.N_STATE,
+    wind=MAX_WIND_STATES,
+)
+PARAM_LAYOUT = _offsets(
+    dyn=dynamics.N_PARAMS,
+    imu=imu.N_PARAMS,
+    mag=mag.N_PARAMS,
+    baro=baro.N_PARAMS,
+    flow=flow.N_PARAMS,
+    range=rangefinder.N_PARAMS,
+    gps=gps.N_PARAMS,
+    battery=battery.N_PARAMS,
+    wind_mean=3,
+    field_ned=3,
+    scalars=3,
+)
+N_STATE = STATE_LAYOUT["wind"][1]
+N_PARAM = PARAM_LAYOUT["scalars"][1]
+# Numba needs plain int globals.
+X0, X1 = STATE_LAYOUT["x"]
+WN0, WN1 = STATE_LAYOUT["wind_now"]
+F0, F1 = STATE_LAYOUT["force"]
+IO0, _ = STATE_LAYOUT["imu_omega_sum"]
+IF0, _ = STATE_LAYOUT["imu_force_sum"]
+IMU0, IMU1 = STATE_LAYOUT["imu"]
+MAG0, MAG1 = STATE_LAYOUT["mag"]
+BARO0, BARO1 = STATE_LAYOUT["baro"]
+FLOW0, FLOW1 = STATE_LAYOUT["flow"]
+FACC0, FACC1 = STATE_LAYOUT["flow_acc"]
+GPS0, GPS1 = STATE_LAYOUT["gps"]
+BAT0, BAT1 = STATE_LAYOUT["battery"]
+W0, _ = STATE_LAYOUT["wind"]
+PD0, PD1 = PARAM_LAYOUT["dyn"]
+PI0, PI1 = PARAM_LAYOUT["imu"]
+PM0, PM1 = PARAM_LAYOUT["mag"]
+PB0, PB1 = PARAM_LAYOUT["baro"]
+PF0, PF1 = PARAM_LAYOUT["flow"]
+PR0, PR1 = PARAM_LAYOUT["range"]
+PG0, PG1 = PARAM_LAYOUT["gps"]
+PBAT0, PBAT1 = PARAM_LAYOUT["battery"]
+PWM0, PWM1 = PARAM_LAYOUT["wind_mean"]
+PFN0, PFN1 = PARAM_LAYOUT["field_ned"]
+P_CG_HEIGHT, P_HOME_ALT, P_DT = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["scalars"][1])
+
+# Output row layout: [kind, t_s, payload...].
+ROW_KIND, ROW_T = 0, 1
+N_COLS = 12
+KIND_IMU, KIND_MAG, KIND_BARO, KIND_FLOW, KIND_RANGE, KIND_GPS = 0, 1, 2, 3, 4, 5
+N_SENSORS = 6
+
+# Noise streams.
+STREAM_WIND, STREAM_IMU, STREAM_MAG, STREAM_BARO, STREAM_FLOW, STREAM_RANGE, STREAM_GPS = 0, 1, 2, 3, 4, 5, 6
+N_STREAMS = 7
+#: Normals a stream must hold to be sure of covering one more physics step.
+MAX_NOISE_PER_STEP = 18
+
+# Tables packed as row blocks of one 2D array (see `pack_tables`).
+TAB_WIND_A, TAB_WIND_L, TAB_WIND_C, TAB_GUSTS, TAB_MAG_EVENTS, TAB_BARO_EVENTS, TAB_FLOW_EVENTS = range(7)
+N_TABLES = 7
+
+# Integer state: counters, the sensor periods (steps), the noise cursors, then
+# (first row, rows, columns) of each table.
+I_STEP, I_ON_GROUND, I_STEPS_DONE, I_ROWS, I_N_WIND, I_BAD_CMD = 0, 1, 2, 3, 4, 5
+I_PERIODS = 6
+I_CURSORS = I_PERIODS + N_SENSORS
+I_TABLES = I_CURSORS + N_STREAMS
+N_ISTATE = I_TABLES + 3 * N_TABLES
+
+
+def pack_tables(tables: list[np.ndarray], ist: np.ndarray) -> np.ndarray:
+    """Stack the 2D tables (in TAB_* order) into one array; record their places in ist."""
+    width = max([1] + [t.shape[1] for t in tables])
+    packed = np.zeros((max(1, sum(t.shape[0] for t in tables)), width))
+    row = 0
+    for i, t in enumerate(tables):
+        packed[row : row + t.shape[0], : t.shape[1]] = t
+        ist[I_TABLES + 3 * i : I_TABLES + 3 * i + 3] = row, t.shape[0], t.shape[1]
+        row += t.shape[0]
+    return packed
+
+
+@numba.njit(cache=True)
+def _table(tables: np.ndarray, ist: np.ndarray, which: int) -> np.ndarray:
+    i = I_TABLES + 3 * which
+    return tables[ist[i] : ist[i] + ist[i + 1], : ist[i + 2]]
+
+
+@numba.njit(cache=True)
+def _take(noise: np.ndarray, ist: np.ndarray, stream: int, n: int) -> np.ndarray:
+    c = ist[I_CURSORS + stream]
+    ist[I_CURSORS + stream] = c + n
+    return noise[stream, c : c + n]
+
+
+@numba.njit(cache=True)
+def _window_offset(events: np.ndarray, t_s: float, cols: int, out: np.ndarray) -> None:
+    """Sum columns 2.. of events (t_start, t_end, values...) active at t_s into out."""
+    for j in range(cols):
+        out[j] = 0.0
+    for e in range(events.shape[0]):
+        if events[e, 0] <= t_s < events[e, 1]:
+            for j in range(cols):
+                out[j] += events[e, 2 + j]
+
+
+def _run(
+    n_steps: int,
+    cmd: np.ndarray,
+    st: np.ndarray,
+    par: np.ndarray,
+    ist: np.ndarray,
+    tables: np.ndarray,
+    noise: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """Advance up to n_steps physics steps, appending sample rows to out.
+
+    Args:
+        n_steps: physics steps wanted.
+        cmd: rotor-speed command, rad/s (4,), held.
+        st: float state (`STATE_LAYOUT`), advanced in place.
+        par: constants (`PARAM_LAYOUT`).
+        ist: int state (I_*), advanced in place; sets I_STEPS_DONE (fewer than
+            n_steps when a noise stream ran low), I_ROWS and I_BAD_CMD.
+        tables: `pack_tables` of the wind model (`wind.TurbulenceFilter`,
+            `wind.gust_table`) and the scheduled faults (t_start, t_end, values...).
+        noise: (N_STREAMS, block) standard normals.
+        out: sample rows (kind, t, payload).
+    """
+    ist[I_STEPS_DONE] = 0
+    ist[I_ROWS] = 0
+    ist[I_BAD_CMD] = 0
+    for i in range(4):
+        if not np.isfinite(cmd[i]):
+            ist[I_BAD_CMD] = 1
+            return
+    wind_a = _table(tables, ist, TAB_WIND_A)
+    wind_l = _table(tables, ist, TAB_WIND_L)
+    wind_c = _table(tables, ist, TAB_WIND_C)
+    gusts = _table(tables, ist, TAB_GUSTS)
+    mag_events = _table(tables, ist, TAB_MAG_EVENTS)
+    baro_events = _table(tables, ist, TAB_BARO_EVENTS)
+    flow_events = _table(tables, ist, TAB_FLOW_EVENTS)
+    work = np.empty((5, dynamics.N_STATES))
+    x = st[X0:X1]
+    wind_now = st[WN0:WN1]
+    force = st[F0:F1]
+    imu_s = st[IMU0:IMU1]
+    mag_s = st[MAG0:MAG1]
+    baro_s = st[BARO0:BARO1]
+    flow_s = st[FLOW0:FLOW1]
+    flow_acc = st[FACC0:FACC1]
+    gps_s = st[GPS0:GPS1]
+    bat_s = st[BAT0:BAT1]
+    n_wind = ist[I_N_WIND]
+    wind_state = st[W0 : W0 + n_wind]
+    dyn_p = par[PD0:PD1]
+    imu_p = par[PI0:PI1]
+    mag_p = par[PM0:PM1]
+    baro_p = par[PB0:PB1]
+    flow_p = par[PF0:PF1]
+    range_p = par[PR0:PR1]
+    gps_p = par[PG0:PG1]
+    bat_p = par[PBAT0:PBAT1]
+    wind_mean = par[PWM0:PWM1]
+    field_ned = par[PFN0:PFN1]
+    cg_h = par[P_CG_HEIGHT]
+    home_alt_m = par[P_HOME_ALT]
+    dt_s = par[P_DT]
+    weight_n = dyn_p[dynamics.P_MASS] * dyn_p[dynamics.P_G]
+    p_imu = ist[I_PERIODS + KIND_IMU]
+    p_mag = ist[I_PERIODS + KIND_MAG]
+    p_baro = ist[I_PERIODS + KIND_BARO]
+    p_flow = ist[I_PERIODS + KIND_FLOW]
+    p_range = ist[I_PERIODS + KIND_RANGE]
+    p_gps = ist[I_PERIODS + KIND_GPS]
+    block = noise.shape[1]
+    tmp3 = np.empty(3)
+    tmp3b = np.empty(3)
+    body = np.empty(3)
+    rows = 0
+    done = 0
+    for _ in range(n_steps):
+        low = False
+        for s in range(N_STREAMS):
+            if ist[I_CURSORS + s] + MAX_NOISE_PER_STEP > block:
+                low = True
+        if low:
+            break
+        k = ist[I_STEP]
+        t = k * dt_s
+        wind.wind_step(t, wind_state, wind_a, wind_l, wind_c, _take(noise, ist, STREAM_WIND, n_wind), wind_mean, gusts, wind_now)
+        og = dynamics.step(x, cmd, wind_now, dt_s, dyn_p, work, ist[I_ON_GROUND] != 0, force)
+        ist[I_ON_GROUND] = 1 if og else 0
+        battery.battery_step(x[13:17], dt_s, bat_s, bat_p)
+        k += 1
+        ist[I_STEP] = k
+        t = k * dt_s
+        for i in range(3):
+            st[IO0 + i] += x[10 + i]
+            st[IF0 + i] += force[i]
+        flow.flow_accumulate(x, cg_h, dt_s, flow_acc)
+
+        if k % p_imu == 0:
+            for i in range(3):
+                tmp3[i] = st[IO0 + i] / p_imu
+                tmp3b[i] = st[IF0 + i] / p_imu
+                st[IO0 + i] = 0.0
+                st[IF0 + i] = 0.0
+            row = out[rows]
+            row[ROW_KIND] = KIND_IMU
+            row[ROW_T] = t
+            temp = imu.imu_temperature_c(t, imu_p)
+            imu.imu_measure(tmp3, tmp3b, temp, imu_s, imu_p, _take(noise, ist, STREAM_IMU, imu.N_NOISE), row[2:5], row[5:8])
+            row[8] = temp
+            rows += 1
+        if k % p_mag == 0:
+            b0, b1, b2 = dynamics.ned_to_body(x[6:10], field_ned[0], field_ned[1], field_ned[2])
+            body[0], body[1], body[2] = b0, b1, b2
+            _window_offset(mag_events, t, 3, tmp3)
+            row = out[rows]
+            row[ROW_KIND] = KIND_MAG
+            row[ROW_T] = t
+            mag.mag_measure(
+                body, bat_s[battery.S_MOTOR_CURRENT], tmp3, mag_s, mag_p, _take(noise, ist, STREAM_MAG, mag.N_NOISE), row[2:5]
+            )
+            rows += 1
+        if k % p_baro == 0:
+            _window_offset(baro_events, t, 1, tmp3)
+            thrust = dyn_p[dynamics.P_KT] * (x[13] * x[13] + x[14] * x[14] + x[15] * x[15] + x[16] * x[16])
+            alt = baro.baro_measure(
+                home_alt_m - x[2], cg_h - x[2], thrust / weight_n, tmp3[0], baro_s, baro_p, _take(noise, ist, STREAM_BARO, baro.N_NOISE)
+            )
+            row = out[rows]
+            row[ROW_KIND] = KIND_BARO
+            row[ROW_T] = t
+            row[2] = alt
+            row[3] = baro.pressure_pa(alt)
+            rows += 1
+        if k % p_flow == 0:
+            dropout = False
+            for e in range(flow_events.shape[0]):
+                if flow_events[e, 0] <= t < flow_events[e, 1]:
+                    dropout = True
+            row = out[rows]
+            row[ROW_KIND] = KIND_FLOW
+            row[ROW_T] = t
+            row[2] = flow_acc[flow.A_TIME]
+            q = flow.flow_measure(flow_acc, dropout, flow_s, flow_p, _take(noise, ist, STREAM_FLOW, flow.N_NOISE), row[3:5], row[5:8])
+            row[8] = q
+            for i in range(flow.N_ACC):
+                flow_acc[i] = 0.0
+            flow_acc[flow.A_MIN_RANGE] = np.inf
+            rows += 1
+        if k % p_range == 0:
+            d, valid = rangefinder.range_measure(
+                flow.boresight_range_m(x, cg_h), range_p, _take(noise, ist, STREAM_RANGE, rangefinder.N_NOISE)
+            )
+            row = out[rows]
+            row[ROW_KIND] = KIND_RANGE
+            row[ROW_T] = t
+            row[2] = d
+            row[3] = 1.0 if valid else 0.0
+            rows += 1
+        if k % p_gps == 0:
+            row = out[rows]
+            row[ROW_KIND] = KIND_GPS
+            row[ROW_T] = t
+            gps.gps_measure(x[0:3], x[3:6], gps_s, gps_p, _take(noise, ist, STREAM_GPS, gps.N_NOISE), row[2:5], row[5:8])
+            rows += 1
+        done += 1
+    ist[I_STEPS_DONE] = done
+    ist[I_ROWS] = rows
+
+
+def _kernel_fingerprint() -> str:
+    """Hash of the world's kernel sources.
+
+    Numba's cache only notices changes to the file a function lives in, not to
+    the kernels it calls in other files; naming the cached `run` after this hash
+    makes an edit to any of them recompile it instead of running stale code.
+    """
+    root = Path(__file__).parent
+    kernels = ("engine.py", "dynamics.py", "wind.py", "battery.py")
+    files = [root / name for name in kernels] + sorted((root / "sensors").glob("*.py"))
+    return hashlib.sha1(b"".join(f.read_bytes() for f in files)).hexdigest()[:12]
+
+
+_run.__qualname__ = f"run_{_kernel_fingerprint()}"
+run = numba.njit(cache=True)(_run)

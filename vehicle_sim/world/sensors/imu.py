@@ -1,0 +1,248 @@
+"""IMU: gyro and accelerometer at 250 Hz (sensors-and-vehicle.md sections 4.1, 4.2, 5).
+
+Per axis, after averaging the truth over the sample window (integrate-and-dump)::
+
+    y = (1 + s) M x + b_0 + b_GM + b_RW + k_T (T - T_0) + n
+
+- white noise n: sigma_d = N sqrt(f_s) from the density N (Kalibr / IEEE-952
+  convention: the Allan deviation at 1 s equals N);
+- b_GM: Gauss-Markov, b' = phi b + sigma sqrt(1 - phi^2) xi, phi = exp(-dt / T_c);
+- b_RW: random walk, b' = b + K sqrt(dt) xi (K in units/s/sqrt(Hz));
+- b_0, k_T, s, M: drawn once per run (turn-on bias, temperature coefficient,
+  scale factor, misalignment = I + random off-diagonals);
+- temperature T(t) = T_ambient + rise (1 - exp(-t / tau)), a warm-up.
+
+Defaults: MPU-6000 class (the paper's era) after a ground calibration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from vehicle_sim.world.config import check
+
+# Per-run state vector layout (see `imu_init_state`).
+S_GYRO_MAT = slice(0, 9)  # (1 + s) M, row-major
+S_ACCEL_MAT = slice(9, 18)
+S_GYRO_B0 = slice(18, 21)
+S_ACCEL_B0 = slice(21, 24)
+S_GYRO_KT = slice(24, 27)
+S_ACCEL_KT = slice(27, 30)
+S_GYRO_GM = slice(30, 33)
+S_ACCEL_GM = slice(33, 36)
+S_GYRO_RW = slice(36, 39)
+S_ACCEL_RW = slice(39, 42)
+N_STATE = 42
+#: Standard normals used per sample: 6 white, 6 Gauss-Markov drives, 6 random-walk drives.
+N_NOISE = 18
+
+# Parameter layout (see `imu_params`).
+P_DT, P_SIG_G, P_SIG_A, P_PHI_G, P_GM_G, P_PHI_A, P_GM_A, P_RW_G, P_RW_A = 0, 1, 2, 3, 4, 5, 6, 7, 8
+P_T0, P_TAMB, P_TRISE, P_TTAU, P_RANGE_G, P_RANGE_A = 9, 10, 11, 12, 13, 14
+N_PARAMS = 15
+
+
+@dataclass(frozen=True, slots=True)
+class ImuConfig:
+    """IMU error model; all sigmas are 1-sigma, per axis.
+
+    Attributes:
+        rate_hz: output rate (the physics rate must be a multiple of it).
+        gyro_noise_density_rad_s_sqrt_hz: gyro white noise density N_g.
+        gyro_bias_turn_on_std_rad_s: turn-on bias, drawn once.
+        gyro_bias_gm_std_rad_s, gyro_bias_gm_tau_s: in-run Gauss-Markov bias.
+        gyro_bias_rw_rad_s2_sqrt_hz: rate random walk K_g.
+        gyro_temp_coeff_std_rad_s_per_c: temperature coefficient k_T, drawn once.
+        gyro_scale_std: scale-factor error s.
+        gyro_misalignment_std: off-diagonal cross-axis terms of M.
+        gyro_range_rad_s: saturation.
+        accel_*: the same for the accelerometer (m/s^2 units; RW in m/s^3/sqrt(Hz)).
+        temp_ambient_c: temperature at power-on.
+        temp_warmup_rise_c, temp_warmup_tau_s: warm-up rise and its time constant.
+        temp_calibration_c: T_0, the temperature the biases were calibrated at.
+    """
+
+    rate_hz: float = 250.0
+    gyro_noise_density_rad_s_sqrt_hz: float = 8.7e-5
+    gyro_bias_turn_on_std_rad_s: float = 8.7e-3
+    gyro_bias_gm_std_rad_s: float = 5.0e-5
+    gyro_bias_gm_tau_s: float = 300.0
+    gyro_bias_rw_rad_s2_sqrt_hz: float = 5.0e-6
+    gyro_temp_coeff_std_rad_s_per_c: float = 5.2e-4
+    gyro_scale_std: float = 0.005
+    gyro_misalignment_std: float = 0.002
+    gyro_range_rad_s: float = 34.9
+    accel_noise_density_mps2_sqrt_hz: float = 3.9e-3
+    accel_bias_turn_on_std_mps2: float = 0.05
+    accel_bias_gm_std_mps2: float = 2.0e-3
+    accel_bias_gm_tau_s: float = 300.0
+    accel_bias_rw_mps3_sqrt_hz: float = 1.0e-4
+    accel_temp_coeff_std_mps2_per_c: float = 1.0e-3
+    accel_scale_std: float = 0.005
+    accel_misalignment_std: float = 0.002
+    accel_range_mps2: float = 78.5
+    temp_ambient_c: float = 25.0
+    temp_warmup_rise_c: float = 20.0
+    temp_warmup_tau_s: float = 180.0
+    temp_calibration_c: float = 25.0
+
+    def __post_init__(self) -> None:
+        check(self.rate_hz > 0.0, "rate_hz", f"must be > 0, got {self.rate_hz}")
+        for name in (
+            "gyro_noise_density_rad_s_sqrt_hz",
+            "gyro_bias_turn_on_std_rad_s",
+            "gyro_bias_gm_std_rad_s",
+            "gyro_bias_rw_rad_s2_sqrt_hz",
+            "gyro_temp_coeff_std_rad_s_per_c",
+            "gyro_scale_std",
+            "gyro_misalignment_std",
+            "accel_noise_density_mps2_sqrt_hz",
+            "accel_bias_turn_on_std_mps2",
+            "accel_bias_gm_std_mps2",
+            "accel_bias_rw_mps3_sqrt_hz",
+            "accel_temp_coeff_std_mps2_per_c",
+            "accel_scale_std",
+            "accel_misalignment_std",
+        ):
+            check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
+        for name in ("gyro_bias_gm_tau_s", "accel_bias_gm_tau_s", "temp_warmup_tau_s", "gyro_range_rad_s", "accel_range_mps2"):
+            check(getattr(self, name) > 0.0, name, f"must be > 0, got {getattr(self, name)}")
+
+    @property
+    def gyro_noise_std_rad_s(self) -> float:
+        """Discrete white-noise sigma per sample, sigma_d = N sqrt(f_s), rad/s."""
+        return self.gyro_noise_density_rad_s_sqrt_hz * math.sqrt(self.rate_hz)
+
+    @property
+    def accel_noise_std_mps2(self) -> float:
+        """Discrete white-noise sigma per sample, m/s^2."""
+        return self.accel_noise_density_mps2_sqrt_hz * math.sqrt(self.rate_hz)
+
+
+def imu_params(cfg: ImuConfig) -> np.ndarray:
+    """Pack the per-sample constants for `imu_measure`."""
+    dt = 1.0 / cfg.rate_hz
+    p = np.zeros(N_PARAMS)
+    p[P_DT] = dt
+    p[P_SIG_G] = cfg.gyro_noise_std_rad_s
+    p[P_SIG_A] = cfg.accel_noise_std_mps2
+    p[P_PHI_G] = math.exp(-dt / cfg.gyro_bias_gm_tau_s)
+    p[P_GM_G] = cfg.gyro_bias_gm_std_rad_s * math.sqrt(1.0 - p[P_PHI_G] ** 2)
+    p[P_PHI_A] = math.exp(-dt / cfg.accel_bias_gm_tau_s)
+    p[P_GM_A] = cfg.accel_bias_gm_std_mps2 * math.sqrt(1.0 - p[P_PHI_A] ** 2)
+    p[P_RW_G] = cfg.gyro_bias_rw_rad_s2_sqrt_hz * math.sqrt(dt)
+    p[P_RW_A] = cfg.accel_bias_rw_mps3_sqrt_hz * math.sqrt(dt)
+    p[P_T0] = cfg.temp_calibration_c
+    p[P_TAMB] = cfg.temp_ambient_c
+    p[P_TRISE] = cfg.temp_warmup_rise_c
+    p[P_TTAU] = cfg.temp_warmup_tau_s
+    p[P_RANGE_G] = cfg.gyro_range_rad_s
+    p[P_RANGE_A] = cfg.accel_range_mps2
+    return p
+
+
+def _scale_misalignment(rng: np.random.Generator, scale_std: float, misalignment_std: float) -> np.ndarray:
+    m = np.eye(3) + misalignment_std * rng.standard_normal((3, 3)) * (1.0 - np.eye(3))
+    return (np.diag(1.0 + scale_std * rng.standard_normal(3)) @ m).ravel()
+
+
+def imu_init_state(cfg: ImuConfig, rng: np.random.Generator) -> np.ndarray:
+    """Draw the per-run errors (and the stationary Gauss-Markov bias) from ``rng``."""
+    s = np.zeros(N_STATE)
+    s[S_GYRO_MAT] = _scale_misalignment(rng, cfg.gyro_scale_std, cfg.gyro_misalignment_std)
+    s[S_ACCEL_MAT] = _scale_misalignment(rng, cfg.accel_scale_std, cfg.accel_misalignment_std)
+    s[S_GYRO_B0] = cfg.gyro_bias_turn_on_std_rad_s * rng.standard_normal(3)
+    s[S_ACCEL_B0] = cfg.accel_bias_turn_on_std_mps2 * rng.standard_normal(3)
+    s[S_GYRO_KT] = cfg.gyro_temp_coeff_std_rad_s_per_c * rng.standard_normal(3)
+    s[S_ACCEL_KT] = cfg.accel_temp_coeff_std_mps2_per_c * rng.standard_normal(3)
+    s[S_GYRO_GM] = cfg.gyro_bias_gm_std_rad_s * rng.standard_normal(3)
+    s[S_ACCEL_GM] = cfg.accel_bias_gm_std_mps2 * rng.standard_normal(3)
+    return s
+
+
+@numba.njit(cache=True)
+def imu_temperature_c(t_s: float, p: np.ndarray) -> float:
+    """Sensor temperature during warm-up, deg C."""
+    return p[P_TAMB] + p[P_TRISE] * (1.0 - math.exp(-t_s / p[P_TTAU]))
+
+
+@numba.njit(cache=True)
+def imu_bias(s: np.ndarray, p: np.ndarray, temp_c: float, gyro_out: np.ndarray, accel_out: np.ndarray) -> None:
+    """Current total additive bias (turn-on + GM + RW + temperature), gyro rad/s and accel m/s^2."""
+    dtemp = temp_c - p[P_T0]
+    for i in range(3):
+        gyro_out[i] = s[18 + i] + s[30 + i] + s[36 + i] + s[24 + i] * dtemp
+        accel_out[i] = s[21 + i] + s[33 + i] + s[39 + i] + s[27 + i] * dtemp
+
+
+@numba.njit(cache=True)
+def imu_measure(
+    omega_mean: np.ndarray,
+    f_mean: np.ndarray,
+    temp_c: float,
+    s: np.ndarray,
+    p: np.ndarray,
+    xi: np.ndarray,
+    gyro_out: np.ndarray,
+    accel_out: np.ndarray,
+) -> None:
+    """One IMU sample from the window-mean truth, then step the in-run biases.
+
+    Args:
+        omega_mean: mean body rate over the window, FRD, rad/s (3,).
+        f_mean: mean specific force over the window, FRD, m/s^2 (3,).
+        temp_c: sensor temperature, deg C.
+        s: per-run state (`imu_init_state`), in-run biases advanced in place.
+        p: `imu_params`.
+        xi: N_NOISE standard normals.
+        gyro_out, accel_out: outputs (3,).
+    """
+    bg = np.empty(3)
+    ba = np.empty(3)
+    imu_bias(s, p, temp_c, bg, ba)
+    for i in range(3):
+        g = s[3 * i] * omega_mean[0] + s[3 * i + 1] * omega_mean[1] + s[3 * i + 2] * omega_mean[2]
+        a = s[9 + 3 * i] * f_mean[0] + s[9 + 3 * i + 1] * f_mean[1] + s[9 + 3 * i + 2] * f_mean[2]
+        g += bg[i] + p[P_SIG_G] * xi[i]
+        a += ba[i] + p[P_SIG_A] * xi[3 + i]
+        gyro_out[i] = min(max(g, -p[P_RANGE_G]), p[P_RANGE_G])
+        accel_out[i] = min(max(a, -p[P_RANGE_A]), p[P_RANGE_A])
+    for i in range(3):
+        s[30 + i] = p[P_PHI_G] * s[30 + i] + p[P_GM_G] * xi[6 + i]
+        s[33 + i] = p[P_PHI_A] * s[33 + i] + p[P_GM_A] * xi[9 + i]
+        s[36 + i] += p[P_RW_G] * xi[12 + i]
+        s[39 + i] += p[P_RW_A] * xi[15 + i]
+
+
+@numba.njit(cache=True)
+def _static_series(s: np.ndarray, p: np.ndarray, temp_c: float, xi: np.ndarray, gyro: np.ndarray, accel: np.ndarray):
+    zero = np.zeros(3)
+    for k in range(xi.shape[0]):
+        imu_measure(zero, zero, temp_c, s, p, xi[k], gyro[k], accel[k])
+
+
+def static_error_series(
+    cfg: ImuConfig, n_samples: int, rng: np.random.Generator, temp_c: float | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """The IMU output for zero truth input: its errors alone, through `imu_measure`.
+
+    For noise statistics (Allan deviation) without running the physics; noise is
+    drawn in blocks. The temperature is held at ``temp_c`` (default: T_0).
+
+    Returns:
+        (gyro_rad_s, accel_mps2), each of shape (n_samples, 3).
+    """
+    s = imu_init_state(cfg, rng)
+    p = imu_params(cfg)
+    gyro = np.empty((n_samples, 3))
+    accel = np.empty((n_samples, 3))
+    block = 1 << 16
+    for start in range(0, n_samples, block):
+        stop = min(start + block, n_samples)
+        xi = rng.standard_normal((stop - start, N_NOISE))
+        _static_series(s, p, cfg.temp_calibration_c if temp_c is None else temp_c, xi, gyro[start:stop], accel[start:stop])
+    return gyro, accel

@@ -1,0 +1,113 @@
+"""Magnetometer at 50 Hz (sensors-and-vehicle.md section 4.3)::
+
+    m = W (R(q)^T m^n) + b_hi + k_I I_motor d_I + d(t) + n
+
+- m^n: the geomagnetic field at home (IGRF via `vehicle_sim.geodesy`), gauss;
+- W: symmetric soft-iron matrix, b_hi: hard-iron offset, both drawn once
+  (defaults are the residuals after the paper's multi-position calibration);
+- k_I I_motor d_I: motor-current interference along a fixed body direction;
+- d(t): scheduled disturbance events (a field step along a body axis);
+- n: white noise, sigma per sample (the Allan deviation at 1 s is sigma / sqrt(f_s)).
+
+Defaults: HMC5883L class (2013 era).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from vehicle_sim.world.config import check
+
+S_SOFT_IRON = slice(0, 9)  # W, row-major
+S_HARD_IRON = slice(9, 12)
+N_STATE = 12
+N_NOISE = 3
+
+P_SIG, P_KI, P_DIR = 0, 1, slice(2, 5)
+N_PARAMS = 5
+
+
+@dataclass(frozen=True, slots=True)
+class MagConfig:
+    """Magnetometer error model.
+
+    Attributes:
+        rate_hz: output rate.
+        noise_std_gauss: white noise per sample, 1 sigma, gauss.
+        hard_iron_std_gauss: hard-iron offset per axis, 1 sigma, drawn once.
+        soft_iron_diag_std: soft-iron diagonal error (W_ii - 1), 1 sigma.
+        soft_iron_offdiag_std: soft-iron off-diagonal terms, 1 sigma (W symmetric).
+        current_coeff_gauss_per_a: motor-current interference k_I, gauss per ampere.
+        current_direction_body: body direction of that interference (normalised), FRD.
+    """
+
+    rate_hz: float = 50.0
+    noise_std_gauss: float = 0.002
+    hard_iron_std_gauss: float = 0.007
+    soft_iron_diag_std: float = 0.005
+    soft_iron_offdiag_std: float = 0.003
+    current_coeff_gauss_per_a: float = 0.001
+    current_direction_body: tuple[float, float, float] = (0.0, 0.0, 1.0)
+
+    def __post_init__(self) -> None:
+        check(self.rate_hz > 0.0, "rate_hz", f"must be > 0, got {self.rate_hz}")
+        for name in ("noise_std_gauss", "hard_iron_std_gauss", "soft_iron_diag_std", "soft_iron_offdiag_std"):
+            check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
+        check(
+            math.hypot(*self.current_direction_body) > 0.0,
+            "current_direction_body",
+            "must be a non-zero vector",
+        )
+
+
+def mag_params(cfg: MagConfig) -> np.ndarray:
+    """Pack the per-sample constants for `mag_measure`."""
+    p = np.zeros(N_PARAMS)
+    p[P_SIG] = cfg.noise_std_gauss
+    p[P_KI] = cfg.current_coeff_gauss_per_a
+    d = np.asarray(cfg.current_direction_body, float)
+    p[P_DIR] = d / np.linalg.norm(d)
+    return p
+
+
+def mag_init_state(cfg: MagConfig, rng: np.random.Generator) -> np.ndarray:
+    """Draw the per-run soft- and hard-iron errors."""
+    off = cfg.soft_iron_offdiag_std * rng.standard_normal(3)
+    w = np.diag(1.0 + cfg.soft_iron_diag_std * rng.standard_normal(3))
+    w[0, 1] = w[1, 0] = off[0]
+    w[0, 2] = w[2, 0] = off[1]
+    w[1, 2] = w[2, 1] = off[2]
+    s = np.zeros(N_STATE)
+    s[S_SOFT_IRON] = w.ravel()
+    s[S_HARD_IRON] = cfg.hard_iron_std_gauss * rng.standard_normal(3)
+    return s
+
+
+@numba.njit(cache=True)
+def mag_measure(
+    field_body: np.ndarray,
+    motor_current_a: float,
+    disturbance_body: np.ndarray,
+    s: np.ndarray,
+    p: np.ndarray,
+    xi: np.ndarray,
+    out: np.ndarray,
+) -> None:
+    """One magnetometer sample.
+
+    Args:
+        field_body: true earth field in the body frame, R^T m^n, gauss (3,).
+        motor_current_a: total motor current, A.
+        disturbance_body: scheduled external disturbance, body frame, gauss (3,).
+        s: per-run state (`mag_init_state`).
+        p: `mag_params`.
+        xi: N_NOISE standard normals.
+        out: measured field, FRD, gauss (3,).
+    """
+    for i in range(3):
+        m = s[3 * i] * field_body[0] + s[3 * i + 1] * field_body[1] + s[3 * i + 2] * field_body[2]
+        out[i] = m + s[9 + i] + p[P_KI] * motor_current_a * p[2 + i] + disturbance_body[i] + p[P_SIG] * xi[i]

@@ -1,0 +1,457 @@
+"""The World: quadrotor physics, wind and sensors behind one small API.
+
+Contract (stable; the flight computer's simulation loop and the tests rely on it)::
+
+    world = World(config=None, seed=0, scenario=None, home=None, initial=None)
+    samples = world.advance(t_end_s, motor_cmd_rad_s)
+
+- ``advance`` runs the physics at ``config.physics_rate_hz`` (1 kHz) with the
+  four rotor-speed commands (rad/s, PX4 motor order, clipped to [0, omega_max])
+  held until ``t_end_s`` (rounded to the physics grid), and returns every sensor
+  sample (`vehicle_sim.samples`) that became available in (t, t_end], in arrival
+  order (ties: IMU, mag, baro, flow, range; GPS by its arrival time). The closed
+  loop calls it every 4 ms (250 Hz).
+- ``world.t_s``: simulated time, s (the flight computer's clock: 0 at boot).
+- ``world.truth``: a frozen `TruthState` snapshot (for evaluation, tests and the
+  truth-fed scripted flyer only; the flight computer never reads it).
+- ``world.home`` (`vehicle_sim.geodesy.Home`), ``world.magnetic_field``
+  (declination / inclination / intensity / NED vector at home),
+  ``world.config`` (`WorldConfig`; ``world.airframe`` is ``config.airframe``,
+  the constants a controller needs: mass, arm length, k_T, kappa, omega_max,
+  inertia) and ``world.scenario``.
+
+Frames and units: NED about home (the CG's position on the ground at start),
+body FRD, quaternion body -> NED scalar first, SI units, gauss. Every random
+draw comes from ``seed`` through `numpy.random.SeedSequence.spawn`, one
+generator per component, so a run is reproducible and one sensor's settings do
+not change another's noise. GPS samples carry geodetic lat/lon/alt (through
+`vehicle_sim.geodesy`) and their measurement epoch in ``t_pps_s``.
+"""
+
+from __future__ import annotations
+
+import bisect
+import math
+from collections import deque
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vehicle_sim import geodesy
+from vehicle_sim.geodesy import Home, MagneticField
+from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample, Sample
+from vehicle_sim.scenario import Scenario
+from vehicle_sim.world import battery, dynamics, engine, wind
+from vehicle_sim.world.airframe import Airframe
+from vehicle_sim.world.battery import BatteryConfig
+from vehicle_sim.world.config import ConfigError, check, load_toml
+from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, rangefinder
+from vehicle_sim.world.sensors.baro import BaroConfig
+from vehicle_sim.world.sensors.flow import FlowConfig
+from vehicle_sim.world.sensors.gps import GpsConfig
+from vehicle_sim.world.sensors.imu import ImuConfig
+from vehicle_sim.world.sensors.mag import MagConfig
+from vehicle_sim.world.sensors.rangefinder import RangeFinderConfig
+
+#: Length of each noise block, normals per stream.
+NOISE_BLOCK = 1 << 15
+#: Physics steps per kernel call at most (bounds the row buffer).
+MAX_STEPS_PER_CALL = 1000
+#: Reported accuracy while the receiver has no fix, m and m/s.
+NO_FIX_ACCURACY = 99.99
+
+
+@dataclass(frozen=True, slots=True)
+class WorldConfig:
+    """Everything about the vehicle and its sensors (the scenario holds wind and faults).
+
+    Attributes:
+        physics_rate_hz: RK4 rate; every sensor rate must divide it.
+        airframe: the airframe constants.
+        imu, mag, gps, baro, flow, range_finder: sensor models.
+        battery: the battery pack.
+    """
+
+    physics_rate_hz: float = 1000.0
+    airframe: Airframe = field(default_factory=Airframe)
+    imu: ImuConfig = field(default_factory=ImuConfig)
+    mag: MagConfig = field(default_factory=MagConfig)
+    gps: GpsConfig = field(default_factory=GpsConfig)
+    baro: BaroConfig = field(default_factory=BaroConfig)
+    flow: FlowConfig = field(default_factory=FlowConfig)
+    range_finder: RangeFinderConfig = field(default_factory=RangeFinderConfig)
+    battery: BatteryConfig = field(default_factory=BatteryConfig)
+
+    def __post_init__(self) -> None:
+        check(self.physics_rate_hz >= 100.0, "physics_rate_hz", f"must be >= 100, got {self.physics_rate_hz}")
+        for name in ("imu", "mag", "gps", "baro", "flow", "range_finder"):
+            rate = getattr(self, name).rate_hz
+            ratio = self.physics_rate_hz / rate
+            check(
+                abs(ratio - round(ratio)) < 1e-9 and round(ratio) >= 1,
+                f"{name}.rate_hz",
+                f"{rate} Hz does not divide the physics rate {self.physics_rate_hz} Hz",
+            )
+
+    @classmethod
+    def from_toml(cls, path: str | Path) -> WorldConfig:
+        """Load from a TOML file with tables [airframe], [imu], [mag], [gps], [baro], [flow], ...
+
+        Raises:
+            ConfigError: naming the file and the bad or unknown key.
+        """
+        return load_toml(cls, path)
+
+    def period_steps(self, rate_hz: float) -> int:
+        """Physics steps per sample at ``rate_hz``."""
+        return int(round(self.physics_rate_hz / rate_hz))
+
+
+@dataclass(frozen=True, slots=True)
+class InitialState:
+    """Where the vehicle starts (default: at rest on the ground at home, facing north).
+
+    A start with pos_ned_m[2] >= 0 and no upward velocity is on the ground.
+    """
+
+    pos_ned_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    vel_ned_mps: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    q_wxyz: tuple[float, float, float, float] = (1.0, 0.0, 0.0, 0.0)
+    omega_body_rad_s: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rotor_rad_s: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check(math.sqrt(sum(c * c for c in self.q_wxyz)) > 0.5, "q_wxyz", "must be a (near-)unit quaternion")
+        check(self.pos_ned_m[2] <= 0.0, "pos_ned_m", "the CG cannot start below the ground (down > 0)")
+
+
+@dataclass(frozen=True, slots=True)
+class TruthState:
+    """The true state at one instant (never seen by the flight computer).
+
+    Attributes:
+        t_s: time, s.
+        pos_ned_m, vel_ned_mps, accel_ned_mps2: CG kinematics, NED, (3,).
+        q_wxyz: attitude body -> NED, scalar first, (4,).
+        omega_body_rad_s: body rate, FRD, (3,).
+        specific_force_body_mps2: accelerometer truth, FRD, (3,).
+        rotor_rad_s: rotor speeds, PX4 order, (4,).
+        on_ground: resting on the ground.
+        height_agl_m: CG height above the ground, m.
+        wind_ned_mps: wind at the vehicle, NED, (3,).
+        gyro_bias_rad_s, accel_bias_mps2: the IMU's current additive bias, FRD, (3,).
+        imu_temperature_c: IMU temperature, deg C.
+        mag_bias_body_gauss: hard iron + motor-current field, FRD, gauss (3,).
+        baro_bias_m: baro datum offset + drift, m.
+        gps_bias_ned_m: GPS Gauss-Markov position bias, NED, m (3,).
+        battery_voltage_v, battery_current_a, battery_remaining: pack state (remaining 0-1).
+    """
+
+    t_s: float
+    pos_ned_m: np.ndarray
+    vel_ned_mps: np.ndarray
+    accel_ned_mps2: np.ndarray
+    q_wxyz: np.ndarray
+    omega_body_rad_s: np.ndarray
+    specific_force_body_mps2: np.ndarray
+    rotor_rad_s: np.ndarray
+    on_ground: bool
+    height_agl_m: float
+    wind_ned_mps: np.ndarray
+    gyro_bias_rad_s: np.ndarray
+    accel_bias_mps2: np.ndarray
+    imu_temperature_c: float
+    mag_bias_body_gauss: np.ndarray
+    baro_bias_m: float
+    gps_bias_ned_m: np.ndarray
+    battery_voltage_v: float
+    battery_current_a: float
+    battery_remaining: float
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    a = np.array(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _fault_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    f = scenario.faults
+    mag_events = np.zeros((len(f.mag_disturbance), 5))
+    for i, d in enumerate(f.mag_disturbance):
+        mag_events[i, :2] = d.t_start_s, d.t_end_s
+        mag_events[i, 2 + "xyz".index(d.axis)] = d.magnitude_gauss
+    baro_events = np.array([[s.t_s, s.t_s + s.duration_s, s.magnitude_m] for s in f.baro_spike]).reshape(-1, 3)
+    flow_events = np.array([[d.t_start_s, d.t_end_s] for d in f.flow_dropout]).reshape(-1, 2)
+    return mag_events, baro_events, flow_events
+
+
+class World:
+    """The simulated quadrotor world; see the module docstring for the contract."""
+
+    def __init__(
+        self,
+        config: WorldConfig | None = None,
+        seed: int = 0,
+        scenario: Scenario | None = None,
+        home: Home | None = None,
+        initial: InitialState | None = None,
+    ) -> None:
+        self.config = config if config is not None else WorldConfig()
+        self.scenario = scenario if scenario is not None else Scenario()
+        self.home = home if home is not None else Home()
+        self.magnetic_field: MagneticField = geodesy.home_magnetic_field(self.home)
+        self.seed = seed
+        cfg = self.config
+        af = cfg.airframe
+        self._dt_s = 1.0 / cfg.physics_rate_hz
+        names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery")
+        self._rngs = dict(zip(names, (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(names)))))
+        self._stream_rngs = [self._rngs[n] for n in names[: engine.N_STREAMS]]
+
+        # All float state in one vector, all constants in another (engine.STATE_LAYOUT,
+        # engine.PARAM_LAYOUT); the attributes below are named views into them.
+        self._st = np.zeros(engine.N_STATE)
+        self._par = np.zeros(engine.N_PARAM)
+        self._ist = np.zeros(engine.N_ISTATE, dtype=np.int64)
+        view = {name: self._st[a:b] for name, (a, b) in engine.STATE_LAYOUT.items()}
+        pview = {name: self._par[a:b] for name, (a, b) in engine.PARAM_LAYOUT.items()}
+
+        # Physics.
+        init = initial if initial is not None else InitialState()
+        self._x = view["x"]
+        self._x[dynamics.POS] = init.pos_ned_m
+        self._x[dynamics.VEL] = init.vel_ned_mps
+        q = np.asarray(init.q_wxyz, float)
+        self._x[dynamics.QUAT] = q / np.linalg.norm(q)
+        self._x[dynamics.OMEGA] = init.omega_body_rad_s
+        self._x[dynamics.ROTOR] = init.rotor_rad_s
+        self._force = view["force"]
+        self._wind_now = view["wind_now"]
+        pview["dyn"][:] = dynamics.airframe_params(af)
+        self._par[engine.P_CG_HEIGHT] = af.cg_height_m
+        self._par[engine.P_HOME_ALT] = self.home.alt_amsl_m
+        self._par[engine.P_DT] = self._dt_s
+        on_ground = init.pos_ned_m[2] >= 0.0 and init.vel_ned_mps[2] >= 0.0
+        self._ist[engine.I_ON_GROUND] = 1 if on_ground else 0
+        if on_ground:
+            self._force[:] = (0.0, 0.0, -af.gravity_mps2)
+        self._cmd = np.zeros(4)
+
+        # Wind.
+        wcfg = self.scenario.wind
+        turb = wind.turbulence_filter(wcfg, self._dt_s)
+        n_w = turb.a.shape[0]
+        self._ist[engine.I_N_WIND] = n_w
+        if n_w:
+            chol = np.linalg.cholesky(turb.p0 + 1e-18 * np.eye(n_w))
+            view["wind"][:n_w] = chol @ self._rngs["wind"].standard_normal(n_w)
+        pview["wind_mean"][:] = wcfg.mean_ned_mps
+        self._wind_now[:] = wcfg.mean_ned_mps + turb.c @ view["wind"][:n_w]
+
+        # Sensors and battery.
+        self._periods = self._ist[engine.I_PERIODS : engine.I_PERIODS + engine.N_SENSORS]
+        self._periods[:] = [
+            cfg.period_steps(cfg.imu.rate_hz),
+            cfg.period_steps(cfg.mag.rate_hz),
+            cfg.period_steps(cfg.baro.rate_hz),
+            cfg.period_steps(cfg.flow.rate_hz),
+            cfg.period_steps(cfg.range_finder.rate_hz),
+            cfg.period_steps(cfg.gps.rate_hz),
+        ]
+        self._imu_s = view["imu"]
+        self._imu_s[:] = imu.imu_init_state(cfg.imu, self._rngs["imu"])
+        self._imu_p = pview["imu"]
+        self._imu_p[:] = imu.imu_params(cfg.imu)
+        self._mag_s = view["mag"]
+        self._mag_s[:] = mag.mag_init_state(cfg.mag, self._rngs["mag"])
+        self._mag_p = pview["mag"]
+        self._mag_p[:] = mag.mag_params(cfg.mag)
+        pview["field_ned"][:] = self.magnetic_field.field_ned_gauss
+        self._baro_s = view["baro"]
+        self._baro_s[:] = baro.baro_init_state(cfg.baro, self._rngs["baro"])
+        pview["baro"][:] = baro.baro_params(cfg.baro)
+        view["flow"][:] = flow.flow_init_state(cfg.flow, self._rngs["flow"])
+        pview["flow"][:] = flow.flow_params(cfg.flow)
+        flow.flow_reset(view["flow_acc"])
+        pview["range"][:] = rangefinder.range_params(cfg.range_finder)
+        self._gps_s = view["gps"]
+        self._gps_s[:] = gps.gps_init_state(cfg.gps, self._rngs["gps"])
+        pview["gps"][:] = gps.gps_params(cfg.gps)
+        self._bat_s = view["battery"]
+        self._bat_s[:] = battery.battery_init_state(cfg.battery)
+        pview["battery"][:] = battery.battery_params(cfg.battery, af.yaw_moment_ratio_m, af.thrust_coeff_n_per_rad2_s2)
+        mag_events, baro_events, flow_events = _fault_tables(self.scenario)
+        self._gps_pending: deque[GpsSample] = deque()
+        self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
+
+        self._noise = np.empty((engine.N_STREAMS, NOISE_BLOCK))
+        self._cursors = self._ist[engine.I_CURSORS : engine.I_CURSORS + engine.N_STREAMS]
+        for s in range(engine.N_STREAMS):
+            self._refill(s)
+        max_rows = engine.N_SENSORS * (MAX_STEPS_PER_CALL // int(self._periods.min()) + 1)
+        self._out = np.zeros((max_rows, engine.N_COLS))
+        self._imu_dt_s = float(self._periods[engine.KIND_IMU] * self._dt_s)
+        self._rate_hz = float(cfg.physics_rate_hz)
+        self._flow_has_gyro = cfg.flow.has_gyro
+        self._range_limits = (cfg.range_finder.min_distance_m, cfg.range_finder.max_distance_m)
+        self._baro_temp_c = cfg.baro.temperature_c
+        tables = engine.pack_tables(
+            [turb.a, turb.l, turb.c, wind.gust_table(wcfg), mag_events, baro_events, flow_events], self._ist
+        )
+        self._args = (self._cmd, self._st, self._par, self._ist, tables, self._noise, self._out)
+
+    # -- public API ---------------------------------------------------------
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time, s."""
+        return int(self._ist[engine.I_STEP]) * self._dt_s
+
+    @property
+    def airframe(self) -> Airframe:
+        """The airframe constants (``config.airframe``)."""
+        return self.config.airframe
+
+    def advance(self, t_end_s: float, motor_cmd_rad_s) -> list[Sample]:
+        """Run the world to t_end_s with the rotor-speed command held (zero-order hold).
+
+        Args:
+            t_end_s: end time, s (rounded to the physics step); not before `t_s`.
+            motor_cmd_rad_s: four rotor-speed commands, rad/s, PX4 motor order;
+                clipped to [0, omega_max]; a non-finite command is an error.
+
+        Returns:
+            The sensor samples that became available in (t_s, t_end_s], in arrival order.
+
+        Raises:
+            ValueError: on a command of the wrong shape or non-finite, or t_end_s < t_s.
+        """
+        self._cmd[:] = motor_cmd_rad_s
+        ist = self._ist
+        n_steps = int(round(t_end_s * self._rate_hz)) - int(ist[engine.I_STEP])
+        if n_steps < 0:
+            raise ValueError(f"t_end_s={t_end_s} is before the world time {self.t_s}")
+        samples: list[Sample] = []
+        while n_steps > 0:
+            engine.run(min(n_steps, MAX_STEPS_PER_CALL), *self._args)
+            if ist[engine.I_BAD_CMD]:
+                raise ValueError(f"motor command must be finite, got {motor_cmd_rad_s!r}")
+            rows = int(ist[engine.I_ROWS])
+            if rows:
+                self._rows_to_samples(rows, samples)
+            done = int(ist[engine.I_STEPS_DONE])
+            n_steps -= done
+            if n_steps and done < MAX_STEPS_PER_CALL:
+                # The kernel stopped at a step where some stream could not cover one more
+                # step: refill exactly those, so refills do not depend on how calls are chunked.
+                for s in range(engine.N_STREAMS):
+                    if self._cursors[s] + engine.MAX_NOISE_PER_STEP > NOISE_BLOCK:
+                        self._refill(s)
+        pending = self._gps_pending
+        if pending:
+            t_end = int(ist[engine.I_STEP]) * self._dt_s
+            while pending and pending[0].t_s <= t_end:
+                g = pending.popleft()
+                samples.insert(bisect.bisect_right(samples, g.t_s, key=_arrival), g)
+        return samples
+
+    @property
+    def truth(self) -> TruthState:
+        """A snapshot of the true state now."""
+        x = self._x
+        on_ground = bool(self._ist[engine.I_ON_GROUND])
+        f_body = self._force.copy()
+        accel = np.zeros(3)
+        if not on_ground:
+            a0, a1, a2 = dynamics.body_to_ned(x[dynamics.QUAT], f_body[0], f_body[1], f_body[2])
+            accel[:] = a0, a1, a2 + self.airframe.gravity_mps2
+        gyro_b = np.empty(3)
+        accel_b = np.empty(3)
+        temp = float(imu.imu_temperature_c(self.t_s, self._imu_p))
+        imu.imu_bias(self._imu_s, self._imu_p, temp, gyro_b, accel_b)
+        mag_bias = self._mag_s[mag.S_HARD_IRON] + self._mag_p[mag.P_KI] * self._bat_s[battery.S_MOTOR_CURRENT] * self._mag_p[mag.P_DIR]
+        return TruthState(
+            t_s=self.t_s,
+            pos_ned_m=_frozen(x[dynamics.POS]),
+            vel_ned_mps=_frozen(x[dynamics.VEL]),
+            accel_ned_mps2=_frozen(accel),
+            q_wxyz=_frozen(x[dynamics.QUAT]),
+            omega_body_rad_s=_frozen(x[dynamics.OMEGA]),
+            specific_force_body_mps2=_frozen(f_body),
+            rotor_rad_s=_frozen(x[dynamics.ROTOR]),
+            on_ground=on_ground,
+            height_agl_m=float(self.airframe.cg_height_m - x[2]),
+            wind_ned_mps=_frozen(self._wind_now),
+            gyro_bias_rad_s=_frozen(gyro_b),
+            accel_bias_mps2=_frozen(accel_b),
+            imu_temperature_c=temp,
+            mag_bias_body_gauss=_frozen(mag_bias),
+            baro_bias_m=float(self._baro_s[baro.S_OFFSET] + self._baro_s[baro.S_DRIFT]),
+            gps_bias_ned_m=_frozen(self._gps_s[gps.S_BIAS]),
+            battery_voltage_v=float(self._bat_s[battery.S_VOLTAGE]),
+            battery_current_a=float(self._bat_s[battery.S_CURRENT]),
+            battery_remaining=float(self._bat_s[battery.S_SOC]),
+        )
+
+    # -- internals ----------------------------------------------------------
+
+    def _refill(self, stream: int) -> None:
+        self._noise[stream] = self._stream_rngs[stream].standard_normal(NOISE_BLOCK)
+        self._cursors[stream] = 0
+
+    def _rows_to_samples(self, rows: int, samples: list[Sample]) -> None:
+        """Build sample objects from the first ``rows`` rows the kernel wrote."""
+        block = self._out[:rows].copy()
+        block.setflags(write=False)
+        imu_dt = self._imu_dt_s
+        flow_gyro = self._flow_has_gyro
+        rmin, rmax = self._range_limits
+        baro_temp = self._baro_temp_c
+        append = samples.append
+        for i, row in enumerate(block.tolist()):
+            kind = row[0]
+            if kind == 0.0:  # engine.KIND_IMU, the common case first
+                append(ImuSample(row[1], imu_dt, block[i, 2:5], block[i, 5:8], row[8]))
+            elif kind == engine.KIND_MAG:
+                append(MagSample(row[1], block[i, 2:5]))
+            elif kind == engine.KIND_BARO:
+                append(BaroSample(row[1], row[2], row[3], baro_temp))
+            elif kind == engine.KIND_FLOW:
+                append(FlowSample(row[1], row[2], block[i, 3:5], block[i, 5:8] if flow_gyro else None, int(row[8])))
+            elif kind == engine.KIND_RANGE:
+                append(RangeSample(row[1], row[2], rmin, rmax, row[3] != 0.0))
+            else:
+                self._gps_epoch(row[1], block[i, 2:5], block[i, 5:8])
+
+    def _gps_epoch(self, t_pps: float, pos_ned: np.ndarray, vel_ned: np.ndarray) -> None:
+        """Turn one measured epoch into a delayed GpsSample, applying the scenario's faults."""
+        cfg = self.config.gps
+        faults = self.scenario.faults
+        lost = t_pps < cfg.time_to_first_fix_s or any(f.t_start_s <= t_pps < f.t_end_s for f in faults.gps_loss)
+        arrival = t_pps + cfg.latency_s + self._rngs["gps_delivery"].uniform(-cfg.latency_jitter_s, cfg.latency_jitter_s)
+        if lost:
+            lat, lon, alt = self._last_fix
+            sample = GpsSample(
+                arrival, t_pps, lat, lon, alt, _frozen(np.zeros(3)), 0, 3, NO_FIX_ACCURACY, NO_FIX_ACCURACY, NO_FIX_ACCURACY
+            )
+        else:
+            pos = np.array(pos_ned)
+            for j in faults.gps_jump:
+                if j.t_s <= t_pps < j.t_s + j.duration_s:
+                    b = math.radians(j.bearing_deg)
+                    pos += (j.offset_m * math.cos(b), j.offset_m * math.sin(b), j.vertical_m)
+            lat, lon, alt = geodesy.ned_to_geodetic(pos, self.home)
+            self._last_fix = (lat, lon, alt)
+            sample = GpsSample(
+                arrival, t_pps, lat, lon, alt, vel_ned, 3, cfg.satellites, cfg.eph_m, cfg.epv_m, cfg.sacc_mps
+            )
+        self._gps_pending.append(sample)
+
+
+def _arrival(sample: Sample) -> float:
+    return sample.t_s
+
+
+__all__ = ["ConfigError", "InitialState", "TruthState", "World", "WorldConfig"]
