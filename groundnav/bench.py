@@ -7,7 +7,10 @@ Each component registers its provider in `PROVIDERS`. `vehicle_sim` has its own
 bench; the two packages never import each other.
 
 Key figures: ``telemetry_ingest_msgs_per_s`` (parse + telemetry update of a
-realistic PX4 stream mix on one core; target >= 20,000).
+realistic PX4 stream mix on one core; target >= 20,000), ``mission_upload_500_s``
+(the transfer machines over raw loopback UDP; target < 1 s) and
+``link_mission_upload_500_s`` (the same upload through the full link, station and
+telemetry path the CLI uses, against a vehicle thread streaming telemetry).
 """
 
 from __future__ import annotations
@@ -26,9 +29,12 @@ Figures = dict[str, float | dict[str, float]]
 #: (component, "module:function") in the order they run within a round.
 PROVIDERS: list[tuple[str, str]] = [
     ("telemetry", "groundnav.bench:measure_telemetry_ingest"),
+    ("mission", "groundnav.protocol.bench_mission:measure"),
+    ("link", "groundnav.bench:measure_link_mission_upload"),
 ]
 
 _INGEST_MESSAGES = 20_000
+_UPLOAD_ITEMS = 500
 
 
 def _stream_frames(n_messages: int) -> bytes:
@@ -68,7 +74,12 @@ def _stream_frames(n_messages: int) -> bytes:
 
 
 def measure_telemetry_ingest() -> Figures:
-    """Parse a recorded byte stream and feed every message to a `TelemetryStore`, one core."""
+    """Parse a recorded byte stream and feed every message to a `TelemetryStore`, one thread.
+
+    ``telemetry_ingest_msgs_per_s`` divides by the thread's CPU time, i.e. the rate one
+    dedicated core sustains, so that other processes on a shared machine do not
+    distort it; ``telemetry_ingest_wall_msgs_per_s`` is the wall-clock rate of the same run.
+    """
     from groundnav.link.messages import Parser
     from groundnav.model.telemetry import TelemetryStore
 
@@ -76,7 +87,8 @@ def measure_telemetry_ingest() -> Figures:
     chunk = 2048  # about one UDP datagram burst
     parser = Parser()
     store = TelemetryStore()
-    t0 = time.perf_counter()
+    t0_wall = time.perf_counter()
+    t0_cpu = time.thread_time()
     n = 0
     now = 0.0
     for i in range(0, len(data), chunk):
@@ -84,13 +96,101 @@ def measure_telemetry_ingest() -> Figures:
             store.ingest(msg, now)
             n += 1
         now += 0.01
-    dt = time.perf_counter() - t0
-    snap_t0 = time.perf_counter()
+    cpu_s = time.thread_time() - t0_cpu
+    wall_s = time.perf_counter() - t0_wall
+    snap_t0 = time.thread_time()
     store.snapshot(1, now)
-    snapshot_us = (time.perf_counter() - snap_t0) * 1e6
+    snapshot_us = (time.thread_time() - snap_t0) * 1e6
     if n != _INGEST_MESSAGES or parser.bad_frames:
         raise RuntimeError(f"bench stream decoded {n} messages, {parser.bad_frames} bad frames")
-    return {"telemetry_ingest_msgs_per_s": n / dt, "telemetry_snapshot_us": snapshot_us}
+    return {
+        "telemetry_ingest_msgs_per_s": n / max(cpu_s, 1e-9),
+        "telemetry_ingest_wall_msgs_per_s": n / wall_s,
+        "telemetry_snapshot_us": snapshot_us,
+    }
+
+
+class _LoopbackVehicle:
+    """A vehicle thread on 127.0.0.1:0: 50 Hz heartbeat + attitude, and the mission server."""
+
+    def __init__(self) -> None:
+        import socket
+        import threading
+
+        from groundnav.link import messages as mav
+        from groundnav.protocol.mission_server import MissionServer
+
+        self.server = MissionServer(capacity=_UPLOAD_ITEMS)
+        self._mav = mav
+        self._sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self._sock.bind(("127.0.0.1", 0))
+        self._sock.settimeout(0.005)
+        self.url = f"udpout:127.0.0.1:{self._sock.getsockname()[1]}"
+        self._encoder = mav.Encoder(1, 1)
+        self._parser = mav.Parser()
+        self._peer = None
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _send(self, msg) -> None:
+        if self._peer is not None:
+            self._sock.sendto(self._encoder.encode(msg), self._peer)
+
+    def _run(self) -> None:
+        mav = self._mav
+        heartbeat = mav.make("HEARTBEAT", type=2, autopilot=12, base_mode=1, custom_mode=0, system_status=3,
+                             mavlink_version=3)
+        attitude = mav.make("ATTITUDE", time_boot_ms=0, roll=0.0, pitch=0.0, yaw=0.0, rollspeed=0.0,
+                            pitchspeed=0.0, yawspeed=0.0)
+        next_s = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now >= next_s:
+                next_s = now + 0.02
+                self._send(heartbeat)
+                self._send(attitude)
+            for out in self.server.on_tick(now):
+                self._send(out)
+            try:
+                data, self._peer = self._sock.recvfrom(65535)
+            except OSError:
+                continue
+            for msg in self._parser.feed(data):
+                for out in self.server.on_message(msg, time.monotonic()):
+                    self._send(out)
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join(timeout=2.0)
+        self._sock.close()
+
+
+def measure_link_mission_upload() -> Figures:
+    """A 500-item upload through `Station` (link thread, telemetry store, protocol driver)."""
+    from groundnav.config import Config, with_overrides
+    from groundnav.model.mission import waypoint
+    from groundnav.protocol.mission import MissionUpload
+    from groundnav.station import Station
+
+    items = [waypoint(47.3977 + i * 1e-5, 8.5456, 10.0) for i in range(_UPLOAD_ITEMS)]
+    vehicle = _LoopbackVehicle()
+    try:
+        config = with_overrides(Config(), link={"url": vehicle.url}, log={"enabled": False})
+        with Station.open(config, log_name="bench") as station:
+            if station.wait_vehicle(5.0) is None:
+                raise RuntimeError("bench vehicle did not answer")
+            t0 = time.perf_counter()
+            result = station.run(MissionUpload(items, target_system=1, own_system=255), timeout_s=60.0)
+            elapsed_s = time.perf_counter() - t0
+    finally:
+        vehicle.close()
+    got = vehicle.server.lists[0]
+    intact = result.ok and len(got) == len(items) and all(
+        a.command == b.command and abs(a.lat_deg - b.lat_deg) < 1e-7 and abs(a.alt_m - b.alt_m) < 1e-6
+        for a, b in zip(items, got)
+    )
+    return {"link_mission_upload_500_s": elapsed_s if intact else float("inf")}
 
 
 def _flatten(fig: Figures) -> dict[tuple[str, ...], float]:
@@ -155,7 +255,7 @@ def run(args: argparse.Namespace) -> int:
     figures = run_bench(args.repeats, progress=lambda line: print(line, file=sys.stderr, flush=True))
     for key, value in figures.items():
         if isinstance(value, float):
-            print(f"{key:32s} {value:14.1f}")
+            print(f"{key:34s} {value:12.4g}")
     if args.json is not None:
         try:
             args.json.parent.mkdir(parents=True, exist_ok=True)

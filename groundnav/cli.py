@@ -20,6 +20,8 @@ COMMAND_MODULES: list[str] = [
     "groundnav.commands.action",
     "groundnav.commands.mission",
     "groundnav.bench",
+    "groundnav.ui.cli",
+    "groundnav.demo",
 ]
 
 #: The subcommand run when none is given.

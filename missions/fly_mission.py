@@ -1,5 +1,5 @@
 #!/usr/bin/env python3
-"""Fly a mission file with MAVSDK: connect, wait for health, upload, arm, start, RTL, land.
+"""Fly a mission file with MAVSDK: connect, wait for health, upload, arm, start, return, land.
 
 Works against ``vehicle-sim run`` and PX4 SITL alike::
 
@@ -8,8 +8,10 @@ Works against ``vehicle-sim run`` and PX4 SITL alike::
     python missions/fly_mission.py missions/hover.waypoints --connect udpin://0.0.0.0:14541
 
 A ``QGC WPL 110`` file's row 0 is the planned home (as QGroundControl reads
-it), so it is not uploaded. Exit status 0 when every item was reached and the
-vehicle is landed and disarmed, 1 otherwise.
+it), so it is not uploaded. When the mission is finished the script commands
+RTL unless the last item lands (NAV_LAND) or returns (NAV_RETURN_TO_LAUNCH)
+by itself, then waits until the vehicle has landed and disarmed (exit status
+0); any failure exits with a message naming what did not happen.
 """
 
 from __future__ import annotations
@@ -23,6 +25,8 @@ from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+NAV_RETURN_TO_LAUNCH, NAV_LAND = 20, 21
 
 
 async def load_items(mission_raw: MissionRawAsync, path: Path) -> list[MissionItem]:
@@ -91,7 +95,8 @@ async def fly(path: Path, url: str, timeout_s: float) -> bool:
         except TimeoutError:
             sys.exit(f"fly_mission: mission not finished after {timeout_s:.0f} s")
         print("mission finished")
-        if await telemetry.in_air():
+        lands_itself = items[-1].command in (NAV_LAND, NAV_RETURN_TO_LAUNCH)
+        if not lands_itself and await telemetry.in_air():
             print("returning to launch")
             await action.return_to_launch()
         await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing")

@@ -28,6 +28,9 @@ Figures = dict[str, float | dict[str, float]]
 #: (component, "module:function") in the order they run within a round.
 PROVIDERS: list[tuple[str, str]] = [
     ("world", "vehicle_sim.world.bench:measure"),
+    ("replay", "vehicle_sim.replay.bench:measure"),
+    ("nav", "vehicle_sim.nav.bench:measure"),
+    ("control", "vehicle_sim.control.bench:measure"),
 ]
 
 

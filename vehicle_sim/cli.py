@@ -15,6 +15,7 @@ COMMAND_MODULES: list[str] = [
     "vehicle_sim.fly",
     "vehicle_sim.run",
     "vehicle_sim.bench",
+    "vehicle_sim.replay.command",
 ]
 
 

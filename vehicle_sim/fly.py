@@ -48,8 +48,14 @@ def main(seed: int, duration_s: float) -> int:
     print(f"{'t_s':>6} {'phase':9} {'north':>6} {'east':>6} {'height':>6} {'speed':>5} {'batt_V':>6}  samples")
     counts: Counter[str] = Counter()
     state = {"next_print_s": 0.0, "max_height_m": 0.0, "phase": "", "airborne_speed": 0.0}
-    names = {"ImuSample": "imu", "MagSample": "mag", "GpsSample": "gps", "BaroSample": "baro",
-             "FlowSample": "flow", "RangeSample": "range"}
+    names = {
+        "ImuSample": "imu",
+        "MagSample": "mag",
+        "GpsSample": "gps",
+        "BaroSample": "baro",
+        "FlowSample": "flow",
+        "RangeSample": "range",
+    }
 
     def line(truth, phase: str) -> None:
         speed = math.sqrt(float(truth.vel_ned_mps @ truth.vel_ned_mps))

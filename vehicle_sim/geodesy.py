@@ -94,9 +94,7 @@ def geodetic_to_ned(
     """
     import pymap3d
 
-    n, e, d = pymap3d.geodetic2ned(
-        lat_deg, lon_deg, alt_m, home.lat_deg, home.lon_deg, home.alt_amsl_m, ell=_wgs84()
-    )
+    n, e, d = pymap3d.geodetic2ned(lat_deg, lon_deg, alt_m, home.lat_deg, home.lon_deg, home.alt_amsl_m, ell=_wgs84())
     return np.stack([np.asarray(n, float), np.asarray(e, float), np.asarray(d, float)], axis=-1)
 
 
@@ -124,9 +122,7 @@ def ned_to_geodetic(pos_ned_m: np.ndarray, home: Home) -> tuple[float, float, fl
     return float(lat), float(lon), float(alt)
 
 
-def magnetic_field(
-    lat_deg: float, lon_deg: float, alt_m: float, date: dt.date = DEFAULT_FIELD_DATE
-) -> MagneticField:
+def magnetic_field(lat_deg: float, lon_deg: float, alt_m: float, date: dt.date = DEFAULT_FIELD_DATE) -> MagneticField:
     """The IGRF main field at a place and date.
 
     Args:

@@ -43,7 +43,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from vehicle_sim.world.config import check, load_toml
+from vehicle_sim.world.config import ConfigError, check, load_toml
 from vehicle_sim.world.wind import GustEvent, WindConfig
 
 __all__ = [
@@ -57,6 +57,7 @@ __all__ = [
     "Scenario",
     "WindConfig",
     "load_scenario",
+    "shipped_scenarios",
 ]
 
 BODY_AXES = ("x", "y", "z")
@@ -160,10 +161,29 @@ class Scenario:
     faults: Faults = field(default_factory=Faults)
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a scenario TOML file.
+#: Where the shipped scenario files live.
+SHIPPED_DIR = Path(__file__).parent / "world" / "scenarios"
+
+
+def shipped_scenarios() -> dict[str, Path]:
+    """The shipped scenario files by name (file stem)."""
+    return {p.stem: p for p in sorted(SHIPPED_DIR.glob("*.toml"))}
+
+
+def load_scenario(path_or_name: str | Path) -> Scenario:
+    """Read a scenario TOML file, or a shipped scenario by name (e.g. ``"loop_gust"``).
 
     Raises:
-        vehicle_sim.world.config.ConfigError: naming the file and the offending key.
+        vehicle_sim.world.config.ConfigError: naming the file and the offending key,
+            or the unknown name.
     """
+    path = Path(path_or_name)
+    if not path.exists():
+        shipped = shipped_scenarios()
+        if str(path_or_name) in shipped:
+            path = shipped[str(path_or_name)]
+        elif path.suffix != ".toml":
+            raise ConfigError(
+                f"no scenario file {path} and no shipped scenario named {path_or_name!r} (shipped: {', '.join(shipped)})"
+            )
     return load_toml(Scenario, path)

@@ -35,6 +35,7 @@ from vehicle_sim.autopilot.status import (
     Event,
 )
 from vehicle_sim.control.vehicle import VehicleModel
+from vehicle_sim import geodesy
 from vehicle_sim.geodesy import Home
 from vehicle_sim.scenario import Scenario
 from vehicle_sim.world.airframe import Airframe
@@ -269,6 +270,9 @@ class SimResult:
         mission: the mission flown.
         mission_ned_m: (len(mission), 3) each item's position in the estimator's
             NED frame as the autopilot resolved it (NaN rows for items without one).
+        nav_origin_ned_m: (3,) the estimator's NED origin in the world's NED frame
+            (its first GPS fix carries the receiver's bias); add it to an
+            estimate-frame position to compare it with truth. Zeros without an origin.
         exit_reason: "duration" or "landed" (disarmed after a flight).
     """
 
@@ -281,6 +285,7 @@ class SimResult:
     final_status: AutopilotStatus
     mission: tuple[MissionItem, ...]
     mission_ned_m: np.ndarray
+    nav_origin_ned_m: np.ndarray
     exit_reason: str
 
     def aid_source(self, name: str) -> AidHistory:
@@ -456,8 +461,21 @@ def simulate(
         final_status=ap.status(),
         mission=ap.mission.items,
         mission_ned_m=_mission_ned(ap),
+        nav_origin_ned_m=_nav_origin_in_world(sim),
         exit_reason=exit_reason,
     )
+
+
+def _nav_origin_in_world(sim: Simulation) -> np.ndarray:
+    nav = sim.fc.nav
+    if nav.origin_lat_deg is None:
+        out = np.zeros(3)
+    else:
+        out = geodesy.geodetic_to_ned(
+            nav.origin_lat_deg, nav.origin_lon_deg, nav.origin_alt_m, sim.world.home
+        )
+    out.setflags(write=False)
+    return out
 
 
 def _mission_ned(ap: Autopilot) -> np.ndarray:

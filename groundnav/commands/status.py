@@ -44,9 +44,9 @@ def run(args: argparse.Namespace) -> int:
             progress(f"no {', '.join(missing)} within {args.settle:.0f} s; printing what arrived")
         health = grade_vehicle(snap, station.config.health)
         stats = station.link.stats(sysid)
-    data = status_dict(snap, health, stats)
+    data = json_safe(status_dict(snap, health, stats))
     if args.json:
-        print(json.dumps(data))
+        print(json.dumps(data, allow_nan=False))
     else:
         print(format_status(data))
     return EXIT_OK
@@ -107,6 +107,17 @@ def status_dict(snap, health, stats) -> dict:
 
 def _finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
+
+
+def json_safe(value):
+    """`value` with every non-finite float replaced by None, so the output is strict JSON."""
+    if isinstance(value, float):
+        return _finite_or_none(value)
+    if isinstance(value, dict):
+        return {k: json_safe(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [json_safe(v) for v in value]
+    return value
 
 
 def format_status(data: dict) -> str:

@@ -113,6 +113,7 @@ class MavlinkLink:
         self._clock = clock
         self._encoder = mav.Encoder(config.source_system, config.source_component, config.mavlink2)
         self._parser = mav.Parser()
+        self._datagrams = config.url.strip().startswith(("udp", "mcast:"))
         self._monitor = LinkMonitor(config.heartbeat_timeout_s, config.rate_window_s)
         self._send_lock = threading.Lock()
         self._state_lock = threading.Lock()
@@ -279,6 +280,8 @@ class MavlinkLink:
         if data:
             t_unix = time.time()
             msgs = self._parser.feed(bytes(data))
+            if self._datagrams:
+                self._parser.end_datagram()
             if msgs:
                 self._dispatch(msgs, now, t_unix, events)
         elif readable:

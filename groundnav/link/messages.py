@@ -159,9 +159,7 @@ class Parser:
             parsed = self._mav.parse_buffer(data)
         except Exception:  # pymavlink raises assorted errors on hostile input
             self.bad_frames += 1
-            self._mav.buf = bytearray()
-            self._mav.buf_index = 0
-            self._mav.expected_length = _dialect.HEADER_LEN_V1 + 2
+            self._clear()
             return []
         if not parsed:
             return []
@@ -174,3 +172,14 @@ class Parser:
             else:
                 self.unknown_frames += 1
         return good
+
+    def end_datagram(self) -> None:
+        """Drop a partial frame left at the end of a datagram (frames never span UDP datagrams)."""
+        if self._mav.buf_len() > 0:
+            self.bad_frames += 1
+            self._clear()
+
+    def _clear(self) -> None:
+        self._mav.buf = bytearray()
+        self._mav.buf_index = 0
+        self._mav.expected_length = _dialect.HEADER_LEN_V1 + 2

@@ -181,8 +181,11 @@ class GroundnavApp(App[None]):
         event = message.event
         if event.link_state:
             self._show_link(event.link_state, self.snapshot.status.heartbeat_age_s)
-        if event.line is not None:
-            self.messages_log.add([event.line])
+            if event.line is not None:
+                self.messages_log.add([event.line])
+        elif event.line is not None:  # a failsafe-grade STATUSTEXT: the poll logs it, this makes it seen now
+            self.bell()
+            self.notify(event.line.text, title="vehicle", severity="error", timeout=10)
 
     def log_note(self, text: str, severity: int = SEV_INFO) -> None:
         """Add a ground-station note to the messages log."""

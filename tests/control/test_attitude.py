@@ -50,8 +50,13 @@ def _step(mode, q_des, q, gyro, state=None):
     omega = np.zeros(4)
     log = np.zeros(N_ATT_LOG)
     state = np.zeros(N_ATT_STATE) if state is None else state
-    f = np.array([0.0, 0.0, -veh.hover_thrust_n])
-    attitude_step(mode, q_des, f, q, gyro, True, state, ControlGains().as_array(), veh.as_array(), 0.004, omega, log)
+    pos_out = np.zeros(13)
+    pos_out[2] = -veh.hover_thrust_n
+    pos_out[3:7] = q_des
+    attitude_step(
+        mode, pos_out, q, gyro, np.zeros(3), True, state, ControlGains().as_array(), veh.as_array(),
+        0.004, omega, log,
+    )
     return omega, log, state
 
 
@@ -80,3 +85,11 @@ def test_angle_integrator_is_clamped():
         _, log, state = _step(MOTORS_FLY, q_des, LEVEL, np.zeros(3), state)
     g = ControlGains()
     assert g.att_i * state[0] == pytest.approx(g.att_i_limit_rad_s)
+
+
+def test_non_finite_attitude_never_reaches_the_motors():
+    q_nan = np.array([np.nan, 0.0, 0.0, 0.0])
+    omega, _, state = _step(MOTORS_FLY, LEVEL, q_nan, np.zeros(3))
+    veh = VehicleModel()
+    assert np.allclose(omega, veh.hover_omega_rad_s)
+    assert np.all(state == 0.0)

@@ -79,3 +79,10 @@ def test_body_z_to_quat_keeps_axis_and_heading():
     w, x, y, zz = out
     heading = math.atan2(2 * (w * zz + x * y), 1 - 2 * (y * y + zz * zz))
     assert heading == pytest.approx(1.0, abs=0.05)
+
+
+def test_non_finite_position_gives_level_hover_thrust():
+    out, state = _run((0, 0, -5), (np.nan, 0, -5))
+    assert np.all(np.isfinite(out))
+    assert out[2] == pytest.approx(-VEH.mass_kg * GRAVITY_MPS2)
+    assert np.all(state == 0.0)

@@ -79,3 +79,12 @@ def test_constants_and_enum_names():
     assert mav.enum_name("MAV_RESULT", 99) == "MAV_RESULT_99"
     with pytest.raises(ValueError):
         mav.const("NOT_A_CONSTANT")
+
+
+def test_partial_frame_at_end_of_datagram_does_not_swallow_the_next():
+    frame = mav.Encoder(1, 1).encode(_heartbeat())
+    parser = mav.Parser()
+    assert parser.feed(b"\xfd\xff\x00trunc") == []
+    parser.end_datagram()
+    assert [m.get_type() for m in parser.feed(frame)] == ["HEARTBEAT"]
+    assert parser.bad_frames == 1

@@ -7,8 +7,8 @@ from tests.nav.synth import SynthOptions, make_flight
 
 @pytest.fixture(scope="session")
 def nominal_flight():
-    """60 s: 6 s still, take-off to 5 m, circling at 2 m/s."""
-    return make_flight(SynthOptions(duration_s=60.0, seed=1))
+    """40 s: 6 s still, take-off to 5 m, circling at 2 m/s."""
+    return make_flight(SynthOptions(duration_s=40.0, seed=1))
 
 
 @pytest.fixture(scope="session")

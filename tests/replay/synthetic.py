@@ -40,8 +40,12 @@ def _streams(duration_s: float, seed: int):
     return q, t_imu, gyro, accel, t_mag, mag, t_gps, rng
 
 
-def stationary_ulog(duration_s: float = 9.0, with_gps: bool = True, seed: int = 0) -> bytes:
-    """A PX4 ULog of a vehicle sitting still, with EKF2-like onboard output equal to the truth."""
+def stationary_ulog(duration_s: float = 9.0, with_gps: bool = True, seed: int = 0,
+                    glitch_north_m: float = 0.0) -> bytes:
+    """A PX4 ULog of a vehicle sitting still, with EKF2-like onboard output equal to the truth.
+
+    `glitch_north_m` moves the GPS fixes between 25 and 26 s north by that much.
+    """
     q, t_imu, gyro, accel, t_mag, mag, t_gps, rng = _streams(duration_s, seed)
     us = lambda t: int(round(t * 1e6))  # noqa: E731
     w = ULogWriter(us(T0_S - 1.0))
@@ -78,8 +82,9 @@ def stationary_ulog(duration_s: float = 9.0, with_gps: bool = True, seed: int = 
                 "xy_valid": True, "z_valid": True, "v_xy_valid": True, "v_z_valid": True})
             k_mag += 1
         if with_gps and k_gps < t_gps.size and t_gps[k_gps] <= t:
+            glitch_deg = glitch_north_m / 111_195.0 if 25.0 <= t_gps[k_gps] < 26.0 else 0.0
             w.write("vehicle_gps_position", {
-                "timestamp": us(t_gps[k_gps]), "latitude_deg": LAT_DEG + rng.normal(0, 2e-6),
+                "timestamp": us(t_gps[k_gps]), "latitude_deg": LAT_DEG + glitch_deg + rng.normal(0, 2e-6),
                 "longitude_deg": LON_DEG + rng.normal(0, 2e-6), "altitude_msl_m": ALT_M + rng.normal(0, 0.2),
                 "eph": 0.8, "epv": 1.2, "s_variance_m_s": 0.2, "vel_n_m_s": rng.normal(0, 0.05),
                 "vel_e_m_s": rng.normal(0, 0.05), "vel_d_m_s": rng.normal(0, 0.05), "fix_type": 3,

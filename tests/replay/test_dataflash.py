@@ -206,3 +206,46 @@ def test_flight_date_comes_from_the_gps_week(tmp_path):
     log = read_dataflash(save(tmp_path, new_layout()))
     # GPS week 2300, 1 s into it: Sunday 2024-02-04
     assert log.utc_date == dt.date(2024, 2, 4)
+
+
+def _flow_range_log(sign: float) -> DataFlashWriter:
+    w = DataFlashWriter()
+    w.define("IMU", "QBffffff", "TimeUS,I,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
+    w.define("OF", "QBffff", "TimeUS,Qual,flowX,flowY,bodyX,bodyY")
+    w.define("RFND", "QBCBB", "TimeUS,Instance,Dist,Stat,Orient")
+    for i in range(1000):
+        t = i * 0.004
+        w.write("IMU", TimeUS=T0_US + int(i * 4000), I=0, GyrX=0.3 * math.sin(2 * math.pi * t),
+                GyrY=0.3 * math.cos(2 * math.pi * t), AccZ=-9.81)
+        if i % 10 == 5:
+            w.write("OF", TimeUS=T0_US + int(i * 4000), Qual=180, flowX=sign * 0.3 * math.sin(2 * math.pi * t),
+                    flowY=sign * 0.3 * math.cos(2 * math.pi * t))
+            for inst, orient, dist, stat in ((0, 0, 7.0, 4), (1, 25, 1.25, 4 if i < 500 else 3)):
+                w.write("RFND", TimeUS=T0_US + int(i * 4000), Instance=inst, Dist=dist, Stat=stat, Orient=orient)
+    return w
+
+
+def test_of_flow_rates_become_integrated_flow_samples_in_the_mavlink_convention(tmp_path):
+    from vehicle_sim.samples import FlowSample
+
+    for sign in (1.0, -1.0):
+        log = read_dataflash(save(tmp_path, _flow_range_log(sign), name=f"f{sign}.bin"))
+        flow = of(log, FlowSample)
+        assert len(flow) == 100 and log.sources["flow"] == "OF"
+        f = flow[20]
+        assert f.integration_time_s == pytest.approx(0.04)
+        assert f.integrated_gyro_rad is None and f.quality == 180
+        expected = 0.3 * math.sin(2 * math.pi * (f.t_s - 5.0)) * 0.04
+        assert f.integrated_flow_rad[0] == pytest.approx(expected, abs=1e-6)  # negated back when sign < 0
+        assert any("negated" in x for x in log.warnings) == (sign < 0)
+
+
+def test_rfnd_gives_the_downward_range_finder_with_its_status(tmp_path):
+    from vehicle_sim.samples import RangeSample
+
+    log = read_dataflash(save(tmp_path, _flow_range_log(1.0)))
+    rng = of(log, RangeSample)
+    # instance 0 looks forward: the downward one is instance 1
+    assert len(rng) == 100 and log.sources["range"] == "RFND"
+    assert all(r.distance_m == pytest.approx(1.25) for r in rng)
+    assert [r.valid for r in rng] == [True] * 50 + [False] * 50

@@ -199,7 +199,7 @@ def test_old_gps_in_integer_1e7_degrees_and_mm_altitude(tmp_path):
     assert log.first_fix == gps
 
 
-def test_new_sensor_gps_in_float_degrees_with_its_own_sample_time(tmp_path):
+def test_new_sensor_gps_in_float_degrees_is_valid_the_delay_before_its_timestamp(tmp_path):
     w = ULogWriter(T0_US)
     write_imu(w)
     w.topic("sensor_gps", [("uint64_t", "timestamp_sample"), ("uint64_t", "time_utc_usec"), ("double", "latitude_deg"),
@@ -212,7 +212,7 @@ def test_new_sensor_gps_in_float_degrees_with_its_own_sample_time(tmp_path):
     (gps,) = of(log, GpsSample)
     assert (gps.lat_deg, gps.lon_deg, gps.alt_amsl_m) == pytest.approx((-33.123456789, 151.987654321, 12.5))
     assert gps.t_s == pytest.approx(10.1)
-    assert gps.t_pps_s == pytest.approx(10.08 - 0.05)
+    assert gps.t_pps_s == pytest.approx(10.1 - 0.05)  # EKF2 ignores timestamp_sample for GPS
     assert (log.sources["gps"], log.gps_delay_source) == ("sensor_gps", "override")
     assert log.utc_date == dt.date(2024, 3, 18)
 
@@ -242,7 +242,7 @@ def test_gps_without_a_fix_is_kept_but_is_not_the_first_fix(tmp_path):
     assert log.first_fix is gps[1]
 
 
-def _flow_log(tmp_path, topic: str, sign: float, with_gyro: bool):
+def _flow_log(tmp_path, topic: str, sign: float, with_gyro: bool, gyro_sign: float = 1.0):
     """Hover with a 1 Hz roll/pitch wobble: the flow integrals track the rotation."""
     w = ULogWriter(T0_US)
     w.topic("sensor_combined", IMU_FIELDS_NEW)
@@ -265,7 +265,7 @@ def _flow_log(tmp_path, topic: str, sign: float, with_gyro: bool):
     for k in range(1, 100):
         t_end = k * 0.04
         d = rate(t_end - 0.02) * 0.04
-        gyro = d if with_gyro else np.full(3, np.nan)
+        gyro = gyro_sign * d if with_gyro else np.full(3, np.nan)
         if topic == "optical_flow":
             w.write(topic, {"timestamp": T0_US + int(t_end * 1e6), "pixel_flow_x_integral": sign * d[0],
                             "pixel_flow_y_integral": sign * d[1], "gyro_x_rate_integral": gyro[0],
@@ -305,6 +305,14 @@ def test_flow_with_the_opposite_sign_convention_is_negated_against_the_imu(tmp_p
     got = np.array([s.integrated_flow_rad[0] for s in flow])
     assert np.corrcoef(expected, got)[0, 1] > 0.99
     assert any("negated" in w for w in log.warnings)
+
+
+def test_flow_gyro_with_the_opposite_sign_is_negated_on_its_own(tmp_path):
+    log = _flow_log(tmp_path, "sensor_optical_flow", sign=1.0, with_gyro=True, gyro_sign=-1.0)
+    f = of(log, FlowSample)[10]
+    np.testing.assert_allclose(f.integrated_gyro_rad[:2], f.integrated_flow_rad, atol=1e-7)
+    assert [w for w in log.warnings if "negated" in w] == [
+        "sensor_optical_flow: flow-gyro sign is opposite to the IMU's; negated"]
 
 
 def test_downward_distance_sensor_gives_range_samples_with_validity(tmp_path):

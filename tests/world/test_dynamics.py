@@ -10,7 +10,7 @@ import pytest
 
 from vehicle_sim.world import dynamics
 from vehicle_sim.world.airframe import Airframe
-from vehicle_sim.world.world import InitialState, World, WorldConfig
+from vehicle_sim.world.world import InitialState, World
 
 NO_DRAG = Airframe(rotor_drag_per_s=0.0, drag_area_m2=0.0)
 
@@ -156,7 +156,9 @@ def test_landing_never_goes_below_ground_and_comes_to_rest_level():
     tilt = math.radians(5.0)
     w = World(
         initial=InitialState(
-            pos_ned_m=(0.0, 0.0, -2.0), q_wxyz=(math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0), rotor_rad_s=(300.0,) * 4
+            pos_ned_m=(0.0, 0.0, -2.0),
+            q_wxyz=(math.cos(tilt / 2), math.sin(tilt / 2), 0.0, 0.0),
+            rotor_rad_s=(300.0,) * 4,
         )
     )
     lowest = 0.0

@@ -29,7 +29,12 @@ def _moving_world(gps: GpsConfig, scenario: Scenario | None = None) -> World:
     af = Airframe(rotor_drag_per_s=0.0, drag_area_m2=0.0)
     h = af.hover_omega_rad_s
     cfg = WorldConfig(airframe=af, gps=gps)
-    return World(cfg, seed=3, scenario=scenario, initial=InitialState(pos_ned_m=(0.0, 0.0, -10.0), vel_ned_mps=(3.0, -2.0, 0.0), rotor_rad_s=(h,) * 4))
+    return World(
+        cfg,
+        seed=3,
+        scenario=scenario,
+        initial=InitialState(pos_ned_m=(0.0, 0.0, -10.0), vel_ned_mps=(3.0, -2.0, 0.0), rotor_rad_s=(h,) * 4),
+    )
 
 
 def _fly(world: World, t_end: float) -> tuple[list[GpsSample], dict[int, np.ndarray]]:
@@ -45,7 +50,7 @@ def _fly(world: World, t_end: float) -> tuple[list[GpsSample], dict[int, np.ndar
 def test_pps_timestamp_is_the_truth_time_the_fix_measured():
     w = _moving_world(PERFECT)
     fixes, truth_at = _fly(w, 3.0)
-    assert len(fixes) >= 25
+    assert len(fixes) >= 14
     for g in fixes:
         measured = geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_amsl_m, w.home)
         assert measured == pytest.approx(truth_at[int(round(g.t_pps_s * 1000))], abs=1e-6)

@@ -8,7 +8,14 @@ import numpy as np
 import pytest
 
 from tests.world.allan import overlapping_adev
-from vehicle_sim.world.sensors.imu import ImuConfig, imu_bias, imu_init_state, imu_measure, imu_params, static_error_series
+from vehicle_sim.world.sensors.imu import (
+    ImuConfig,
+    imu_bias,
+    imu_init_state,
+    imu_measure,
+    imu_params,
+    static_error_series,
+)
 
 #: Every bias term off: only white noise (and, where a test turns it on, the random walk).
 QUIET = ImuConfig(
@@ -61,7 +68,9 @@ def test_bias_random_walk_allan_deviation_grows_as_k_sqrt_tau_over_3():
 
 def test_gauss_markov_bias_allan_peak_is_062_sigma_near_two_tc():
     sigma, tc = 2.0e-3, 10.0
-    cfg = dataclasses.replace(QUIET, gyro_bias_gm_std_rad_s=sigma, gyro_bias_gm_tau_s=tc, gyro_noise_density_rad_s_sqrt_hz=1e-6)
+    cfg = dataclasses.replace(
+        QUIET, gyro_bias_gm_std_rad_s=sigma, gyro_bias_gm_tau_s=tc, gyro_noise_density_rad_s_sqrt_hz=1e-6
+    )
     gyro, _ = static_error_series(cfg, int(100 * tc * 250), np.random.default_rng(4))
     taus = np.array([10.0, 15.0, 19.0, 25.0, 30.0])
     adev = overlapping_adev(gyro, cfg.rate_hz, taus).mean(axis=1)
@@ -83,7 +92,9 @@ def test_temperature_coefficient_shifts_the_gyro_bias():
 
 
 def test_scale_factor_and_misalignment_apply_to_the_true_rate():
-    cfg = dataclasses.replace(QUIET, gyro_noise_density_rad_s_sqrt_hz=0.0, gyro_scale_std=0.01, gyro_misalignment_std=0.01)
+    cfg = dataclasses.replace(
+        QUIET, gyro_noise_density_rad_s_sqrt_hz=0.0, gyro_scale_std=0.01, gyro_misalignment_std=0.01
+    )
     s = imu_init_state(cfg, np.random.default_rng(6))
     p = imu_params(cfg)
     omega = np.array([1.0, -0.5, 0.25])

@@ -70,7 +70,9 @@ def test_hard_and_soft_iron_and_motor_current_enter_as_modelled():
 
 
 def test_disturbance_event_steps_the_field_along_a_body_axis():
-    scenario = Scenario(faults=Faults(mag_disturbance=(MagDisturbance(t_start_s=1.0, t_end_s=2.0, axis="x", magnitude_gauss=0.15),)))
+    scenario = Scenario(
+        faults=Faults(mag_disturbance=(MagDisturbance(t_start_s=1.0, t_end_s=2.0, axis="x", magnitude_gauss=0.15),))
+    )
     w = World(WorldConfig(mag=IDEAL), scenario=scenario)
     mags = _mags(w, 3.0)
     before = [m for m in mags if m.t_s < 1.0][-1].field_body_gauss

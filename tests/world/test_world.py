@@ -33,8 +33,11 @@ def _key(s) -> tuple:
 def test_every_sensor_delivers_at_its_rate():
     w = World(seed=1)
     samples = w.advance(2.0, [0.0] * 4)
-    counts = {t: sum(isinstance(s, t) for s in samples) for t in (ImuSample, MagSample, BaroSample, FlowSample, RangeSample, GpsSample)}
-    # GPS epochs at 0.1 ... 1.8 s have arrived 120 +/- 5 ms later; the first epoch is at 0.1 s.
+    counts = {
+        t: sum(isinstance(s, t) for s in samples)
+        for t in (ImuSample, MagSample, BaroSample, FlowSample, RangeSample, GpsSample)
+    }
+    # 10 Hz GPS: the epochs at 0.1 ... 1.8 s have arrived 120 +/- 5 ms later.
     assert counts == {ImuSample: 500, MagSample: 100, BaroSample: 100, FlowSample: 100, RangeSample: 100, GpsSample: 18}
 
 
@@ -136,7 +139,12 @@ def test_commands_are_clipped_to_the_motor_limits():
 def test_world_exposes_the_airframe_constants_and_home_field():
     w = World()
     af = w.config.airframe
-    assert (af.mass_kg, af.arm_length_m, af.thrust_coeff_n_per_rad2_s2, af.yaw_moment_ratio_m) == (1.8, 0.325, 2.5e-5, 0.02)
+    assert (af.mass_kg, af.arm_length_m, af.thrust_coeff_n_per_rad2_s2, af.yaw_moment_ratio_m) == (
+        1.8,
+        0.325,
+        2.5e-5,
+        0.02,
+    )
     assert w.airframe is af
     assert w.magnetic_field.declination_deg == pytest.approx(-5.36, abs=0.05)
     assert w.magnetic_field.inclination_deg == pytest.approx(48.4, abs=0.1)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -48,6 +49,10 @@ LAND_THRUST_FRACTION = 0.85
 LAND_VERT_SPEED_MPS = 0.25
 LAND_HORIZ_SPEED_MPS = 0.5
 LAND_DETECT_TIME_S = 1.0
+#: While landing: less height change than this over LAND_STALL_TIME_S also means touchdown
+#: (covers an estimate whose vertical velocity is stuck when only the baro is left).
+LAND_STALL_M = 0.2
+LAND_STALL_TIME_S = 2.0
 #: A takeoff or RTL climb counts as done within this of its altitude, m.
 CLIMB_DONE_M = 0.5
 #: RTL starts its descent within this horizontal distance of home, m.
@@ -100,6 +105,7 @@ class Autopilot:
         self._rtl_phase = ""
         self._t_rtl_phase_s = 0.0
         self._t_maybe_landed_s: float | None = None
+        self._land_heights: deque[tuple[float, float]] = deque()
         self._t_landed_s = 0.0
         self._t_armed_s = 0.0
         self._took_off = False
@@ -208,6 +214,8 @@ class Autopilot:
             return f"battery low ({self._battery.remaining:.0%})"
         if self.mode == FlightMode.MISSION and not self.mission.items:
             return "no mission uploaded"
+        if self.mode == FlightMode.MISSION and nav.origin_lat_deg is None:
+            return "no global position for the mission"
         return ""
 
     def arm(self, force: bool = False) -> CommandResult:
@@ -281,6 +289,8 @@ class Autopilot:
         """
         if mode == FlightMode.MISSION and not self.mission.items:
             return self._refuse("Mission mode denied: no mission")
+        if mode == FlightMode.MISSION and (self._inp is None or self._inp.nav.origin_lat_deg is None):
+            return self._refuse("Mission mode denied: no global position")
         if mode == FlightMode.MISSION and self.mission.state == MissionState.COMPLETE and self._in_air:
             return self._refuse("Mission mode denied: mission complete, set a current item first")
         if mode == self.mode:
@@ -559,10 +569,12 @@ class Autopilot:
     def _detect_landing(self, inp: AutopilotInputs) -> None:
         if not self._in_air or self._climb is not None:
             self._t_maybe_landed_s = None
+            self._land_heights.clear()
             return
         nav = inp.nav
         v = nav.vel_ned_mps
-        descending_goal = self.goal.kind == GoalKind.LAND or self.alt_rel_m() < 1.0
+        landing = self.goal.kind == GoalKind.LAND
+        descending_goal = landing or self.alt_rel_m() < 1.0
         still = (
             abs(float(v[2])) < LAND_VERT_SPEED_MPS
             and math.hypot(float(v[0]), float(v[1])) < LAND_HORIZ_SPEED_MPS
@@ -572,12 +584,26 @@ class Autopilot:
                 self._t_maybe_landed_s = inp.t_s
             elif inp.t_s - self._t_maybe_landed_s >= LAND_DETECT_TIME_S:
                 self._on_landed()
+                return
         else:
             self._t_maybe_landed_s = None
+        heights = self._land_heights
+        if not landing:
+            heights.clear()
+            return
+        heights.append((inp.t_s, float(nav.pos_ned_m[2])))
+        while heights and inp.t_s - heights[0][0] > LAND_STALL_TIME_S + 1e-6:
+            heights.popleft()
+        span_s = inp.t_s - heights[0][0]
+        if span_s >= LAND_STALL_TIME_S - 1e-6:
+            downs = [d for _, d in heights]
+            if max(downs) - min(downs) < LAND_STALL_M:
+                self._on_landed()
 
     def _on_landed(self) -> None:
         self._in_air = False
         self._t_maybe_landed_s = None
+        self._land_heights.clear()
         self._t_landed_s = self._t_s
         self.landed_state = LandedState.ON_GROUND
         self.goal = Goal(GoalKind.IDLE)

@@ -218,7 +218,6 @@ class FlightComputer:
             mode = MOTORS_IDLE
         else:
             mode = MOTORS_FLY
-        gyro = imu.gyro_rad_s - nav.gyro_bias_rad_s
         self.motor_cmd_rad_s = self.controller.attitude_update(
-            mode, nav.q_wxyz, gyro, ap.in_air, imu.dt_s
+            mode, nav.q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, ap.in_air, imu.dt_s
         )

@@ -14,6 +14,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
 
 class MavCmd(IntEnum):
     """The MAV_CMD values the mission executor knows (common.xml numbers)."""
@@ -261,3 +263,42 @@ def check_mission(items: Sequence[MissionItem]) -> ItemProblem | None:
         if problem is not None:
             return problem
     return None
+
+
+def paper_loop(
+    home_lat_deg: float,
+    home_lon_deg: float,
+    side_m: float = 30.0,
+    alt_rel_m: float = 5.0,
+    speed_mps: float = 2.0,
+    acceptance_radius_m: float = 3.0,
+    return_home: bool = True,
+) -> tuple[MissionItem, ...]:
+    """The paper's waypoint loop: a square north, east, south, west back over home.
+
+    Args:
+        home_lat_deg, home_lon_deg: the start corner.
+        side_m: side length, m (30 m: about 65 s a lap at 2 m/s).
+        alt_rel_m: height above home, m.
+        speed_mps: cruise speed (a DO_CHANGE_SPEED item first).
+        acceptance_radius_m: every waypoint's radius (the paper's 3 m).
+        return_home: end with NAV_RETURN_TO_LAUNCH (climb, return, land).
+
+    Returns:
+        The items, seq from 0.
+    """
+    from vehicle_sim import geodesy  # mission types stay importable without pymap3d
+
+    home = geodesy.Home(home_lat_deg, home_lon_deg, 0.0)
+    items = [MissionItem(0, MavFrame.MISSION, MavCmd.DO_CHANGE_SPEED, 1, 1, 1.0, speed_mps, -1.0, 0.0)]
+    for n, e in ((side_m, 0.0), (side_m, side_m), (0.0, side_m), (0.0, 0.0)):
+        lat, lon, _ = geodesy.ned_to_geodetic(np.array([n, e, 0.0]), home)
+        items.append(
+            MissionItem.waypoint(len(items), lat, lon, alt_rel_m, acceptance_radius_m=acceptance_radius_m)
+        )
+    if return_home:
+        items.append(
+            MissionItem(len(items), MavFrame.MISSION, MavCmd.NAV_RETURN_TO_LAUNCH, 0, 1,
+                        math.nan, math.nan, math.nan, math.nan)
+        )
+    return tuple(items)

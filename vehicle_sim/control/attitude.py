@@ -35,7 +35,7 @@ from vehicle_sim.control.gains import (
     G_YAW_WEIGHT,
 )
 from vehicle_sim.control.mixer import mix
-from vehicle_sim.control.vehicle import V_JX, V_JY, V_JZ, V_KT, V_TIDLE, V_TMAX
+from vehicle_sim.control.vehicle import V_HOVER_OMEGA, V_JX, V_JY, V_JZ, V_KT, V_TIDLE, V_TMAX
 
 # Motor modes for `attitude_step`.
 MOTORS_OFF, MOTORS_IDLE, MOTORS_FLY = 0, 1, 2
@@ -130,18 +130,20 @@ def attitude_error(q, q_des, yaw_weight):
 
 @njit(cache=True)
 def attitude_step(
-    motor_mode, q_des, thrust_ned_n, q, gyro_rad_s, integrate, state, gains, vehicle, dt_s,
-    omega_out, log_out,
+    motor_mode, pos_out, q, gyro_raw_rad_s, gyro_bias_rad_s, integrate, state, gains, vehicle,
+    dt_s, omega_out, log_out,
 ):
     """One 250 Hz tick: angle PID -> rate PD -> mixer -> motor speeds.
 
     Args:
         motor_mode: MOTORS_OFF (0 rad/s), MOTORS_IDLE (idle spin, state reset)
             or MOTORS_FLY.
-        q_des: (4,) attitude setpoint body->NED, scalar first.
-        thrust_ned_n: (3,) desired thrust force in NED, N (points up: F_z < 0).
+        pos_out: the position loop's output (`position` layout): the desired
+            thrust force NED in [0:3] (N, F_z < 0 is up) and the attitude setpoint
+            body->NED, scalar first, in [3:7].
         q: (4,) estimated attitude.
-        gyro_rad_s: (3,) bias-corrected body rate FRD.
+        gyro_raw_rad_s: (3,) gyro reading, body FRD.
+        gyro_bias_rad_s: (3,) its estimated bias (subtracted here).
         integrate: False holds the angle integrator (on the ground, spool-up).
         state: (N_ATT_STATE,) controller memory, updated in place.
         gains: `ControlGains.as_array()`.
@@ -161,7 +163,7 @@ def attitude_step(
         for i in range(4):
             omega_out[i] = w
         return
-    ex, ey, ez = attitude_error(q, q_des, gains[G_YAW_WEIGHT])
+    ex, ey, ez = attitude_error(q, pos_out[3:7], gains[G_YAW_WEIGHT])
     ki = gains[G_ATT_I]
     lim_i = gains[G_ATT_I_LIM]
     if integrate and ki > 0.0:
@@ -175,9 +177,9 @@ def attitude_step(
     wx = min(max(gains[G_ATT_P_ROLL] * ex + ki * state[0], -rmax_x), rmax_x)
     wy = min(max(gains[G_ATT_P_PITCH] * ey + ki * state[1], -rmax_y), rmax_y)
     wz = min(max(gains[G_ATT_P_YAW] * ez + ki * state[2], -rmax_z), rmax_z)
-    gx = gyro_rad_s[0]
-    gy = gyro_rad_s[1]
-    gz = gyro_rad_s[2]
+    gx = gyro_raw_rad_s[0] - gyro_bias_rad_s[0]
+    gy = gyro_raw_rad_s[1] - gyro_bias_rad_s[1]
+    gz = gyro_raw_rad_s[2] - gyro_bias_rad_s[2]
     if state[S_PRIMED] == 0.0:
         state[3] = gx
         state[4] = gy
@@ -202,10 +204,23 @@ def attitude_step(
     ty = jy * ay + (gz * jx * gx - gx * jz * gz)
     tz = jz * az + (gx * jy * gy - gy * jx * gx)
     bz0, bz1, bz2 = quat_dcm_z(q[0], q[1], q[2], q[3])
-    thrust = -(thrust_ned_n[0] * bz0 + thrust_ned_n[1] * bz1 + thrust_ned_n[2] * bz2)
+    thrust = -(pos_out[0] * bz0 + pos_out[1] * bz1 + pos_out[2] * bz2)
     t_all = 4.0 * vehicle[V_TMAX]
     thrust = min(max(thrust, gains[G_THR_MIN] * t_all), gains[G_THR_MAX] * t_all)
     kept = mix(thrust, tx, ty, tz, vehicle, omega_out)
+    if not (
+        math.isfinite(omega_out[0]) and math.isfinite(omega_out[1])
+        and math.isfinite(omega_out[2]) and math.isfinite(omega_out[3])
+    ):
+        # A non-finite input (never expected from the estimator): hold the hover
+        # speed with no torque rather than send NaN, and restart the loop memory.
+        w = vehicle[V_HOVER_OMEGA]
+        for i in range(4):
+            omega_out[i] = w
+        for i in range(N_ATT_STATE):
+            state[i] = 0.0
+        tx = ty = tz = 0.0
+        kept = 0.0
     log_out[0] = wx
     log_out[1] = wy
     log_out[2] = wz

@@ -92,7 +92,8 @@ class Controller:
         self,
         motor_mode: int,
         q_wxyz: np.ndarray,
-        gyro_rad_s: np.ndarray,
+        gyro_raw_rad_s: np.ndarray,
+        gyro_bias_rad_s: np.ndarray,
         integrate: bool,
         dt_s: float,
     ) -> np.ndarray:
@@ -101,7 +102,8 @@ class Controller:
         Args:
             motor_mode: `attitude.MOTORS_OFF`, `MOTORS_IDLE` or `MOTORS_FLY`.
             q_wxyz: estimated attitude body->NED.
-            gyro_rad_s: bias-corrected body rate FRD.
+            gyro_raw_rad_s: gyro reading, body FRD.
+            gyro_bias_rad_s: its estimated bias.
             integrate: False holds the angle integrator.
             dt_s: tick length, s.
 
@@ -110,10 +112,10 @@ class Controller:
         """
         attitude_step(
             motor_mode,
-            self.pos_out[3:7],
-            self.pos_out[0:3],
+            self.pos_out,
             q_wxyz,
-            gyro_rad_s,
+            gyro_raw_rad_s,
+            gyro_bias_rad_s,
             integrate,
             self._att_state,
             self._gains_arr,

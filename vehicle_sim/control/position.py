@@ -216,6 +216,14 @@ def position_step(
             imax = gains[G_VEL_I_LIM_Z] / gains[G_VEL_I_Z]
             state[5] = _clamp(state[5] + evz * dt_s, -imax, imax)
     fn = math.sqrt(fx * fx + fy * fy + fz * fz)
+    if not math.isfinite(fn) or not math.isfinite(yaw_sp_rad):
+        # A non-finite input: ask for level hover thrust and forget the loop memory.
+        for i in range(N_POS_STATE):
+            state[i] = 0.0
+        fx, fy, fz = 0.0, 0.0, -m * GRAVITY_MPS2
+        fn = -fz
+        vx = vy = vz = 0.0
+        yaw_sp_rad = 0.0
     body_z_to_quat(-fx / fn, -fy / fn, -fz / fn, yaw_sp_rad, out, 3)
     out[0] = fx
     out[1] = fy

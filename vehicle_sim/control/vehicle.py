@@ -15,8 +15,8 @@ import numpy as np
 GRAVITY_MPS2 = 9.80665
 
 # Indices into `VehicleModel.as_array()`, the form the compiled kernels take.
-V_MASS, V_JX, V_JY, V_JZ, V_ARM, V_KT, V_KAPPA, V_TMAX, V_TMIN, V_TIDLE = range(10)
-N_VEHICLE = 10
+V_MASS, V_JX, V_JY, V_JZ, V_ARM, V_KT, V_KAPPA, V_TMAX, V_TMIN, V_TIDLE, V_HOVER_OMEGA = range(11)
+N_VEHICLE = 11
 
 
 @dataclass(frozen=True, slots=True)
@@ -71,5 +71,6 @@ class VehicleModel:
                 self.motor_thrust_max_n,
                 self.min_thrust_fraction * self.motor_thrust_max_n,
                 self.idle_thrust_fraction * self.motor_thrust_max_n,
+                self.hover_omega_rad_s,
             ]
         )

@@ -131,3 +131,61 @@ def outage_drift_m(t_s: np.ndarray, horizontal_error_m: np.ndarray, t_start_s: f
         raise ValueError(f"no samples inside the outage {t_start_s}..{t_end_s} s")
     start = err[np.argmax(inside)]
     return float(np.max(err[inside]) - start)
+
+
+def quat_multiply_wxyz(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product a (x) b of w-first quaternions, row-wise; (N, 4), (N, 4) -> (N, 4)."""
+    a = np.asarray(a, float)
+    b = np.asarray(b, float)
+    aw, ax, ay, az = a[:, 0], a[:, 1], a[:, 2], a[:, 3]
+    bw, bx, by, bz = b[:, 0], b[:, 1], b[:, 2], b[:, 3]
+    return np.column_stack([
+        aw * bw - ax * bx - ay * by - az * bz,
+        aw * bx + ax * bw + ay * bz - az * by,
+        aw * by - ax * bz + ay * bw + az * bx,
+        aw * bz + ax * by - ay * bx + az * bw,
+    ])
+
+
+def attitude_error_rotvec(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.ndarray:
+    """The error15 attitude error dtheta = Log(q_est^-1 (x) q_true), body frame; (N, 3), rad.
+
+    This is the filter's own error definition (q_true = q_est (x) Exp(dtheta)),
+    so it pairs with the attitude block of its covariance.
+    """
+    q_est = np.asarray(q_est_wxyz, float)
+    conj = q_est * np.array([1.0, -1.0, -1.0, -1.0])
+    d = quat_multiply_wxyz(conj, q_true_wxyz)
+    d = np.where(d[:, :1] < 0.0, -d, d)  # shortest rotation
+    v = d[:, 1:]
+    s = np.linalg.norm(v, axis=1)
+    angle = 2.0 * np.arctan2(s, d[:, 0])
+    scale = np.where(s > 1e-12, angle / np.maximum(s, 1e-12), 2.0)
+    return v * scale[:, None]
+
+
+def hold_mask(t_s: np.ndarray, setpoint_ned_m: np.ndarray, in_air: np.ndarray, settle_s: float = 5.0,
+              tol_m: float = 1e-3) -> np.ndarray:
+    """Samples of a hold: in the air with the position setpoint still for at least `settle_s`.
+
+    Args:
+        t_s: (N,) sample times, s.
+        setpoint_ned_m: (N, 3) position setpoint, m.
+        in_air: (N,) bool.
+        settle_s: how long the setpoint must have been still, s.
+        tol_m: largest setpoint step between samples that counts as still, m.
+
+    Returns:
+        (N,) bool mask.
+    """
+    t = np.asarray(t_s, float)
+    sp = np.asarray(setpoint_ned_m, float)
+    air = np.asarray(in_air, bool)
+    mask = np.zeros(len(t), bool)
+    t_still = -np.inf
+    for i in range(len(t)):
+        still = i > 0 and air[i] and air[i - 1] and float(np.max(np.abs(sp[i] - sp[i - 1]))) < tol_m
+        if not still:
+            t_still = t[i]
+        mask[i] = still and t[i] - t_still >= settle_s
+    return mask

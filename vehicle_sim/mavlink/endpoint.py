@@ -79,6 +79,7 @@ class Endpoint:
         self.stats = EndpointStats()
         n = len(link_kinds)
         self._decoders = [Decoder() for _ in range(n)]
+        self._streams: dict[tuple[int, int], Decoder] = {}
         self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
         self._text = StatusTextService()
@@ -92,18 +93,22 @@ class Endpoint:
 
     # ----- I/O boundary ---------------------------------------------------
 
-    def receive(self, link: int, data: bytes, now_s: float, datagram: bool = True) -> None:
+    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> None:
         """Process bytes received on ``link``.
 
         Args:
             link: link index.
-            data: one UDP datagram (``datagram`` True) or a chunk of a TCP stream.
+            data: one UDP datagram, or a chunk of a byte stream.
             now_s: wall clock, s.
-            datagram: whether ``data`` is a whole datagram.
+            stream: None for a datagram, else an id of the byte stream (one per
+                TCP client) so interleaved clients never share a parser.
         """
-        decoder = self._decoders[link]
+        if stream is None:
+            decoder = self._decoders[link]
+        else:
+            decoder = self._streams.setdefault((link, stream), Decoder())
         bad_before = decoder.stats.frames_bad
-        msgs = decoder.decode_datagram(data) if datagram else decoder.decode_stream(data)
+        msgs = decoder.decode_datagram(data) if stream is None else decoder.decode_stream(data)
         self.stats.frames_bad += decoder.stats.frames_bad - bad_before
         self.stats.frames_ok += len(msgs)
         for msg in msgs:

@@ -203,8 +203,8 @@ class Runner:
             index = self._sock_link.get(sock)
             if index is None:
                 continue
-            for data, datagram in self.links[index].read(sock, now_s):
-                self.endpoint.receive(index, data, now_s, datagram)
+            for data, stream in self.links[index].read(sock, now_s):
+                self.endpoint.receive(index, data, now_s, stream)
 
     def _send(self, now_s: float) -> None:
         for index, frame in self.endpoint.drain():

@@ -99,7 +99,7 @@ class Link:
         socks = [s for s in (self._listener, self._udp) if s is not None]
         return socks + self._clients
 
-    def read(self, sock: socket.socket, now_s: float | None = None) -> list[tuple[bytes, bool]]:
+    def read(self, sock: socket.socket, now_s: float | None = None) -> list[tuple[bytes, int | None]]:
         """Drain one readable socket.
 
         Args:
@@ -107,10 +107,11 @@ class Link:
             now_s: wall clock for peer bookkeeping (default ``time.monotonic()``).
 
         Returns:
-            (data, is_datagram) chunks.
+            (data, stream) chunks: stream None for a UDP datagram, else the id
+            of the TCP client the bytes came from.
         """
         now_s = time.monotonic() if now_s is None else now_s
-        out: list[tuple[bytes, bool]] = []
+        out: list[tuple[bytes, int | None]] = []
         if sock is self._listener:
             self._accept()
             return out
@@ -123,7 +124,7 @@ class Link:
                 except OSError:  # ICMP port unreachable from a vanished peer
                     continue
                 self._peers[addr[:2]] = now_s
-                out.append((data, True))
+                out.append((data, None))
             return out
         try:
             data = sock.recv(_MAX_DATAGRAM)
@@ -132,7 +133,7 @@ class Link:
         except OSError:
             data = b""
         if data:
-            out.append((data, False))
+            out.append((data, id(sock)))
         else:
             self._drop_client(sock)
         return out

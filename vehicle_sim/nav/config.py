@@ -23,9 +23,15 @@ class NavConfig:
     # Process noise (densities; discrete std = density / sqrt(dt), 2.3).
     gyro_noise_rad_s_rthz: float = 3e-4
     accel_noise_mps2_rthz: float = 1.2e-2
-    gyro_bias_rw_rad_s2_rthz: float = 3e-5
+    gyro_bias_rw_rad_s2_rthz: float = 1e-4
     accel_bias_rw_mps3_rthz: float = 6e-4
     quat_noise_additive16: float = 1e-5
+    # Optional random walks standing in for correlated sensor errors the 16 states
+    # do not model (GPS Gauss-Markov bias, baro datum drift, mag hard-iron/motor
+    # field); they buy consistency at the price of smoothing (README, NEES).
+    pos_rw_horiz_m_rthz: float = 0.0
+    pos_rw_vert_m_rthz: float = 0.0
+    yaw_rw_rad_rthz: float = 0.01
     # Bias learning limits (4.4).
     gyro_bias_limit_rad_s: float = 0.15
     accel_bias_limit_mps2: float = 0.6
@@ -85,8 +91,8 @@ class NavConfig:
     flow_gate_sigma: float = 3.0
     flow_min_quality: int = 1
     flow_max_rate_rad_s: float = 2.5
-    flow_min_range_m: float = 0.3
-    flow_max_range_m: float = 5.0
+    flow_min_range_m: float = 0.1
+    flow_max_range_m: float = 30.0
     flow_max_tilt_rad: float = math.radians(45.0)
     range_max_age_s: float = 0.2
     # Health (4.5).

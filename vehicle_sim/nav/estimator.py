@@ -251,7 +251,7 @@ class Estimator:
         return f"unknown sample type {type(s).__name__}"
 
     # ------------------------------------------------------------ IMU
-    def _noise(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    def _noise(self, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
         cached = self._sq_cache.get(dt)
         if cached is not None:
             return cached
@@ -262,18 +262,31 @@ class Estimator:
         blocks = st.err_blocks(self.mode)
         cols = [(blocks["ba"].start + i, c.accel_bias_rw_mps3_rthz * math.sqrt(dt)) for i in range(3)]
         cols += [(blocks["bg"].start + i, c.gyro_bias_rw_rad_s2_rthz * math.sqrt(dt)) for i in range(3)]
-        if self.mode == st.MODE_ADDITIVE16:
-            cols += [(st.I_QUAT + i, c.quat_noise_additive16) for i in range(4)]
-        Sq = np.zeros((n, len(cols)))
-        for j, (row, s) in enumerate(cols):
+        rt = math.sqrt(dt)
+        cols += [(blocks["pos"].start + i, c.pos_rw_horiz_m_rthz * rt) for i in range(2)]
+        cols += [(blocks["pos"].start + 2, c.pos_rw_vert_m_rthz * rt)]
+        Sq_cols = [(row, s) for row, s in cols if s > 0.0]
+        Sq = np.zeros((n, len(Sq_cols) + 1))
+        for j, (row, s) in enumerate(Sq_cols):
             Sq[row, j] = s
+        # Yaw random walk: the body-frame vector whose rotation is about NED down.
+        yaw_col = np.zeros(n)
+        yaw_col[blocks["att"].start + 2] = 1.0  # additive16: replaced per step in _predict
+        Sq[:, -1] = c.yaw_rw_rad_rthz * rt * yaw_col
+        if self.mode == st.MODE_ADDITIVE16:
+            extra = np.zeros((n, 4))
+            extra[st.QUAT, :] = c.quat_noise_additive16 * np.eye(4)
+            Sq = np.hstack([Sq, extra])
         if len(self._sq_cache) > 16:
             self._sq_cache.clear()
-        self._sq_cache[dt] = (sigma, Sq)
-        return sigma, Sq
+        self._sq_cache[dt] = (sigma, Sq, len(Sq_cols))
+        return sigma, Sq, len(Sq_cols)
 
     def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
-        sigma, Sq = self._noise(dt)
+        sigma, Sq, i_yaw = self._noise(dt)
+        if self.mode == st.MODE_ADDITIVE16:
+            q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
+            Sq[st.QUAT, i_yaw] = 0.5 * _xi(q)[:, 2] * self.cfg.yaw_rw_rad_rthz * math.sqrt(dt)
         self.filt.predict(gyro, accel, dt, sigma, Sq)
 
     def _on_imu(self, s: ImuSample) -> None:
@@ -409,7 +422,7 @@ class Estimator:
             while len(self._align_mag) > 500:
                 self._align_mag.popleft()
             return
-        full = self.cfg.mag_mode == "3axis" or (self.cfg.mag_mode == "auto" and self._stationary())
+        full = self.cfg.mag_mode == "3axis" or (self.cfg.mag_mode == "auto" and self._on_ground())
         field = np.asarray(s.field_body_gauss, dtype=float)
         self._event(lambda: self._fuse_mag(field, full, s.t_s))
         m = self.aid["mag"]
@@ -426,6 +439,10 @@ class Estimator:
 
     def _fuse_mag(self, field: np.ndarray, full: bool, t_s: float) -> None:
         self.aid["mag"] = fuse_mag(self.filt, field, self._field_ref_ned, full, self.cfg, t_s, self.aid["mag"])
+
+    def _on_ground(self) -> bool:
+        """Stationary and within 0.5 m of the alignment height: where 3-axis mag is safe."""
+        return abs(float(self.filt.x[st.I_POS + 2])) < 0.5 and self._stationary()
 
     def _stationary(self) -> bool:
         c = self.cfg

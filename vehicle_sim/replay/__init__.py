@@ -1,8 +1,12 @@
 """`vehicle-sim replay`: run the navigation filter on real PX4 / ArduPilot flight logs.
 
-`formats.read_log` turns a ULog or DataFlash file into a `logdata.LogData`
-(samples in the estimator's types plus the autopilot's own estimate); the
-replay runs an estimator over the samples, and the metrics compare its history
-with the onboard estimate. Each external library has one module here: pyulog
-in `ulog`, DFReader in `dataflash`, matplotlib in `plots`.
+Pipeline: `formats.read_log` detects the format by magic bytes and hands the
+file to `ulog` (pyulog) or `dataflash` (pymavlink's DFReader); both convert
+columns to the estimator's sample types through `build` and return a
+`logdata.LogData`. `run.replay` drives ``nav.estimator.Estimator`` over the
+samples, `metrics.compare` scores the history against the log's onboard
+estimate, and `report` / `plots` write the CSV, JSON, table and figures.
+`command` is the CLI and `bench` the ``replay_realtime_factor`` provider. Each
+external library has one module here: pyulog in `ulog`, DFReader in
+`dataflash`, matplotlib in `plots`.
 """

@@ -22,8 +22,10 @@ from vehicle_sim.samples import (
     RangeSample,
 )
 
-#: Above this |correlation| the sign of a flow channel against the IMU is trusted.
-_SIGN_EVIDENCE = 0.3
+#: A flow channel's sign is only overruled on strong evidence: |correlation| with
+#: the IMU's rotation at least this, over at least `_SIGN_MIN_SAMPLES` windows.
+_SIGN_EVIDENCE = 0.5
+_SIGN_MIN_SAMPLES = 50
 
 
 @dataclass(frozen=True, slots=True)
@@ -62,9 +64,7 @@ def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: n
     dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, gap)
     gyro = readonly(np.asarray(gyro_rad_s)[keep])
     accel = readonly(np.asarray(accel_mps2)[keep])
-    samples = [
-        ImuSample(float(t[i]), float(dt[i]), gyro[i], accel[i]) for i in range(t.size)
-    ]
+    samples = [ImuSample(*row) for row in zip(t.tolist(), dt.tolist(), gyro, accel)]
     return Built(samples, int(t_s.size - t.size))
 
 
@@ -74,7 +74,7 @@ def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
     keep = _keep(t_s, field_body_gauss)
     fields = readonly(np.asarray(field_body_gauss)[keep])
     t = t_s[keep]
-    samples = [MagSample(float(t[i]), fields[i]) for i in range(t.size)]
+    samples = [MagSample(*row) for row in zip(t.tolist(), fields)]
     return Built(samples, int(t_s.size - t.size))
 
 
@@ -88,15 +88,13 @@ def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperatur
     press = np.asarray(pressure_pa, dtype=float)[keep]
     t = t_s[keep]
     samples = [
-        BaroSample(float(t[i]), float(alt[i]), float(press[i]), float(temp[i]))
-        for i in range(t.size)
+        BaroSample(*row) for row in zip(t.tolist(), alt.tolist(), press.tolist(), temp.tolist())
     ]
     return Built(samples, int(t_s.size - t.size))
 
 
 def gps(
     t_s: np.ndarray,
-    t_epoch_s: np.ndarray,
     delay_s: float,
     lat_deg: np.ndarray,
     lon_deg: np.ndarray,
@@ -108,20 +106,19 @@ def gps(
     epv_m: np.ndarray,
     sacc_mps: np.ndarray,
 ) -> Built:
-    """GPS samples: arrival at `t_s`, valid at ``t_epoch_s - delay_s``.
+    """GPS samples: arrival at `t_s`, valid `delay_s` earlier (as PX4 EKF2 and EKF3 treat them).
 
     Args:
         t_s: time the solution reached the flight computer (the log's timestamp), s.
-        t_epoch_s: the time the log says the solution was sampled (equal to
-            `t_s` when the log has no separate sample time), s.
-        delay_s: receiver latency not visible in the log (the GPS delay
-            parameter), s.
+        delay_s: receiver latency (the log's GPS delay parameter), s.
         lat_deg, lon_deg: WGS-84 position, degrees.
         alt_amsl_m: altitude above mean sea level, m.
         vel_ned_mps: velocity NED, m/s, shape (N, 3).
         fix_type: MAVLink GPS_FIX_TYPE.
         satellites: satellites used.
         eph_m, epv_m: position accuracy, m; sacc_mps: speed accuracy, m/s.
+            A missing (NaN or negative) accuracy becomes 99, which no quality
+            check passes.
     """
     t_s = np.asarray(t_s, dtype=float)
     fix = np.nan_to_num(np.asarray(fix_type, dtype=float), nan=0.0).astype(int)
@@ -129,11 +126,13 @@ def gps(
     lat = np.where(has_position, lat_deg, 0.0)
     lon = np.where(has_position, lon_deg, 0.0)
     alt = np.where(has_position, alt_amsl_m, 0.0)
-    vel = np.where(has_position[:, None], np.asarray(vel_ned_mps, dtype=float), 0.0)
-    keep = _keep(t_s, lat, lon, alt, vel)
+    vel = np.asarray(vel_ned_mps, dtype=float)
+    # a fix without a velocity keeps its position, flagged by an unusable speed accuracy
+    no_vel = ~np.all(np.isfinite(vel), axis=1)
+    vel = np.where(has_position[:, None] & ~no_vel[:, None], vel, 0.0)
+    keep = _keep(t_s, lat, lon, alt)
     keep &= (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
-    epoch = np.asarray(t_epoch_s, dtype=float)
-    epoch = np.where(np.isfinite(epoch) & (epoch <= t_s), epoch, t_s) - delay_s
+    epoch = t_s - delay_s
     vel = readonly(vel[keep])
     sats = np.nan_to_num(np.asarray(satellites, dtype=float), nan=0.0).astype(int)
 
@@ -141,15 +140,16 @@ def gps(
         v = np.asarray(values, dtype=float)
         return np.where(np.isfinite(v) & (v >= 0.0), v, 99.0)[keep]
 
-    eph, epv, sacc = acc(eph_m), acc(epv_m), acc(sacc_mps)
+    eph, epv = acc(eph_m), acc(epv_m)
+    sacc = acc(np.where(no_vel, np.nan, sacc_mps))
     t, ep = t_s[keep], epoch[keep]
     lat, lon, alt, fix, sats = lat[keep], lon[keep], alt[keep], fix[keep], sats[keep]
     samples = [
-        GpsSample(
-            float(t[i]), float(ep[i]), float(lat[i]), float(lon[i]), float(alt[i]), vel[i],
-            int(fix[i]), int(sats[i]), float(eph[i]), float(epv[i]), float(sacc[i]),
+        GpsSample(*row)
+        for row in zip(
+            t.tolist(), ep.tolist(), lat.tolist(), lon.tolist(), alt.tolist(), vel, fix.tolist(),
+            sats.tolist(), eph.tolist(), epv.tolist(), sacc.tolist(),
         )
-        for i in range(t.size)
     ]
     return Built(samples, int(t_s.size - t.size))
 
@@ -186,11 +186,10 @@ def flow(
     dist = np.where(np.isfinite(dist) & (dist > 0.0), dist, -1.0)
     t, dt = t_s[keep], dt[keep]
     samples = [
-        FlowSample(
-            float(t[i]), float(dt[i]), flows[i], gyros[i] if has_gyro[i] else None,
-            int(qual[i]), float(dist[i]),
+        FlowSample(t_i, dt_i, f_i, g_i if ok else None, q_i, d_i)
+        for t_i, dt_i, f_i, g_i, ok, q_i, d_i in zip(
+            t.tolist(), dt.tolist(), flows, gyros, has_gyro.tolist(), qual.tolist(), dist.tolist()
         )
-        for i in range(t.size)
     ]
     return Built(samples, int(t_s.size - t.size))
 
@@ -214,8 +213,8 @@ def range_finder(
     hi = np.where(np.isfinite(hi), hi, 1e9)
     t = t_s[keep]
     samples = [
-        RangeSample(float(t[i]), float(d[i]), float(lo[i]), float(hi[i]), bool(valid[i]))
-        for i in range(t.size)
+        RangeSample(*row)
+        for row in zip(t.tolist(), d.tolist(), lo.tolist(), hi.tolist(), valid.tolist())
     ]
     return Built(samples, int(t_s.size - t.size))
 
@@ -231,8 +230,9 @@ def flow_sign_vs_imu(
 
     In the MAVLink convention a right-handed body rotation about x gives a
     positive x flow (and a positive gyro integral), so during rotation the
-    integrals track ``gyro * dt`` with positive correlation. A log whose topic
-    uses the opposite convention shows a clear negative one.
+    integrals track ``gyro * dt`` with positive correlation; translation adds
+    flow uncorrelated with it. A log whose driver used the opposite convention
+    shows a clear negative correlation.
 
     Args:
         flow_t_s, flow_dt_s: window ends and lengths, s, shape (N,).
@@ -244,7 +244,7 @@ def flow_sign_vs_imu(
     """
     k = integrated.shape[1]
     signs = np.zeros(k)
-    if flow_t_s.size < 10 or imu_t_s.size < 10:
+    if flow_t_s.size < _SIGN_MIN_SAMPLES or imu_t_s.size < _SIGN_MIN_SAMPLES:
         return signs
     rotation = np.column_stack(
         [np.interp(flow_t_s, imu_t_s, imu_gyro_rad_s[:, j]) * flow_dt_s for j in range(k)]
@@ -252,7 +252,7 @@ def flow_sign_vs_imu(
     for j in range(k):
         a, b = integrated[:, j], rotation[:, j]
         ok = np.isfinite(a) & np.isfinite(b)
-        if ok.sum() < 10 or np.std(a[ok]) == 0.0 or np.std(b[ok]) == 0.0:
+        if ok.sum() < _SIGN_MIN_SAMPLES or np.std(a[ok]) == 0.0 or np.std(b[ok]) == 0.0:
             continue
         r = float(np.corrcoef(a[ok], b[ok])[0, 1])
         if abs(r) >= _SIGN_EVIDENCE:

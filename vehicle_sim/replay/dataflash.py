@@ -7,8 +7,9 @@ second or two instead of a minute of per-message attribute access.
 
 Messages used (first instance, ``I`` / ``C`` = 0, where the log has several):
 ``IMU`` (GyrX.., AccX..), ``MAG`` (milligauss), ``BARO``, ``GPS`` (+ ``GPA``
-accuracies), ``ATT`` for the onboard attitude, ``XKF1`` / ``NKF1`` / ``EKF1``
-(or ``POS``) for its position and velocity, ``PARM`` for parameters. Time is
+accuracies), ``OF`` (flow rates) and ``RFND`` (downward range finder), ``ATT``
+for the onboard attitude, ``XKF1`` / ``NKF1`` / ``EKF1`` (or ``POS``) for its
+position and velocity, ``PARM`` for parameters. Time is
 ``TimeUS``; older logs have ``TimeMS`` (ms since boot), except an old ``GPS``
 message whose ``TimeMS`` is GPS time of week and whose boot time is ``T``.
 """
@@ -32,15 +33,16 @@ from vehicle_sim.replay.logdata import (
     alt_to_pressure_pa,
     assemble,
     date_from_gps_week,
-    empty_onboard,
     euler_to_q_wxyz,
     geodetic_to_ned_m,
     gps_delay_from_params,
     increasing_mask,
-    interp_columns,
+    onboard_estimate,
 )
 
 _MAG_MILLIGAUSS_PER_GAUSS = 1000.0
+_ROTATION_PITCH_270 = 25  # ArduPilot's "down" orientation
+_RANGEFINDER_GOOD = 4  # RangeFinder::Status::Good
 #: numpy layout and multiplier of each DataFlash format character (DFReader's table).
 _FORMAT_CHARS: dict[str, tuple[str, float | None]] = {
     "a": ("(32,)<i2", None), "b": ("i1", None), "B": ("u1", None), "g": ("<f2", None),
@@ -94,6 +96,8 @@ def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogDa
         "mag": _mag(log, sources),
         "baro": _baro(log, sources),
         "gps": _gps(log, delay_s, sources, warnings),
+        "flow": _flow(log, imu_built, sources, warnings),
+        "range": _range(log, sources),
     }
     onboard = _onboard(log, ekf3_first)
     gps = log.table("GPS")
@@ -133,6 +137,7 @@ class _Messages:
         reader.close()
         self.names = sorted(n for n, o in self._offsets.items() if o.size and n != "FMT")
         self._warnings = warnings
+        self._tables: dict[str, Columns | None] = {}
         ends = [o[-1] + self._formats[n].len for n, o in self._offsets.items() if o.size]
         self.truncated = bool(ends) and max(ends) > len(self._blob)
         if self.truncated:
@@ -141,7 +146,12 @@ class _Messages:
             warnings.append("DataFlash: skipped corrupt bytes between messages")
 
     def table(self, name: str) -> Columns | None:
-        """The numeric columns of every complete `name` message (multipliers applied)."""
+        """The columns of every complete `name` message (multipliers applied), or None."""
+        if name not in self._tables:
+            self._tables[name] = self._decode(name)
+        return self._tables[name]
+
+    def _decode(self, name: str) -> Columns | None:
         fmt = self._formats.get(name)
         offsets = self._offsets.get(name)
         if fmt is None or offsets is None or offsets.size == 0:
@@ -311,11 +321,58 @@ def _gps(log: _Messages, delay_s: float, sources: dict[str, str], warnings: list
         sacc = np.where(np.isfinite(matched[:, 2]), matched[:, 2], sacc)
         sources["gps"] = "GPS+GPA"
     return build.gps(
-        t_s=t, t_epoch_s=t, delay_s=delay_s,
+        t_s=t, delay_s=delay_s,
         lat_deg=cols["Lat"], lon_deg=cols["Lng"], alt_amsl_m=cols["Alt"], vel_ned_mps=vel,
         fix_type=cols["Status"], satellites=cols.get("NSats", np.zeros(t.size)),
         eph_m=eph, epv_m=epv, sacc_mps=sacc,
     )
+
+
+def _flow(log: _Messages, imu: build.Built, sources: dict[str, str], warnings: list[str]) -> build.Built | None:
+    """OF: flow rates (rad/s, PX4FLOW sign convention, as EKF3 reads them) -> integrated windows.
+
+    The logged body rates are the vehicle's own gyro, so the samples carry no
+    sensor gyro and the estimator compensates with its IMU.
+    """
+    cols = log.table("OF")
+    if cols is None or (t := _time_s(cols)) is None or not {"flowX", "flowY"} <= cols.keys():
+        return None
+    keep = increasing_mask(t)
+    t = t[keep]
+    rate = np.column_stack([cols["flowX"][keep], cols["flowY"][keep]])
+    steps = np.diff(t)
+    dt = np.concatenate([[np.median(steps) if steps.size else np.nan], steps])
+    integrated = rate * dt[:, None]
+    imu_t = np.array([s.t_s for s in imu.samples])
+    imu_gyro = np.array([s.gyro_rad_s for s in imu.samples])
+    sign = build.flow_sign_vs_imu(t, dt, integrated, imu_t, imu_gyro)
+    if np.any(sign < 0):
+        integrated = integrated * np.where(sign < 0, -1.0, 1.0)
+        warnings.append("OF: flow sign is opposite to MAVLink's against the IMU; negated")
+    sources["flow"] = "OF"
+    quality = cols["Qual"][keep] if "Qual" in cols else np.full(t.size, 255.0)
+    return build.flow(t, dt, integrated, np.full((t.size, 3), np.nan), quality, np.full(t.size, np.nan))
+
+
+def _range(log: _Messages, sources: dict[str, str]) -> build.Built | None:
+    """RFND: the first downward range finder (``Dist`` + ``Stat``, or the old ``Dist1``)."""
+    cols = log.table("RFND")
+    if cols is None or _time_s(cols) is None:
+        return None
+    dist_name, orient_name = ("Dist", "Orient") if "Dist" in cols else ("Dist1", "Orient1")
+    if dist_name not in cols:
+        return None
+    if orient_name in cols:
+        down = cols[orient_name] == _ROTATION_PITCH_270
+        if not down.any():
+            return None
+        cols = {k: v[down] for k, v in cols.items()}
+    cols = _first_instance(cols, "Instance")
+    t = _time_s(cols)
+    ok = cols["Stat"] == _RANGEFINDER_GOOD if "Stat" in cols else np.ones(t.size, dtype=bool)
+    sources["range"] = "RFND"
+    n = t.size
+    return build.range_finder(t, cols[dist_name], np.zeros(n), np.full(n, np.inf), ok)
 
 
 def _nearest(t: np.ndarray, tp: np.ndarray, values: np.ndarray, max_dt_s: float) -> np.ndarray:
@@ -369,16 +426,4 @@ def _onboard(log: _Messages, ekf3_first: bool) -> OnboardEstimate:
                 )
                 vel = np.full_like(pos, np.nan)
                 parts.append("POS")
-    if q is None and pos is None:
-        return empty_onboard()
-    if q is None:
-        t_att, q = t_pos, np.full((t_pos.size, 4), np.nan)
-    keep = increasing_mask(t_att)
-    t_att, q = t_att[keep], q[keep]
-    if pos is None:
-        pos_i = vel_i = np.full((t_att.size, 3), np.nan)
-    else:
-        keep_p = increasing_mask(t_pos)
-        pos_i = interp_columns(t_att, t_pos[keep_p], pos[keep_p])
-        vel_i = interp_columns(t_att, t_pos[keep_p], vel[keep_p])
-    return OnboardEstimate(t_att, q, pos_i, vel_i, "+".join(parts))
+    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts))

@@ -257,11 +257,45 @@ def geodetic_to_ned_m(
     lat_deg: np.ndarray, lon_deg: np.ndarray, alt_m: np.ndarray,
     lat0_deg: float, lon0_deg: float, alt0_m: float,
 ) -> np.ndarray:
-    """WGS-84 geodetic positions to NED about an origin, m, shape (N, 3)."""
+    """WGS-84 geodetic positions to NED about an origin, m, shape (N, 3); NaN for a bad origin."""
     from vehicle_sim import geodesy
 
-    origin = geodesy.Home(float(lat0_deg), float(lon0_deg), float(alt0_m))
+    try:
+        origin = geodesy.Home(float(lat0_deg), float(lon0_deg), float(alt0_m))
+    except ValueError:  # a corrupt log's origin: nothing to compare against
+        return np.full((np.size(lat_deg), 3), np.nan)
     return np.atleast_2d(geodesy.geodetic_to_ned(lat_deg, lon_deg, alt_m, origin))
+
+
+def onboard_estimate(
+    t_att_s: np.ndarray | None, q_wxyz: np.ndarray | None,
+    t_pos_s: np.ndarray | None, pos_ned_m: np.ndarray | None, vel_ned_mps: np.ndarray | None,
+    source: str,
+) -> OnboardEstimate:
+    """Put a log's attitude and position streams on one time base (the attitude's).
+
+    Args:
+        t_att_s, q_wxyz: attitude times (s) and quaternions (N, 4), or None.
+        t_pos_s, pos_ned_m, vel_ned_mps: position/velocity times (s) and
+            values (M, 3), or None.
+        source: the topics / messages they came from.
+
+    Returns:
+        The estimate; position and velocity interpolated at the attitude times
+        (the position times when there is no attitude).
+    """
+    if q_wxyz is None and pos_ned_m is None:
+        return empty_onboard()
+    if q_wxyz is None:
+        t_att_s, q_wxyz = t_pos_s, np.full((t_pos_s.size, 4), np.nan)
+    keep = increasing_mask(t_att_s)
+    t, q = t_att_s[keep], q_wxyz[keep]
+    if pos_ned_m is None:
+        return OnboardEstimate(t, q, np.full((t.size, 3), np.nan), np.full((t.size, 3), np.nan), source)
+    keep_p = increasing_mask(t_pos_s)
+    pos = interp_columns(t, t_pos_s[keep_p], pos_ned_m[keep_p])
+    vel = interp_columns(t, t_pos_s[keep_p], vel_ned_mps[keep_p])
+    return OnboardEstimate(t, q, pos, vel, source)
 
 
 #: Order of the sensor kinds in `LogData.sources` and in tie-breaking.

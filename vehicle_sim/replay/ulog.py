@@ -19,7 +19,7 @@ Topic and field variants handled, newest first where a log may hold several:
 
 Each sample uses ``timestamp_sample`` where the topic has a non-zero one, else
 ``timestamp``; a GPS sample arrives at ``timestamp`` and is valid
-``EKF2_GPS_DELAY`` before its sample time, as EKF2 treats it.
+``EKF2_GPS_DELAY`` before it, as EKF2 treats it.
 """
 
 from __future__ import annotations
@@ -38,11 +38,10 @@ from vehicle_sim.replay.logdata import (
     alt_to_pressure_pa,
     assemble,
     date_from_unix_us,
-    empty_onboard,
     geodetic_to_ned_m,
     gps_delay_from_params,
     increasing_mask,
-    interp_columns,
+    onboard_estimate,
     pressure_to_alt_m,
 )
 
@@ -331,8 +330,9 @@ def _gps(topics: _Topics, delay_s: float, sources: dict[str, str]) -> build.Buil
         sources["gps"] = name
         vel = np.column_stack([_col(g, f"vel_{a}_m_s", 0.0) for a in "ned"])
         return build.gps(
+            # EKF2 takes a fix as measured EKF2_GPS_DELAY before its `timestamp`
+            # (not `timestamp_sample`); the replay does the same
             t_s=np.asarray(g["timestamp"], dtype=float) / 1e6,
-            t_epoch_s=_sample_time_s(g),
             delay_s=delay_s,
             lat_deg=lat,
             lon_deg=lon,
@@ -372,14 +372,14 @@ def _flow(topics: _Topics, imu_t: np.ndarray, imu_gyro: np.ndarray, sources: dic
             dist = np.where(np.asarray(f["distance_available"]) != 0, dist, np.nan)
         t = _sample_time_s(f)
         # Every PX4 version documents these in the MAVLink sign convention (EKF2
-        # negates both on input), but drivers have differed; trust the IMU.
+        # negates both on input), but drivers have differed: the IMU may overrule.
         flow_sign = build.flow_sign_vs_imu(t, dt, pix, imu_t, imu_gyro)
-        gyro_sign = build.flow_sign_vs_imu(t, dt, gyro[:, :2], imu_t, imu_gyro)
+        gyro_sign = build.flow_sign_vs_imu(t, dt, gyro, imu_t, imu_gyro)
         if np.any(flow_sign < 0):
             pix = pix * np.where(flow_sign < 0, -1.0, 1.0)
             warnings.append(f"{name}: flow sign is opposite to MAVLink's against the IMU; negated")
         if np.any(gyro_sign < 0):
-            gyro = gyro * np.where(np.append(gyro_sign, gyro_sign[1]) < 0, -1.0, 1.0)
+            gyro = gyro * np.where(gyro_sign < 0, -1.0, 1.0)
             warnings.append(f"{name}: flow-gyro sign is opposite to the IMU's; negated")
         sources["flow"] = name
         return build.flow(t, dt, pix, gyro, _col(f, "quality", 255.0), dist)
@@ -408,45 +408,29 @@ def _onboard(topics: _Topics) -> OnboardEstimate:
     att = topics.get("vehicle_attitude")
     lp = topics.get("vehicle_local_position")
     gp = topics.get("vehicle_global_position")
-    q = _vec(att, "q", 4) if att is not None else None
     parts = []
-    if q is not None:
-        t = _sample_time_s(att)
+    t_att = q = t_pos = pos = vel = None
+    if att is not None and (q := _vec(att, "q", 4)) is not None:
+        t_att = _sample_time_s(att)
         parts.append("vehicle_attitude")
-    pos = vel = None
     if lp is not None and all(k in lp for k in ("x", "y", "z")):
         t_pos = _sample_time_s(lp)
         pos = np.column_stack([_col(lp, k) for k in ("x", "y", "z")])
         vel = np.column_stack([_col(lp, k) for k in ("vx", "vy", "vz")])
-        for flag, cols in (("xy_valid", [0, 1]), ("z_valid", [2])):
+        for values, flag, axes in (
+            (pos, "xy_valid", slice(0, 2)), (pos, "z_valid", slice(2, 3)),
+            (vel, "v_xy_valid", slice(0, 2)), (vel, "v_z_valid", slice(2, 3)),
+        ):
             if flag in lp:
-                pos[np.asarray(lp[flag]) == 0, cols[0]:cols[-1] + 1] = np.nan
-        for flag, cols in (("v_xy_valid", [0, 1]), ("v_z_valid", [2])):
-            if flag in lp:
-                vel[np.asarray(lp[flag]) == 0, cols[0]:cols[-1] + 1] = np.nan
+                values[np.asarray(lp[flag]) == 0, axes] = np.nan
         parts.append("vehicle_local_position")
-    elif gp is not None and (lat := _degrees(gp, "lat", "lat")) is not None:
+    elif gp is not None and all(k in gp for k in ("lat", "lon", "alt")):
         t_pos = _sample_time_s(gp)
-        lon = _degrees(gp, "lon", "lon")
-        alt = _col(gp, "alt")
+        lat, lon, alt = (_col(gp, k) for k in ("lat", "lon", "alt"))  # float64 degrees, m
         ok = np.flatnonzero(np.isfinite(lat) & np.isfinite(lon) & np.isfinite(alt))
         pos = np.full((t_pos.size, 3), np.nan)
         if ok.size:
-            i0 = ok[0]
-            pos = geodetic_to_ned_m(lat, lon, alt, lat[i0], lon[i0], alt[i0])
+            pos = geodetic_to_ned_m(lat, lon, alt, lat[ok[0]], lon[ok[0]], alt[ok[0]])
         vel = np.full_like(pos, np.nan)
         parts.append("vehicle_global_position")
-    if q is None and pos is None:
-        return empty_onboard()
-    if q is None:
-        t, q = t_pos, np.full((t_pos.size, 4), np.nan)
-    keep = increasing_mask(t)
-    t, q = t[keep], q[keep]
-    if pos is None:
-        pos_i = np.full((t.size, 3), np.nan)
-        vel_i = np.full((t.size, 3), np.nan)
-    else:
-        keep_p = increasing_mask(t_pos)
-        pos_i = interp_columns(t, t_pos[keep_p], pos[keep_p])
-        vel_i = interp_columns(t, t_pos[keep_p], vel[keep_p])
-    return OnboardEstimate(t, q, pos_i, vel_i, "+".join(parts))
+    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts))

@@ -102,7 +102,9 @@ N_SENSORS = 6
 STREAM_WIND, STREAM_IMU, STREAM_MAG, STREAM_BARO, STREAM_FLOW, STREAM_RANGE, STREAM_GPS = 0, 1, 2, 3, 4, 5, 6
 N_STREAMS = 7
 #: Normals a stream must hold to be sure of covering one more physics step.
-MAX_NOISE_PER_STEP = 18
+MAX_NOISE_PER_STEP = max(
+    MAX_WIND_STATES, imu.N_NOISE, mag.N_NOISE, baro.N_NOISE, flow.N_NOISE, rangefinder.N_NOISE, gps.N_NOISE
+)
 
 # Tables packed as row blocks of one 2D array (see `pack_tables`).
 TAB_WIND_A, TAB_WIND_L, TAB_WIND_C, TAB_GUSTS, TAB_MAG_EVENTS, TAB_BARO_EVENTS, TAB_FLOW_EVENTS = range(7)
@@ -129,20 +131,20 @@ def pack_tables(tables: list[np.ndarray], ist: np.ndarray) -> np.ndarray:
     return packed
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _table(tables: np.ndarray, ist: np.ndarray, which: int) -> np.ndarray:
     i = I_TABLES + 3 * which
     return tables[ist[i] : ist[i] + ist[i + 1], : ist[i + 2]]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _take(noise: np.ndarray, ist: np.ndarray, stream: int, n: int) -> np.ndarray:
     c = ist[I_CURSORS + stream]
     ist[I_CURSORS + stream] = c + n
     return noise[stream, c : c + n]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _window_offset(events: np.ndarray, t_s: float, cols: int, out: np.ndarray) -> None:
     """Sum columns 2.. of events (t_start, t_end, values...) active at t_s into out."""
     for j in range(cols):
@@ -239,7 +241,9 @@ def _run(
             break
         k = ist[I_STEP]
         t = k * dt_s
-        wind.wind_step(t, wind_state, wind_a, wind_l, wind_c, _take(noise, ist, STREAM_WIND, n_wind), wind_mean, gusts, wind_now)
+        wind.wind_step(
+            t, wind_state, wind_a, wind_l, wind_c, _take(noise, ist, STREAM_WIND, n_wind), wind_mean, gusts, wind_now
+        )
         og = dynamics.step(x, cmd, wind_now, dt_s, dyn_p, work, ist[I_ON_GROUND] != 0, force)
         ist[I_ON_GROUND] = 1 if og else 0
         battery.battery_step(x[13:17], dt_s, bat_s, bat_p)
@@ -261,7 +265,9 @@ def _run(
             row[ROW_KIND] = KIND_IMU
             row[ROW_T] = t
             temp = imu.imu_temperature_c(t, imu_p)
-            imu.imu_measure(tmp3, tmp3b, temp, imu_s, imu_p, _take(noise, ist, STREAM_IMU, imu.N_NOISE), row[2:5], row[5:8])
+            imu.imu_measure(
+                tmp3, tmp3b, temp, imu_s, imu_p, _take(noise, ist, STREAM_IMU, imu.N_NOISE), row[2:5], row[5:8]
+            )
             row[8] = temp
             rows += 1
         if k % p_mag == 0:
@@ -272,14 +278,26 @@ def _run(
             row[ROW_KIND] = KIND_MAG
             row[ROW_T] = t
             mag.mag_measure(
-                body, bat_s[battery.S_MOTOR_CURRENT], tmp3, mag_s, mag_p, _take(noise, ist, STREAM_MAG, mag.N_NOISE), row[2:5]
+                body,
+                bat_s[battery.S_MOTOR_CURRENT],
+                tmp3,
+                mag_s,
+                mag_p,
+                _take(noise, ist, STREAM_MAG, mag.N_NOISE),
+                row[2:5],
             )
             rows += 1
         if k % p_baro == 0:
             _window_offset(baro_events, t, 1, tmp3)
             thrust = dyn_p[dynamics.P_KT] * (x[13] * x[13] + x[14] * x[14] + x[15] * x[15] + x[16] * x[16])
             alt = baro.baro_measure(
-                home_alt_m - x[2], cg_h - x[2], thrust / weight_n, tmp3[0], baro_s, baro_p, _take(noise, ist, STREAM_BARO, baro.N_NOISE)
+                home_alt_m - x[2],
+                cg_h - x[2],
+                thrust / weight_n,
+                tmp3[0],
+                baro_s,
+                baro_p,
+                _take(noise, ist, STREAM_BARO, baro.N_NOISE),
             )
             row = out[rows]
             row[ROW_KIND] = KIND_BARO
@@ -296,7 +314,9 @@ def _run(
             row[ROW_KIND] = KIND_FLOW
             row[ROW_T] = t
             row[2] = flow_acc[flow.A_TIME]
-            q = flow.flow_measure(flow_acc, dropout, flow_s, flow_p, _take(noise, ist, STREAM_FLOW, flow.N_NOISE), row[3:5], row[5:8])
+            q = flow.flow_measure(
+                flow_acc, dropout, flow_s, flow_p, _take(noise, ist, STREAM_FLOW, flow.N_NOISE), row[3:5], row[5:8]
+            )
             row[8] = q
             for i in range(flow.N_ACC):
                 flow_acc[i] = 0.0
@@ -316,7 +336,9 @@ def _run(
             row = out[rows]
             row[ROW_KIND] = KIND_GPS
             row[ROW_T] = t
-            gps.gps_measure(x[0:3], x[3:6], gps_s, gps_p, _take(noise, ist, STREAM_GPS, gps.N_NOISE), row[2:5], row[5:8])
+            gps.gps_measure(
+                x[0:3], x[3:6], gps_s, gps_p, _take(noise, ist, STREAM_GPS, gps.N_NOISE), row[2:5], row[5:8]
+            )
             rows += 1
         done += 1
     ist[I_STEPS_DONE] = done
@@ -337,4 +359,4 @@ def _kernel_fingerprint() -> str:
 
 
 _run.__qualname__ = f"run_{_kernel_fingerprint()}"
-run = numba.njit(cache=True)(_run)
+run = numba.njit(cache=True, error_model="numpy")(_run)

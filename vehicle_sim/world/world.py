@@ -207,7 +207,9 @@ class World:
         af = cfg.airframe
         self._dt_s = 1.0 / cfg.physics_rate_hz
         names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery")
-        self._rngs = dict(zip(names, (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(names)))))
+        self._rngs = dict(
+            zip(names, (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(names))))
+        )
         self._stream_rngs = [self._rngs[n] for n in names[: engine.N_STREAMS]]
 
         # All float state in one vector, all constants in another (engine.STATE_LAYOUT,
@@ -235,20 +237,23 @@ class World:
         self._par[engine.P_DT] = self._dt_s
         on_ground = init.pos_ned_m[2] >= 0.0 and init.vel_ned_mps[2] >= 0.0
         self._ist[engine.I_ON_GROUND] = 1 if on_ground else 0
-        if on_ground:
-            self._force[:] = (0.0, 0.0, -af.gravity_mps2)
         self._cmd = np.zeros(4)
 
         # Wind.
         wcfg = self.scenario.wind
         turb = wind.turbulence_filter(wcfg, self._dt_s)
         n_w = turb.a.shape[0]
+        assert n_w <= engine.MAX_WIND_STATES, "a turbulence model with more states than the state vector holds"
         self._ist[engine.I_N_WIND] = n_w
         if n_w:
             chol = np.linalg.cholesky(turb.p0 + 1e-18 * np.eye(n_w))
             view["wind"][:n_w] = chol @ self._rngs["wind"].standard_normal(n_w)
         pview["wind_mean"][:] = wcfg.mean_ned_mps
         self._wind_now[:] = wcfg.mean_ned_mps + turb.c @ view["wind"][:n_w]
+        if on_ground:
+            self._force[:] = dynamics.ned_to_body(self._x[dynamics.QUAT], 0.0, 0.0, -af.gravity_mps2)
+        else:
+            self._force[:] = dynamics.specific_force_body(self._x, self._wind_now, pview["dyn"])
 
         # Sensors and battery.
         self._periods = self._ist[engine.I_PERIODS : engine.I_PERIODS + engine.N_SENSORS]
@@ -371,7 +376,10 @@ class World:
         accel_b = np.empty(3)
         temp = float(imu.imu_temperature_c(self.t_s, self._imu_p))
         imu.imu_bias(self._imu_s, self._imu_p, temp, gyro_b, accel_b)
-        mag_bias = self._mag_s[mag.S_HARD_IRON] + self._mag_p[mag.P_KI] * self._bat_s[battery.S_MOTOR_CURRENT] * self._mag_p[mag.P_DIR]
+        mag_bias = (
+            self._mag_s[mag.S_HARD_IRON]
+            + self._mag_p[mag.P_KI] * self._bat_s[battery.S_MOTOR_CURRENT] * self._mag_p[mag.P_DIR]
+        )
         return TruthState(
             t_s=self.t_s,
             pos_ned_m=_frozen(x[dynamics.POS]),
@@ -430,11 +438,23 @@ class World:
         cfg = self.config.gps
         faults = self.scenario.faults
         lost = t_pps < cfg.time_to_first_fix_s or any(f.t_start_s <= t_pps < f.t_end_s for f in faults.gps_loss)
-        arrival = t_pps + cfg.latency_s + self._rngs["gps_delivery"].uniform(-cfg.latency_jitter_s, cfg.latency_jitter_s)
+        arrival = (
+            t_pps + cfg.latency_s + self._rngs["gps_delivery"].uniform(-cfg.latency_jitter_s, cfg.latency_jitter_s)
+        )
         if lost:
             lat, lon, alt = self._last_fix
             sample = GpsSample(
-                arrival, t_pps, lat, lon, alt, _frozen(np.zeros(3)), 0, 3, NO_FIX_ACCURACY, NO_FIX_ACCURACY, NO_FIX_ACCURACY
+                arrival,
+                t_pps,
+                lat,
+                lon,
+                alt,
+                _frozen(np.zeros(3)),
+                0,
+                3,
+                NO_FIX_ACCURACY,
+                NO_FIX_ACCURACY,
+                NO_FIX_ACCURACY,
             )
         else:
             pos = np.array(pos_ned)

@@ -45,7 +45,7 @@ def status_text(h: HealthView) -> Text:
         state, style = ("ok", "green") if s.healthy else ("UNHEALTHY", "bold red")
         if not s.enabled:
             state, style = "disabled", "dim"
-        out.append(f"\n  {s.name:<14}")
+        out.append(f"\n  {s.name:<24}")
         out.append(state, style)
     out.append("\nVibration: ", "bold")
     for axis, v in zip("xyz", h.vibration_mps2):
@@ -71,7 +71,7 @@ class HealthPane(Horizontal, can_focus=True):
     def compose(self) -> ComposeResult:
         """Bars and status text on the left, innovation plots on the right."""
         with Vertical(id="health-left"):
-            yield Static("Test ratios (| = gate 1.0; green < 0.5, amber < 1, red >= 1)", classes="section-title")
+            yield Static("Test ratios  (| marks the gate, 1.0)", classes="section-title")
             yield HealthBars()
             yield Static(id="health-status")
         yield VerticalScroll(Static("Innovations per aiding source", classes="section-title"), id="health-plots")

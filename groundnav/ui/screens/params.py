@@ -76,13 +76,16 @@ class ParamsPane(Vertical):
         self._editing: str | None = None
         self._shown: tuple[tuple[ParamView, ...], str] | None = None
         self.pending: dict[str, float] = {}
+        self._count_text = ""
+        self._message = "no parameters yet: press f to fetch"
+        self._message_is_error = False
 
     def compose(self) -> ComposeResult:
         """Search field, table, edit field, status."""
         yield Input(placeholder="/ search parameters (substring)", id="params-search")
         yield DataTable(cursor_type="row", zebra_stripes=True, id="params-table")
         yield Input(id="params-edit", classes="hidden")
-        yield Label("no parameters yet: press f to fetch", id="params-status")
+        yield Label(self._message, id="params-status")
 
     def on_mount(self) -> None:
         """Create the columns."""
@@ -114,7 +117,10 @@ class ParamsPane(Vertical):
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1))
         if params:
-            self.query_one("#params-status", Label).update(f"{len(params)}/{expected or len(params)} parameters")
+            if self._message.startswith("no parameters yet"):
+                self._message = ""
+            self._count_text = f"{len(params)}/{expected or len(params)} parameters"
+            self._status(self._message, self._message_is_error, announce=False)
 
     def search(self, pattern: str) -> None:
         """Filter the list to names containing `pattern` (case-insensitive)."""
@@ -205,9 +211,14 @@ class ParamsPane(Vertical):
         self._status(f"{event.name}: {event.outcome.text}", error=not event.outcome.ok)
         self.app.log_note(f"param set {event.name} {event.value:g}: {event.outcome.text}", 6 if event.outcome.ok else 3)
 
-    def _status(self, text: str, error: bool = False) -> None:
-        self.query_one("#params-status", Label).update(Text(text, "bold red" if error else ""))
-        if error:
+    def _status(self, text: str, error: bool = False, announce: bool = True) -> None:
+        self._message, self._message_is_error = text, error
+        out = Text(self._count_text, "dim")
+        if text:
+            out.append("  |  " if self._count_text else "")
+            out.append(text, "bold red" if error else "")
+        self.query_one("#params-status", Label).update(out)
+        if error and announce:
             self.app.notify(text, severity="error")
 
     def load_path(self, path: Path) -> bool:

@@ -68,7 +68,7 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
             out.append(ch, colour or "")
         out.append("\n")
     metres_per_cell = 2 / scale
-    out.append(f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints in acceptance circles", "dim")
+    out.append(f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints", "dim")
     return out
 
 

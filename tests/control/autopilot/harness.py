@@ -15,13 +15,15 @@ from vehicle_sim.nav.solution import NavSolution
 HOME = Home()
 
 
-def nav_at(pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), valid=True, horiz_valid=None, t_s=0.0) -> NavSolution:
+def nav_at(
+    pos=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), valid=True, horiz_valid=None, t_s=0.0, origin=True
+) -> NavSolution:
     """A navigation solution at a NED position, all flags `valid`."""
     z = np.zeros(3)
+    o = (HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m) if origin else (None, None, None)
     return NavSolution(
         t_s, np.array(pos, float), np.array(vel, float), np.array([1.0, 0, 0, 0]), z, z, 0.5, 0.5,
-        valid, valid, valid if horiz_valid is None else horiz_valid, valid,
-        HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m,
+        valid, valid, valid if horiz_valid is None else horiz_valid, valid, *o,
     )
 
 
@@ -41,6 +43,7 @@ class Harness:
         self.gps = True
         self.valid = True
         self.horiz_valid: bool | None = None
+        self.origin = True
         self.estimator_ok = True
         self.thrust = 1.0
         self.battery: BatteryState | None = None
@@ -55,7 +58,7 @@ class Harness:
             self.ap.update(
                 AutopilotInputs(
                     t_s=self.t_s,
-                    nav=nav_at(self.pos, self.vel, self.valid, self.horiz_valid, self.t_s),
+                    nav=nav_at(self.pos, self.vel, self.valid, self.horiz_valid, self.t_s, self.origin),
                     estimator_ok=self.estimator_ok,
                     gps_fix_type=3 if self.gps else 0,
                     t_last_gps_fix_s=self._t_fix,

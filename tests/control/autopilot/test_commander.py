@@ -197,3 +197,26 @@ def test_mission_mode_without_a_mission_is_refused():
     result = h.ap.set_mode(FlightMode.MISSION)
     assert not result.accepted and "mission" in result.reason
     assert h.ap.status().mission_state == MissionState.NO_MISSION
+
+
+def test_landing_is_detected_when_the_height_stops_changing_despite_a_stuck_velocity():
+    # Baro-only height after a GPS loss: the estimate can keep reporting the descent
+    # rate on the ground; no height change for 2 s while landing means touchdown.
+    h = Harness()
+    h.airborne()
+    h.ap.land()
+    h.pos = (0.0, 0.0, 0.4)
+    h.vel = (0.0, 0.0, 0.5)
+    h.tick(25)
+    assert h.ap.landed_state == LandedState.ON_GROUND
+
+
+def test_a_steady_descent_is_not_a_landing():
+    h = Harness()
+    h.airborne(10.0)
+    h.ap.land()
+    h.vel = (0.0, 0.0, 0.5)
+    for _ in range(80):
+        h.pos = (0.0, 0.0, h.pos[2] + 0.05)
+        h.tick()
+    assert h.ap.in_air

@@ -188,3 +188,13 @@ def test_a_refused_upload_keeps_the_old_mission():
     result, reason = h.ap.set_mission([MissionItem.waypoint(0, 95.0, 0.0, 5.0)])
     assert result == MissionResult.INVALID_PARAM5_X and "latitude" in reason
     assert len(h.ap.mission.items) == 1
+
+
+def test_mission_needs_a_global_position():
+    h = Harness(COM_ARM_WO_GPS=1)
+    h.origin = False
+    h.gps = False
+    h.ap.set_mission([_wp(0, 30, 0)])
+    h.tick()
+    result = h.ap.start_mission()
+    assert not result.accepted and "global position" in result.reason

@@ -6,7 +6,8 @@
 measured at the epoch (the PPS-aligned true time, ``t_pps_s``) and delivered
 ``latency_s`` +/- ``latency_jitter_s`` (uniform) later. The world converts the
 measured NED position to geodetic with `vehicle_sim.geodesy`; scheduled faults
-(loss, jumps) act on the measured value. Defaults: u-blox M8 class.
+(loss, jumps) act on the measured value. Defaults: u-blox M8 class (10 Hz,
+120 ms); set rate_hz = 5 for a u-blox 6 of the paper's era.
 """
 
 from __future__ import annotations
@@ -111,9 +112,15 @@ def gps_init_state(cfg: GpsConfig, rng: np.random.Generator) -> np.ndarray:
     return sig * rng.standard_normal(3)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gps_measure(
-    pos_ned: np.ndarray, vel_ned: np.ndarray, s: np.ndarray, p: np.ndarray, xi: np.ndarray, pos_out: np.ndarray, vel_out: np.ndarray
+    pos_ned: np.ndarray,
+    vel_ned: np.ndarray,
+    s: np.ndarray,
+    p: np.ndarray,
+    xi: np.ndarray,
+    pos_out: np.ndarray,
+    vel_out: np.ndarray,
 ) -> None:
     """One epoch's measured NED position and velocity, then step the bias.
 

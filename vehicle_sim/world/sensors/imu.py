@@ -109,7 +109,13 @@ class ImuConfig:
             "accel_misalignment_std",
         ):
             check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
-        for name in ("gyro_bias_gm_tau_s", "accel_bias_gm_tau_s", "temp_warmup_tau_s", "gyro_range_rad_s", "accel_range_mps2"):
+        for name in (
+            "gyro_bias_gm_tau_s",
+            "accel_bias_gm_tau_s",
+            "temp_warmup_tau_s",
+            "gyro_range_rad_s",
+            "accel_range_mps2",
+        ):
             check(getattr(self, name) > 0.0, name, f"must be > 0, got {getattr(self, name)}")
 
     @property
@@ -164,13 +170,13 @@ def imu_init_state(cfg: ImuConfig, rng: np.random.Generator) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_temperature_c(t_s: float, p: np.ndarray) -> float:
     """Sensor temperature during warm-up, deg C."""
     return p[P_TAMB] + p[P_TRISE] * (1.0 - math.exp(-t_s / p[P_TTAU]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_bias(s: np.ndarray, p: np.ndarray, temp_c: float, gyro_out: np.ndarray, accel_out: np.ndarray) -> None:
     """Current total additive bias (turn-on + GM + RW + temperature), gyro rad/s and accel m/s^2."""
     dtemp = temp_c - p[P_T0]
@@ -179,7 +185,7 @@ def imu_bias(s: np.ndarray, p: np.ndarray, temp_c: float, gyro_out: np.ndarray, 
         accel_out[i] = s[21 + i] + s[33 + i] + s[39 + i] + s[27 + i] * dtemp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_measure(
     omega_mean: np.ndarray,
     f_mean: np.ndarray,
@@ -218,7 +224,7 @@ def imu_measure(
         s[39 + i] += p[P_RW_A] * xi[15 + i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _static_series(s: np.ndarray, p: np.ndarray, temp_c: float, xi: np.ndarray, gyro: np.ndarray, accel: np.ndarray):
     zero = np.zeros(3)
     for k in range(xi.shape[0]):
@@ -244,5 +250,7 @@ def static_error_series(
     for start in range(0, n_samples, block):
         stop = min(start + block, n_samples)
         xi = rng.standard_normal((stop - start, N_NOISE))
-        _static_series(s, p, cfg.temp_calibration_c if temp_c is None else temp_c, xi, gyro[start:stop], accel[start:stop])
+        _static_series(
+            s, p, cfg.temp_calibration_c if temp_c is None else temp_c, xi, gyro[start:stop], accel[start:stop]
+        )
     return gyro, accel

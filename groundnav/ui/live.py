@@ -1,0 +1,446 @@
+"""The TUI's session on a real link: views built from the ground-station core.
+
+`LiveSession` wraps a `Station` (link + tlog + telemetry store). `snapshot()` decodes
+the telemetry into frozen views on the UI thread (cheap, never blocks on the link);
+requests (commands, mission transfers, parameter sets) each run `Station.run` on a
+worker thread and report through callbacks; link events are forwarded at once as
+urgent events.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from collections import deque
+from collections.abc import Callable
+from typing import Any
+
+from groundnav.config import Config
+from groundnav.link import messages as mav
+from groundnav.link.monitor import LinkEvent, LinkEventKind
+from groundnav.model.health import SENSOR_BITS, describe_flags, grade_vehicle
+from groundnav.model.mission import Mission, MissionItem
+from groundnav.model.telemetry import VehicleSnapshot
+from groundnav.protocol import command as cmd
+from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
+from groundnav.station import Station
+from groundnav.ui.commands import Command
+from groundnav.ui.mission_edit import geodetic_to_local_ne, is_positional
+from groundnav.ui.param_protocol import ParamSet, decode_value, param_name
+from groundnav.ui.session import DoneCallback, DownloadCallback, Outcome, ProgressCallback, UrgentEvent
+from groundnav.ui.views import (
+    LINK_LOST,
+    LINK_OK,
+    LINK_WAITING,
+    AttitudeView,
+    FlightView,
+    HealthView,
+    LogLine,
+    MapView,
+    ParamView,
+    RatioView,
+    SensorView,
+    Snapshot,
+    StatusView,
+)
+
+#: Points of track and of innovation history handed to the widgets.
+TRACK_POINTS = 300
+INNOVATION_POINTS = 120
+#: Messages kept for the log's catch-up.
+LOG_KEEP = 100
+#: Severity at or below which a STATUSTEXT is urgent (CRITICAL: failsafes).
+URGENT_SEVERITY = 2
+SEV_CRITICAL, SEV_NOTICE = 2, 5
+#: Words that mark a STATUSTEXT as an arming-check reason.
+_ARMING_WORDS = ("arm", "preflight", "pre-flight", "prearm")
+_INNOVATION_SUFFIX = "_inn"
+
+
+def _nan(value: float | None) -> float:
+    return math.nan if value is None else float(value)
+
+
+def _thin(values: list, n: int) -> list:
+    if len(values) <= n:
+        return values
+    step = len(values) / n
+    return [values[int(i * step)] for i in range(n - 1)] + [values[-1]]
+
+
+class LiveSession:
+    """A `Session` on an open `Station`.
+
+    Args:
+        station: The open station (this session closes it).
+        sysid: The vehicle to follow; the first heard when None.
+    """
+
+    connected = True
+
+    def __init__(self, station: Station, sysid: int | None = None) -> None:
+        self.station = station
+        self.config: Config = station.config
+        self._sysid = sysid
+        self._urgent: Callable[[UrgentEvent], None] | None = None
+        self._lock = threading.Lock()
+        self._params: dict[str, ParamView] = {}
+        self._params_expected = 0
+        self._params_tuple: tuple[ParamView, ...] = ()
+        self._log: deque[LogLine] = deque(maxlen=LOG_KEEP)
+        self._log_total = 0
+        self._last_text: Any = None
+        self._armed_since_s: float | None = None
+        self._flight_time_s = 0.0
+        self._mission: Mission | None = None
+        self._workers: list[threading.Thread] = []
+        #: Log times are shown as seconds since the session started (link clock).
+        self._t0_s = station.link.now_s()
+        self._unsubscribe = [
+            station.link.subscribe_events(self._on_link_event),
+            station.link.subscribe(self._on_message),
+        ]
+
+    # ----- link thread ------------------------------------------------------------
+
+    def _on_link_event(self, event: LinkEvent) -> None:
+        state = LINK_LOST if event.kind is LinkEventKind.LOST else LINK_OK
+        severity = SEV_CRITICAL if event.kind is LinkEventKind.LOST else SEV_NOTICE
+        self._post(UrgentEvent(state, LogLine(event.t_s - self._t0_s, severity, event.describe())))
+
+    def _on_message(self, msg: Any, now_s: float) -> None:
+        kind = msg.get_type()
+        if kind == "PARAM_VALUE":
+            value, is_int = decode_value(msg)
+            view = ParamView(param_name(msg), value, is_int)
+            with self._lock:
+                self._params[view.name] = view
+                self._params_expected = int(msg.param_count)
+                self._params_tuple = ()
+        elif kind == "STATUSTEXT" and msg.severity <= URGENT_SEVERITY:
+            text = msg.text.decode("utf-8", "replace") if isinstance(msg.text, bytes) else str(msg.text)
+            self._post(UrgentEvent("", LogLine(now_s - self._t0_s, int(msg.severity), text.rstrip("\x00"))))
+
+    def _post(self, event: UrgentEvent) -> None:
+        handler = self._urgent
+        if handler is not None:
+            handler(event)
+
+    # ----- Session -----------------------------------------------------------------
+
+    def set_urgent_handler(self, handler: Callable[[UrgentEvent], None]) -> None:
+        """Register the urgent-event callback (called from the link thread)."""
+        self._urgent = handler
+
+    @property
+    def sysid(self) -> int | None:
+        """The vehicle followed, once heard."""
+        if self._sysid is None:
+            vehicles = self.station.telemetry.vehicles()
+            if vehicles:
+                self._sysid = vehicles[0]
+        return self._sysid
+
+    def snapshot(self) -> Snapshot:
+        """Decode the telemetry into the screens' views."""
+        sysid = self.sysid
+        snap = None if sysid is None else self.station.snapshot(sysid)
+        if snap is None:
+            return Snapshot(status=StatusView(link_state=LINK_WAITING), params=self._param_views(), params_expected=self._params_expected)
+        stats = self.station.link.stats(sysid)
+        self._track_flight_time(snap)
+        health = grade_vehicle(snap, self.config.health)
+        status = StatusView(
+            link_state=LINK_OK if stats is not None and stats.connected else LINK_LOST,
+            link_loss_pct=0.0 if stats is None else stats.loss_pct,
+            heartbeat_age_s=math.nan if stats is None else stats.heartbeat_age_s,
+            mode=snap.mode or "-",
+            armed=snap.armed,
+            gps_fix_type=0 if snap.gps is None else snap.gps.fix_type,
+            satellites=0 if snap.gps is None or snap.gps.satellites is None else snap.gps.satellites,
+            battery_v=_nan(snap.battery.voltage_v),
+            battery_pct=_nan(snap.battery.remaining_pct),
+            estimator_grade=health.grade.value,
+            wp_current=-1 if snap.mission.current_seq is None else snap.mission.current_seq,
+            wp_total=snap.mission.total or 0,
+            wp_dist_m=self._wp_distance(snap),
+            flight_time_s=self._flight_time_s,
+        )
+        self._collect_texts(snap)
+        return Snapshot(
+            status=status,
+            attitude=AttitudeView(_nan(snap.roll_rad), _nan(snap.pitch_rad), _nan(snap.yaw_rad)),
+            flight=FlightView(
+                lat_deg=_nan(snap.lat_deg),
+                lon_deg=_nan(snap.lon_deg),
+                alt_rel_m=_nan(snap.alt_rel_m),
+                alt_amsl_m=_nan(snap.alt_amsl_m),
+                groundspeed_mps=_nan(snap.groundspeed_mps),
+                climb_mps=math.nan if snap.vel_ned_mps is None else -snap.vel_ned_mps[2],
+                landed_state=snap.landed_state_name,
+            ),
+            map=self._map(sysid, snap),
+            health=self._health(sysid, snap, health),
+            message_count=self._log_total,
+            messages=tuple(self._log),
+            params=self._param_views(),
+            params_expected=self._params_expected,
+        )
+
+    def _track_flight_time(self, snap: VehicleSnapshot) -> None:
+        if snap.armed and self._armed_since_s is None:
+            self._armed_since_s = snap.t_s - self._flight_time_s
+        elif not snap.armed:
+            self._armed_since_s = None
+        if self._armed_since_s is not None:
+            self._flight_time_s = snap.t_s - self._armed_since_s
+
+    def _wp_distance(self, snap: VehicleSnapshot) -> float:
+        seq = snap.mission.current_seq
+        mission = self._mission
+        if mission is None or seq is None or not 0 <= seq < len(mission.items) or snap.lat_deg is None or snap.lon_deg is None:
+            return math.nan
+        item = mission.items[seq]
+        if not is_positional(item):
+            return math.nan
+        n, e = geodetic_to_local_ne(item.lat_deg, item.lon_deg, snap.lat_deg, snap.lon_deg)
+        return math.hypot(n, e)
+
+    def _collect_texts(self, snap: VehicleSnapshot) -> None:
+        texts = snap.statustexts
+        start = 0
+        if self._last_text is not None:
+            for i in range(len(texts) - 1, -1, -1):
+                if texts[i] is self._last_text:
+                    start = i + 1
+                    break
+        for t in texts[start:]:
+            self._log.append(LogLine(t.t_s - self._t0_s, t.severity, t.text))
+            self._log_total += 1
+        if texts:
+            self._last_text = texts[-1]
+
+    def _map(self, sysid: int, snap: VehicleSnapshot) -> MapView:
+        if snap.home_lat_deg is None or snap.home_lon_deg is None:
+            return MapView()
+        home = (snap.home_lat_deg, snap.home_lon_deg)
+        _, lats = self.station.telemetry.history(sysid, "lat_deg")
+        _, lons = self.station.telemetry.history(sysid, "lon_deg")
+        pairs = _thin(list(zip(lats.tolist(), lons.tolist())), TRACK_POINTS)
+        track = tuple(geodetic_to_local_ne(la, lo, *home) for la, lo in pairs)
+        vehicle = None
+        if snap.lat_deg is not None and snap.lon_deg is not None:
+            vehicle = geodetic_to_local_ne(snap.lat_deg, snap.lon_deg, *home)
+        return MapView(
+            vehicle_ne_m=vehicle,
+            heading_rad=_nan(snap.yaw_rad),
+            track_ne_m=track,
+            current_wp=self._positional_index(snap.mission.current_seq),
+            home_lat_deg=home[0],
+            home_lon_deg=home[1],
+        )
+
+    def _positional_index(self, seq: int | None) -> int:
+        mission = self._mission
+        if mission is None or seq is None or not 0 <= seq < len(mission.items) or not is_positional(mission.items[seq]):
+            return -1
+        return sum(1 for item in mission.items[:seq] if is_positional(item))
+
+    def _health(self, sysid: int, snap: VehicleSnapshot, health) -> HealthView:
+        ratios = tuple(RatioView(name, value) for name, value in sorted(health.estimator.ratios.items()))
+        findings = tuple(f.text for report in (health.estimator, health.sensors, health.vibration) for f in report.findings)
+        sensors: tuple[SensorView, ...] = ()
+        if snap.sensors is not None:
+            s = snap.sensors
+            sensors = tuple(
+                SensorView(label, bool(s.present & bit), bool(s.enabled & bit), bool(s.health & bit)) for bit, label, _ in SENSOR_BITS
+            )
+        vib = snap.vibration
+        innovations = []
+        for key in self.station.telemetry.history_keys(sysid):
+            if key.endswith(_INNOVATION_SUFFIX):
+                _, values = self.station.telemetry.history(sysid, key)
+                innovations.append((key, tuple(values[-INNOVATION_POINTS:].tolist())))
+        reasons: list[str] = []
+        for t in snap.statustexts:
+            if t.severity <= 4 and any(w in t.text.lower() for w in _ARMING_WORDS) and t.text not in reasons:
+                reasons.append(t.text)
+        return HealthView(
+            grade=health.grade.value,
+            ratios=ratios,
+            flags=tuple(describe_flags(snap.estimator.flags)) if snap.estimator is not None else (),
+            findings=findings,
+            sensors=sensors,
+            vibration_mps2=vib.vibration_mps2 if vib is not None else (math.nan,) * 3,
+            clipping=vib.clipping if vib is not None else (0, 0, 0),
+            arming_reasons=tuple(reasons[-5:]),
+            innovations=tuple(innovations),
+        )
+
+    def _param_views(self) -> tuple[ParamView, ...]:
+        with self._lock:
+            if not self._params_tuple and self._params:
+                self._params_tuple = tuple(sorted(self._params.values(), key=lambda p: p.name))
+            return self._params_tuple
+
+    # ----- requests (worker threads) -------------------------------------------------
+
+    def _spawn(self, work: Callable[[], None]) -> None:
+        thread = threading.Thread(target=work, daemon=True, name="groundnav-request")
+        self._workers = [t for t in self._workers if t.is_alive()] + [thread]
+        thread.start()
+
+    def _run(self, machine: Any, timeout_s: float) -> Any:
+        return self.station.run(machine, timeout_s=timeout_s)
+
+    def _no_vehicle(self) -> Outcome | None:
+        return Outcome(False, "no vehicle heard yet") if self.sysid is None else None
+
+    def run_command(self, command: Command, done: DoneCallback) -> None:
+        """Send a vehicle command; done gets the COMMAND_ACK (or the transfer result)."""
+        refused = self._no_vehicle()
+        if refused:
+            done(refused)
+            return
+        sysid = self.sysid
+        own = self.config.link.source_system
+        try:
+            machine = self._machine_for(command, sysid, own)
+        except ValueError as exc:
+            done(Outcome(False, str(exc)))
+            return
+        if machine is None:  # param fetch: a request, answered by the stream of PARAM_VALUE
+            self.station.link.send(mav.make("PARAM_REQUEST_LIST", target_system=sysid, target_component=1))
+            done(Outcome(True, "parameter list requested"))
+            return
+
+        def work() -> None:
+            try:
+                result = self._run(machine, timeout_s=30.0)
+            except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised into the UI
+                done(Outcome(False, f"failed: {exc}"))
+                return
+            text = result.describe() if hasattr(result, "describe") else str(result)
+            done(Outcome(bool(result.ok), text))
+
+        self._spawn(work)
+
+    def _machine_for(self, command: Command, sysid: int, own: int) -> Any:
+        c = self.config.command
+        action = command.action
+        if action == "param_fetch":
+            return None
+        if action == "wp_set":
+            return MissionSetCurrent(int(command.value), sysid, 1, own_system=own)
+        if action == "wp_clear":
+            return MissionClear(sysid, 1, own_system=own)
+        if action == "arm":
+            request = cmd.arm()
+        elif action == "disarm":
+            request = cmd.disarm()
+        elif action == "set_mode":
+            request = cmd.set_mode(command.mode)
+        elif action == "mission_start":
+            request = cmd.mission_start()
+        elif action == "takeoff":
+            request = cmd.takeoff(self._takeoff_amsl(command.value, sysid))
+        else:
+            raise ValueError(f"{command.text}: not a vehicle command")
+        return cmd.CommandSender(
+            request,
+            sysid,
+            1,
+            source_system=own,
+            ack_timeout_s=c.ack_timeout_s,
+            retries=c.retries,
+            in_progress_timeout_s=c.in_progress_timeout_s,
+        )
+
+    def _takeoff_amsl(self, alt_rel_m: float, sysid: int) -> float | None:
+        if math.isnan(alt_rel_m):
+            return None
+        snap = self.station.snapshot(sysid)
+        if snap is None or snap.home_alt_amsl_m is None:
+            raise ValueError("takeoff ALT_M needs the vehicle's home altitude, which has not arrived yet")
+        return snap.home_alt_amsl_m + alt_rel_m
+
+    def upload_mission(self, mission: Mission, progress: ProgressCallback, done: DoneCallback) -> None:
+        """Upload the mission's items (never the planned home)."""
+        refused = self._no_vehicle()
+        if refused:
+            done(refused)
+            return
+        items: tuple[MissionItem, ...] = mission.items
+        machine = MissionUpload(
+            items,
+            self.sysid,
+            1,
+            on_progress=lambda n, total: progress(n / max(total, 1)),
+            own_system=self.config.link.source_system,
+        )
+
+        def work() -> None:
+            try:
+                result = self._run(machine, timeout_s=30.0 + 0.5 * len(items))
+            except Exception as exc:  # noqa: BLE001
+                done(Outcome(False, f"failed: {exc}"))
+                return
+            if result.ok:
+                self._mission = mission
+            done(Outcome(result.ok, str(result)))
+
+        self._spawn(work)
+
+    def download_mission(self, progress: ProgressCallback, done: DownloadCallback) -> None:
+        """Download the vehicle's mission items."""
+        refused = self._no_vehicle()
+        if refused:
+            done(refused, None)
+            return
+        machine = MissionDownload(
+            self.sysid,
+            1,
+            on_progress=lambda n, total: progress(n / max(total, 1)),
+            own_system=self.config.link.source_system,
+        )
+
+        def work() -> None:
+            try:
+                result = self._run(machine, timeout_s=60.0)
+            except Exception as exc:  # noqa: BLE001
+                done(Outcome(False, f"failed: {exc}"), None)
+                return
+            mission = Mission(items=machine.items) if result.ok else None
+            if mission is not None:
+                self._mission = mission
+            done(Outcome(result.ok, str(result)), mission)
+
+        self._spawn(work)
+
+    def set_param(self, name: str, value: float, done: DoneCallback) -> None:
+        """Set a parameter and wait for its echo."""
+        refused = self._no_vehicle()
+        if refused:
+            done(refused)
+            return
+        with self._lock:
+            known = self._params.get(name)
+        machine = ParamSet(name, value, known.is_int if known else False, self.sysid)
+
+        def work() -> None:
+            try:
+                result = self._run(machine, timeout_s=10.0)
+            except Exception as exc:  # noqa: BLE001
+                done(Outcome(False, f"failed: {exc}"))
+                return
+            done(Outcome(result.ok, result.text))
+
+        self._spawn(work)
+
+    def close(self) -> None:
+        """Stop forwarding, close the station, wait briefly for request threads."""
+        for unsubscribe in self._unsubscribe:
+            unsubscribe()
+        self.station.close()
+        for thread in self._workers:
+            thread.join(timeout=1.0)

@@ -1,0 +1,137 @@
+"""`vehicle-sim run` in a subprocess over loopback UDP: boot, readiness, shutdown, and
+the MAVSDK mission script flying the paper's loop."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from vehicle_sim.mavlink.wire import Decoder, mav
+
+ROOT = Path(__file__).resolve().parents[2]
+VEHICLE_SIM = [sys.executable, "-m", "vehicle_sim"]
+pytestmark = [pytest.mark.e2e, pytest.mark.xdist_group("e2e")]
+
+
+class Listener:
+    """A UDP socket on an ephemeral port that decodes everything the vehicle pushes to it."""
+
+    def __init__(self) -> None:
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.2)
+        self.port = self.sock.getsockname()[1]
+        self.msgs: list[tuple[float, object]] = []
+        self._stop = threading.Event()
+        self._decoder = Decoder()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._stop.is_set():
+            try:
+                data, _ = self.sock.recvfrom(65535)
+            except TimeoutError:
+                continue
+            now = time.monotonic()
+            self.msgs.extend((now, m) for m in self._decoder.decode_datagram(data))
+
+    def of_type(self, kind: str) -> list:
+        return [m for _, m in list(self.msgs) if m.get_type() == kind]
+
+    def close(self) -> None:
+        self._stop.set()
+        self._thread.join()
+        self.sock.close()
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+def _start(api: str, gcs: str, *extra: str) -> subprocess.Popen:
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    return subprocess.Popen(
+        [*VEHICLE_SIM, "run", "--api", api, "--gcs", gcs, *extra],
+        cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+    )  # fmt: skip
+
+
+def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float) -> list[str]:
+    lines: list[str] = []
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        if not line:
+            break
+        lines.append(line.rstrip())
+        if text in line:
+            return lines
+    raise AssertionError(f"no {text!r} within {timeout_s} s; output: {lines}")
+
+
+def test_run_heartbeats_boot_within_2_s_prints_ready_and_stops_on_sigterm():
+    api, gcs = Listener(), Listener()
+    t0 = time.monotonic()
+    proc = _start(f"udpout:127.0.0.1:{api.port}", f"udpout:127.0.0.1:{gcs.port}")
+    try:
+        _wait_for_line(proc, "vehicle-sim: ready", 120.0)
+        beats = [(t, m) for t, m in list(gcs.msgs) if m.get_type() == "HEARTBEAT"]
+        assert beats and beats[0][0] - t0 < 2.0
+        assert beats[0][1].system_status == mav.MAV_STATE_BOOT
+        assert beats[0][1].autopilot == mav.MAV_AUTOPILOT_PX4
+        time.sleep(1.5)
+        assert api.of_type("HEARTBEAT")[-1].system_status == mav.MAV_STATE_STANDBY
+        assert api.of_type("ATTITUDE") and gcs.of_type("ESTIMATOR_STATUS")
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=10)
+        assert proc.returncode == 0
+        assert "vehicle-sim: stopped" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+        api.close()
+        gcs.close()
+
+
+def test_run_refuses_a_bad_link_url_with_a_clear_message():
+    proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "serial:/dev/null"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 2
+    assert "serial:/dev/null" in proc.stderr and "udpout:HOST:PORT" in proc.stderr
+
+
+def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
+    api_port = _free_udp_port()
+    gcs = Listener()
+    proc = _start(f"udpout:127.0.0.1:{api_port}", f"udpout:127.0.0.1:{gcs.port}", "--speed", "8")
+    try:
+        script = subprocess.run(
+            [sys.executable, str(ROOT / "missions" / "fly_mission.py"), str(ROOT / "missions" / "loop.plan"),
+             "--connect", f"udpin://127.0.0.1:{api_port}", "--timeout", "200"],
+            cwd=ROOT, capture_output=True, text=True, timeout=240,
+        )  # fmt: skip
+        assert script.returncode == 0, script.stdout[-2000:] + script.stderr[-2000:]
+        assert "mission finished" in script.stdout and "landed and disarmed" in script.stdout
+        reached = {m.seq for m in gcs.of_type("MISSION_ITEM_REACHED")}
+        assert {0, 2, 3, 4, 5} <= reached  # takeoff and the four corners (1 is DO_CHANGE_SPEED)
+        assert gcs.of_type("EXTENDED_SYS_STATE")[-1].landed_state == mav.MAV_LANDED_STATE_ON_GROUND
+        assert not gcs.of_type("HEARTBEAT")[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+        assert any(m.mission_state == 5 for m in gcs.of_type("MISSION_CURRENT"))
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+        gcs.close()

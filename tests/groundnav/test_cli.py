@@ -1,0 +1,152 @@
+"""`groundnav` commands against a scripted vehicle on loopback UDP."""
+
+import json
+
+import pytest
+
+from groundnav import cli
+from groundnav.model import modes
+
+from .link_fake_vehicle import FakeVehicle
+
+FIXED_KEYS = {"sysid", "mode", "armed", "landed_state", "lat_deg", "lon_deg", "alt_rel_m", "battery", "gps",
+              "estimator"}
+
+
+def run(capsys, *argv):
+    code = cli.main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture(autouse=True)
+def in_tmp(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return tmp_path
+
+
+def test_status_json_prints_only_the_documented_object(capsys, in_tmp):
+    with FakeVehicle(sysid=3, gps_test_ratio=1.8) as vehicle:
+        code, out, err = run(capsys, "status", "--json", "--connect", vehicle.url, "--settle", "2")
+    assert code == 0
+    data = json.loads(out)
+    assert FIXED_KEYS <= set(data)
+    assert data["sysid"] == 3 and data["mode"] == "HOLD" and data["armed"] is False
+    assert data["landed_state"] == "ON_GROUND"
+    assert data["lat_deg"] == pytest.approx(47.3977419) and data["alt_rel_m"] == pytest.approx(5.5)
+    assert data["battery"] == {"voltage_v": pytest.approx(16.1), "remaining_pct": 76.0,
+                               "current_a": pytest.approx(9.0)}
+    assert data["gps"]["fix_type"] == 3 and data["gps"]["satellites"] == 14
+    est = data["estimator"]
+    assert est["grade"] == "red" and est["ratios"]["gps_p_tr"] == pytest.approx(1.8)
+    assert "GPS position rejected: test ratio 1.8" in est["findings"]
+    assert "waiting for vehicle" in err
+
+
+def test_status_human_readable(capsys):
+    with FakeVehicle() as vehicle:
+        code, out, _ = run(capsys, "status", "--connect", vehicle.url, "--no-log", "--settle", "2")
+    assert code == 0
+    assert out.startswith("vehicle 1: HOLD  disarmed  ON_GROUND")
+    assert "estimator GREEN" in out
+
+
+def test_status_without_vehicle_fails_with_message(capsys):
+    with FakeVehicle() as vehicle:
+        port = vehicle.port
+    code, out, err = run(capsys, "status", "--json", "--connect", f"udpout:127.0.0.1:{port}", "--wait", "0.5",
+                         "--no-log")
+    assert code == 1 and out == ""
+    assert "no heartbeat from a vehicle" in err
+
+
+def test_every_command_records_a_tlog_in_logs_by_default(capsys, in_tmp):
+    with FakeVehicle() as vehicle:
+        code, _, err = run(capsys, "arm", "--connect", vehicle.url)
+    assert code == 0
+    (log,) = (in_tmp / "logs").glob("*-arm.tlog")
+    assert str(log.name) in err
+    from pymavlink import mavutil
+
+    reader = mavutil.mavlink_connection(str(log))
+    types = set()
+    while (msg := reader.recv_match()) is not None:
+        types.add((msg.get_srcSystem(), msg.get_type()))
+    assert (255, "COMMAND_LONG") in types and (1, "COMMAND_ACK") in types
+
+
+def test_log_dir_and_no_log(capsys, in_tmp):
+    with FakeVehicle() as vehicle:
+        assert run(capsys, "hold", "--connect", vehicle.url, "--log-dir", "elsewhere")[0] == 0
+        assert run(capsys, "hold", "--connect", vehicle.url, "--no-log")[0] == 0
+    assert len(list((in_tmp / "elsewhere").glob("*-hold.tlog"))) == 1
+    assert not (in_tmp / "logs").exists()
+
+
+def test_arm_accepted_exits_zero_and_vehicle_arms(capsys):
+    with FakeVehicle() as vehicle:
+        code, out, _ = run(capsys, "arm", "--connect", vehicle.url, "--no-log")
+        assert vehicle.armed
+    assert code == 0 and out.strip() == "arm: ACCEPTED"
+
+
+def test_rejected_command_exits_nonzero(capsys):
+    with FakeVehicle(command_results={400: 1}) as vehicle:
+        code, out, _ = run(capsys, "arm", "--connect", vehicle.url, "--no-log")
+    assert code == 1 and "TEMPORARILY_REJECTED" in out
+
+
+def test_lost_command_is_resent(capsys):
+    with FakeVehicle(drop_first_commands=1) as vehicle:
+        code, out, err = run(capsys, "land", "--connect", vehicle.url, "--no-log")
+        confirmations = [m.confirmation for m in vehicle.commands_seen]
+    assert code == 0 and confirmations == [0, 1]
+    assert "resending" in err
+
+
+def test_rtl_and_mode_switch_px4_modes(capsys):
+    with FakeVehicle() as vehicle:
+        assert run(capsys, "rtl", "--connect", vehicle.url, "--no-log")[0] == 0
+        assert vehicle.custom_mode == modes.mode_from_name("RTL").custom_mode
+        assert run(capsys, "mode", "posctl", "--connect", vehicle.url, "--no-log")[0] == 0
+        assert vehicle.custom_mode == modes.mode_from_name("POSCTL").custom_mode
+
+
+def test_takeoff_alt_is_sent_as_amsl_above_home(capsys):
+    with FakeVehicle() as vehicle:
+        code, _, _ = run(capsys, "takeoff", "--alt", "10", "--connect", vehicle.url, "--no-log")
+        (takeoff,) = [m for m in vehicle.commands_seen if m.command == 22]
+    assert code == 0 and takeoff.param7 == pytest.approx(498.0)  # home 488 m AMSL + 10 m
+
+
+def test_bad_arguments_fail_cleanly(capsys):
+    code, _, err = run(capsys, "mode", "warp", "--connect", "udpout:127.0.0.1:9", "--no-log")
+    assert code == 1 and "unknown flight mode" in err
+    code, _, err = run(capsys, "status", "--connect", "udpin:nonsense", "--no-log")
+    assert code == 1 and "bad connection URL" in err
+
+
+@pytest.mark.parametrize("argv", [
+    [], ["status"], ["arm"], ["disarm"], ["takeoff"], ["land"], ["rtl"], ["hold"], ["mode"], ["bench"],
+    ["mission"], ["mission", "upload"], ["mission", "download"], ["mission", "clear"], ["mission", "start"],
+])
+def test_every_command_has_help(capsys, argv):
+    with pytest.raises(SystemExit) as exc:
+        cli.main([*argv, "--help"])
+    assert exc.value.code == 0
+    assert "usage: groundnav" in capsys.readouterr().out
+
+
+def test_link_options_on_every_vehicle_command(capsys):
+    for argv in (["status"], ["arm"], ["takeoff"], ["mission", "upload"], ["mission", "clear"]):
+        with pytest.raises(SystemExit):
+            cli.main([*argv, "--help"])
+        out = capsys.readouterr().out
+        assert "--connect URL" in out and "--log-dir DIR" in out and "--no-log" in out
+
+
+def test_bench_writes_json(capsys, in_tmp):
+    code, out, _ = run(capsys, "bench", "--repeats", "1", "--json", "out/bench.json")
+    assert code == 0
+    figures = json.loads((in_tmp / "out" / "bench.json").read_text())
+    assert figures["telemetry_ingest_msgs_per_s"] > 0 and figures["repeats"] == 1

@@ -1,0 +1,78 @@
+"""`groundnav mission ...` end to end against a scripted vehicle running the vehicle-side mission server."""
+
+import pytest
+
+from groundnav import cli
+from groundnav.formats.mission_file import load_mission, save_mission
+from groundnav.model.mission import Mission, planned_home, waypoint
+from groundnav.protocol.mission_server import MissionServer
+
+from .link_fake_vehicle import FakeVehicle
+
+
+def run(capsys, *argv):
+    code = cli.main([*argv, "--no-log"])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+@pytest.fixture
+def plan(tmp_path):
+    items = tuple(waypoint(47.3977 + i * 1e-4, 8.5456, 10.0 + i) for i in range(12))
+    path = tmp_path / "square.plan"
+    save_mission(Mission(items=items, planned_home=planned_home(47.3977, 8.5456, 488.0)), path)
+    return path, items
+
+
+def test_upload_then_download_round_trips(capsys, tmp_path, plan):
+    path, items = plan
+    server = MissionServer()
+    with FakeVehicle(mission_server=server) as vehicle:
+        code, out, err = run(capsys, "mission", "upload", str(path), "--connect", vehicle.url)
+        assert code == 0, err
+        assert "accepted" in out and "uploaded 12/12" in err
+        assert len(server.lists[0]) == 12
+        target = tmp_path / "back.waypoints"
+        code, out, err = run(capsys, "mission", "download", str(target), "--connect", vehicle.url)
+    assert code == 0, err
+    back = load_mission(target)
+    assert len(back.items) == 12
+    for a, b in zip(items, back.items):
+        assert (a.lat_deg, a.lon_deg, a.alt_m) == pytest.approx((b.lat_deg, b.lon_deg, b.alt_m), abs=1e-6)
+    assert back.planned_home is not None and back.planned_home.alt_m == pytest.approx(488.0)
+
+
+def test_clear_empties_the_vehicle_list(capsys, plan):
+    server = MissionServer()
+    with FakeVehicle(mission_server=server) as vehicle:
+        assert run(capsys, "mission", "upload", str(plan[0]), "--connect", vehicle.url)[0] == 0
+        code, out, _ = run(capsys, "mission", "clear", "--connect", vehicle.url)
+    assert code == 0 and server.lists[0] == ()
+
+
+def test_start_switches_to_mission_mode(capsys):
+    with FakeVehicle() as vehicle:
+        code, out, _ = run(capsys, "mission", "start", "--connect", vehicle.url)
+        mode = vehicle.custom_mode
+    assert code == 0 and out.strip() == "mission start: ACCEPTED"
+    assert mode == 4 << 16 | 4 << 24
+
+
+def test_invalid_file_fails_before_connecting(capsys, tmp_path):
+    bad = tmp_path / "bad.waypoints"
+    bad.write_text("QGC WPL 110\n0\t1\t0\t16\n")
+    code, out, err = run(capsys, "mission", "upload", str(bad), "--connect", "udpout:127.0.0.1:9")
+    assert code == 1 and str(bad) in err and "waiting for vehicle" not in err
+
+
+def test_vehicle_rejection_is_reported_and_exit_nonzero(capsys, plan):
+    server = MissionServer(capacity=5)
+    with FakeVehicle(mission_server=server) as vehicle:
+        code, out, _ = run(capsys, "mission", "upload", str(plan[0]), "--connect", vehicle.url)
+    assert code == 1 and "NO_SPACE" in out
+
+
+def test_500_item_upload_through_the_link_takes_under_a_second():
+    from groundnav.bench import measure_link_mission_upload
+
+    assert measure_link_mission_upload()["link_mission_upload_500_s"] < 1.0

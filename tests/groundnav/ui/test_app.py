@@ -1,0 +1,150 @@
+"""App-level behaviour: command line with confirmation, link-loss banner, help, keys."""
+
+from groundnav.ui.app import GroundnavApp
+from groundnav.ui.screens.help import HelpScreen
+from groundnav.ui.session import Outcome, UrgentEvent
+from groundnav.ui.views import LINK_LOST, LINK_OK, LogLine, Snapshot, StatusView
+from groundnav.ui.widgets.confirm import ConfirmDialog
+from groundnav.ui.widgets.link_banner import LinkBanner
+
+from tests.groundnav.ui.fakes import ScriptedSession
+
+SIZE = (140, 40)
+
+
+def linked(state: str = LINK_OK, mode: str = "HOLD") -> Snapshot:
+    return Snapshot(status=StatusView(link_state=state, mode=mode, heartbeat_age_s=0.4))
+
+
+async def type_command(pilot, text: str) -> None:
+    await pilot.press("colon", *text, "enter")
+    await pilot.pause()
+
+
+async def test_command_line_asks_before_arming_and_sends_on_yes():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await type_command(pilot, "arm")
+        assert isinstance(app.screen, ConfirmDialog)
+        assert session.commands == []
+        await pilot.press("y")
+        await pilot.pause()
+        assert [c.action for c in session.commands] == ["arm"]
+        assert not isinstance(app.screen, ConfirmDialog)
+
+
+async def test_declined_mode_change_sends_nothing():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await type_command(pilot, "mode auto")
+        assert isinstance(app.screen, ConfirmDialog)
+        assert "MISSION" in app.screen.question
+        await pilot.press("n")
+        await pilot.pause()
+        assert session.commands == []
+
+
+async def test_flight_keys_go_through_the_same_confirmation():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        for key, mode in (("r", "RTL"), ("l", "LAND"), ("h", "HOLD")):
+            await pilot.press(key)
+            assert isinstance(app.screen, ConfirmDialog)
+            await pilot.press("enter")
+            await pilot.pause()
+            assert session.commands[-1].mode == mode
+        await pilot.press("m", "escape")
+        await pilot.pause()
+        assert len(session.commands) == 3
+
+
+async def test_commands_that_do_not_move_motors_run_without_asking(tmp_path):
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await type_command(pilot, "screen plan")
+        assert app.switcher.current == "plan"
+        await type_command(pilot, "wp clear")
+        assert not isinstance(app.screen, ConfirmDialog)
+        assert [c.action for c in session.commands] == ["wp_clear"]
+
+
+async def test_bad_command_line_is_reported_and_runs_nothing():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await type_command(pilot, "mode warp")
+        assert not isinstance(app.screen, ConfirmDialog)
+        assert session.commands == []
+        assert app.messages_log.lines_added == 1
+
+
+async def test_vehicle_refusal_is_shown_in_the_log():
+    session = ScriptedSession(linked())
+    session.outcome = Outcome(False, "arm: TEMPORARILY_REJECTED")
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await type_command(pilot, "arm")
+        await pilot.press("y")
+        await pilot.pause()
+        text = "\n".join(line.text for line in app.messages_log.lines)
+        assert "TEMPORARILY_REJECTED" in text
+
+
+async def test_link_loss_banner_appears_and_clears_without_dismissing():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        banner = app.query_one(LinkBanner)
+        await pilot.pause(0.15)
+        assert not banner.display
+        session.snap = linked(LINK_LOST)
+        await pilot.pause(0.25)
+        assert banner.display and "COMMUNICATION LOST" in str(banner.render())
+        assert app.screen is app.screen_stack[0]  # not modal: nothing to dismiss
+        await pilot.press("2")  # keys keep working while the link is lost
+        assert app.switcher.current == "plan"
+        session.snap = linked(LINK_OK)
+        await pilot.pause(0.25)
+        assert not banner.display
+
+
+async def test_urgent_link_loss_shows_before_the_next_poll():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session, refresh_period_s=60.0)
+    async with app.run_test(size=SIZE) as pilot:
+        banner = app.query_one(LinkBanner)
+        session.urgent(UrgentEvent(LINK_LOST, LogLine(3.0, 2, "vehicle 1: link lost (no heartbeat for 3.0 s)")))
+        await pilot.pause()
+        assert banner.display
+        assert app.messages_log.lines_added == 1
+        session.urgent(UrgentEvent(LINK_OK, LogLine(5.0, 5, "vehicle 1: link regained after 5.0 s")))
+        await pilot.pause()
+        assert not banner.display
+
+
+async def test_help_lists_every_binding_and_the_command_vocabulary():
+    app = GroundnavApp()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("question_mark")
+        assert isinstance(app.screen, HelpScreen)
+        text = "\n".join(str(s.render()) for s in app.screen.query("Static"))
+        del text  # the tables render lazily; check the data the screen was built from
+        keys = {desc for _, group in app.screen.key_groups for _, desc in group}
+        assert {"Arm", "Add", "Undo", "Upload", "Search", "Quit", "Command"} <= keys
+        await pilot.press("escape")
+        assert not isinstance(app.screen, HelpScreen)
+
+
+def test_no_bare_letter_quits_and_every_binding_is_described():
+    from groundnav.ui.screens.fly import FlyPane
+    from groundnav.ui.screens.params import ParamsPane
+    from groundnav.ui.screens.plan import PlanPane
+
+    for owner in (GroundnavApp, FlyPane, PlanPane, ParamsPane):
+        for binding in owner.BINDINGS:
+            assert "quit" not in binding.action
+            assert binding.description, f"{owner.__name__} {binding.key} has no description"

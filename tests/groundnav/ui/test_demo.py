@@ -1,0 +1,55 @@
+"""`groundnav demo` end to end: the real simulator in a subprocess, the TUI on loopback UDP."""
+
+import time
+from pathlib import Path
+
+import pytest
+
+from groundnav.demo import demo_app, find_loop_mission
+from groundnav.ui.screens.plan import PlanPane
+
+pytestmark = pytest.mark.e2e
+CONNECT_LIMIT_S = 15.0
+
+
+def simulators_for_port(port_arg: str) -> list[int]:
+    """PIDs of processes whose command line contains `port_arg`."""
+    pids = []
+    for proc in Path("/proc").iterdir():
+        if proc.name.isdigit():
+            try:
+                cmdline = (proc / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except OSError:
+                continue
+            if "vehicle_sim" in cmdline and port_arg in cmdline:
+                pids.append(int(proc.name))
+    return pids
+
+
+async def test_demo_connects_uploads_the_loop_and_stops_the_simulator_on_quit(tmp_path):
+    mission = find_loop_mission()
+    assert mission is not None, "missions/loop.plan is part of the repository"
+    with demo_app(0, 0, 1.0, mission, [], tmp_path / "sim.log", False, tmp_path) as (app, proc):
+        gcs_arg = next(a for a in proc.args if a.startswith("udpout:127.0.0.1:"))
+        t0 = time.monotonic()
+        async with app.run_test(size=(120, 40)) as pilot:
+            plan = app.query_one(PlanPane)
+            assert len(plan.editor.items) > 0
+            status = app.snapshot.status
+            while time.monotonic() - t0 < CONNECT_LIMIT_S and not (status.mode not in ("-", "") and status.gps_fix_type >= 3):
+                await pilot.pause(0.25)
+                status = app.snapshot.status
+            assert status.link_state == "ok", (tmp_path / "sim.log").read_text()[-2000:]
+            assert status.gps_fix_type >= 3 and not status.mode.startswith(("-", "UNKNOWN"))
+            assert "GPS 3D" in str(app.status_line.render())
+            # upload the loop and watch the progress bar and the vehicle's answer
+            await pilot.press("2", "ctrl+w")
+            deadline = time.monotonic() + 10.0
+            while plan.transfer_busy and time.monotonic() < deadline:
+                await pilot.pause(0.1)
+            assert "upload: accepted" in str(plan.query_one("#plan-result").render())
+            assert plan.query_one("#plan-progress").progress == 1.0
+            await pilot.press("ctrl+q")
+        assert simulators_for_port(gcs_arg)  # still running until the demo context ends
+    assert proc.poll() is not None
+    assert simulators_for_port(gcs_arg) == []

@@ -1,0 +1,98 @@
+"""The parameters screen: search, checked edits with echo, file load with a diff review, save."""
+
+from pathlib import Path
+
+from groundnav.ui.app import GroundnavApp
+from groundnav.ui.param_file import parse_params, read_params
+from groundnav.ui.screens.param_diff import ParamDiffScreen
+from groundnav.ui.screens.params import ParamsPane, check_value
+from groundnav.ui.session import Outcome
+from groundnav.ui.views import ParamView
+
+from tests.groundnav.ui.fakes import ScriptedSession
+from tests.groundnav.ui.frozen import flying_snapshot
+
+SIZE = (120, 40)
+
+
+def params_app() -> tuple[GroundnavApp, ScriptedSession]:
+    session = ScriptedSession(flying_snapshot())
+    session.outcome = Outcome(True, "confirmed: vehicle echoed 4")
+    return GroundnavApp(session=session, start_screen="params"), session
+
+
+def test_values_are_checked_against_type_and_range():
+    radius = ParamView("NAV_ACC_RAD", 3.0, min_value=0.5, max_value=50.0)
+    assert check_value(radius, 10.0) == ""
+    assert "below the minimum" in check_value(radius, 0.1)
+    assert "above the maximum" in check_value(radius, 51.0)
+    assert "integer" in check_value(ParamView("SYS_AUTOSTART", 4001.0, is_int=True), 2.5)
+
+
+async def test_search_filters_the_list():
+    app, _ = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        table = app.query_one("#params-table")
+        assert table.row_count == 5
+        await pilot.press("slash", *"mpc")
+        await pilot.pause()
+        assert table.row_count == 1
+
+
+async def test_edit_sends_and_reports_the_echo():
+    app, session = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("down", "enter", "ctrl+a", "ctrl+k", "4", "enter")  # MPC_XY_CRUISE
+        await pilot.pause()
+        assert session.param_sets == [("MPC_XY_CRUISE", 4.0)]
+        assert "confirmed" in str(app.query_one("#params-status").render())
+
+
+async def test_out_of_range_edit_is_refused_before_sending():
+    app, session = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("down", "enter", "ctrl+a", "ctrl+k", *"99", "enter")
+        await pilot.pause()
+        assert session.param_sets == []
+        assert "above the maximum 20" in str(app.query_one("#params-status").render())
+
+
+async def test_param_file_load_shows_a_diff_and_sends_only_the_selection(tmp_path: Path):
+    path = tmp_path / "tuned.params"
+    path.write_text("1\t1\tMPC_XY_CRUISE\t3.5\t9\n1\t1\tNAV_ACC_RAD\t3.0\t9\nMIS_TAKEOFF_ALT,7\nNO_SUCH_PARAM 1\n")
+    app, session = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        app.run_command_line(f"param load {path}")
+        await pilot.pause()
+        assert isinstance(app.screen, ParamDiffScreen)
+        names = [c.name for c in app.screen.changes]
+        assert names == ["MPC_XY_CRUISE", "MIS_TAKEOFF_ALT", "NO_SUCH_PARAM"]  # NAV_ACC_RAD already matches
+        assert session.param_sets == []  # nothing is sent before the review
+        await pilot.press("down", "space", "s")  # deselect MIS_TAKEOFF_ALT
+        await pilot.pause()
+        assert session.param_sets == [("MPC_XY_CRUISE", 3.5)]
+
+
+async def test_save_writes_every_parameter(tmp_path: Path):
+    app, _ = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        app.run_command_line(f"param save {tmp_path / 'out.params'}")
+        await pilot.pause()
+        saved = {e.name: e.value for e in read_params(tmp_path / "out.params")}
+        assert saved["SYS_AUTOSTART"] == 4001.0 and saved["MPC_XY_CRUISE"] == 2.0 and len(saved) == 5
+
+
+def test_param_files_in_all_three_layouts_parse():
+    text = "# comment\n1\t1\tA_ONE\t1.5\t9\nB_TWO,2\nC_THREE 3  # trailing\n"
+    assert [(e.name, e.value) for e in parse_params(text)] == [("A_ONE", 1.5), ("B_TWO", 2.0), ("C_THREE", 3.0)]
+
+
+def test_malformed_param_file_names_the_line():
+    import pytest
+
+    from groundnav.ui.param_file import ParamFileError
+
+    with pytest.raises(ParamFileError, match=":2: value 'x' of B is not a number"):
+        parse_params("A 1\nB x\n", "f.params")
+    with pytest.raises(ParamFileError, match="appears twice"):
+        parse_params("A 1\nA 2\n")

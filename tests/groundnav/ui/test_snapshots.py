@@ -1,0 +1,32 @@
+"""Text snapshots of the main screens with frozen data (see snapshot.py)."""
+
+import pytest
+
+from groundnav.ui.app import GroundnavApp
+
+from tests.groundnav.ui.fakes import ScriptedSession
+from tests.groundnav.ui.frozen import flying_snapshot, loop_mission
+from tests.groundnav.ui.snapshot import assert_matches_snapshot
+
+SIZE = (120, 40)
+
+
+@pytest.mark.parametrize("screen", ["fly", "plan", "health", "params"])
+async def test_main_screens_match_their_snapshots(screen):
+    app = GroundnavApp(session=ScriptedSession(flying_snapshot()), mission=loop_mission(), start_screen=screen,
+                       refresh_period_s=3600.0)
+    async with app.run_test(size=SIZE) as pilot:
+        app.poll()  # two polls: the plots refresh every other one
+        await pilot.pause()
+        assert_matches_snapshot(app.export_screenshot(), f"{screen}_screen")
+
+
+async def test_link_lost_snapshot_shows_the_banner():
+    snap = flying_snapshot()
+    from dataclasses import replace
+
+    snap = replace(snap, status=replace(snap.status, link_state="lost", heartbeat_age_s=4.0))
+    app = GroundnavApp(session=ScriptedSession(snap), mission=loop_mission(), refresh_period_s=3600.0)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert_matches_snapshot(app.export_screenshot(), "fly_link_lost")

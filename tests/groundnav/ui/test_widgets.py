@@ -1,0 +1,77 @@
+"""The widgets' pure renderers: colours, thresholds, geometry."""
+
+import math
+
+import pytest
+
+from groundnav.ui.braille import Canvas
+from groundnav.ui.views import AttitudeView, LogLine, MapView, RatioView, StatusView
+from groundnav.ui.widgets.attitude import horizon_text
+from groundnav.ui.widgets.health_bars import ratio_bar, ratio_grade
+from groundnav.ui.widgets.local_map import map_text
+from groundnav.ui.widgets.messages_log import log_line_text
+from groundnav.ui.widgets.status_line import format_flight_time, status_text
+
+
+@pytest.mark.parametrize(("value", "grade"), [(0.0, "green"), (0.49, "green"), (0.5, "amber"), (0.99, "amber"), (1.0, "red"), (7.0, "red"), (math.nan, "unknown")])
+def test_test_ratio_grades_follow_the_thresholds(value, grade):
+    assert ratio_grade(value) == grade
+
+
+def test_ratio_bar_shows_the_value_and_its_colour():
+    bar = ratio_bar(RatioView("gps_p_tr", 1.8), 20, 8)
+    assert "1.80" in bar.plain and bar.plain.endswith("red")
+    assert any("red" in str(span.style) for span in bar.spans)
+
+
+def test_message_colours_follow_severity():
+    assert "red" in str(log_line_text(LogLine(1.0, 2, "Failsafe: RTL")).spans[1].style)
+    assert "yellow" in str(log_line_text(LogLine(1.0, 4, "GPS glitch")).spans[1].style)
+    assert log_line_text(LogLine(1.0, 6, "Takeoff")).plain.split()[1] == "INFO"
+
+
+def test_status_line_names_link_mode_armed_gps_battery_waypoint_time():
+    text = status_text(StatusView(link_state="ok", mode="MISSION", armed=True, gps_fix_type=3, satellites=12,
+                                  battery_v=15.2, battery_pct=55, estimator_grade="green", wp_current=2, wp_total=6,
+                                  wp_dist_m=8.4, flight_time_s=125)).plain
+    for part in ("LINK 0% loss", "MISSION", "ARMED", "GPS 3D 12 sats", "15.2V 55%", "EST green", "WP 2/6 8m", "2:05"):
+        assert part in text
+    assert format_flight_time(3725) == "1:02:05"
+
+
+def test_horizon_tilts_up_on_the_right_when_rolling_right():
+    text = horizon_text(AttitudeView(roll_rad=math.radians(20)), 21, 9).plain.splitlines()
+
+    def horizon_row(col: int) -> int:
+        return next(r for r, line in enumerate(text) if line[col] in "_/\\")
+
+    assert horizon_row(20) < horizon_row(0)
+
+
+def test_horizon_drops_when_pitching_up():
+    level = horizon_text(AttitudeView(), 21, 9).plain.splitlines()
+    up = horizon_text(AttitudeView(pitch_rad=math.radians(15)), 21, 9).plain.splitlines()
+    assert next(r for r, l in enumerate(up) if "_" in l) > next(r for r, l in enumerate(level) if "_" in l)
+
+
+def test_map_draws_home_vehicle_waypoints_and_their_circles():
+    view = MapView(vehicle_ne_m=(10.0, 10.0), waypoints_ne_m=((30.0, 0.0), (30.0, 30.0)), acceptance_radius_m=(3.0, 3.0))
+    text = map_text(view, 60, 20).plain
+    assert "H" in text and "^" in text and "1" in text and "2" in text
+    # a circle around waypoint 1 puts dots on both sides of its label
+    row = next(line for line in text.splitlines() if "1" in line)
+    col = row.index("1")
+    assert any(ch != " " for ch in row[max(0, col - 4):col]) and any(ch != " " for ch in row[col + 1:col + 5])
+
+
+def test_map_copes_with_nan_and_nothing_to_show():
+    assert "H" in map_text(MapView(vehicle_ne_m=(math.nan, 1.0), track_ne_m=((math.nan, 0.0),)), 30, 10).plain
+
+
+def test_braille_dots_combine_within_a_cell():
+    c = Canvas(1, 1)
+    c.set_dot(0, 0)
+    c.set_dot(1, 3)
+    assert c.plain_lines() == [chr(0x2800 + 0x01 + 0x80)]
+    c.set_dot(5, 5)  # outside: ignored
+    assert c.plain_lines() == [chr(0x2881)]

@@ -1,0 +1,126 @@
+"""The closed-loop simulation behind the endpoint: snapshots from the estimate, commands
+to the autopilot, and the MAVLink the endpoint makes of them."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+from tests.mavlink.harness import of_type
+from vehicle_sim.autopilot.mission import MissionItem
+from vehicle_sim.autopilot.status import LandedState, MavResult
+from vehicle_sim.geodesy import Home, geodetic_to_ned
+from vehicle_sim.mavlink.endpoint import Endpoint
+from vehicle_sim.mavlink.flight import FlightVehicle
+from vehicle_sim.mavlink.px4_modes import Px4Mode
+from vehicle_sim.mavlink.streams import LinkKind
+from vehicle_sim.mavlink.wire import Decoder, Encoder, mav
+from vehicle_sim.simulate import Simulation
+
+
+class FakeWall:
+    """A wall clock the test moves, so the snapshot cache follows the simulation."""
+
+    def __init__(self) -> None:
+        self.t = 0.0
+
+    def __call__(self) -> float:
+        return self.t
+
+
+@pytest.fixture(scope="module")
+def flying():
+    """A vehicle that booted on the ground for 3 s, then armed and took off to 5 m."""
+    wall = FakeWall()
+    vehicle = FlightVehicle(Simulation(seed=3), wall_clock=wall)
+    endpoint = Endpoint(vehicle, [LinkKind.GCS])
+    record = {"ground": None, "msgs": []}
+
+    def run(seconds: float) -> None:
+        end = vehicle.t_s + seconds
+        while vehicle.t_s < end:
+            vehicle.step()
+            wall.t = vehicle.t_s
+            if round(vehicle.t_s / vehicle.step_s) % 5 == 0:
+                endpoint.tick(wall.t)
+                for _, data in endpoint.drain():
+                    record["msgs"].extend(Decoder().decode_datagram(data))
+
+    run(3.0)
+    record["ground"] = vehicle.snapshot()
+    record["ground_msgs"] = list(record["msgs"])
+    record["arm"] = vehicle.arm(False)
+    record["takeoff"] = vehicle.takeoff(None)
+    run(12.0)
+    record["air"] = vehicle.snapshot()
+    record["vehicle"] = vehicle
+    return record
+
+
+def test_on_the_ground_the_estimate_gives_position_home_and_health_within_3_s(flying):
+    snap = flying["ground"]
+    assert snap.position_valid and snap.health.gps_ok and snap.health.prearm_ok
+    assert snap.landed_state is LandedState.ON_GROUND and not snap.armed
+    assert snap.home is not None
+    ned = geodetic_to_ned(snap.home.lat_deg, snap.home.lon_deg, snap.home.alt_amsl_m, Home())
+    assert math.hypot(ned[0], ned[1]) < 3.0  # the estimate carries the GPS bias
+
+
+def test_streams_from_the_simulation_carry_health_home_and_aid_sources(flying):
+    msgs = flying["ground_msgs"]
+    status = of_type(msgs, "SYS_STATUS")[-1]
+    needed = mav.MAV_SYS_STATUS_SENSOR_GPS | mav.MAV_SYS_STATUS_PREARM_CHECK | mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
+    assert status.onboard_control_sensors_health & needed == needed
+    assert of_type(msgs, "HOME_POSITION")
+    est = of_type(msgs, "ESTIMATOR_STATUS")[-1]
+    assert est.flags & 1 and est.pos_horiz_accuracy > 0
+    names = {m.name for m in of_type(msgs, "NAMED_VALUE_FLOAT")}
+    for src in ("gps_p", "gps_v", "mag", "baro", "flow"):
+        assert {f"{src}_tr", f"{src}_inn", f"{src}_ivar"} <= names
+    gps = of_type(msgs, "GPS_RAW_INT")[-1]
+    assert gps.fix_type >= 3 and gps.satellites_visible > 0
+
+
+def test_arm_and_takeoff_reach_mis_takeoff_alt_and_hold(flying):
+    assert flying["arm"].accepted and flying["takeoff"].accepted
+    snap = flying["air"]
+    assert snap.armed and snap.mode is Px4Mode.AUTO_LOITER
+    assert snap.landed_state is LandedState.IN_AIR
+    assert snap.alt_rel_m == pytest.approx(5.0, abs=0.5)
+    texts = [m.text for m in of_type(flying["msgs"], "STATUSTEXT")]
+    assert any("Armed" in t for t in texts)
+    beats = of_type(flying["msgs"], "HEARTBEAT")
+    assert beats[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_modes_the_autopilot_does_not_fly_are_rejected(flying):
+    result = flying["vehicle"].set_mode(Px4Mode.POSCTL)
+    assert result.result == MavResult.TEMPORARILY_REJECTED and "POSCTL" in result.reason
+
+
+def test_invalid_mission_is_denied_and_the_old_one_kept(flying):
+    vehicle = flying["vehicle"]
+    good = (MissionItem.waypoint(0, 32.0601, 118.7901, 5.0, acceptance_radius_m=3.0),)
+    assert vehicle.replace_mission(good).accepted
+    bad = (MissionItem(seq=0, frame=6, command=16, x=0, y=0, z=5.0),)
+    refused = vehicle.replace_mission(bad)
+    assert not refused.accepted and refused.result == MavResult.DENIED
+    assert vehicle.mission() == good
+
+
+def test_endpoint_upload_through_the_simulation_is_acked():
+    vehicle = FlightVehicle(Simulation(seed=4))
+    endpoint = Endpoint(vehicle, [LinkKind.API])
+    client = Encoder(245, 190)
+
+    def send(msg):
+        endpoint.receive(0, client.pack(msg), 0.0)
+        return [m for _, d in endpoint.drain() for m in Decoder().decode_datagram(d)]
+
+    (req,) = of_type(send(mav.MAVLink_mission_count_message(1, 1, 1, 0)), "MISSION_REQUEST_INT")
+    item = mav.MAVLink_mission_item_int_message(1, 1, 0, 6, 16, 1, 1, 0, 3, 0, math.nan,
+                                                320601000, 1187901000, 5.0, 0)  # fmt: skip
+    (ack,) = of_type(send(item), "MISSION_ACK")
+    assert req.seq == 0 and ack.type == mav.MAV_MISSION_ACCEPTED
+    assert len(vehicle.mission()) == 1

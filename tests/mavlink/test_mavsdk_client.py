@@ -1,0 +1,187 @@
+"""The endpoint against the real client: MAVSDK 4.1 over loopback UDP, scripted vehicle.
+
+Each test runs the real-time `Runner` in a thread (the same loop `vehicle-sim
+run` uses) with the scripted kinematic vehicle, so these check the MAVLink
+behaviour MAVSDK depends on (mavlink-interface.md section 8) independently of
+the flight dynamics.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import io
+import math
+import socket
+import threading
+from dataclasses import dataclass
+
+import pytest
+from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, System
+from mavsdk.asyncio.plugins.action import ActionAsync, ActionError, ActionResult
+from mavsdk.asyncio.plugins.info import InfoAsync
+from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+from mavsdk.asyncio.plugins.param import ParamAsync, ParamError
+from mavsdk.asyncio.plugins.telemetry import FixType, FlightMode, LandedState, TelemetryAsync
+
+from tests.mavlink.scripted_vehicle import HOME_LAT_DEG, HOME_LON_DEG, ScriptedVehicle, ned_to_geodetic
+from vehicle_sim.mavlink.runner import Runner
+from vehicle_sim.mavlink.streams import LinkKind
+from vehicle_sim.mavlink.transport import Link, parse_url
+
+
+@dataclass
+class Drone:
+    vehicle: ScriptedVehicle
+    system: System
+    stop: threading.Event
+    thread: threading.Thread
+    telemetry: TelemetryAsync
+    action: ActionAsync
+
+
+def _free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+async def drone():
+    port = _free_udp_port()
+    vehicle = ScriptedVehicle()
+    link = Link(parse_url(f"udpout:127.0.0.1:{port}"))
+    runner = Runner(vehicle, [link], [LinkKind.API], 1.0, io.StringIO())
+    stop = threading.Event()
+    thread = threading.Thread(target=runner.run, args=(stop,), daemon=True)
+    thread.start()
+    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
+    async with Mavsdk(config) as mavsdk:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await mavsdk.first_autopilot(timeout_s=10.0)
+        assert system is not None
+        yield Drone(vehicle, system, stop, thread, TelemetryAsync(system), ActionAsync(system))
+        stop.set()
+        thread.join(timeout=5)
+    link.close()
+
+
+async def _until(predicate, timeout_s: float, what: str) -> None:
+    async def poll():
+        while not await predicate():
+            await asyncio.sleep(0.1)
+
+    try:
+        await asyncio.wait_for(poll(), timeout_s)
+    except TimeoutError:
+        raise AssertionError(f"timed out waiting for {what}") from None
+
+
+async def test_mavsdk_sees_a_px4_quadrotor_with_our_version(drone):
+    assert await drone.system.autopilot_type() == Autopilot.PX4
+    info = InfoAsync(drone.system)
+
+    async def has_version():
+        try:
+            v = await info.get_version()
+        except Exception:
+            return False
+        return (v.flight_sw_major, v.flight_sw_minor, v.flight_sw_patch) == (0, 1, 0)
+
+    await _until(has_version, 5.0, "AUTOPILOT_VERSION")
+
+
+async def test_health_is_all_ok_with_home_and_3d_fix_on_the_ground(drone):
+    t = drone.telemetry
+    await _until(t.health_all_ok, 5.0, "health_all_ok")
+    assert (await t.health()).is_armable
+    home = await t.home()
+    assert abs(home.latitude_deg - HOME_LAT_DEG) < 1e-6 and abs(home.longitude_deg - HOME_LON_DEG) < 1e-6
+    assert (await t.gps_info()).fix_type == FixType.FIX_3D
+    assert await t.landed_state() == LandedState.ON_GROUND
+
+
+async def test_failing_prearm_makes_arm_raise_command_denied(drone):
+    drone.vehicle.prearm_ok = False
+
+    async def not_armable():
+        return not (await drone.telemetry.health()).is_armable
+
+    await _until(not_armable, 3.0, "is_armable False")
+    with pytest.raises(ActionError) as err:
+        await drone.action.arm()
+    assert err.value.result == ActionResult.COMMAND_DENIED
+
+
+async def test_set_takeoff_altitude_then_takeoff_holds_at_that_altitude(drone):
+    a, t = drone.action, drone.telemetry
+    await a.set_takeoff_altitude(10.0)
+    assert await a.get_takeoff_altitude() == pytest.approx(10.0)
+    await _until(t.health_all_ok, 5.0, "health")
+    await a.arm()
+    await a.takeoff()
+    await _until(lambda: _mode_is(t, FlightMode.TAKEOFF), 2.0, "TAKEOFF mode")
+    await _until(lambda: _mode_is(t, FlightMode.HOLD), 10.0, "HOLD after takeoff")
+    assert (await t.position()).relative_altitude_m == pytest.approx(10.0, abs=0.5)
+    assert await t.in_air()
+
+
+async def _mode_is(t: TelemetryAsync, mode: FlightMode) -> bool:
+    return await t.flight_mode() == mode
+
+
+def _plan(n: int = 5) -> MissionPlan:
+    items = []
+    for i in range(n):
+        lat, lon, _ = ned_to_geodetic(25.0 * (i + 1), 0.0, 0.0)
+        items.append(MissionItem(latitude_deg=lat, longitude_deg=lon, relative_altitude_m=10.0,
+                                 speed_m_s=math.nan, is_fly_through=True, acceptance_radius_m=3.0))  # fmt: skip
+    return MissionPlan(items)
+
+
+async def test_mission_upload_download_round_trips_and_flies_to_finished(drone):
+    mission = MissionAsync(drone.system)
+    plan = _plan()
+    await _until(drone.telemetry.health_all_ok, 5.0, "health")
+    await mission.upload_mission(plan)
+    down = await mission.download_mission()
+    assert len(down.mission_items) == 5
+    for sent, got in zip(plan.mission_items, down.mission_items):
+        assert got.latitude_deg == pytest.approx(sent.latitude_deg, abs=1e-7)
+        assert got.longitude_deg == pytest.approx(sent.longitude_deg, abs=1e-7)
+        assert got.acceptance_radius_m == pytest.approx(3.0)
+    drone.vehicle.speed_mps = 25.0
+    await drone.action.arm()
+    await mission.start_mission()
+    await _until(lambda: _mode_is(drone.telemetry, FlightMode.MISSION), 3.0, "MISSION mode")
+    await _until(mission.is_mission_finished, 20.0, "mission finished")
+    progress = await mission.mission_progress()
+    assert (progress.current, progress.total) == (5, 5)
+
+
+async def test_params_list_with_types_and_int_set_round_trips_bytewise(drone):
+    param = ParamAsync(drone.system)
+    all_params = await param.get_all_params()
+    ints = {p.name: p.value for p in all_params.int_params}
+    floats = {p.name: p.value for p in all_params.float_params}
+    assert ints["SYS_AUTOSTART"] == 4001 and floats["MIS_TAKEOFF_ALT"] == pytest.approx(5.0)
+    assert len(ints) + len(floats) == len(list(drone.vehicle.params))
+    await param.set_param_int("SYS_AUTOSTART", 4010)
+    assert await param.get_param_int("SYS_AUTOSTART") == 4010
+    with pytest.raises(ParamError):
+        await param.set_param_float("SYS_AUTOSTART", 1.0)  # wrong type
+    with pytest.raises(ParamError):
+        await param.set_param_float("MIS_TAKEOFF_ALT", 5000.0)  # out of range
+    assert drone.vehicle.params["MIS_TAKEOFF_ALT"] == 5.0
+
+
+async def test_stopping_heartbeats_disconnects_within_3_5_s(drone):
+    states = drone.system.is_connected_state()
+    drone.stop.set()
+    drone.thread.join(timeout=5)
+
+    async def wait_disconnected():
+        async for connected in states:
+            if not connected:
+                return
+
+    await asyncio.wait_for(wait_disconnected(), 3.5 + 1.0)  # 1 s of slack for the last heartbeat

@@ -1,0 +1,1 @@
+"""Shipped scenario files (TOML) for `vehicle_sim.scenario.load_scenario`."""
