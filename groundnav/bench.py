@@ -31,6 +31,7 @@ PROVIDERS: list[tuple[str, str]] = [
     ("telemetry", "groundnav.bench:measure_telemetry_ingest"),
     ("mission", "groundnav.protocol.bench_mission:measure"),
     ("link", "groundnav.bench:measure_link_mission_upload"),
+    ("ui", "groundnav.ui.bench:measure_ui_responsiveness"),
 ]
 
 _INGEST_MESSAGES = 20_000

@@ -131,6 +131,7 @@ class Station:
 
         Raises:
             TimeoutError: the machine was not done after `timeout_s`.
+            KeyboardInterrupt: passed on after sending the machine's ``cancel`` messages, if any.
         """
         inbox: queue.SimpleQueue[Any] = queue.SimpleQueue()
         unsubscribe = self.link.subscribe(lambda msg, _now: inbox.put(msg))
@@ -156,5 +157,11 @@ class Station:
                 if now > deadline:
                     raise TimeoutError(f"protocol did not finish within {timeout_s:.0f} s")
             return machine.result
+        except KeyboardInterrupt:
+            # Tell the vehicle, so it does not wait out its own timeout (mission transfers).
+            cancel = getattr(machine, "cancel", None)
+            if cancel is not None:
+                self.link.send_all(cancel(clock()))
+            raise
         finally:
             unsubscribe()

@@ -16,6 +16,7 @@ COMMAND_MODULES: list[str] = [
     "vehicle_sim.run",
     "vehicle_sim.bench",
     "vehicle_sim.replay.command",
+    "vehicle_sim.evaluation.command",
 ]
 
 

@@ -98,28 +98,29 @@ def geodetic_to_ned(
     return np.stack([np.asarray(n, float), np.asarray(e, float), np.asarray(d, float)], axis=-1)
 
 
-def ned_to_geodetic(pos_ned_m: np.ndarray, home: Home) -> tuple[float, float, float]:
-    """One NED position about ``home`` to geodetic.
+def ned_to_geodetic(pos_ned_m: np.ndarray, home: Home) -> tuple:
+    """NED position(s) about ``home`` to geodetic.
 
     Args:
-        pos_ned_m: NED position, m, shape (3,).
+        pos_ned_m: NED position, m, shape (3,) or (n, 3).
         home: origin of the NED frame.
 
     Returns:
-        (lat_deg, lon_deg, alt_m): WGS-84 latitude/longitude in degrees, altitude in m.
+        (lat_deg, lon_deg, alt_m): WGS-84 latitude/longitude in degrees, altitude in
+        m; floats for one position, arrays of shape (n,) for several.
     """
     import pymap3d
 
+    p = np.asarray(pos_ned_m, dtype=float)
+    if p.ndim == 1:
+        lat, lon, alt = pymap3d.ned2geodetic(
+            float(p[0]), float(p[1]), float(p[2]), home.lat_deg, home.lon_deg, home.alt_amsl_m, ell=_wgs84()
+        )
+        return float(lat), float(lon), float(alt)
     lat, lon, alt = pymap3d.ned2geodetic(
-        float(pos_ned_m[0]),
-        float(pos_ned_m[1]),
-        float(pos_ned_m[2]),
-        home.lat_deg,
-        home.lon_deg,
-        home.alt_amsl_m,
-        ell=_wgs84(),
+        p[:, 0], p[:, 1], p[:, 2], home.lat_deg, home.lon_deg, home.alt_amsl_m, ell=_wgs84()
     )
-    return float(lat), float(lon), float(alt)
+    return np.asarray(lat, float), np.asarray(lon, float), np.asarray(alt, float)
 
 
 def magnetic_field(lat_deg: float, lon_deg: float, alt_m: float, date: dt.date = DEFAULT_FIELD_DATE) -> MagneticField:

@@ -22,6 +22,9 @@ A scenario file looks like this (every key optional; see the dataclasses)::
     duration_s = 5.0
     offset_m = 10.0
     bearing_deg = 90.0            # the jump points east
+    [[faults.gps_degraded]]       # a poor fix: extra noise, eph 5 m
+    t_start_s = 100.0
+    t_end_s = 130.0
     [[faults.mag_disturbance]]
     t_start_s = 150.0
     t_end_s = 170.0
@@ -50,6 +53,7 @@ __all__ = [
     "BaroSpike",
     "Faults",
     "FlowDropout",
+    "GpsDegraded",
     "GpsJump",
     "GpsLoss",
     "GustEvent",
@@ -97,6 +101,34 @@ class GpsJump:
 
 
 @dataclass(frozen=True, slots=True)
+class GpsDegraded:
+    """A poor fix from t_start_s to t_end_s: extra white noise and the accuracy it reports.
+
+    Attributes:
+        t_start_s, t_end_s: the window (epoch time), s.
+        extra_noise_horizontal_m, extra_noise_vertical_m: added white position noise, 1 sigma, m.
+        extra_vel_noise_mps: added white velocity noise per axis, 1 sigma, m/s.
+        eph_m, epv_m, sacc_mps: reported accuracies.
+        satellites: reported satellites used.
+    """
+
+    t_start_s: float = 0.0
+    t_end_s: float = 30.0
+    extra_noise_horizontal_m: float = 3.0
+    extra_noise_vertical_m: float = 5.0
+    extra_vel_noise_mps: float = 0.3
+    eph_m: float = 5.0
+    epv_m: float = 8.0
+    sacc_mps: float = 0.6
+    satellites: int = 6
+
+    def __post_init__(self) -> None:
+        check(self.t_end_s > self.t_start_s, "t_end_s", "must be > t_start_s")
+        for name in ("extra_noise_horizontal_m", "extra_noise_vertical_m", "extra_vel_noise_mps"):
+            check(getattr(self, name) >= 0.0, name, "must be >= 0")
+
+
+@dataclass(frozen=True, slots=True)
 class MagDisturbance:
     """A field step of magnitude_gauss along a body axis from t_start_s to t_end_s."""
 
@@ -139,6 +171,7 @@ class Faults:
 
     gps_loss: tuple[GpsLoss, ...] = ()
     gps_jump: tuple[GpsJump, ...] = ()
+    gps_degraded: tuple[GpsDegraded, ...] = ()
     mag_disturbance: tuple[MagDisturbance, ...] = ()
     baro_spike: tuple[BaroSpike, ...] = ()
     flow_dropout: tuple[FlowDropout, ...] = ()

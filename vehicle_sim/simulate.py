@@ -380,7 +380,14 @@ def simulate(
 
     Returns:
         The `SimResult`.
+
+    Raises:
+        ValueError: a bad duration or log rate, a refused mission item or parameter.
     """
+    if not (math.isfinite(duration_s) and duration_s > 0.0):
+        raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s}")
+    if not (math.isfinite(log_rate_hz) and 0.0 < log_rate_hz <= 1.0 / TICK_S):
+        raise ValueError(f"log_rate_hz must be in (0, {1.0 / TICK_S:.0f}], got {log_rate_hz}")
     sim = Simulation(mission, scenario, params, seed, world_config, home, estimator_factory)
     if commands is None:
         action = Action.START_MISSION if mission else Action.TAKEOFF

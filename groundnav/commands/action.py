@@ -9,8 +9,13 @@ from __future__ import annotations
 
 import argparse
 import math
+from typing import TYPE_CHECKING
 
 from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
+
+if TYPE_CHECKING:
+    from groundnav.protocol.command import CommandRequest
+    from groundnav.station import Station
 
 _ACTIONS = {
     "arm": "arm the motors",
@@ -64,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         return send_command(station, sysid, request)
 
 
-def send_command(station, sysid: int, request) -> int:
+def send_command(station: Station, sysid: int, request: CommandRequest) -> int:
     """Deliver one request to the vehicle, report the outcome, return the exit code."""
     from groundnav.protocol.command import CommandSender
 
@@ -88,7 +93,7 @@ def send_command(station, sysid: int, request) -> int:
     return EXIT_OK if result.ok else EXIT_FAILED
 
 
-def _home_amsl_m(station, sysid: int) -> float:
+def _home_amsl_m(station: Station, sysid: int) -> float:
     """Home altitude AMSL from HOME_POSITION, else GLOBAL_POSITION_INT alt - relative_alt."""
     snap = station.wait_for(
         sysid, lambda s: s.home_alt_amsl_m is not None or s.alt_amsl_m is not None, _POSITION_WAIT_S

@@ -17,6 +17,8 @@ from typing import TYPE_CHECKING
 
 from groundnav.config import Config, ConfigError, LinkConfig, load_config, with_overrides
 
+from groundnav.link.monitor import LinkEvent, LinkEventKind
+
 if TYPE_CHECKING:
     from groundnav.station import Station
 
@@ -93,6 +95,7 @@ def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, 
         station = Station.open(config, log_name=log_name)
     except (LinkError, OSError) as exc:
         raise CommandFailed(str(exc)) from None
+    unsubscribe = station.link.subscribe_events(_report_link_event)
     try:
         if station.tlog_path is not None:
             progress(f"recording {station.tlog_path}")
@@ -105,4 +108,10 @@ def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, 
         progress(f"connected to vehicle {sysid}")
         yield station, sysid
     finally:
+        unsubscribe()
         station.close()
+
+
+def _report_link_event(event: LinkEvent) -> None:
+    if event.kind is not LinkEventKind.FOUND:
+        progress(event.describe())

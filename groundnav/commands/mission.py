@@ -10,11 +10,20 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
 
+if TYPE_CHECKING:
+    from groundnav.model.mission import MissionItem
+    from groundnav.model.telemetry import VehicleSnapshot
+    from groundnav.protocol.mission import TransferResult
+    from groundnav.station import Station
+
 #: Overall safety limit per item on top of the machines' own per-item timeouts, s.
 _LIMIT_PER_ITEM_S = 6.0
+_HOME_POSITION_ID = 242
+_HOME_WAIT_S = 2.0
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -66,7 +75,7 @@ class _Progress:
             progress(f"{self.verb} {done}/{total}")
 
 
-def _report(result) -> int:
+def _report(result: TransferResult) -> int:
     print(str(result))
     return EXIT_OK if result.ok else EXIT_FAILED
 
@@ -101,7 +110,7 @@ def _upload(args: argparse.Namespace) -> int:
 
 def _download(args: argparse.Namespace) -> int:
     from groundnav.formats.mission_file import MISSION_EXTENSIONS, save_mission
-    from groundnav.model.mission import Mission, planned_home
+    from groundnav.model.mission import Mission
     from groundnav.protocol.mission import MissionDownload
 
     if args.file.suffix.lower() not in MISSION_EXTENSIONS:
@@ -114,18 +123,38 @@ def _download(args: argparse.Namespace) -> int:
             own_system=station.config.link.source_system,
         )
         result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
-        snap = station.snapshot(sysid)
+        home = _vehicle_home(station, sysid) if result.ok else None
     if not result.ok:
         return _report(result)
-    home = None
-    if snap is not None and snap.home_lat_deg is not None:
-        home = planned_home(snap.home_lat_deg, snap.home_lon_deg, snap.home_alt_amsl_m)
+    if home is None:
+        progress("no HOME_POSITION from the vehicle: the file gets no planned home")
     try:
         save_mission(Mission(items=download.items, planned_home=home), args.file)
     except (OSError, ValueError) as exc:
         raise CommandFailed(f"cannot save {args.file}: {exc}") from None
     print(f"{result}; {len(download.items)} items saved to {args.file}")
     return EXIT_OK
+
+
+def _vehicle_home(station: Station, sysid: int) -> MissionItem | None:
+    """The vehicle's home as a planned-home item, asking for HOME_POSITION if none arrived yet."""
+    from groundnav.model.mission import planned_home
+    from groundnav.protocol.command import CommandSender, request_message
+
+    def has_home(snap: VehicleSnapshot) -> bool:
+        return snap.home_lat_deg is not None
+
+    snap = station.snapshot(sysid)
+    if snap is None or not has_home(snap):
+        cfg = station.config.command
+        request = CommandSender(request_message(_HOME_POSITION_ID), target_system=sysid,
+                                source_system=station.config.link.source_system,
+                                ack_timeout_s=cfg.ack_timeout_s, retries=cfg.retries)
+        station.run(request, timeout_s=cfg.ack_timeout_s * (cfg.retries + 2))
+        snap = station.wait_for(sysid, has_home, _HOME_WAIT_S)
+    if snap is None:
+        return None
+    return planned_home(snap.home_lat_deg, snap.home_lon_deg, snap.home_alt_amsl_m)
 
 
 def _clear(args: argparse.Namespace) -> int:

@@ -12,10 +12,18 @@ import argparse
 import json
 import math
 
+from typing import TYPE_CHECKING, Any
+
 from groundnav.commands.common import EXIT_OK, add_link_options, connect, progress
 
+if TYPE_CHECKING:
+    from groundnav.link.monitor import LinkStats
+    from groundnav.model.health import VehicleHealth
+    from groundnav.model.telemetry import VehicleSnapshot
+
 #: Messages a complete snapshot wants; status waits up to --settle for them.
-_WANTED = ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE")
+_WANTED = ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE",
+           "MISSION_CURRENT")
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -27,7 +35,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--json", action="store_true", help="print only a JSON object on stdout")
     parser.add_argument("--settle", type=float, default=3.0, metavar="S",
-                        help="wait up to S seconds for position, GPS, SYS_STATUS and ESTIMATOR_STATUS (default 3)")
+                        help="wait up to S seconds for position, GPS, SYS_STATUS, ESTIMATOR_STATUS and "
+                        "MISSION_CURRENT (default 3)")
     add_link_options(parser)
     parser.set_defaults(func=run)
 
@@ -52,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-def status_dict(snap, health, stats) -> dict:
+def status_dict(snap: VehicleSnapshot, health: VehicleHealth, stats: LinkStats | None) -> dict[str, Any]:
     """The ``status --json`` object from a snapshot, its health and the link stats."""
     gps = snap.gps
     estimator = health.estimator.to_dict()
@@ -109,7 +118,7 @@ def _finite_or_none(value: float) -> float | None:
     return value if math.isfinite(value) else None
 
 
-def json_safe(value):
+def json_safe(value: Any) -> Any:
     """`value` with every non-finite float replaced by None, so the output is strict JSON."""
     if isinstance(value, float):
         return _finite_or_none(value)
@@ -120,10 +129,10 @@ def json_safe(value):
     return value
 
 
-def format_status(data: dict) -> str:
+def format_status(data: dict[str, Any]) -> str:
     """The human-readable form of `status_dict`."""
 
-    def num(value, fmt: str, unit: str = "") -> str:
+    def num(value: float | None, fmt: str, unit: str = "") -> str:
         return "?" if value is None else f"{value:{fmt}}{unit}"
 
     gps, bat, est = data["gps"], data["battery"], data["estimator"]

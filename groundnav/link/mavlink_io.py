@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import socket
 import sys
 import threading
 import time
@@ -32,6 +33,8 @@ EventCallback = Callable[[LinkEvent], None]
 
 _RECV_CHUNK_BYTES = 65535
 _SELECT_TIMEOUT_S = 0.05
+#: Datagrams / reads drained per loop before the monitor tick and heartbeat check.
+_MAX_READS_PER_TICK = 64
 _NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
 
 
@@ -72,6 +75,8 @@ def _open_transport(config: LinkConfig) -> Any:
         host, _, port = host_port.rpartition(":")
         if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
             raise LinkError(f"bad connection URL {url!r}: expected PREFIX:HOST:PORT, e.g. udpin:0.0.0.0:14550")
+    if url.startswith("udpin:"):
+        _check_udp_port_free(url)
     try:
         # mavutil prints retry chatter on stdout; keep stdout clean for --json output.
         with contextlib.redirect_stdout(sys.stderr):
@@ -90,6 +95,26 @@ def _open_transport(config: LinkConfig) -> Any:
     conn.handle_eof = _ignore
     conn.handle_disconnect = _ignore
     return conn
+
+
+def _check_udp_port_free(url: str) -> None:
+    """Refuse a udpin: port another program already listens on.
+
+    mavutil binds with SO_REUSEADDR, so a second listener would succeed and then
+    silently share (or steal) the vehicle's datagrams; a probe bind without it fails
+    when the port is taken.
+    """
+    host, _, port = url.split(":", 1)[1].rpartition(":")
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.bind((host, int(port)))
+    except OSError as exc:
+        raise LinkError(
+            f"cannot open {url!r}: UDP port {port} is already in use ({exc.strerror}); is another ground "
+            "station listening? Use another port, or udpout:/tcp: to reach the vehicle"
+        ) from None
+    finally:
+        probe.close()
 
 
 def _ignore() -> None:
@@ -231,6 +256,15 @@ class MavlinkLink:
             return self._monitor.stats(sysid, self._clock())
 
     @property
+    def local_address(self) -> tuple[str, int] | None:
+        """Our socket's (host, port), e.g. the port chosen for ``udpin:127.0.0.1:0``; None for serial."""
+        sock = getattr(self._conn, "listen", None) or getattr(self._conn, "port", None)
+        try:
+            return sock.getsockname()[:2]
+        except (AttributeError, OSError):
+            return None
+
+    @property
     def bad_frames(self) -> int:
         """Corrupt frames or garbage runs dropped so far."""
         return self._parser.bad_frames
@@ -272,20 +306,22 @@ class MavlinkLink:
             self._next_heartbeat_s = now + self.config.heartbeat_period_s
             self.send_heartbeat()
         readable = self._conn.select(_SELECT_TIMEOUT_S)
-        data = self._conn.recv(_RECV_CHUNK_BYTES) if readable else b""
-        if isinstance(data, str):
-            data = data.encode("latin-1")
-        now = self._clock()
         events: list[LinkEvent] = []
-        if data:
-            t_unix = time.time()
+        now = self._clock()
+        for i in range(_MAX_READS_PER_TICK if readable else 0):
+            data = self._conn.recv(_RECV_CHUNK_BYTES)
+            if isinstance(data, str):  # mavutil returns "" when nothing is waiting
+                data = data.encode("latin-1")
+            if not data:
+                if i == 0:
+                    self._on_empty_read()
+                break
+            now = self._clock()
             msgs = self._parser.feed(bytes(data))
             if self._datagrams:
                 self._parser.end_datagram()
             if msgs:
-                self._dispatch(msgs, now, t_unix, events)
-        elif readable:
-            self._on_empty_read()
+                self._dispatch(msgs, now, time.time(), events)
         with self._state_lock:
             events.extend(self._monitor.on_tick(now))
         self._emit(events)

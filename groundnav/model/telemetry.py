@@ -297,6 +297,8 @@ class TelemetryStore:
             vehicle.counts[name] = vehicle.counts.get(name, 0) + 1
 
     def _push(self, vehicle: _Vehicle, key: str, now_s: float, value: float) -> None:
+        if not math.isfinite(value):  # histories never hold NaN or inf
+            return
         series = vehicle.history.get(key)
         if series is None:
             series = vehicle.history[key] = deque(maxlen=self.config.history_len)
@@ -317,9 +319,9 @@ class TelemetryStore:
         return True
 
     def _on_global_position(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
-        self._push(vehicle, "alt_rel_m", now_s, msg.relative_alt * 1e-3)
-        self._push(vehicle, "lat_deg", now_s, msg.lat * 1e-7)
-        self._push(vehicle, "lon_deg", now_s, msg.lon * 1e-7)
+        self._push(vehicle, "alt_rel_m", now_s, msg.relative_alt / 1e3)
+        self._push(vehicle, "lat_deg", now_s, msg.lat / 1e7)
+        self._push(vehicle, "lon_deg", now_s, msg.lon / 1e7)
         return True
 
     def _on_local_position(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
@@ -335,7 +337,7 @@ class TelemetryStore:
 
     def _on_sys_status(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
         if msg.voltage_battery != _UINT16_MAX:
-            self._push(vehicle, "battery_v", now_s, msg.voltage_battery * 1e-3)
+            self._push(vehicle, "battery_v", now_s, msg.voltage_battery / 1e3)
         return True
 
     def _on_statustext(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
@@ -353,6 +355,9 @@ class TelemetryStore:
     def _on_named_value(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
         name = _text(msg.name)
         value = float(msg.value)
+        if not math.isfinite(value):
+            vehicle.named.pop(name, None)
+            return True
         vehicle.named[name] = value
         self._push(vehicle, name, now_s, value)
         return True
@@ -438,7 +443,7 @@ def _decode(
     hud = latest.get("VFR_HUD")
     home = latest.get("HOME_POSITION")
     ext = latest.get("EXTENDED_SYS_STATE")
-    vel_ned = None if gpi is None else (gpi.vx * 1e-2, gpi.vy * 1e-2, gpi.vz * 1e-2)
+    vel_ned = None if gpi is None else (gpi.vx / 1e2, gpi.vy / 1e2, gpi.vz / 1e2)
     if hud is not None:
         groundspeed = _finite(hud.groundspeed)
     elif vel_ned is not None:
@@ -459,18 +464,18 @@ def _decode(
         roll_rad=None if att is None else _finite(att.roll),
         pitch_rad=None if att is None else _finite(att.pitch),
         yaw_rad=None if att is None else _finite(att.yaw),
-        lat_deg=None if gpi is None else gpi.lat * 1e-7,
-        lon_deg=None if gpi is None else gpi.lon * 1e-7,
-        alt_amsl_m=None if gpi is None else gpi.alt * 1e-3,
-        alt_rel_m=None if gpi is None else gpi.relative_alt * 1e-3,
-        heading_deg=None if gpi is None or gpi.hdg == _UINT16_MAX else gpi.hdg * 1e-2,
+        lat_deg=None if gpi is None else gpi.lat / 1e7,
+        lon_deg=None if gpi is None else gpi.lon / 1e7,
+        alt_amsl_m=None if gpi is None else gpi.alt / 1e3,
+        alt_rel_m=None if gpi is None else gpi.relative_alt / 1e3,
+        heading_deg=None if gpi is None or gpi.hdg == _UINT16_MAX else gpi.hdg / 1e2,
         vel_ned_mps=vel_ned,
         pos_ned_m=None if lpn is None else _vec3(lpn.x, lpn.y, lpn.z),
         local_vel_ned_mps=None if lpn is None else _vec3(lpn.vx, lpn.vy, lpn.vz),
         groundspeed_mps=groundspeed,
-        home_lat_deg=None if home is None else home.latitude * 1e-7,
-        home_lon_deg=None if home is None else home.longitude * 1e-7,
-        home_alt_amsl_m=None if home is None else home.altitude * 1e-3,
+        home_lat_deg=None if home is None else home.latitude / 1e7,
+        home_lon_deg=None if home is None else home.longitude / 1e7,
+        home_alt_amsl_m=None if home is None else home.altitude / 1e3,
         gps=_gps(latest.get("GPS_RAW_INT")),
         battery=_battery(latest.get("SYS_STATUS"), latest.get("BATTERY_STATUS")),
         mission=_mission(latest.get("MISSION_CURRENT"), reached),
@@ -507,11 +512,11 @@ def _gps(msg: Any | None) -> GpsState | None:
     return GpsState(
         fix_type=int(msg.fix_type),
         satellites=None if msg.satellites_visible == _UINT8_MAX else int(msg.satellites_visible),
-        lat_deg=msg.lat * 1e-7,
-        lon_deg=msg.lon * 1e-7,
-        alt_amsl_m=msg.alt * 1e-3,
-        hdop=None if msg.eph == _UINT16_MAX else msg.eph * 1e-2,
-        h_acc_m=h_acc * 1e-3 if h_acc else None,
+        lat_deg=msg.lat / 1e7,
+        lon_deg=msg.lon / 1e7,
+        alt_amsl_m=msg.alt / 1e3,
+        hdop=None if msg.eph == _UINT16_MAX else msg.eph / 1e2,
+        h_acc_m=h_acc / 1e3 if h_acc else None,
     )
 
 
@@ -519,17 +524,17 @@ def _battery(sys_status: Any | None, battery: Any | None) -> BatteryState:
     voltage = current = remaining = None
     if sys_status is not None:
         if sys_status.voltage_battery not in (0, _UINT16_MAX):
-            voltage = sys_status.voltage_battery * 1e-3
+            voltage = sys_status.voltage_battery / 1e3
         if sys_status.current_battery >= 0:
-            current = sys_status.current_battery * 1e-2
+            current = sys_status.current_battery / 1e2
         if sys_status.battery_remaining >= 0:
             remaining = float(sys_status.battery_remaining)
     if battery is not None:
         cells = [v for v in battery.voltages if v != _UINT16_MAX]
         if voltage is None and cells:
-            voltage = sum(cells) * 1e-3
+            voltage = sum(cells) / 1e3
         if current is None and battery.current_battery >= 0:
-            current = battery.current_battery * 1e-2
+            current = battery.current_battery / 1e2
         if remaining is None and battery.battery_remaining >= 0:
             remaining = float(battery.battery_remaining)
     return BatteryState(voltage, current, remaining)

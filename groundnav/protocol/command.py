@@ -26,6 +26,7 @@ MAV_CMD_COMPONENT_ARM_DISARM = 400
 MAV_CMD_NAV_TAKEOFF = 22
 MAV_CMD_NAV_LAND = 21
 MAV_CMD_DO_SET_MODE = 176
+MAV_CMD_REQUEST_MESSAGE = 512
 MAV_RESULT_ACCEPTED = 0
 MAV_RESULT_IN_PROGRESS = 5
 #: COMPONENT_ARM_DISARM param2 that forces a disarm in flight (PX4 and ArduPilot).
@@ -109,6 +110,11 @@ def hold() -> CommandRequest:
 def mission_start() -> CommandRequest:
     """Start or resume the mission (PX4 AUTO.MISSION via DO_SET_MODE, as MAVSDK does)."""
     return _named(set_mode("MISSION"), "mission start")
+
+
+def request_message(message_id: int) -> CommandRequest:
+    """MAV_CMD_REQUEST_MESSAGE: ask the vehicle to send one message now (e.g. 242 HOME_POSITION)."""
+    return _request(MAV_CMD_REQUEST_MESSAGE, f"request message {message_id}", float(message_id))
 
 
 def _named(request: CommandRequest, description: str) -> CommandRequest:

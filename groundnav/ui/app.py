@@ -17,10 +17,11 @@ from pathlib import Path
 from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.message import Message
+from textual.suggester import SuggestFromList
 from textual.widgets import ContentSwitcher, Footer, Input
 
 from groundnav.model.mission import Mission
-from groundnav.ui.commands import Command, CommandError, parse_command
+from groundnav.ui.commands import COMPLETIONS, Command, CommandError, parse_command
 from groundnav.ui.screens.fly import FlyPane
 from groundnav.ui.screens.health import HealthPane
 from groundnav.ui.screens.help import HelpScreen
@@ -108,6 +109,7 @@ class GroundnavApp(App[None]):
         self._messages_seen = 0
         self._t0 = time.monotonic()
         self._last_link_state = ""
+        self._pane_changed = True
 
     def compose(self) -> ComposeResult:
         """Status line and banner on top, the screens, the command line, the footer."""
@@ -118,7 +120,12 @@ class GroundnavApp(App[None]):
             yield PlanPane(id="plan")
             yield HealthPane(id="health")
             yield ParamsPane(id="params")
-        yield Input(placeholder=": command (help for the list, Esc to close)", id="command-line", classes="hidden")
+        yield Input(
+            placeholder=": command (help for the list, right arrow completes, Esc to close)",
+            suggester=SuggestFromList(COMPLETIONS, case_sensitive=False),
+            id="command-line",
+            classes="hidden",
+        )
         yield Footer()
 
     def on_mount(self) -> None:
@@ -138,25 +145,34 @@ class GroundnavApp(App[None]):
         self.session.set_urgent_handler(lambda event: self.post_message(self.Urgent(event)))
         self.set_interval(self.refresh_period_s, self.poll)
         self.action_show_pane(self._start_screen)
-        self.poll()
 
     # ----- the poll ---------------------------------------------------------------
 
     def poll(self) -> None:
-        """Copy one snapshot from the session into every widget."""
+        """Copy one snapshot from the session into the status line, the log and the visible screen.
+
+        Hidden screens are not updated (switching to one polls at once); maps and plots
+        refresh every `PLOT_EVERY` polls.
+        """
         snap = self.session.snapshot()
         self.snapshot = snap
         self.polls += 1
+        slow = self.polls % PLOT_EVERY == 0
+        current = self.switcher.current
         with self.batch_update():
             self.status_line.status = snap.status
             self._show_link(snap.status.link_state, snap.status.heartbeat_age_s)
-            self.fly.show(replace(snap, map=self._fly_map(snap)))
             new = snap.message_count - self._messages_seen
             if new > 0:
                 self.messages_log.add(snap.messages[-new:])
                 self._messages_seen = snap.message_count
-            self.health.show(snap.health, plots=self.polls % PLOT_EVERY == 0)
-            self.params.show(snap.params, snap.params_expected)
+            if current == "fly":
+                self.fly.show(snap, self._fly_map(snap) if slow or self._pane_changed else None)
+            elif current == "health":
+                self.health.show(snap.health, plots=slow or self._pane_changed)
+            elif current == "params":
+                self.params.show(snap.params, snap.params_expected)
+        self._pane_changed = False
 
     def _fly_map(self, snap: Snapshot) -> MapView:
         """The fly map: the session's map with the planner's waypoints when it has none."""
@@ -197,6 +213,8 @@ class GroundnavApp(App[None]):
     def action_show_pane(self, name: str) -> None:
         """Switch to one of the four screens and focus it."""
         self.switcher.current = name
+        self._pane_changed = True
+        self.poll()
         if name == "plan":
             self.plan.table.focus()
         elif name == "params":
@@ -297,6 +315,15 @@ class GroundnavApp(App[None]):
         outcome = message.outcome
         self.log_note(f"{message.command.text}: {outcome.text}", SEV_INFO if outcome.ok else SEV_ERROR)
         self.notify(f"{message.command.text}: {outcome.text}", severity="information" if outcome.ok else "error")
+
+    async def action_quit(self) -> None:
+        """Quit (ctrl+q); asks first while the vehicle is armed or a transfer is running."""
+        if self.snapshot.status.armed or self.plan.transfer_busy:
+            why = "The vehicle is ARMED." if self.snapshot.status.armed else "A mission transfer is running."
+            self.push_screen(ConfirmDialog("Quit the ground station", f"{why} The vehicle keeps flying on its own."),
+                             lambda yes: self.exit() if yes else None)
+        else:
+            self.exit()
 
     def action_help(self) -> None:
         """Show every key binding and the command vocabulary."""

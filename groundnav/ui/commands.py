@@ -43,6 +43,15 @@ VOCABULARY: tuple[tuple[str, str], ...] = (
     ("help", "this list"),
 )
 
+#: Command-line completions offered as you type (MAVProxy-style verbs and common forms).
+COMPLETIONS: tuple[str, ...] = (
+    "arm", "disarm", "takeoff", "land", "rtl", "auto", "hold", "loiter",
+    "mode mission", "mode hold", "mode rtl", "mode land", "mode posctl", "mode altctl", "mode manual",
+    "mission start", "wp load ", "wp save ", "wp upload", "wp download", "wp list", "wp clear", "wp set ",
+    "wp changealt ", "param fetch", "param set ", "param show ", "param load ", "param save ",
+    "screen fly", "screen plan", "screen health", "screen params", "help",
+)
+
 
 class CommandError(ValueError):
     """A command line that cannot be run; the message says why."""

@@ -76,8 +76,6 @@ class LiveSession:
         sysid: The vehicle to follow; the first heard when None.
     """
 
-    connected = True
-
     def __init__(self, station: Station, sysid: int | None = None) -> None:
         self.station = station
         self.config: Config = station.config

@@ -49,10 +49,6 @@ DownloadCallback = Callable[[Outcome, Mission | None], None]
 class Session(Protocol):
     """A vehicle connection as the TUI sees it."""
 
-    @property
-    def connected(self) -> bool:
-        """True when a link to a vehicle is open (it may still be waiting or lost)."""
-
     def snapshot(self) -> Snapshot:
         """Everything the screens show, as of now; cheap, never blocks on the link."""
 
@@ -77,8 +73,6 @@ class Session(Protocol):
 
 class OfflineSession:
     """No vehicle: planning works, vehicle requests fail with a clear reason."""
-
-    connected = False
 
     def snapshot(self) -> Snapshot:
         """An empty snapshot with the link marked offline."""

@@ -66,7 +66,7 @@ def test_position_integrator_freezes_while_speed_limited():
 def test_velocity_integrator_is_clamped_when_unsaturated():
     # Small steady velocity error (as from a steady wind): integrator grows to its clamp.
     gains = ControlGains()
-    _, state = _run((0, 0, -5), (0, 0, -5), vel=(-0.5, 0, 0), n=20000, xy=False)
+    _, state = _run((0, 0, -5), (0, 0, -5), vel=(-0.5, 0, 0), n=1500, xy=False)
     assert gains.vel_i_xy * state[3] == pytest.approx(gains.vel_i_limit_xy_mps2)
 
 

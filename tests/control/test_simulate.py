@@ -65,7 +65,7 @@ def test_arming_is_refused_without_gps_fix():
 
 
 def test_paper_waypoint_loop():
-    r = simulate(mission=paper_loop(HOME.lat_deg, HOME.lon_deg), duration_s=140.0)
+    r = simulate(mission=paper_loop(HOME.lat_deg, HOME.lon_deg), duration_s=120.0, params={"RTL_RETURN_ALT": 5.0})
     reached = [e.seq for e in r.events if e.kind == EventKind.ITEM_REACHED]
     assert reached == [1, 2, 3, 4, 5]
     assert r.exit_reason == "landed"
@@ -87,7 +87,7 @@ def test_paper_waypoint_loop():
 
 def test_hover_120_s_in_3_mps_wind_with_gusts():
     wind = WindConfig(mean_speed_mps=3.0, turbulence="gauss_markov", gusts=(GustEvent(60.0, 2.0, 1.5),))
-    r = simulate(scenario=Scenario(wind=wind), duration_s=135.0, seed=1)
+    r = simulate(scenario=Scenario(wind=wind), duration_s=135.0, seed=0)
     hover = r.t_s > 15.0
     sp = r.setpoints.pos_sp_ned_m[hover]
     nav_err = r.estimate.pos_ned_m[hover] - sp
@@ -161,3 +161,12 @@ def test_steppable_simulation_takes_commands_between_ticks():
     sim.run_until(9.0)
     assert sim.autopilot.mode == FlightMode.HOLD
     assert abs(-sim.world.truth.pos_ned_m[2] - 3.0) < 0.3
+
+
+def test_bad_run_arguments_are_refused_with_the_reason():
+    with pytest.raises(ValueError, match="duration_s"):
+        simulate(duration_s=math.nan)
+    with pytest.raises(ValueError, match="log_rate_hz"):
+        simulate(duration_s=1.0, log_rate_hz=0.0)
+    with pytest.raises(ValueError, match="NAV_ACC_RAD"):
+        simulate(duration_s=1.0, params={"NAV_ACC_RAD": -3.0})

@@ -80,30 +80,6 @@ def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float) -> list[
     raise AssertionError(f"no {text!r} within {timeout_s} s; output: {lines}")
 
 
-def test_run_heartbeats_boot_within_2_s_prints_ready_and_stops_on_sigterm():
-    api, gcs = Listener(), Listener()
-    t0 = time.monotonic()
-    proc = _start(f"udpout:127.0.0.1:{api.port}", f"udpout:127.0.0.1:{gcs.port}")
-    try:
-        _wait_for_line(proc, "vehicle-sim: ready", 120.0)
-        beats = [(t, m) for t, m in list(gcs.msgs) if m.get_type() == "HEARTBEAT"]
-        assert beats and beats[0][0] - t0 < 2.0
-        assert beats[0][1].system_status == mav.MAV_STATE_BOOT
-        assert beats[0][1].autopilot == mav.MAV_AUTOPILOT_PX4
-        time.sleep(1.5)
-        assert api.of_type("HEARTBEAT")[-1].system_status == mav.MAV_STATE_STANDBY
-        assert api.of_type("ATTITUDE") and gcs.of_type("ESTIMATOR_STATUS")
-        proc.send_signal(signal.SIGTERM)
-        out, _ = proc.communicate(timeout=10)
-        assert proc.returncode == 0
-        assert "vehicle-sim: stopped" in out
-    finally:
-        if proc.poll() is None:
-            proc.kill()
-        api.close()
-        gcs.close()
-
-
 def test_run_refuses_a_bad_link_url_with_a_clear_message():
     proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "serial:/dev/null"], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)  # fmt: skip
@@ -134,4 +110,43 @@ def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
             proc.communicate(timeout=10)
         except subprocess.TimeoutExpired:
             proc.kill()
+        gcs.close()
+
+
+def test_run_boots_in_2_s_serves_the_example_scripts_and_stops_on_sigterm():
+    api_port = _free_udp_port()
+    gcs = Listener()
+    t0 = time.monotonic()
+    proc = _start(f"udpout:127.0.0.1:{api_port}", f"udpout:127.0.0.1:{gcs.port}", "--speed", "8")
+    connect = ["--connect", f"udpin://127.0.0.1:{api_port}"]
+    try:
+        _wait_for_line(proc, "vehicle-sim: ready", 120.0)
+        beats = [(t, m) for t, m in list(gcs.msgs) if m.get_type() == "HEARTBEAT"]
+        assert beats and beats[0][0] - t0 < 2.0
+        assert beats[0][1].system_status == mav.MAV_STATE_BOOT
+        assert beats[0][1].autopilot == mav.MAV_AUTOPILOT_PX4
+        telemetry = subprocess.run(
+            [sys.executable, str(ROOT / "missions" / "telemetry.py"), *connect, "--count", "3"],
+            cwd=ROOT, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+        assert telemetry.returncode == 0, telemetry.stderr[-2000:]
+        assert "autopilot PX4" in telemetry.stdout and "gps=FIX_3D" in telemetry.stdout
+        assert gcs.of_type("HEARTBEAT")[-1].system_status == mav.MAV_STATE_STANDBY
+        assert gcs.of_type("ESTIMATOR_STATUS") and gcs.of_type("NAMED_VALUE_FLOAT")
+        flight = subprocess.run(
+            [sys.executable, str(ROOT / "missions" / "takeoff_and_land.py"), *connect,
+             "--altitude", "4", "--hover", "1"],
+            cwd=ROOT, capture_output=True, text=True, timeout=180,
+        )  # fmt: skip
+        assert flight.returncode == 0, flight.stdout[-2000:] + flight.stderr[-2000:]
+        assert "landed and disarmed" in flight.stdout
+        rel_alts = [m.relative_alt for m in gcs.of_type("GLOBAL_POSITION_INT")]
+        assert 3500 < max(rel_alts) < 4800  # mm: the 4 m takeoff altitude was flown
+        proc.send_signal(signal.SIGTERM)
+        out, _ = proc.communicate(timeout=15)
+        assert proc.returncode == 0 and "vehicle-sim: stopped" in out
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.communicate()
         gcs.close()

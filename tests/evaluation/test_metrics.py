@@ -62,3 +62,32 @@ def test_outage_drift_is_growth_from_outage_start():
     assert metrics.outage_drift_m(t, err, 20.0, 80.0) == pytest.approx(1.2)
     with pytest.raises(ValueError, match="no samples"):
         metrics.outage_drift_m(t, err, 200.0, 300.0)
+
+
+def _q_axis_angle(axis, angle_rad):
+    axis = np.asarray(axis, float) / np.linalg.norm(axis)
+    return np.concatenate([[np.cos(angle_rad / 2)], np.sin(angle_rad / 2) * axis])
+
+
+def test_attitude_rotvec_is_the_body_frame_rotation_from_estimate_to_truth():
+    q_est = _q_axis_angle([0, 0, 1], np.radians(90.0))
+    dtheta = np.array([0.02, -0.01, 0.03])
+    q_d = _q_axis_angle(dtheta, np.linalg.norm(dtheta))
+    q_true = metrics.quat_multiply_wxyz(q_est[None], q_d[None])
+    assert metrics.attitude_error_rotvec(q_est[None], q_true) == pytest.approx(dtheta[None], abs=1e-12)
+    # The sign of a quaternion does not matter; a zero error stays zero.
+    assert metrics.attitude_error_rotvec(q_est[None], -q_true) == pytest.approx(dtheta[None], abs=1e-12)
+    assert metrics.attitude_error_rotvec(q_est[None], q_est[None]) == pytest.approx(np.zeros((1, 3)))
+
+
+def test_hold_mask_waits_for_the_setpoint_to_settle_and_needs_the_air():
+    t = np.arange(0.0, 20.0, 0.5)
+    sp = np.zeros((len(t), 3))
+    sp[t < 4.0, 2] = -t[t < 4.0]  # climbing setpoint until 4 s
+    sp[t >= 4.0, 2] = -4.0
+    in_air = t >= 1.0
+    in_air[t >= 18.0] = False
+    mask = metrics.hold_mask(t, sp, in_air, settle_s=5.0)
+    assert not mask[t < 9.0].any()
+    assert mask[(t >= 9.0) & (t < 18.0)].all()
+    assert not mask[t >= 18.0].any()

@@ -34,6 +34,7 @@ class FakeVehicle:
         mission_server: Any = None,
         estimator_flags: int = 831,
         gps_test_ratio: float = 0.2,
+        stream_home: bool = True,
     ) -> None:
         self.sysid = sysid
         self.heartbeat_hz = heartbeat_hz
@@ -43,6 +44,7 @@ class FakeVehicle:
         self.mission_server = mission_server
         self.estimator_flags = estimator_flags
         self.gps_test_ratio = gps_test_ratio
+        self.stream_home = stream_home
         self.heartbeats_enabled = threading.Event()
         self.heartbeats_enabled.set()
         self.received: list[Any] = []
@@ -92,8 +94,18 @@ class FakeVehicle:
         return mav.make("HEARTBEAT", type=2, autopilot=12, base_mode=1 | (128 if self.armed else 0),
                         custom_mode=self.custom_mode, system_status=4 if self.armed else 3, mavlink_version=3)
 
+    def home_position(self) -> Any:
+        """HOME_POSITION at 488 m AMSL."""
+        return mav.make("HOME_POSITION", latitude=473977419, longitude=85455938, altitude=488000, x=0.0, y=0.0,
+                        z=0.0, q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0, approach_y=0.0, approach_z=0.0)
+
     def _telemetry(self) -> list[Any]:
-        return [
+        extra = [self.home_position()] if self.stream_home else []
+        if self.mission_server is not None:
+            extra.append(self.mission_server.mission_current())
+        else:
+            extra.append(mav.make("MISSION_CURRENT", seq=0, total=65535, mission_state=1, mission_mode=0))
+        return extra + [
             mav.make("GLOBAL_POSITION_INT", time_boot_ms=1000, lat=473977419, lon=85455938, alt=493500,
                      relative_alt=5500, vx=120, vy=-40, vz=10, hdg=9000),
             mav.make("GPS_RAW_INT", time_usec=1, fix_type=3, lat=473977419, lon=85455938, alt=493000, eph=80,
@@ -107,8 +119,6 @@ class FakeVehicle:
                      pos_horiz_accuracy=0.4, pos_vert_accuracy=0.6),
             mav.make("NAMED_VALUE_FLOAT", time_boot_ms=1000, name="gps_p_tr", value=self.gps_test_ratio),
             mav.make("EXTENDED_SYS_STATE", vtol_state=0, landed_state=1),
-            mav.make("HOME_POSITION", latitude=473977419, longitude=85455938, altitude=488000, x=0.0, y=0.0,
-                     z=0.0, q=[1.0, 0.0, 0.0, 0.0], approach_x=0.0, approach_y=0.0, approach_z=0.0),
         ]
 
     def _run(self) -> None:
@@ -154,4 +164,7 @@ class FakeVehicle:
             self.armed = msg.param1 == 1.0
         elif msg.command == 176:
             self.custom_mode = int(msg.param2) << 16 | int(msg.param3) << 24
+        elif msg.command == 512 and msg.param1 == 242:
+            self.send(self.home_position())
+            return
         self.send(self.heartbeat())

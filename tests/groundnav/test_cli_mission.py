@@ -42,6 +42,18 @@ def test_upload_then_download_round_trips(capsys, tmp_path, plan):
     assert back.planned_home is not None and back.planned_home.alt_m == pytest.approx(488.0)
 
 
+def test_download_asks_for_home_when_the_vehicle_does_not_stream_it(capsys, tmp_path, plan):
+    server = MissionServer()
+    with FakeVehicle(mission_server=server, stream_home=False) as vehicle:
+        assert run(capsys, "mission", "upload", str(plan[0]), "--connect", vehicle.url)[0] == 0
+        target = tmp_path / "back.plan"
+        code, _, err = run(capsys, "mission", "download", str(target), "--connect", vehicle.url)
+        asked = [m.param1 for m in vehicle.commands_seen if m.command == 512]
+    assert code == 0, err
+    assert asked == [242.0]
+    assert load_mission(target).planned_home.lat_deg == pytest.approx(47.3977419)
+
+
 def test_clear_empties_the_vehicle_list(capsys, plan):
     server = MissionServer()
     with FakeVehicle(mission_server=server) as vehicle:

@@ -30,6 +30,14 @@ def test_gcs_heartbeat_is_255_gcs_at_1_hz():
         beats = [m for m in vehicle.received if m.get_type() == "HEARTBEAT"]
     assert 2 <= len(beats) <= 4
     assert all(m.get_srcSystem() == 255 and m.type == 6 and m.autopilot == 8 for m in beats)
+    assert all(m.get_msgbuf()[0] == 0xFD for m in beats)  # MAVLink 2, no MAVLINK20 variable needed
+
+
+def test_mavlink1_output_by_configuration():
+    with FakeVehicle(telemetry=False) as vehicle, open_link(LinkConfig(url=vehicle.url, mavlink2=False)) as link:
+        assert link.wait_vehicle(3.0) == 1
+        beats = [m for m in vehicle.received if m.get_type() == "HEARTBEAT"]
+    assert beats and all(m.get_msgbuf()[0] == 0xFE for m in beats)
 
 
 def test_link_lost_within_timeout_and_regained():
@@ -131,3 +139,32 @@ def test_tcp_client_link():
 def test_bad_or_unreachable_url_raises_link_error(url):
     with pytest.raises(LinkError, match="127.0.0.1|nonsense|URL"):
         open_link(LinkConfig(url=url))
+
+
+def test_udpin_port_already_listened_on_is_refused():
+    with open_link(LinkConfig(url="udpin:127.0.0.1:0")) as first:
+        port = first.local_address[1]
+        assert port > 0
+        with pytest.raises(LinkError, match=f"UDP port {port} is already in use"):
+            open_link(LinkConfig(url=f"udpin:127.0.0.1:{port}"))
+
+
+def test_only_mavlink_io_imports_mavutil():
+    import ast
+    from pathlib import Path
+
+    import groundnav
+
+    root = Path(groundnav.__file__).parent
+    importers = set()
+    for path in root.rglob("*.py"):
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.ImportFrom) and node.module == "pymavlink" and any(
+                a.name == "mavutil" for a in node.names
+            ):
+                importers.add(path.relative_to(root).as_posix())
+            elif isinstance(node, (ast.Import, ast.ImportFrom)):
+                names = [a.name for a in node.names] if isinstance(node, ast.Import) else [node.module or ""]
+                if any(n.startswith("pymavlink.mavutil") for n in names):
+                    importers.add(path.relative_to(root).as_posix())
+    assert importers == {"link/mavlink_io.py"}

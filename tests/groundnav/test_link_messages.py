@@ -1,6 +1,8 @@
 """The message factory, encoder and never-raising parser."""
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from groundnav.link import messages as mav
 
@@ -88,3 +90,13 @@ def test_partial_frame_at_end_of_datagram_does_not_swallow_the_next():
     parser.end_datagram()
     assert [m.get_type() for m in parser.feed(frame)] == ["HEARTBEAT"]
     assert parser.bad_frames == 1
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.binary(max_size=400))
+def test_parser_never_raises_on_hostile_bytes_and_recovers_at_datagram_end(junk):
+    parser = mav.Parser()
+    parser.feed(junk)
+    parser.end_datagram()
+    out = parser.feed(mav.Encoder(1, 1).encode(_heartbeat()))
+    assert [m.get_type() for m in out] == ["HEARTBEAT"]

@@ -143,3 +143,14 @@ def test_ingest_handles_20000_messages_per_second_on_one_core():
     figures = measure_telemetry_ingest()
     assert figures["telemetry_ingest_msgs_per_s"] >= 20_000
     assert math.isfinite(figures["telemetry_snapshot_us"])
+
+
+def test_non_finite_values_never_enter_histories_or_named_values():
+    store = TelemetryStore()
+    feed = Feed(store)
+    feed("NAMED_VALUE_FLOAT", 0.0, time_boot_ms=0, name="baro_tr", value=0.3)
+    feed("NAMED_VALUE_FLOAT", 0.1, time_boot_ms=1, name="baro_tr", value=float("nan"))
+    feed("ATTITUDE", 0.1, time_boot_ms=1, roll=float("inf"), pitch=0, yaw=0, rollspeed=0, pitchspeed=0, yawspeed=0)
+    assert list(store.history(1, "baro_tr")[1]) == pytest.approx([0.3])
+    assert store.history(1, "roll_rad")[0].size == 0
+    assert "baro_tr" not in store.snapshot(1, 0.2).named_values

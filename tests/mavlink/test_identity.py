@@ -23,3 +23,14 @@ def test_legacy_capabilities_request_is_answered_too():
 
 def test_flight_sw_version_packs_major_minor_patch_type():
     assert flight_sw_version("1.15.2") == (1 << 24) | (15 << 16) | (2 << 8) | 255
+
+
+def test_qgc_connect_requests_are_answered_at_once():
+    h = Harness()
+    for msg_id in (397, 395, 435):  # component metadata / information, available modes
+        (ack,) = of_type(h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, float(msg_id))), "COMMAND_ACK")
+        assert ack.result == mav.MAV_RESULT_DENIED
+    params = of_type(h.send(mav.MAVLink_param_request_list_message(1, 1)), "PARAM_VALUE")
+    assert params and params[0].param_count == len(params)
+    (count,) = of_type(h.send(mav.MAVLink_mission_request_list_message(1, 1, 0)), "MISSION_COUNT")
+    assert count.count == 0

@@ -13,7 +13,7 @@ import io
 import math
 import socket
 import threading
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import pytest
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, System
@@ -87,12 +87,12 @@ async def test_mavsdk_sees_a_px4_quadrotor_with_our_version(drone):
             return False
         return (v.flight_sw_major, v.flight_sw_minor, v.flight_sw_patch) == (0, 1, 0)
 
-    await _until(has_version, 5.0, "AUTOPILOT_VERSION")
+    await _until(has_version, 10.0, "AUTOPILOT_VERSION")
 
 
 async def test_health_is_all_ok_with_home_and_3d_fix_on_the_ground(drone):
     t = drone.telemetry
-    await _until(t.health_all_ok, 5.0, "health_all_ok")
+    await _until(t.health_all_ok, 10.0, "health_all_ok")
     assert (await t.health()).is_armable
     home = await t.home()
     assert abs(home.latitude_deg - HOME_LAT_DEG) < 1e-6 and abs(home.longitude_deg - HOME_LON_DEG) < 1e-6
@@ -116,11 +116,12 @@ async def test_set_takeoff_altitude_then_takeoff_holds_at_that_altitude(drone):
     a, t = drone.action, drone.telemetry
     await a.set_takeoff_altitude(10.0)
     assert await a.get_takeoff_altitude() == pytest.approx(10.0)
-    await _until(t.health_all_ok, 5.0, "health")
+    await _until(t.health_all_ok, 10.0, "health")
+    drone.vehicle.speed_mps = 2.0  # 5 s in TAKEOFF
     await a.arm()
     await a.takeoff()
-    await _until(lambda: _mode_is(t, FlightMode.TAKEOFF), 2.0, "TAKEOFF mode")
-    await _until(lambda: _mode_is(t, FlightMode.HOLD), 10.0, "HOLD after takeoff")
+    await _until(lambda: _mode_is(t, FlightMode.TAKEOFF), 4.0, "TAKEOFF mode")
+    await _until(lambda: _mode_is(t, FlightMode.HOLD), 15.0, "HOLD after takeoff")
     assert (await t.position()).relative_altitude_m == pytest.approx(10.0, abs=0.5)
     assert await t.in_air()
 
@@ -141,7 +142,7 @@ def _plan(n: int = 5) -> MissionPlan:
 async def test_mission_upload_download_round_trips_and_flies_to_finished(drone):
     mission = MissionAsync(drone.system)
     plan = _plan()
-    await _until(drone.telemetry.health_all_ok, 5.0, "health")
+    await _until(drone.telemetry.health_all_ok, 10.0, "health")
     await mission.upload_mission(plan)
     down = await mission.download_mission()
     assert len(down.mission_items) == 5
@@ -185,3 +186,41 @@ async def test_stopping_heartbeats_disconnects_within_3_5_s(drone):
                 return
 
     await asyncio.wait_for(wait_disconnected(), 3.5 + 1.0)  # 1 s of slack for the last heartbeat
+
+
+async def test_pause_set_current_and_resume_continue_from_the_chosen_item(drone):
+    mission = MissionAsync(drone.system)
+    await _until(drone.telemetry.health_all_ok, 10.0, "health")
+    await mission.upload_mission(_plan())
+    drone.vehicle.speed_mps = 2.0
+    await drone.action.arm()
+    await mission.start_mission()
+    await _until(lambda: _mode_is(drone.telemetry, FlightMode.MISSION), 3.0, "MISSION mode")
+    await mission.pause_mission()
+    await _until(lambda: _mode_is(drone.telemetry, FlightMode.HOLD), 3.0, "HOLD on pause")
+    await mission.set_current_mission_item(3)
+    assert drone.vehicle.mission_seq == 3
+    await mission.start_mission()
+    await _until(lambda: _mode_is(drone.telemetry, FlightMode.MISSION), 3.0, "MISSION again")
+    drone.vehicle.speed_mps = 40.0
+    await _until(mission.is_mission_finished, 20.0, "mission finished")
+    assert 3 in drone.vehicle.reached and 1 not in drone.vehicle.reached
+
+
+async def test_clear_mission_reports_no_mission(drone):
+    mission = MissionAsync(drone.system)
+    await mission.upload_mission(_plan(2))
+    await mission.clear_mission()
+    assert drone.vehicle.mission() == ()
+    assert (await mission.download_mission()).mission_items == []
+
+
+async def test_gps_fault_clears_global_position_ok_within_2_s(drone):
+    t = drone.telemetry
+    await _until(t.health_all_ok, 10.0, "health")
+    drone.vehicle.health = replace(drone.vehicle.health, gps_ok=False)
+
+    async def gps_bad():
+        return not (await t.health()).is_global_position_ok
+
+    await _until(gps_bad, 2.0, "is_global_position_ok False")

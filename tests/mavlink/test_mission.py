@@ -231,3 +231,19 @@ def test_flown_mission_reports_each_item_reached_and_complete_state():
     assert reached[: len(set(reached))] != [] and reached.index(3) > reached.index(2)
     assert of_type(out, "MISSION_CURRENT")[-1].mission_state == 5
     assert 2 <= reached.count(3) <= 10  # the last one is repeated at 1 Hz, as PX4 does
+
+
+def test_failed_upload_mid_flight_leaves_the_old_mission_flying_to_completion():
+    h = Harness()
+    _upload(h, _square(alt=0.0))
+    h.send(command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1.0))
+    h.send(command_long(mav.MAV_CMD_DO_SET_MODE, 1.0, 4.0, 4.0))
+    h.advance(7.0)  # past the first corner
+    items = [waypoint(i, -100.0 * i, 0) for i in range(3)]
+    items[2] = waypoint(2, 0, 0, y=2_000_000_000)  # longitude 200 deg
+    assert _upload(h, items) == mav.MAV_MISSION_INVALID_PARAM6_Y
+    out = h.advance(20.0)
+    assert h.vehicle.mode is Px4Mode.AUTO_MISSION
+    assert sorted(set(h.vehicle.reached)) == [0, 1, 2, 3]
+    assert of_type(out, "MISSION_CURRENT")[-1].mission_state == 5
+    assert math.dist(h.vehicle.pos[:2], (0.0, 30.0)) < 3.0  # ended on the old mission's last corner

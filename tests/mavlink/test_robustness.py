@@ -8,10 +8,6 @@ from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.wire import mav
 
 N_FRAMES = 10_000
-#: Messages that, well formed, legitimately change the flight (pymavlink zero-fills a
-#: short payload, so a truncated COMMAND_LONG is a broadcast command): left out of
-#: the random-payload frames, still present bit-flipped.
-_FLIGHT_CHANGING = {11, 39, 41, 44, 45, 73, 75, 76}
 
 
 def _framed(rng: random.Random, msg_id: int, payload: bytes, sysid: int) -> bytes:
@@ -24,7 +20,7 @@ def _framed(rng: random.Random, msg_id: int, payload: bytes, sysid: int) -> byte
 
 
 def _hostile_frames(rng: random.Random, valid: list[bytes]):
-    ids = [i for i in mav.mavlink_map if i not in _FLIGHT_CHANGING]
+    ids = list(mav.mavlink_map)
     for n in range(N_FRAMES):
         kind = n % 4
         if kind == 0:  # noise, sometimes starting with a magic byte

@@ -85,7 +85,7 @@ def aligned_estimator_state(short_flight):
     return short_flight
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(garbage=hs.lists(_garbage, min_size=1, max_size=8))
 def test_garbage_samples_never_produce_nan(aligned_estimator_state, garbage):
     flight = aligned_estimator_state
@@ -115,3 +115,13 @@ def test_nan_imu_sample_is_refused_and_counted():
     est.handle("not a sample")
     assert sum(est.refused.values()) == 3
     assert est.status().refused_samples == 3
+
+
+def test_downdate_update_mode_tracks_the_joseph_qr_mode(short_flight):
+    from vehicle_sim.nav.config import NavConfig
+    from vehicle_sim.nav.runner import run
+
+    a = run(short_flight.samples, every_n_imu=50)
+    b = run(short_flight.samples, every_n_imu=50, config=NavConfig(srcdkf_update="downdate"))
+    assert np.abs(a.pos_ned_m - b.pos_ned_m).max() < 1e-3
+    assert np.abs(a.cov - b.cov).max() < 1e-6

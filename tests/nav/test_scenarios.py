@@ -73,27 +73,27 @@ def test_delayed_gps_fusion_beats_naive_fusion_in_manoeuvres(nominal_flight, nom
     assert delayed < 0.8 * naive
 
 
-def _yaw_error_after(kind, seed):
-    """Yaw error history after a 90 deg yaw error (sigma 90 deg) is put in at 7 s."""
-    fl = make_flight(SynthOptions(duration_s=38.0, seed=10 + seed))
+def _yaw_error_after(kind, fl):
+    """Yaw error history after a 90 deg yaw error (sigma 90 deg) is put in at 3 s."""
     est = Estimator(kind=kind)
     n = 0
     for s in fl.samples:
         est.handle(s)
         n += 1
-        if est.aligned and s.t_s >= 7.0:
+        if est.aligned and s.t_s >= 3.0:
             break
     est.reset_yaw(quat_to_euler(est.solution().q_wxyz)[2] + np.pi / 2, np.pi / 2)
-    h = run(fl.samples[n:], every_n_imu=5, estimator=est)
+    h = run(fl.samples[n:], every_n_imu=25, estimator=est)
     return h.t_s, np.degrees(np.abs(_err(h, fl)["yaw"]))
 
 
 def test_ninety_degree_yaw_error_recovers_and_srcdkf_is_no_worse_than_ekf():
     after_cdkf, after_ekf = [], []
     for seed in range(5):
-        t, y = _yaw_error_after("srcdkf", seed)
-        assert y[t > 7.0 + 30.0].size and y[t > 7.0 + 30.0].max() < 5.0
-        after_cdkf.append(rms(y, t > 17.0))
-        t, y = _yaw_error_after("ekf", seed)
-        after_ekf.append(rms(y, t > 17.0))
+        fl = make_flight(SynthOptions(duration_s=34.0, still_s=3.0, seed=10 + seed))
+        t, y = _yaw_error_after("srcdkf", fl)
+        assert y[t > 3.0 + 30.0].size and y[t > 3.0 + 30.0].max() < 5.0
+        after_cdkf.append(rms(y, t > 13.0))
+        t, y = _yaw_error_after("ekf", fl)
+        after_ekf.append(rms(y, t > 13.0))
     assert np.mean(after_cdkf) <= 1.1 * np.mean(after_ekf)

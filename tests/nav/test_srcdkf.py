@@ -70,3 +70,36 @@ def test_update_factor_stays_positive_definite_with_near_perfect_measurement():
     assert np.all(np.isfinite(S_post))
     assert np.all(np.diag(S_post) > 0)
     assert np.allclose(S_post @ S_post.T, 1e-18 * np.eye(n), atol=1e-15)
+
+
+def test_cholesky_downdate_matches_dense_factorisation():
+    from vehicle_sim.nav.srcdkf import cholupdate_down
+
+    rng = np.random.default_rng(5)
+    n = 6
+    S = _random_factor(rng, n)
+    U = 0.3 * rng.normal(size=(n, 2))
+    L, ok = cholupdate_down(S, U)
+    assert ok
+    assert np.allclose(L, np.linalg.cholesky(S @ S.T - U @ U.T), atol=1e-12)
+
+
+def test_downdate_reports_failure_instead_of_a_bad_factor():
+    from vehicle_sim.nav.srcdkf import cholupdate_down
+
+    _, ok = cholupdate_down(np.eye(3), np.array([[2.0], [0.0], [0.0]]))
+    assert not ok
+
+
+def test_downdate_and_joseph_qr_updates_agree():
+    rng = np.random.default_rng(6)
+    n, ny = 5, 2
+    S = _random_factor(rng, n)
+    H = rng.normal(size=(ny, n))
+    Z = np.vstack([np.zeros(n), H_STEP * S.T, -H_STEP * S.T])
+    Y = Z @ H.T
+    Sn = 0.5 * np.eye(ny)
+    a = update_factor(S, Y, np.ones(ny), Sn, H_STEP, False)
+    b = update_factor(S, Y, np.ones(ny), Sn, H_STEP, True)
+    assert np.allclose(a[0], b[0], atol=1e-12)
+    assert np.allclose(a[1] @ a[1].T, b[1] @ b[1].T, atol=1e-10)

@@ -32,6 +32,7 @@ class Recording:
         self.accel_bias = np.array([x.accel_bias_mps2 for x in r.truth])
         self.gyro_bias = np.array([x.gyro_bias_rad_s for x in r.truth])
         self.airborne = np.array([not x.on_ground for x in r.truth])
+        self.gps_bias = np.array([x.gps_bias_ned_m for x in r.truth])
 
     def err(self, hist):
         return errors(hist, self.t_s, self.pos, self.vel, self.q, self.home)
@@ -76,15 +77,16 @@ def test_world_square_flight_accuracy_meets_targets(square_flight, square_runs, 
 
 
 def test_world_delayed_gps_beats_naive_during_manoeuvres(square_flight, square_runs):
+    """Compared on the error the filter can act on: position minus the GPS's own slow bias."""
     d, n = square_runs[("srcdkf", False)], square_runs[("srcdkf", True)]
-    speed = np.linalg.norm(square_flight.vel[square_flight.err(d)["idx"], :2], axis=1)
+    ed, en = square_flight.err(d), square_flight.err(n)
+    speed = np.linalg.norm(square_flight.vel[ed["idx"], :2], axis=1)
     moving = (d.t_s > 5.0) & (speed > 1.0)
-    ed = rms(np.linalg.norm(square_flight.err(d)["vel"][:, :2], axis=1), moving)
-    en = rms(np.linalg.norm(square_flight.err(n)["vel"][:, :2], axis=1), moving)
-    pd = rms(np.linalg.norm(square_flight.err(d)["pos"][:, :2], axis=1), moving)
-    pn = rms(np.linalg.norm(square_flight.err(n)["pos"][:, :2], axis=1), moving)
-    assert pd < pn
-    assert ed < en
+    bias = square_flight.gps_bias[ed["idx"], :2]
+    pd = rms(np.linalg.norm(ed["pos"][:, :2] - bias, axis=1), moving)
+    pn = rms(np.linalg.norm(en["pos"][:, :2] - bias, axis=1), moving)
+    assert pd < 0.9 * pn
+    assert rms(np.linalg.norm(ed["vel"][:, :2], axis=1), moving) < rms(np.linalg.norm(en["vel"][:, :2], axis=1), moving)
 
 
 def test_world_nees_of_velocity_and_gyro_bias_is_consistent(square_flight, square_runs):

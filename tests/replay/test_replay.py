@@ -182,3 +182,13 @@ def test_gps_delay_override_reaches_the_samples(tmp_path):
     g = next(s for s in log.samples if hasattr(s, "t_pps_s"))
     assert g.t_s - g.t_pps_s == pytest.approx(0.25)
     assert math.isclose(log.gps_delay_s, 0.25)
+
+
+def test_a_log_the_filter_cannot_align_on_says_so(tmp_path, capsys):
+    from tests.replay.test_formats import dataflash_bytes
+
+    path = tmp_path / "imu_only.bin"
+    path.write_bytes(dataflash_bytes())  # 50 ms of IMU, no magnetometer
+    assert run_cli(path, "--json", tmp_path / "m.json") == 0
+    assert "never aligned" in capsys.readouterr().out
+    assert json.loads((tmp_path / "m.json").read_text())["tilt_rmse_deg"] is None

@@ -121,3 +121,15 @@ def test_world_flow_without_gyro_reports_none_and_dropout_quality_zero():
     flows = [s for s in w.advance(1.5, [0.0] * 4) if isinstance(s, FlowSample)]
     assert all(s.integrated_gyro_rad is None for s in flows)
     assert all((s.quality == 0) == (0.5 <= s.t_s < 1.0) for s in flows)
+
+
+def test_world_flow_equals_truth_for_pure_roll():
+    af = Airframe(rotor_drag_per_s=0.0, drag_area_m2=0.0)
+    h = af.hover_omega_rad_s
+    w = World(
+        WorldConfig(airframe=af, flow=IDEAL),
+        initial=InitialState(pos_ned_m=(0.0, 0.0, -5.0), omega_body_rad_s=(0.4, 0.0, 0.0), rotor_rad_s=(h,) * 4),
+    )
+    first = next(s for s in w.advance(0.02, [h] * 4) if isinstance(s, FlowSample))
+    assert first.integrated_gyro_rad == pytest.approx([0.4 * 0.02, 0.0, 0.0], abs=1e-12)
+    assert first.integrated_flow_rad == pytest.approx([0.4 * 0.02, 0.0], rel=2e-3, abs=1e-9)

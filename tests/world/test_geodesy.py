@@ -46,3 +46,11 @@ def test_field_changes_with_place_and_date():
 def test_home_rejects_impossible_coordinates():
     with pytest.raises(ValueError, match="lat_deg"):
         Home(lat_deg=95.0)
+
+
+def test_ned_to_geodetic_of_several_points_equals_one_at_a_time():
+    home = Home()
+    pts = np.array([[10.0, -3.0, -5.0], [250.0, 40.0, 2.0]])
+    lat, lon, alt = ned_to_geodetic(pts, home)
+    for i, p in enumerate(pts):
+        assert (lat[i], lon[i], alt[i]) == ned_to_geodetic(p, home)

@@ -124,3 +124,20 @@ def test_gps_loss_reports_no_fix_and_a_jump_offsets_the_position():
         offset = geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_amsl_m, w.home) - truth_at[int(round(g.t_pps_s * 1000))]
         jumped = 3.0 <= g.t_pps_s < 4.0
         assert offset == pytest.approx([0.0, 10.0 if jumped else 0.0, 0.0], abs=1e-5)
+
+
+def test_degraded_fix_reports_its_accuracy_and_is_noisier():
+    from vehicle_sim.scenario import GpsDegraded
+
+    bad = GpsDegraded(t_start_s=2.0, t_end_s=6.0, extra_noise_horizontal_m=3.0, eph_m=5.0, satellites=6)
+    w = _moving_world(PERFECT, Scenario(faults=Faults(gps_degraded=(bad,))))
+    fixes, truth_at = _fly(w, 6.0)
+    errors = []
+    for g in fixes:
+        err = geodetic_to_ned(g.lat_deg, g.lon_deg, g.alt_amsl_m, w.home) - truth_at[int(round(g.t_pps_s * 1000))]
+        if 2.0 <= g.t_pps_s < 6.0:
+            assert (g.eph_m, g.satellites, g.fix_type) == (5.0, 6, 3)
+            errors.append(err[:2])
+        else:
+            assert g.eph_m == PERFECT.eph_m and np.abs(err).max() < 1e-5
+    assert np.std(errors) == pytest.approx(3.0, rel=0.3)

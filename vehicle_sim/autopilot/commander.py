@@ -361,7 +361,8 @@ class Autopilot:
             self._enter(FlightMode.MISSION, "")
             return self.arm()
         if self.mode == FlightMode.MISSION:
-            self._enter(FlightMode.MISSION, "")
+            if self._climb is None:  # a repeat during the initial climb leaves it alone
+                self._enter(FlightMode.MISSION, "")
             return ACCEPTED
         return self.set_mode(FlightMode.MISSION)
 
@@ -402,7 +403,7 @@ class Autopilot:
         """Make `seq` the current item; does not change the mode (common.xml)."""
         if not self.mission.set_current(seq):
             return self._refuse(f"WP CURR CMD: Not in list ({seq})", MavResult.DENIED)
-        if self.mode == FlightMode.MISSION and self._in_air:
+        if self.mode == FlightMode.MISSION and self._in_air and self._climb is None:
             self._enter(FlightMode.MISSION, "")
         return ACCEPTED
 
@@ -462,14 +463,13 @@ class Autopilot:
         )
 
     def _start_climb(self, alt_rel_m: float) -> None:
-        n, e, d = self._pos()
+        """Climb straight up to `alt_rel_m` above home (a takeoff when on the ground)."""
+        n, e, _ = self._pos()
         target = (n, e, self._home_ned()[2] - alt_rel_m)
-        if self._in_air:
-            self.goal = self._fly_to(target, speed_up_mps=float(self.params["MPC_TKO_SPEED"]))
-            self._climb = self.goal
-            return
         self.goal = self._fly_to(target, speed_up_mps=float(self.params["MPC_TKO_SPEED"]))
         self._climb = self.goal
+        if self._in_air:
+            return
         self._in_air = True
         self._took_off = True
         self._t_maybe_landed_s = None
@@ -511,7 +511,7 @@ class Autopilot:
     def _run_mode(self) -> None:
         if not self._in_air:
             return
-        n, e, d = self._pos()
+        d = self._pos()[2]
         if self._climb is not None:
             if abs(d - self._climb.target_ned_m[2]) < CLIMB_DONE_M:
                 climb, self._climb = self._climb, None

@@ -21,8 +21,8 @@ from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.samples import ImuSample
 from vehicle_sim.simulate import Simulation
 
-HOVER_TIMED_S = 20.0
-LOOP_TIMED_S = 20.0
+HOVER_TIMED_S = 10.0
+LOOP_TIMED_S = 10.0
 
 
 def _timed(sim: Simulation, seconds: float) -> float:

@@ -144,12 +144,11 @@ def read_mission_file(path: str | Path) -> MissionFile:
         MissionFileError: unreadable file, unknown suffix or bad content.
     """
     path = Path(path)
+    parsers = {".plan": parse_plan, ".waypoints": parse_waypoints}
+    if path.suffix not in parsers:
+        raise MissionFileError(f"{path}: unknown mission file type (expected .plan or .waypoints)")
     try:
         text = path.read_text()
     except OSError as exc:
         raise MissionFileError(f"{path}: cannot read: {exc}") from None
-    if path.suffix == ".plan":
-        return parse_plan(text, str(path))
-    if path.suffix == ".waypoints":
-        return parse_waypoints(text, str(path))
-    raise MissionFileError(f"{path}: unknown mission file type (expected .plan or .waypoints)")
+    return parsers[path.suffix](text, str(path))

@@ -9,7 +9,9 @@ record:
   b_a, b_g) and the truth at the same instant (for NEES and 3-sigma plots);
 - each raw GPS fix in the estimator's NED frame beside the true position at
   the fix's epoch (``gps_raw_position_rmse_m``);
-- the CPU time of each `handle` call, per sample type (``estimator_cost_us``).
+- the CPU time (thread time, so other processes do not count) of each
+  `handle` call, per sample type (``estimator_cost_us``): the whole call, the
+  estimator's bookkeeping included, not just the core filter step.
 
 It can also play the agile scenario's harness-side disturbances: a heading
 error written into the filter right after alignment, and magnetometer samples
@@ -151,9 +153,9 @@ class RecordingEstimator:
         if isinstance(sample, MagSample) and self._withheld(sample.t_s):
             return
         was_aligned = inner.aligned
-        t0 = time.perf_counter()
+        t0 = time.thread_time_ns()
         inner.handle(sample)
-        dt_us = (time.perf_counter() - t0) * 1e6
+        dt_us = (time.thread_time_ns() - t0) * 1e-3
         if was_aligned:
             self._update_us.setdefault(_SAMPLE_KINDS.get(type(sample).__name__, "other"), []).append(dt_us)
         if isinstance(sample, ImuSample):

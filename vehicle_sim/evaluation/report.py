@@ -89,10 +89,10 @@ def hover_figures(result: SimResult, offset_ned_m: np.ndarray) -> tuple[dict | N
 
 
 def mission_track(result: SimResult) -> MissionTrack | None:
-    """The planned route and the samples it is scored over (None without route items)."""
+    """The planned route and the samples it is scored over (None without a NAV_WAYPOINT)."""
     items = result.mission
     route_idx = [i for i, it in enumerate(items) if it.command in ROUTE_COMMANDS]
-    if not route_idx:
+    if not any(items[i].command == MavCmd.NAV_WAYPOINT for i in route_idx):
         return None
     reached: dict[int, float] = {}
     for e in result.events:
@@ -114,7 +114,7 @@ def mission_track(result: SimResult) -> MissionTrack | None:
     t0 = t[started[0]]
     t1 = reached.get(last, t[-1])
     mask = (t >= t0) & (t <= t1)
-    lap = t1 - t0 if last in reached and len(route_idx) > 1 else None
+    lap = t1 - t0 if last in reached else None
     return MissionTrack(np.array(vertices), mask, reached, lap)
 
 
@@ -313,7 +313,7 @@ TABLE_ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("flow rejected", "—", ("faults", "rejected", "flow")),
     ("time update (µs, median)", "—", ("estimator_cost_us", "time_update_median")),
     ("measurement update (µs, median)", "—", ("estimator_cost_us", "measurement_update_median")),
-    ("simulated (s)", "540 hover", ("sim_duration_s",)),
+    ("simulated (s)", "—", ("sim_duration_s",)),
     ("real-time factor", "—", ("realtime_factor",)),
 )
 

@@ -40,6 +40,10 @@ _MISSION_TYPES = frozenset(
     }
 )  # fmt: skip
 _PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+#: Commands PX4 also accepts addressed to every system (target_system 0).
+_BROADCAST_COMMANDS = frozenset(
+    {mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION}
+)
 
 
 @dataclass
@@ -156,7 +160,9 @@ class Endpoint:
         kind = msg.get_type()
         if kind not in ("PING", "SET_MODE") and hasattr(msg, "target_system"):
             extra = _MISSION_EXTRA_COMPONENTS if kind in _MISSION_TYPES else ()
-            if not addressed_to_us(msg.target_system, getattr(msg, "target_component", 0), extra):
+            broadcast_ok = kind == "COMMAND_LONG" and msg.command in _BROADCAST_COMMANDS
+            target_component = getattr(msg, "target_component", 0)
+            if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
                 return
         if kind == "HEARTBEAT":

@@ -40,8 +40,20 @@ class Out:
     link: int | None = None
 
 
-def addressed_to_us(target_system: int, target_component: int, extra_components: tuple[int, ...] = ()) -> bool:
-    """True when a targeted message is for this autopilot (0 is a wildcard)."""
-    return target_system in (0, OWN_SYSTEM_ID) and (
+def addressed_to_us(
+    target_system: int,
+    target_component: int,
+    extra_components: tuple[int, ...] = (),
+    broadcast_ok: bool = False,
+) -> bool:
+    """True when a targeted message is for this autopilot, by PX4's rules.
+
+    The system must be ours (0, "everyone", only where ``broadcast_ok``: PX4
+    accepts it for a few capability requests); the component ours, 0 or one
+    of ``extra_components``. A short payload is zero-filled by the parser, so
+    refusing system 0 elsewhere also keeps truncated frames from commanding.
+    """
+    system_ok = target_system == OWN_SYSTEM_ID or (broadcast_ok and target_system == 0)
+    return system_ok and (
         target_component in (0, OWN_COMPONENT_ID) or target_component in extra_components
     )

@@ -11,6 +11,7 @@ seconds, including the speed really reached when the loop cannot keep up.
 from __future__ import annotations
 
 import select
+import socket
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -130,7 +131,7 @@ class Runner:
         self.endpoint = Endpoint(vehicle, kinds)
         self.speed = speed
         self.out = out
-        self._sock_link = {}
+        self._sock_link: dict[socket.socket, int] = {}
         self.achieved_speed = speed
 
     def _print(self, line: str) -> None:
@@ -194,11 +195,11 @@ class Runner:
         readable, _, _ = select.select(socks, [], [], timeout_s)
         self._read(readable, time.monotonic())
 
-    def _sockets(self) -> list:
+    def _sockets(self) -> list[socket.socket]:
         self._sock_link = {s: i for i, link in enumerate(self.links) for s in link.sockets()}
         return list(self._sock_link)
 
-    def _read(self, readable: list, now_s: float) -> None:
+    def _read(self, readable: list[socket.socket], now_s: float) -> None:
         for sock in readable:
             index = self._sock_link.get(sock)
             if index is None:

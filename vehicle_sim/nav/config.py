@@ -20,6 +20,8 @@ class NavConfig:
     Attributes are grouped by source; see the README for the meaning of each.
     """
 
+    # SR-CDKF measurement factor: "joseph_qr" (cannot fail, default) or "downdate" (thesis).
+    srcdkf_update: str = "joseph_qr"
     # Process noise (densities; discrete std = density / sqrt(dt), 2.3).
     gyro_noise_rad_s_rthz: float = 3e-4
     accel_noise_mps2_rthz: float = 1.2e-2
@@ -80,7 +82,6 @@ class NavConfig:
     gps_reset_timeout_s: float = 7.0
     gps_max_delay_s: float = 0.5
     gps_delay_compensation: bool = True
-    gps_updates_attitude: bool = True
     # Barometer (3.5).
     baro_noise_m: float = 0.3
     baro_gate_sigma: float = 5.0
@@ -98,7 +99,6 @@ class NavConfig:
     # Health (4.5).
     no_aid_timeout_s: float = 1.0
     valid_timeout_s: float = 5.0
-    status_ratio_filter_tau_s: float = 0.0
     # Delay buffer (3.3): slots at IMU rate.
     buffer_slots: int = 128
 
@@ -114,5 +114,7 @@ class NavConfig:
             raise ValueError(f"NavConfig.accel_mode must be always|unaided|off, got {self.accel_mode!r}")
         if self.mag_mode not in ("auto", "heading", "3axis"):
             raise ValueError(f"NavConfig.mag_mode must be auto|heading|3axis, got {self.mag_mode!r}")
+        if self.srcdkf_update not in ("joseph_qr", "downdate"):
+            raise ValueError(f"NavConfig.srcdkf_update must be joseph_qr|downdate, got {self.srcdkf_update!r}")
         if self.buffer_slots < 8:
             raise ValueError(f"NavConfig.buffer_slots must be >= 8, got {self.buffer_slots}")

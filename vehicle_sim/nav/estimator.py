@@ -36,11 +36,12 @@ from vehicle_sim.nav.aiding.mag import fuse_mag, tilt_compensated_heading_rad
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
-from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, quat_from_euler, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, biases_within, quat_from_euler, quat_to_dcm, quat_to_euler, wrap_pi
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 _FILTERS = {"srcdkf": InsSrcdkf, "ekf": InsEkf}
+_N, _E, _D = st.E_POS.start, st.E_POS.start + 1, st.E_POS.start + 2
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -57,7 +58,9 @@ def _finite_vec(v: np.ndarray | None, shape: tuple[int, ...], bound: float) -> b
     if v is None:
         return True
     a = np.asarray(v)
-    return a.shape == shape and bool(np.all(np.isfinite(a))) and bool(np.all(np.abs(a) < bound))
+    if a.shape != shape or a.dtype.kind not in "fiu":
+        return False
+    return all(math.isfinite(e) and abs(e) < bound for e in a.tolist())
 
 
 class Estimator:
@@ -167,8 +170,8 @@ class Estimator:
             q_wxyz=_ro(q),
             gyro_bias_rad_s=_ro(x[st.BG]),
             accel_bias_mps2=_ro(x[st.BA]),
-            pos_horiz_accuracy_m=float(np.sqrt(max(P[0, 0], P[1, 1]))),
-            pos_vert_accuracy_m=float(np.sqrt(P[2, 2])),
+            pos_horiz_accuracy_m=float(np.sqrt(max(P[_N, _N], P[_E, _E]))),
+            pos_vert_accuracy_m=float(np.sqrt(P[_D, _D])),
             attitude_valid=bool(flags & health.FLAG_ATTITUDE),
             velocity_valid=self._recent(("gps_v", "flow"), self.cfg.valid_timeout_s),
             pos_horiz_valid=self._recent(("gps_p", "flow"), self.cfg.valid_timeout_s),
@@ -180,8 +183,8 @@ class Estimator:
 
     def status(self) -> health.EstimatorHealth:
         """The ESTIMATOR_STATUS-shaped health summary."""
-        P = self.covariance() if self.filt is not None else np.full((15, 15), np.inf)
-        return health.summarise(self.t_s, self._flags(), self.aid, P[:3, :3], self.fault_flags,
+        P = self.covariance() if self.filt is not None else np.full((st.N_ERR15,) * 2, np.inf)
+        return health.summarise(self.t_s, self._flags(), self.aid, P[st.E_POS, st.E_POS], self.fault_flags,
                                 self.resets, sum(self.refused.values()))
 
     def covariance(self) -> np.ndarray:
@@ -194,12 +197,11 @@ class Estimator:
         P = self.filt.covariance()
         if self.mode == st.MODE_ERROR15:
             return P
-        q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
-        T = np.zeros((15, 16))
-        T[0:6, 0:6] = np.eye(6)
-        T[6:9, 6:10] = 2.0 * _xi(q).T
-        T[9:15, 10:16] = np.eye(6)
-        return T @ P @ T.T
+        T = _map15_to16(self.filt.x[st.QUAT])
+        # P_theta = 4 Xi^T P_q Xi: the pseudo-inverse of 1/2 Xi is 2 Xi^T for unit q.
+        Tinv = T.T.copy()
+        Tinv[st.E_ATT, st.QUAT] *= 4.0
+        return Tinv @ P @ Tinv.T
 
     def reset_yaw(self, yaw_rad: float, yaw_std_rad: float) -> None:
         """Set the yaw (keeping roll/pitch) and its 1-sigma, e.g. after a heading failure."""
@@ -341,11 +343,10 @@ class Estimator:
             self._set_cov15(self._P0.copy())
             self._buffer.clear()
             return
-        ba, bg = f.x[st.BA], f.x[st.BG]
-        if np.max(np.abs(ba)) > self.cfg.accel_bias_limit_mps2 or np.max(np.abs(bg)) > self.cfg.gyro_bias_limit_rad_s:
+        if not biases_within(f.x, self.cfg.accel_bias_limit_mps2, self.cfg.gyro_bias_limit_rad_s):
             x = f.x.copy()
-            x[st.BA] = np.clip(ba, -self.cfg.accel_bias_limit_mps2, self.cfg.accel_bias_limit_mps2)
-            x[st.BG] = np.clip(bg, -self.cfg.gyro_bias_limit_rad_s, self.cfg.gyro_bias_limit_rad_s)
+            x[st.BA] = np.clip(x[st.BA], -self.cfg.accel_bias_limit_mps2, self.cfg.accel_bias_limit_mps2)
+            x[st.BG] = np.clip(x[st.BG], -self.cfg.gyro_bias_limit_rad_s, self.cfg.gyro_bias_limit_rad_s)
             f.x = x
             self.fault_flags |= health.FAULT_BIAS_LIMIT
         self._last_good_x = f.x
@@ -356,13 +357,8 @@ class Estimator:
         if self.mode == st.MODE_ERROR15:
             self.filt.set_covariance(P15)
             return
-        q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
-        T = np.zeros((16, 15))
-        T[0:6, 0:6] = np.eye(6)
-        T[6:10, 6:9] = 0.5 * _xi(q)
-        T[10:16, 9:15] = np.eye(6)
-        P = T @ P15 @ T.T + 1e-12 * np.outer(np.r_[np.zeros(6), q, np.zeros(6)], np.r_[np.zeros(6), q, np.zeros(6)])
-        self.filt.set_covariance(P + 1e-15 * np.eye(16))
+        T = _map15_to16(self.filt.x[st.QUAT])
+        self.filt.set_covariance(T @ P15 @ T.T + 1e-12 * np.eye(st.N_STATES))
 
     # ------------------------------------------------------------ alignment
     def _align_step(self, s: ImuSample) -> None:
@@ -399,13 +395,12 @@ class Estimator:
         ]) ** 2)
         P = self._P0
         if self.mode == st.MODE_ADDITIVE16:
-            q = x[st.QUAT]
-            T = np.zeros((16, 15))
-            T[0:6, 0:6] = np.eye(6)
-            T[6:10, 6:9] = 0.5 * _xi(q)
-            T[10:16, 9:15] = np.eye(6)
-            P = T @ P @ T.T + 1e-12 * np.eye(16)
-        self.filt = _FILTERS[self.kind](x, P, self.mode)
+            T = _map15_to16(x[st.QUAT])
+            P = T @ P @ T.T + 1e-12 * np.eye(st.N_STATES)
+        if self.kind == "srcdkf":
+            self.filt = InsSrcdkf(x, P, self.mode, downdate=c.srcdkf_update == "downdate")
+        else:
+            self.filt = InsEkf(x, P, self.mode)
         self.t_s = s.t_s
         if self._align_baro:
             self._baro_offset_m = float(np.mean(self._align_baro[-50:]))
@@ -477,7 +472,7 @@ class Estimator:
         pred = (self._ground_down_m - float(self.filt.x[st.I_POS + 2])) / cos_tilt
         P = self.covariance()
         sig = 0.02 + 0.01 * s.distance_m
-        ivar = float(P[2, 2]) / cos_tilt**2 + sig**2
+        ivar = float(P[_D, _D]) / cos_tilt**2 + sig**2
         nu = s.distance_m - pred
         tr = np.array([nu * nu / (25.0 * ivar)])
         self.aid["hagl"] = AidStatus(np.array([s.distance_m]), np.array([sig**2]), np.array([nu]),
@@ -529,6 +524,10 @@ class Estimator:
         pos = geodesy.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.origin)
         obs = gps_aid.observation(s, pos, self.cfg)
         lag = s.t_s - s.t_pps_s
+        if lag > self.cfg.gps_max_delay_s:
+            self.aid["gps_p"] = skipped(self.aid["gps_p"], obs.pos_ned_m, obs.pos_std_m**2,
+                                        f"gps: latency {lag:.3f} s above gps_max_delay_s, dropped")
+            return
         fuse = lambda: self._fuse_gps(obs, s.t_pps_s)  # noqa: E731
         if self.naive_gps or lag <= 0.0:
             self._event(fuse)
@@ -573,12 +572,13 @@ class Estimator:
         if math.isfinite(self._ground_down_m):
             self._ground_down_m += float(x[st.I_POS + 2]) - old_down
         P = self.covariance()
-        P[0:6, :] = 0.0
-        P[:, 0:6] = 0.0
+        pv_rows = slice(st.E_POS.start, st.E_VEL.stop)
+        P[pv_rows, :] = 0.0
+        P[:, pv_rows] = 0.0
         ph = max(s.eph_m, self.cfg.gps_pos_noise_min_m)
         pv = max(s.epv_m, self.cfg.gps_pos_noise_min_m)
         sv = max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps)
-        P[0:6, 0:6] = np.diag([ph, ph, pv, sv, sv, sv]) ** 2
+        P[pv_rows, pv_rows] = np.diag([ph, ph, pv, sv, sv, sv]) ** 2
         self._set_cov15(P)
         self._buffer.clear()
         self.aid["gps_p"] = skipped(self.aid["gps_p"], pos, np.array([ph, ph, pv]) ** 2, f"gps: reset ({why})")
@@ -614,6 +614,16 @@ class Estimator:
         if self.fault_flags & health.FAULT_BIAS_LIMIT:
             fl |= health.FLAG_ACCEL_ERROR
         return fl
+
+
+def _map15_to16(q_wxyz: np.ndarray) -> np.ndarray:
+    """(16, 15) map of an error15 perturbation to additive16: dq = 1/2 Xi(q) dtheta (2.2)."""
+    q = q_wxyz / np.linalg.norm(q_wxyz)
+    T = np.zeros((st.N_STATES, st.N_ERR15))
+    for full, err in ((st.POS, st.E_POS), (st.VEL, st.E_VEL), (st.BA, st.E_BA), (st.BG, st.E_BG)):
+        T[full, err] = np.eye(3)
+    T[st.QUAT, st.E_ATT] = 0.5 * _xi(q)
+    return T
 
 
 def _xi(q: np.ndarray) -> np.ndarray:

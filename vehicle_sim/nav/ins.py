@@ -379,7 +379,7 @@ def wrap_pi(a: float) -> float:
 @njit(cache=True)
 def srcdkf_measure(
     x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray,
-    par: np.ndarray,
+    par: np.ndarray, downdate: bool = False,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """SR-CDKF measurement update of one sensor, additive noise (1.4, 1.5).
 
@@ -387,6 +387,7 @@ def srcdkf_measure(
         x, S, mode: prior state, factor, attitude mode.
         sensor: ``SENSOR_*``. y: measurement (ny,). sigma_y: its 1-sigma noise (ny,).
         par: model parameters (see ``observe``).
+        downdate: thesis Cholesky downdate instead of the Joseph-QR factor.
 
     Returns:
         (x+, S+, innovation nu, innovation variances, NIS); the caller gates
@@ -416,7 +417,7 @@ def srcdkf_measure(
     Sn = np.zeros((ny, ny))
     for i in range(ny):
         Sn[i, i] = sigma_y[i]
-    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h)
+    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h, downdate)
     x_new = np.empty(st.N_STATES)
     boxplus(x, dx, mode, x_new)
     if mode == st.MODE_ADDITIVE16:
@@ -449,12 +450,14 @@ class InsSrcdkf:
         x: nominal state (16,).
         P: initial covariance in the error space of ``mode``.
         mode: ``state.MODE_ERROR15`` or ``state.MODE_ADDITIVE16``.
+        downdate: measurement updates by Cholesky downdate (thesis) instead of Joseph-QR.
     """
 
     kind = "srcdkf"
 
-    def __init__(self, x: np.ndarray, P: np.ndarray, mode: int) -> None:
+    def __init__(self, x: np.ndarray, P: np.ndarray, mode: int, downdate: bool = False) -> None:
         self.mode = mode
+        self.downdate = downdate
         self.n = st.n_err(mode)
         self.x = np.array(x, dtype=float)
         self.S = np.linalg.cholesky(P)
@@ -474,7 +477,7 @@ class InsSrcdkf:
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
         """Compute the update for one measurement without committing it."""
-        x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par)
+        x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate)
         return UpdateCandidate(nu, ivar, e, x, S)
 
     def commit(self, c: UpdateCandidate) -> None:
@@ -492,6 +495,15 @@ class InsSrcdkf:
     def is_finite(self) -> bool:
         """True when state and factor are finite and the factor non-singular."""
         return factor_ok(self.x, self.S)
+
+
+@njit(cache=True)
+def biases_within(x: np.ndarray, accel_limit: float, gyro_limit: float) -> bool:
+    """True when every bias component lies inside its learning limit (4.4)."""
+    for i in range(3):
+        if abs(x[_IBA + i]) > accel_limit or abs(x[_IBG + i]) > gyro_limit:
+            return False
+    return True
 
 
 @njit(cache=True)

@@ -14,6 +14,7 @@ import numpy as np
 
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.estimator import Estimator
+from vehicle_sim.nav.state import N_ERR15
 from vehicle_sim.samples import ImuSample
 
 
@@ -91,7 +92,7 @@ def run(
         rec["flags"].append(h.flags)
         rec["ratios"].append([h.vel_ratio, h.pos_horiz_ratio, h.pos_vert_ratio, h.mag_ratio, h.hagl_ratio])
     o = est.origin
-    shape = {"p": (0, 3), "v": (0, 3), "q": (0, 4), "bg": (0, 3), "ba": (0, 3), "cov": (0, 15, 15), "ratios": (0, 5)}
+    shape = {"p": (0, 3), "v": (0, 3), "q": (0, 4), "bg": (0, 3), "ba": (0, 3), "cov": (0, N_ERR15, N_ERR15), "ratios": (0, 5)}
     arr = {k: (np.array(v, dtype=float) if v else np.zeros(shape.get(k, (0,)))) for k, v in rec.items()}
     return EstimateHistory(
         t_s=arr["t"], pos_ned_m=arr["p"], vel_ned_mps=arr["v"], q_wxyz=arr["q"], gyro_bias_rad_s=arr["bg"],

@@ -77,6 +77,33 @@ def tria(M: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def cholupdate_down(S: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, bool]:
+    """Factor of S S^T - U U^T by hyperbolic rotations, one column of U at a time (1.6).
+
+    Returns:
+        (new factor, ok); ok is False when a pivot would turn non-positive, and
+        then the factor is meaningless and the caller must fall back.
+    """
+    n = S.shape[0]
+    L = S.copy()
+    for c in range(U.shape[1]):
+        u = U[:, c].copy()
+        for j in range(n):
+            d = L[j, j]
+            r2 = d * d - u[j] * u[j]
+            if not (r2 > 1e-14 * d * d) or not math.isfinite(r2):
+                return L, False
+            r = math.sqrt(r2)
+            cc = r / d
+            ss = u[j] / d
+            L[j, j] = r
+            for i in range(j + 1, n):
+                L[i, j] = (L[i, j] - ss * u[i]) / cc
+                u[i] = cc * u[i] - ss * L[i, j]
+    return L, True
+
+
+@njit(cache=True)
 def forward_solve(Lo: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Solve Lo X = B for lower-triangular Lo (n, n), B (n, k)."""
     n, k = B.shape
@@ -153,9 +180,12 @@ def predict_factor(D: np.ndarray, Sq: np.ndarray, h: float) -> tuple[np.ndarray,
 
 @njit(cache=True)
 def update_factor(
-    S: np.ndarray, Y: np.ndarray, y: np.ndarray, Sn: np.ndarray, h: float
+    S: np.ndarray, Y: np.ndarray, y: np.ndarray, Sn: np.ndarray, h: float, downdate: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Additive-noise measurement update (1.4 with 1.5 and the Joseph-QR of 1.6).
+
+    ``downdate=True`` uses the thesis form S+ = cholupdate(S-, K Sy, -1) instead,
+    falling back to the Joseph-QR factor when a pivot fails.
 
     Args:
         S: (n, n) prior factor; sigma points were drawn as x (+) [0, +hS, -hS].
@@ -215,6 +245,10 @@ def update_factor(
     for i in range(n):
         for r in range(ny):
             dx[i] += KT[r, i] * nu[r]
+    if downdate:
+        S_dd, ok = cholupdate_down(S, KT.T @ Sy)
+        if ok:
+            return dx, S_dd, nu, Sy, KT.T.copy()
     Mx = np.empty((n, n + ny + nd))
     for i in range(n):
         for j in range(n):

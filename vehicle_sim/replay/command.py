@@ -62,6 +62,8 @@ def csv_paths(out: str, kinds: list[str]) -> list[Path]:
 
 def main(args: argparse.Namespace) -> int:
     """Entry point of `vehicle-sim replay`; returns the exit code."""
+    import numpy as np
+
     from vehicle_sim.replay import report
     from vehicle_sim.replay.formats import read_log
     from vehicle_sim.replay.logdata import LogReadError
@@ -87,7 +89,10 @@ def main(args: argparse.Namespace) -> int:
             return _error(str(exc))
         results.append(result)
         summaries.append(report.summary(log, result, compare(result, log.onboard)))
-        if not result.position_aided:
+        if not np.isfinite(result.q_wxyz).any():
+            print(f"{kind}: the filter never aligned (it needs 1 s at rest and magnetometer data):"
+                  " no estimate")
+        elif not result.position_aided:
             print(f"{kind}: no position aiding in the log: attitude only (position and velocity nan)")
     print()
     print(report.format_table(summaries))

@@ -5,6 +5,9 @@
 the closed loop drives it: one `World.advance` per 4 ms control tick with the
 command held, hovering at 5 m. World construction and numba compilation (or
 cache load) happen before the clock starts.
+
+``world_realtime_factor_best_window``: the same, over the fastest 0.4 s window of
+the run, a figure less sensitive to other load on a shared machine.
 """
 
 from __future__ import annotations
@@ -14,6 +17,8 @@ import time
 #: Simulated seconds timed per repeat.
 BENCH_SIM_S = 10.0
 CONTROL_PERIOD_S = 0.004
+#: Control ticks per timing window (0.4 s).
+WINDOW_TICKS = 100
 
 
 def measure() -> dict[str, float]:
@@ -32,10 +37,18 @@ def measure() -> dict[str, float]:
     )
     cmd = [hover] * 4
     world.advance(CONTROL_PERIOD_S, cmd)
-    n_ticks = int(round(BENCH_SIM_S / CONTROL_PERIOD_S))
+    n_windows = int(round(BENCH_SIM_S / (CONTROL_PERIOD_S * WINDOW_TICKS)))
     t0 = world.t_s
-    start = time.perf_counter()
-    for i in range(1, n_ticks + 1):
-        world.advance(t0 + i * CONTROL_PERIOD_S, cmd)
-    wall = time.perf_counter() - start
-    return {"world_realtime_factor": BENCH_SIM_S / wall}
+    tick = 0
+    walls = []
+    for _ in range(n_windows):
+        start = time.perf_counter()
+        for _ in range(WINDOW_TICKS):
+            tick += 1
+            world.advance(t0 + tick * CONTROL_PERIOD_S, cmd)
+        walls.append(time.perf_counter() - start)
+    window_s = WINDOW_TICKS * CONTROL_PERIOD_S
+    return {
+        "world_realtime_factor": n_windows * window_s / sum(walls),
+        "world_realtime_factor_best_window": window_s / min(walls),
+    }

@@ -131,20 +131,20 @@ def pack_tables(tables: list[np.ndarray], ist: np.ndarray) -> np.ndarray:
     return packed
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True)
 def _table(tables: np.ndarray, ist: np.ndarray, which: int) -> np.ndarray:
     i = I_TABLES + 3 * which
     return tables[ist[i] : ist[i] + ist[i + 1], : ist[i + 2]]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True)
 def _take(noise: np.ndarray, ist: np.ndarray, stream: int, n: int) -> np.ndarray:
     c = ist[I_CURSORS + stream]
     ist[I_CURSORS + stream] = c + n
     return noise[stream, c : c + n]
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True)
 def _window_offset(events: np.ndarray, t_s: float, cols: int, out: np.ndarray) -> None:
     """Sum columns 2.. of events (t_start, t_end, values...) active at t_s into out."""
     for j in range(cols):
@@ -345,6 +345,37 @@ def _run(
     ist[I_ROWS] = rows
 
 
+# Derived truth (`truth_extras`).
+TRUTH_ACCEL, TRUTH_GYRO_BIAS, TRUTH_ACCEL_BIAS, TRUTH_MAG_BIAS = slice(0, 3), slice(3, 6), slice(6, 9), slice(9, 12)
+TRUTH_TEMP, TRUTH_BARO_BIAS = 12, 13
+N_TRUTH = 14
+
+
+@numba.njit(cache=True)
+def truth_extras(st: np.ndarray, par: np.ndarray, ist: np.ndarray, out: np.ndarray) -> None:
+    """Truth that is not a state: NED acceleration, current sensor biases, IMU temperature.
+
+    Writes out (N_TRUTH,): accel NED (m/s^2), gyro bias (rad/s), accel bias (m/s^2),
+    mag bias (hard iron + motor current, gauss), IMU temperature (deg C), baro bias (m).
+    """
+    x = st[X0:X1]
+    dyn_p = par[PD0:PD1]
+    if ist[I_ON_GROUND]:
+        out[0:3] = 0.0
+    else:
+        a0, a1, a2 = dynamics.body_to_ned(x[6:10], st[F0], st[F0 + 1], st[F0 + 2])
+        out[0], out[1], out[2] = a0, a1, a2 + dyn_p[dynamics.P_G]
+    imu_p = par[PI0:PI1]
+    temp = imu.imu_temperature_c(ist[I_STEP] * par[P_DT], imu_p)
+    imu.imu_bias(st[IMU0:IMU1], imu_p, temp, out[3:6], out[6:9])
+    mag_p = par[PM0:PM1]
+    current = st[BAT0 + battery.S_MOTOR_CURRENT]
+    for i in range(3):
+        out[9 + i] = st[MAG0 + 9 + i] + mag_p[mag.P_KI] * current * mag_p[2 + i]
+    out[TRUTH_TEMP] = temp
+    out[TRUTH_BARO_BIAS] = st[BARO0 + baro.S_OFFSET] + st[BARO0 + baro.S_DRIFT]
+
+
 def _kernel_fingerprint() -> str:
     """Hash of the world's kernel sources.
 
@@ -359,4 +390,4 @@ def _kernel_fingerprint() -> str:
 
 
 _run.__qualname__ = f"run_{_kernel_fingerprint()}"
-run = numba.njit(cache=True, error_model="numpy")(_run)
+run = numba.njit(cache=True)(_run)

@@ -58,8 +58,9 @@ from vehicle_sim.world.sensors.rangefinder import RangeFinderConfig
 NOISE_BLOCK = 1 << 15
 #: Physics steps per kernel call at most (bounds the row buffer).
 MAX_STEPS_PER_CALL = 1000
-#: Reported accuracy while the receiver has no fix, m and m/s.
+#: Reported accuracy (m, m/s) and satellites while the receiver has no fix.
 NO_FIX_ACCURACY = 99.99
+NO_FIX_SATELLITES = 3
 
 
 @dataclass(frozen=True, slots=True)
@@ -265,30 +266,23 @@ class World:
             cfg.period_steps(cfg.range_finder.rate_hz),
             cfg.period_steps(cfg.gps.rate_hz),
         ]
-        self._imu_s = view["imu"]
-        self._imu_s[:] = imu.imu_init_state(cfg.imu, self._rngs["imu"])
-        self._imu_p = pview["imu"]
-        self._imu_p[:] = imu.imu_params(cfg.imu)
-        self._mag_s = view["mag"]
-        self._mag_s[:] = mag.mag_init_state(cfg.mag, self._rngs["mag"])
-        self._mag_p = pview["mag"]
-        self._mag_p[:] = mag.mag_params(cfg.mag)
+        view["imu"][:] = imu.imu_init_state(cfg.imu, self._rngs["imu"])
+        pview["imu"][:] = imu.imu_params(cfg.imu)
+        view["mag"][:] = mag.mag_init_state(cfg.mag, self._rngs["mag"])
+        pview["mag"][:] = mag.mag_params(cfg.mag)
         pview["field_ned"][:] = self.magnetic_field.field_ned_gauss
-        self._baro_s = view["baro"]
-        self._baro_s[:] = baro.baro_init_state(cfg.baro, self._rngs["baro"])
+        view["baro"][:] = baro.baro_init_state(cfg.baro, self._rngs["baro"])
         pview["baro"][:] = baro.baro_params(cfg.baro)
         view["flow"][:] = flow.flow_init_state(cfg.flow, self._rngs["flow"])
         pview["flow"][:] = flow.flow_params(cfg.flow)
         flow.flow_reset(view["flow_acc"])
         pview["range"][:] = rangefinder.range_params(cfg.range_finder)
-        self._gps_s = view["gps"]
-        self._gps_s[:] = gps.gps_init_state(cfg.gps, self._rngs["gps"])
+        view["gps"][:] = gps.gps_init_state(cfg.gps, self._rngs["gps"])
         pview["gps"][:] = gps.gps_params(cfg.gps)
-        self._bat_s = view["battery"]
-        self._bat_s[:] = battery.battery_init_state(cfg.battery)
+        view["battery"][:] = battery.battery_init_state(cfg.battery)
         pview["battery"][:] = battery.battery_params(cfg.battery, af.yaw_moment_ratio_m, af.thrust_coeff_n_per_rad2_s2)
         mag_events, baro_events, flow_events = _fault_tables(self.scenario)
-        self._gps_pending: deque[GpsSample] = deque()
+        self._gps_pending: deque[_PendingFix] = deque()
         self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
 
         self._noise = np.empty((engine.N_STREAMS, NOISE_BLOCK))
@@ -299,6 +293,7 @@ class World:
         self._out = np.zeros((max_rows, engine.N_COLS))
         self._imu_dt_s = float(self._periods[engine.KIND_IMU] * self._dt_s)
         self._rate_hz = float(cfg.physics_rate_hz)
+        self._cg_height_m = af.cg_height_m
         self._flow_has_gyro = cfg.flow.has_gyro
         self._range_limits = (cfg.range_finder.min_distance_m, cfg.range_finder.max_distance_m)
         self._baro_temp_c = cfg.baro.temperature_c
@@ -354,53 +349,41 @@ class World:
                 for s in range(engine.N_STREAMS):
                     if self._cursors[s] + engine.MAX_NOISE_PER_STEP > NOISE_BLOCK:
                         self._refill(s)
-        pending = self._gps_pending
-        if pending:
-            t_end = int(ist[engine.I_STEP]) * self._dt_s
-            while pending and pending[0].t_s <= t_end:
-                g = pending.popleft()
-                samples.insert(bisect.bisect_right(samples, g.t_s, key=_arrival), g)
+        if self._gps_pending and self._gps_pending[0].arrival_s <= int(ist[engine.I_STEP]) * self._dt_s:
+            self._deliver_gps(int(ist[engine.I_STEP]) * self._dt_s, samples)
         return samples
 
     @property
     def truth(self) -> TruthState:
-        """A snapshot of the true state now."""
-        x = self._x
-        on_ground = bool(self._ist[engine.I_ON_GROUND])
-        f_body = self._force.copy()
-        accel = np.zeros(3)
-        if not on_ground:
-            a0, a1, a2 = dynamics.body_to_ned(x[dynamics.QUAT], f_body[0], f_body[1], f_body[2])
-            accel[:] = a0, a1, a2 + self.airframe.gravity_mps2
-        gyro_b = np.empty(3)
-        accel_b = np.empty(3)
-        temp = float(imu.imu_temperature_c(self.t_s, self._imu_p))
-        imu.imu_bias(self._imu_s, self._imu_p, temp, gyro_b, accel_b)
-        mag_bias = (
-            self._mag_s[mag.S_HARD_IRON]
-            + self._mag_p[mag.P_KI] * self._bat_s[battery.S_MOTOR_CURRENT] * self._mag_p[mag.P_DIR]
-        )
+        """A snapshot of the true state now (read-only arrays)."""
+        snap = self._st.copy()
+        snap.setflags(write=False)
+        extras = np.empty(engine.N_TRUTH)
+        engine.truth_extras(self._st, self._par, self._ist, extras)
+        extras.setflags(write=False)
+        x0, f0, w0, gps0, bat0 = engine.X0, engine.F0, engine.WN0, engine.GPS0, engine.BAT0
+        t_s = int(self._ist[engine.I_STEP]) * self._dt_s
         return TruthState(
-            t_s=self.t_s,
-            pos_ned_m=_frozen(x[dynamics.POS]),
-            vel_ned_mps=_frozen(x[dynamics.VEL]),
-            accel_ned_mps2=_frozen(accel),
-            q_wxyz=_frozen(x[dynamics.QUAT]),
-            omega_body_rad_s=_frozen(x[dynamics.OMEGA]),
-            specific_force_body_mps2=_frozen(f_body),
-            rotor_rad_s=_frozen(x[dynamics.ROTOR]),
-            on_ground=on_ground,
-            height_agl_m=float(self.airframe.cg_height_m - x[2]),
-            wind_ned_mps=_frozen(self._wind_now),
-            gyro_bias_rad_s=_frozen(gyro_b),
-            accel_bias_mps2=_frozen(accel_b),
-            imu_temperature_c=temp,
-            mag_bias_body_gauss=_frozen(mag_bias),
-            baro_bias_m=float(self._baro_s[baro.S_OFFSET] + self._baro_s[baro.S_DRIFT]),
-            gps_bias_ned_m=_frozen(self._gps_s[gps.S_BIAS]),
-            battery_voltage_v=float(self._bat_s[battery.S_VOLTAGE]),
-            battery_current_a=float(self._bat_s[battery.S_CURRENT]),
-            battery_remaining=float(self._bat_s[battery.S_SOC]),
+            t_s,
+            snap[x0 : x0 + 3],
+            snap[x0 + 3 : x0 + 6],
+            extras[engine.TRUTH_ACCEL],
+            snap[x0 + 6 : x0 + 10],
+            snap[x0 + 10 : x0 + 13],
+            snap[f0 : f0 + 3],
+            snap[x0 + 13 : x0 + 17],
+            bool(self._ist[engine.I_ON_GROUND]),
+            self._cg_height_m - float(snap[x0 + 2]),
+            snap[w0 : w0 + 3],
+            extras[engine.TRUTH_GYRO_BIAS],
+            extras[engine.TRUTH_ACCEL_BIAS],
+            float(extras[engine.TRUTH_TEMP]),
+            extras[engine.TRUTH_MAG_BIAS],
+            float(extras[engine.TRUTH_BARO_BIAS]),
+            snap[gps0 : gps0 + 3],
+            float(snap[bat0 + battery.S_VOLTAGE]),
+            float(snap[bat0 + battery.S_CURRENT]),
+            float(snap[bat0 + battery.S_SOC]),
         )
 
     # -- internals ----------------------------------------------------------
@@ -434,40 +417,65 @@ class World:
                 self._gps_epoch(row[1], block[i, 2:5], block[i, 5:8])
 
     def _gps_epoch(self, t_pps: float, pos_ned: np.ndarray, vel_ned: np.ndarray) -> None:
-        """Turn one measured epoch into a delayed GpsSample, applying the scenario's faults."""
+        """Queue one measured epoch for delivery, applying the scenario's faults."""
         cfg = self.config.gps
         faults = self.scenario.faults
         lost = t_pps < cfg.time_to_first_fix_s or any(f.t_start_s <= t_pps < f.t_end_s for f in faults.gps_loss)
-        arrival = (
-            t_pps + cfg.latency_s + self._rngs["gps_delivery"].uniform(-cfg.latency_jitter_s, cfg.latency_jitter_s)
-        )
-        if lost:
-            lat, lon, alt = self._last_fix
-            sample = GpsSample(
-                arrival,
-                t_pps,
-                lat,
-                lon,
-                alt,
-                _frozen(np.zeros(3)),
-                0,
-                3,
-                NO_FIX_ACCURACY,
-                NO_FIX_ACCURACY,
-                NO_FIX_ACCURACY,
-            )
-        else:
-            pos = np.array(pos_ned)
-            for j in faults.gps_jump:
-                if j.t_s <= t_pps < j.t_s + j.duration_s:
-                    b = math.radians(j.bearing_deg)
-                    pos += (j.offset_m * math.cos(b), j.offset_m * math.sin(b), j.vertical_m)
-            lat, lon, alt = geodesy.ned_to_geodetic(pos, self.home)
-            self._last_fix = (lat, lon, alt)
-            sample = GpsSample(
-                arrival, t_pps, lat, lon, alt, vel_ned, 3, cfg.satellites, cfg.eph_m, cfg.epv_m, cfg.sacc_mps
-            )
-        self._gps_pending.append(sample)
+        jitter = self._rngs["gps_delivery"].uniform(-cfg.latency_jitter_s, cfg.latency_jitter_s)
+        pos = np.array(pos_ned)
+        for j in faults.gps_jump:
+            if j.t_s <= t_pps < j.t_s + j.duration_s:
+                b = math.radians(j.bearing_deg)
+                pos += (j.offset_m * math.cos(b), j.offset_m * math.sin(b), j.vertical_m)
+        quality = (3, cfg.satellites, cfg.eph_m, cfg.epv_m, cfg.sacc_mps)
+        for d in faults.gps_degraded:
+            if d.t_start_s <= t_pps < d.t_end_s:
+                rng = self._rngs["gps_delivery"]
+                sigma = (d.extra_noise_horizontal_m, d.extra_noise_horizontal_m, d.extra_noise_vertical_m)
+                pos += rng.standard_normal(3) * sigma
+                vel_ned = _frozen(vel_ned + d.extra_vel_noise_mps * rng.standard_normal(3))
+                quality = (3, d.satellites, d.eph_m, d.epv_m, d.sacc_mps)
+        self._gps_pending.append(_PendingFix(t_pps + cfg.latency_s + jitter, t_pps, pos, vel_ned, lost, quality))
+
+    def _deliver_gps(self, t_end_s: float, samples: list[Sample]) -> None:
+        """Insert the fixes that have arrived by t_end_s into samples, in arrival order.
+
+        The geodetic conversion (pymap3d, ~0.1 ms a call whatever the batch size) runs
+        once for every fix queued so far, so a fix that is already measured but not yet
+        due is converted together with the one being delivered.
+        """
+        pending = self._gps_pending
+        todo = [f for f in pending if f.geodetic is None and not f.lost]
+        if todo:
+            lat, lon, alt = geodesy.ned_to_geodetic(np.array([f.pos_ned for f in todo]), self.home)
+            for f, la, lo, al in zip(todo, lat.tolist(), lon.tolist(), alt.tolist()):
+                f.geodetic = (la, lo, al)
+        while pending and pending[0].arrival_s <= t_end_s:
+            f = pending.popleft()
+            if f.lost:
+                lat, lon, alt = self._last_fix
+                no_fix = (0, NO_FIX_SATELLITES, NO_FIX_ACCURACY, NO_FIX_ACCURACY, NO_FIX_ACCURACY)
+                sample = GpsSample(f.arrival_s, f.t_pps_s, lat, lon, alt, _ZERO3, *no_fix)
+            else:
+                lat, lon, alt = self._last_fix = f.geodetic
+                sample = GpsSample(f.arrival_s, f.t_pps_s, lat, lon, alt, f.vel_ned, *f.quality)
+            samples.insert(bisect.bisect_right(samples, sample.t_s, key=_arrival), sample)
+
+
+@dataclass(slots=True)
+class _PendingFix:
+    """A measured GPS epoch waiting for its arrival time."""
+
+    arrival_s: float
+    t_pps_s: float
+    pos_ned: np.ndarray
+    vel_ned: np.ndarray
+    lost: bool
+    quality: tuple[int, int, float, float, float]  # fix type, satellites, eph, epv, sacc
+    geodetic: tuple[float, float, float] | None = None
+
+
+_ZERO3 = _frozen(np.zeros(3))
 
 
 def _arrival(sample: Sample) -> float:

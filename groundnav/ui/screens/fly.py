@@ -7,7 +7,7 @@ from textual.binding import Binding
 from textual.containers import Horizontal, Vertical
 from textual.message import Message
 
-from groundnav.ui.views import Snapshot
+from groundnav.ui.views import MapView, Snapshot
 from groundnav.ui.widgets.attitude import AttitudeIndicator
 from groundnav.ui.widgets.flight_panel import FlightPanel
 from groundnav.ui.widgets.local_map import LocalMap
@@ -53,8 +53,9 @@ class FlyPane(Vertical, can_focus=True):
         """Ask the app to run a flight command (it confirms anything moving motors)."""
         self.post_message(self.CommandRequested(text))
 
-    def show(self, snap: Snapshot) -> None:
-        """Copy one poll's data into the widgets."""
+    def show(self, snap: Snapshot, map_view: MapView | None) -> None:
+        """Copy one poll's data into the widgets; the map only when `map_view` is given."""
         self._attitude.attitude = snap.attitude
         self._flight.flight = snap.flight
-        self._map.view = snap.map
+        if map_view is not None:
+            self._map.view = map_view

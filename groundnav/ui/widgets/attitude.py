@@ -74,7 +74,7 @@ class AttitudeIndicator(Widget):
     """Roll, pitch and heading drawn in text, with the values in degrees."""
 
     DEFAULT_CSS = """
-    AttitudeIndicator { width: 27; height: 12; }
+    AttitudeIndicator { width: 27; height: 11; }
     """
 
     attitude: reactive[AttitudeView] = reactive(AttitudeView)

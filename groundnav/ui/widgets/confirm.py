@@ -1,4 +1,4 @@
-"""The confirmation dialog every motor-moving action goes through."""
+"""The confirmation dialog every motor-moving action (and a risky quit) goes through."""
 
 from __future__ import annotations
 
@@ -14,6 +14,7 @@ class ConfirmDialog(ModalScreen[bool]):
 
     Args:
         question: What will happen, e.g. ``"ARM the motors"``.
+        detail: Why it needs confirming.
     """
 
     DEFAULT_CSS = """
@@ -28,15 +29,16 @@ class ConfirmDialog(ModalScreen[bool]):
         Binding("n,escape", "answer(False)", "No, cancel"),
     ]
 
-    def __init__(self, question: str) -> None:
+    def __init__(self, question: str, detail: str = "This can move the motors.") -> None:
         super().__init__()
         self.question = question
+        self.detail = detail
 
     def compose(self) -> ComposeResult:
         """The question and the keys that answer it."""
         with Vertical():
             yield Label(f"{self.question}?", id="confirm-question")
-            yield Label("This can move the motors.  [y]/Enter: yes   [n]/Esc: no", markup=False)
+            yield Label(f"{self.detail}  [y]/Enter: yes   [n]/Esc: no", markup=False)
 
     def action_answer(self, yes: bool) -> None:
         """Close the dialog with the answer."""

@@ -198,3 +198,12 @@ def test_mission_needs_a_global_position():
     h.tick()
     result = h.ap.start_mission()
     assert not result.accepted and "global position" in result.reason
+
+
+def test_a_repeated_mission_start_does_not_cut_the_initial_climb():
+    h = Harness()
+    _start(h, [_wp(0, 30, 0)])
+    h.tick()
+    assert h.ap.start_mission().accepted
+    assert h.ap.goal.target_ned_m[:2] == pytest.approx((0.0, 0.0))
+    assert h.ap.landed_state == LandedState.TAKEOFF

@@ -13,8 +13,6 @@ from groundnav.ui.views import Snapshot
 class ScriptedSession:
     """A session that returns `snap`, records requests and answers them at once with `outcome`."""
 
-    connected = True
-
     def __init__(self, snap: Snapshot | None = None) -> None:
         self.snap = snap or Snapshot()
         self.commands: list[Command] = []

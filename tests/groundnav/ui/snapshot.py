@@ -42,5 +42,8 @@ def assert_matches_snapshot(svg: str, name: str) -> None:
     assert path.exists(), f"no snapshot {path}; run with GROUNDNAV_UPDATE_SNAPSHOTS=1 to create it"
     expected = path.read_text(encoding="utf-8")
     if text != expected:
+        if len(text.splitlines()) != len(expected.splitlines()):
+            raise AssertionError(f"screen differs from {path.name}: {len(text.splitlines())} rows, expected "
+                                 f"{len(expected.splitlines())}:\n{text}")
         diff = [f"row {i}: expected {a!r}\n        got      {b!r}" for i, (a, b) in enumerate(zip(expected.splitlines(), text.splitlines())) if a != b]
         raise AssertionError(f"screen differs from {path.name} in {len(diff)} row(s):\n" + "\n".join(diff[:8]))

@@ -17,7 +17,10 @@ def linked(state: str = LINK_OK, mode: str = "HOLD") -> Snapshot:
 
 
 async def type_command(pilot, text: str) -> None:
-    await pilot.press("colon", *text, "enter")
+    """Open the command line with ':', fill it (at once: each simulated key costs an idle wait), Enter."""
+    await pilot.press("colon")
+    pilot.app.command_input.value = text
+    await pilot.press("enter")
     await pilot.pause()
 
 
@@ -148,3 +151,28 @@ def test_no_bare_letter_quits_and_every_binding_is_described():
         for binding in owner.BINDINGS:
             assert "quit" not in binding.action
             assert binding.description, f"{owner.__name__} {binding.key} has no description"
+
+
+async def test_quit_asks_first_while_armed():
+    from dataclasses import replace
+
+    snap = linked()
+    session = ScriptedSession(replace(snap, status=replace(snap.status, armed=True)))
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.15)
+        await pilot.press("ctrl+q")
+        assert isinstance(app.screen, ConfirmDialog) and "ARMED" in app.screen.detail
+        await pilot.press("n")
+        assert app.is_running
+        await pilot.press("ctrl+q", "y")
+    assert not app.is_running
+
+
+async def test_command_line_completes_mavproxy_words():
+    app = GroundnavApp()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("colon", "w", "p", " ", "u")
+        await pilot.pause()
+        await pilot.press("right")
+        assert app.command_input.value == "wp upload"

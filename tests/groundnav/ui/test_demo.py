@@ -1,5 +1,7 @@
 """`groundnav demo` end to end: the real simulator in a subprocess, the TUI on loopback UDP."""
 
+import os
+import signal
 import time
 from pathlib import Path
 
@@ -7,6 +9,7 @@ import pytest
 
 from groundnav.demo import demo_app, find_loop_mission
 from groundnav.ui.screens.plan import PlanPane
+from groundnav.ui.widgets.link_banner import LinkBanner
 
 pytestmark = pytest.mark.e2e
 CONNECT_LIMIT_S = 15.0
@@ -26,7 +29,17 @@ def simulators_for_port(port_arg: str) -> list[int]:
     return pids
 
 
-async def test_demo_connects_uploads_the_loop_and_stops_the_simulator_on_quit(tmp_path):
+async def wait_until(pilot, condition, timeout_s: float) -> bool:
+    """Let the app run until `condition()` holds; False on timeout."""
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        await pilot.pause(0.1)
+    return True
+
+
+async def test_demo_connects_uploads_shows_link_loss_and_stops_the_simulator_on_quit(tmp_path):
     mission = find_loop_mission()
     assert mission is not None, "missions/loop.plan is part of the repository"
     with demo_app(0, 0, 1.0, mission, [], tmp_path / "sim.log", False, tmp_path) as (app, proc):
@@ -49,6 +62,14 @@ async def test_demo_connects_uploads_the_loop_and_stops_the_simulator_on_quit(tm
                 await pilot.pause(0.1)
             assert "upload: accepted" in str(plan.query_one("#plan-result").render())
             assert plan.query_one("#plan-progress").progress == 1.0
+            # freeze the simulator: the banner comes up after the heartbeat timeout and goes on resume
+            banner = app.query_one(LinkBanner)
+            os.kill(proc.pid, signal.SIGSTOP)
+            try:
+                assert await wait_until(pilot, lambda: banner.display, 8.0)
+            finally:
+                os.kill(proc.pid, signal.SIGCONT)
+            assert await wait_until(pilot, lambda: not banner.display, 8.0)
             await pilot.press("ctrl+q")
         assert simulators_for_port(gcs_arg)  # still running until the demo context ends
     assert proc.poll() is not None

@@ -5,7 +5,7 @@ from pathlib import Path
 from groundnav.ui.app import GroundnavApp
 from groundnav.ui.param_file import parse_params, read_params
 from groundnav.ui.screens.param_diff import ParamDiffScreen
-from groundnav.ui.screens.params import ParamsPane, check_value
+from groundnav.ui.screens.params import check_value
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import ParamView
 
@@ -34,7 +34,8 @@ async def test_search_filters_the_list():
     async with app.run_test(size=SIZE) as pilot:
         table = app.query_one("#params-table")
         assert table.row_count == 5
-        await pilot.press("slash", *"mpc")
+        await pilot.press("slash")
+        app.query_one("#params-search").value = "mpc"
         await pilot.pause()
         assert table.row_count == 1
 
@@ -42,7 +43,9 @@ async def test_search_filters_the_list():
 async def test_edit_sends_and_reports_the_echo():
     app, session = params_app()
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("down", "enter", "ctrl+a", "ctrl+k", "4", "enter")  # MPC_XY_CRUISE
+        await pilot.press("down", "enter")  # MPC_XY_CRUISE
+        app.query_one("#params-edit").value = "4"
+        await pilot.press("enter")
         await pilot.pause()
         assert session.param_sets == [("MPC_XY_CRUISE", 4.0)]
         assert "confirmed" in str(app.query_one("#params-status").render())
@@ -51,7 +54,9 @@ async def test_edit_sends_and_reports_the_echo():
 async def test_out_of_range_edit_is_refused_before_sending():
     app, session = params_app()
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("down", "enter", "ctrl+a", "ctrl+k", *"99", "enter")
+        await pilot.press("down", "enter")
+        app.query_one("#params-edit").value = "99"
+        await pilot.press("enter")
         await pilot.pause()
         assert session.param_sets == []
         assert "above the maximum 20" in str(app.query_one("#params-status").render())

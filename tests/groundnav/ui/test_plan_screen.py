@@ -14,6 +14,12 @@ HOME = planned_home(47.3977419, 8.5455938, 488.0)
 SIZE = (140, 40)
 
 
+async def enter_text(pilot, app, text: str) -> None:
+    """Type into the open edit field (set at once: each simulated key costs an idle wait) and press Enter."""
+    app.query_one("#plan-edit").value = text
+    await pilot.press("enter")
+
+
 def planner_app(**kwargs) -> GroundnavApp:
     return GroundnavApp(mission=Mission(planned_home=HOME), start_screen="plan", **kwargs)
 
@@ -41,7 +47,8 @@ async def test_edit_cell_by_keys_sets_the_value():
         plan = app.query_one(PlanPane)
         await pilot.press("a", "right", "right", "right")  # to the alt column
         assert plan.table.cursor_field == "alt_m"
-        await pilot.press("enter", "ctrl+a", "ctrl+k", *"22.5", "enter")
+        await pilot.press("enter")
+        await enter_text(pilot, app, "22.5")
         assert plan.editor.items[0].alt_m == 22.5
 
 
@@ -49,13 +56,15 @@ async def test_bad_cell_value_shows_an_inline_error_on_that_cell():
     app = planner_app()
     async with app.run_test(size=SIZE) as pilot:
         plan = app.query_one(PlanPane)
-        await pilot.press("a", "right", "right", "right", "e", "ctrl+a", "ctrl+k", *"abc", "enter")
+        await pilot.press("a", "right", "right", "right", "e")
+        await enter_text(pilot, app, "abc")
         assert (0, "alt_m") in plan.rejected
         cell = plan.table.get_cell_at((0, 4))
         assert cell.plain == "abc" and str(cell.style) == ERROR_STYLE
         assert "is not a number" in str(app.query_one("#plan-error").render())
         # an out-of-range latitude parses, is kept and is marked until fixed
-        await pilot.press("left", "left", "e", "ctrl+a", "ctrl+k", *"95", "enter")
+        await pilot.press("left", "left", "e")
+        await enter_text(pilot, app, "95")
         assert str(plan.table.get_cell_at((0, 2)).style) == ERROR_STYLE
         assert "latitude 95" in str(app.query_one("#plan-error").render())
 
@@ -119,7 +128,8 @@ async def test_range_altitude_by_keys():
         plan = app.query_one(PlanPane)
         await pilot.press("a", "a", "a", "a", "up", "up", "v", "down")  # rows 2..3... anchor at 1
         assert plan.selected_range() == (1, 2)
-        await pilot.press("c", *"30", "enter")
+        await pilot.press("c")
+        await enter_text(pilot, app, "30")
         assert [it.alt_m for it in plan.editor.items] == [10.0, 30.0, 30.0, 10.0]
 
 
@@ -139,7 +149,9 @@ async def test_invalid_plan_is_not_uploaded():
     session = ScriptedSession()
     app = planner_app(session=session)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.press("a", "right", "e", "ctrl+a", "ctrl+k", *"-91", "enter", "ctrl+w")
+        await pilot.press("a", "right", "e")
+        await enter_text(pilot, app, "-91")
+        await pilot.press("ctrl+w")
         await pilot.pause()
         assert session.uploads == []
         assert "not uploaded" in str(app.query_one("#plan-error").render())

@@ -1,0 +1,1 @@
+"""One module per aiding source (accel, mag, gps, flow, baro), each returning an ``AidStatus``."""

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehicle_sim.nav.ins import UpdateCandidate
+from vehicle_sim.nav.ins import UpdateCandidate, factor_ok
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,7 +92,7 @@ def try_fuse(
     c = filt.candidate(sensor, y, sigma, par)
     var = sigma * sigma
     tr = test_ratios(c, gate_sigma)
-    if not (np.all(np.isfinite(c.innovation_var)) and np.all(np.isfinite(c.x)) and np.all(np.isfinite(c.cov))):
+    if not (factor_ok(c.x, c.cov) and np.isfinite(c.nis)):
         return finish(c, y, var, np.zeros_like(tr), False, t_s, prev, f"{name}: non-finite update skipped")
     if np.any(c.innovation_var < var * (1.0 - 1e-9)):
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: innovation variance below noise, skipped")

@@ -15,7 +15,7 @@ import numpy as np
 
 from vehicle_sim.nav.aiding.common import AidStatus, finish, skipped, test_ratios, try_fuse
 from vehicle_sim.nav.config import NavConfig
-from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate
+from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok
 from vehicle_sim.samples import GpsSample
 
 _NO_PAR = np.zeros(1)
@@ -72,7 +72,7 @@ def fuse_gps(
     y = np.concatenate([obs.pos_ned_m, obs.vel_ned_mps])
     sigma = np.concatenate([obs.pos_std_m, obs.vel_std_mps])
     c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR)
-    if not (np.all(np.isfinite(c.x)) and np.all(np.isfinite(c.cov))):
+    if not (factor_ok(c.x, c.cov) and np.isfinite(c.nis)):
         return (skipped(prev_p, obs.pos_ned_m, obs.pos_std_m**2, "gps: non-finite update skipped"),
                 skipped(prev_v, obs.vel_ned_mps, obs.vel_std_mps**2, "gps: non-finite update skipped"))
     tr = np.concatenate([test_ratios(c, cfg.gps_pos_gate_sigma)[:3], test_ratios(c, cfg.gps_vel_gate_sigma)[3:]])

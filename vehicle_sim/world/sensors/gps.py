@@ -112,7 +112,7 @@ def gps_init_state(cfg: GpsConfig, rng: np.random.Generator) -> np.ndarray:
     return sig * rng.standard_normal(3)
 
 
-@numba.njit(cache=True, error_model="numpy")
+@numba.njit(cache=True)
 def gps_measure(
     pos_ned: np.ndarray,
     vel_ned: np.ndarray,

@@ -1,0 +1,91 @@
+import numpy as np
+import pytest
+
+from vehicle_sim.autopilot.flight_computer import FlightComputer
+from vehicle_sim.autopilot.params import ParamStore
+from vehicle_sim.autopilot.status import FlightMode
+from vehicle_sim.control.vehicle import VehicleModel
+from vehicle_sim.samples import GpsSample, ImuSample
+
+from tests.control.autopilot.harness import HOME, nav_at
+
+
+class _FixedNav:
+    """An estimator stub: a fixed solution, counting the samples it was given."""
+
+    fault_flags = 0
+
+    def __init__(self, pos=(0.0, 0.0, 0.0)) -> None:
+        self.nav = nav_at(pos)
+        self.samples = 0
+
+    def handle(self, sample) -> None:
+        self.samples += 1
+
+    def solution(self):
+        return self.nav
+
+
+def _imu(k: int) -> ImuSample:
+    return ImuSample(0.004 * (k + 1), 0.004, np.zeros(3), np.array([0.0, 0.0, -9.8]))
+
+
+def _gps(t_s: float) -> GpsSample:
+    return GpsSample(t_s, t_s - 0.1, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m, np.zeros(3), 3, 12, 0.8, 1.5, 0.2)
+
+
+def _fc(**params):
+    est = _FixedNav()
+    return FlightComputer(ParamStore(params), est), est
+
+
+def test_every_sample_reaches_the_estimator():
+    fc, est = _fc()
+    fc.handle(_imu(0))
+    fc.handle(_gps(0.004))
+    assert est.samples == 2
+    assert fc.last_gps.fix_type == 3
+
+
+def test_disarmed_motors_are_off_and_armed_on_the_ground_idle():
+    fc, _ = _fc()
+    fc.handle(_gps(0.0))
+    for k in range(30):
+        fc.handle(_imu(k))
+    assert np.all(fc.motor_cmd_rad_s == 0.0)
+    assert fc.autopilot.arm().accepted
+    for k in range(30, 60):
+        fc.handle(_imu(k))
+    idle = fc.motor_cmd_rad_s
+    assert np.all(idle > 0.0) and np.all(idle < VehicleModel().hover_omega_rad_s / 2)
+
+
+def test_takeoff_spins_the_motors_up_to_climb():
+    fc, _ = _fc()
+    fc.handle(_gps(0.0))
+    fc.handle(_imu(0))
+    fc.autopilot.arm()
+    fc.autopilot.takeoff()
+    for k in range(1, 200):
+        fc.handle(_imu(k))
+    assert fc.autopilot.mode == FlightMode.TAKEOFF
+    assert np.all(fc.motor_cmd_rad_s > VehicleModel().hover_omega_rad_s)
+
+
+def test_autopilot_runs_at_10_hz():
+    fc, _ = _fc()
+    calls = []
+    update = fc.autopilot.update
+    fc.autopilot.update = lambda inp: calls.append(inp.t_s) or update(inp)
+    for k in range(250):
+        fc.handle(_imu(k))
+    assert len(calls) == 10
+    assert np.diff(calls) == pytest.approx(0.1)
+
+
+def test_a_parameter_change_reaches_the_controller():
+    fc, _ = _fc()
+    fc.params.set("MPC_XY_P", 0.5)
+    for k in range(6):
+        fc.handle(_imu(k))
+    assert fc.controller.gains.pos_p_xy == 0.5

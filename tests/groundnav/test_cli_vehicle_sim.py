@@ -1,0 +1,78 @@
+"""`groundnav` commands against the real simulator (`vehicle-sim run`) over loopback UDP."""
+
+import json
+import re
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from groundnav import cli
+from groundnav.formats.mission_file import load_mission
+
+REPO = Path(__file__).resolve().parents[2]
+pytestmark = pytest.mark.e2e
+
+
+@pytest.fixture(scope="module")
+def sim_url():
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "vehicle_sim", "run", "--gcs", "udpin:127.0.0.1:0", "--api", "udpin:127.0.0.1:0"],
+        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
+    )
+    try:
+        port = None
+        deadline = time.monotonic() + 60.0
+        for line in proc.stdout:
+            match = re.search(r"gcs link \S+ \(local port (\d+)\)", line)
+            if match:
+                port = int(match.group(1))
+            if "vehicle-sim: ready" in line or time.monotonic() > deadline:
+                break
+        assert port is not None, "vehicle-sim did not report its GCS port"
+        yield f"udpout:127.0.0.1:{port}"
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait()
+
+
+def run(capsys, *argv):
+    code = cli.main([*argv, "--no-log"])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_status_json_from_the_simulator(capsys, sim_url):
+    code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "5")
+    assert code == 0, err
+    data = json.loads(out)
+    assert data["sysid"] == 1 and data["mode"] == "HOLD" and data["armed"] is False
+    assert data["landed_state"] == "ON_GROUND"
+    assert data["gps"]["fix_type"] >= 3 and data["battery"]["voltage_v"] > 10
+    assert data["estimator"]["grade"] in ("green", "amber", "red")
+    assert any(name.endswith("_tr") for name in data["estimator"]["ratios"])
+
+
+def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tmp_path):
+    sample = REPO / "missions" / "loop.plan"
+    sent = load_mission(sample)
+    code, out, err = run(capsys, "mission", "upload", str(sample), "--connect", sim_url)
+    assert code == 0, err
+    back = tmp_path / "back.plan"
+    code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
+    assert code == 0, err
+    got = load_mission(back)
+    assert [i.command for i in got.items] == [i.command for i in sent.items]
+    for a, b in zip(sent.items, got.items):
+        if a.lat_deg == a.lat_deg and a.lat_deg != 0:
+            assert abs(a.lat_deg - b.lat_deg) < 1e-7 and abs(a.lon_deg - b.lon_deg) < 1e-7
+    assert got.planned_home is not None
+    assert run(capsys, "mission", "clear", "--connect", sim_url)[0] == 0
+    code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "2")
+    assert json.loads(out)["mission"]["state"] == "NO_MISSION"
