@@ -10,7 +10,9 @@ Key figures: ``telemetry_ingest_msgs_per_s`` (parse + telemetry update of a
 realistic PX4 stream mix on one core; target >= 20,000), ``mission_upload_500_s``
 (the transfer machines over raw loopback UDP; target < 1 s) and
 ``link_mission_upload_500_s`` (the same upload through the full link, station and
-telemetry path the CLI uses, against a vehicle thread streaming telemetry).
+telemetry path the CLI uses, against a vehicle thread streaming telemetry) and
+``link_ingest_msgs_per_s`` (datagrams over loopback UDP into the link's receive
+thread and the telemetry store, wall clock).
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ PROVIDERS: list[tuple[str, str]] = [
     ("telemetry", "groundnav.bench:measure_telemetry_ingest"),
     ("mission", "groundnav.protocol.bench_mission:measure"),
     ("link", "groundnav.bench:measure_link_mission_upload"),
+    ("link", "groundnav.bench:measure_link_ingest"),
     ("ui", "groundnav.ui.bench:measure_ui_responsiveness"),
 ]
 
@@ -192,6 +195,51 @@ def measure_link_mission_upload() -> Figures:
         for a, b in zip(items, got)
     )
     return {"link_mission_upload_500_s": elapsed_s if intact else float("inf")}
+
+
+def measure_link_ingest() -> Figures:
+    """Wall-clock rate of the live link: 20,000 messages in 10-message UDP datagrams -> telemetry store."""
+    import socket
+
+    from groundnav.config import LinkConfig
+    from groundnav.link import messages as mav
+    from groundnav.link.mavlink_io import open_link
+    from groundnav.model.telemetry import TelemetryStore
+
+    frames = _stream_frames(_INGEST_MESSAGES)
+    parser = mav.Parser()
+    msgs = parser.feed(frames)
+    encoder = mav.Encoder(1, 1)
+    per_datagram = 10
+    datagrams = [
+        b"".join(encoder.encode(m) for m in msgs[i : i + per_datagram]) for i in range(0, len(msgs), per_datagram)
+    ]
+    vehicle = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    vehicle.bind(("127.0.0.1", 0))
+    vehicle.settimeout(5.0)
+    link = open_link(LinkConfig(url=f"udpout:127.0.0.1:{vehicle.getsockname()[1]}"))
+    try:
+        store = TelemetryStore()
+        link.subscribe(store.ingest)
+        _, gcs = vehicle.recvfrom(65535)  # its first heartbeat gives us its address
+        t0 = time.perf_counter()
+        for i, datagram in enumerate(datagrams):
+            vehicle.sendto(datagram, gcs)
+            if i % 5 == 4:
+                time.sleep(0.0002)  # pace below the socket buffer, as a radio would
+        received, t_last = link.messages_received, time.perf_counter()
+        while received < len(msgs) and time.perf_counter() - t_last < 0.5:  # until done or quiet
+            if link.messages_received != received:
+                received, t_last = link.messages_received, time.perf_counter()
+            time.sleep(0.001)
+        elapsed_s = t_last - t0
+    finally:
+        link.close()
+        vehicle.close()
+    return {
+        "link_ingest_msgs_per_s": received / max(elapsed_s, 1e-9),
+        "link_ingest_received_pct": 100.0 * received / len(msgs),
+    }
 
 
 def _flatten(fig: Figures) -> dict[tuple[str, ...], float]:

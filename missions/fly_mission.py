@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import sys
 from pathlib import Path
 
@@ -45,9 +46,10 @@ async def wait_until(stream, predicate, timeout_s: float, what: str):
     """First value of an async stream satisfying ``predicate``, or exit naming ``what``."""
 
     async def first():
-        async for value in stream:
-            if predicate(value):
-                return value
+        async with contextlib.aclosing(stream) as values:
+            async for value in values:
+                if predicate(value):
+                    return value
 
     try:
         return await asyncio.wait_for(first(), timeout_s)
@@ -65,44 +67,56 @@ async def fly(path: Path, url: str, timeout_s: float) -> bool:
             sys.exit(f"fly_mission: no autopilot on {url}")
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
         mission_raw = MissionRawAsync(system)
-        print("connected; waiting for global position and home")
-        await wait_until(
-            telemetry.subscribe_health(),
-            lambda h: h.is_global_position_ok and h.is_home_position_ok,
-            60.0,
-            "global position and home",
-        )
-        items = await load_items(mission_raw, path)
-        print(f"uploading {len(items)} items from {path.name}")
-        await mission_raw.upload_mission(items)
-        await action.arm()
-        await mission_raw.start_mission()
-        print("mission started")
-
-        async def progress() -> None:
-            # Poll: MAVSDK may emit the last progress update just before it
-            # counts the mission as finished.
-            last = None
-            while not await mission_raw.is_mission_finished():
-                p = await mission_raw.mission_progress()
-                if (p.current, p.total) != last:
-                    last = (p.current, p.total)
-                    print(f"mission progress {p.current}/{p.total}", flush=True)
-                await asyncio.sleep(0.2)
-
         try:
-            await asyncio.wait_for(progress(), timeout_s)
-        except TimeoutError:
-            sys.exit(f"fly_mission: mission not finished after {timeout_s:.0f} s")
-        print("mission finished")
-        lands_itself = items[-1].command in (NAV_LAND, NAV_RETURN_TO_LAUNCH)
-        if not lands_itself and await telemetry.in_air():
-            print("returning to launch")
-            await action.return_to_launch()
-        await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing")
-        await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
-        print("landed and disarmed")
-        return True
+            return await _fly(path, timeout_s, telemetry, action, mission_raw)
+        finally:
+            # Plugins first: destroying Mavsdk while a plugin lives on can crash the native library.
+            for plugin in (telemetry, action, mission_raw):
+                plugin.destroy()
+
+
+async def _fly(
+    path: Path, timeout_s: float, telemetry: TelemetryAsync, action: ActionAsync, mission_raw: MissionRawAsync
+) -> bool:
+    """The flight itself, once connected."""
+    print("connected; waiting for global position and home")
+    await wait_until(
+        telemetry.subscribe_health(),
+        lambda h: h.is_global_position_ok and h.is_home_position_ok,
+        60.0,
+        "global position and home",
+    )
+    items = await load_items(mission_raw, path)
+    print(f"uploading {len(items)} items from {path.name}")
+    await mission_raw.upload_mission(items)
+    await action.arm()
+    await mission_raw.start_mission()
+    print("mission started")
+
+    async def progress() -> None:
+        # Poll: MAVSDK may emit the last progress update just before it
+        # counts the mission as finished.
+        last = None
+        while not await mission_raw.is_mission_finished():
+            p = await mission_raw.mission_progress()
+            if (p.current, p.total) != last:
+                last = (p.current, p.total)
+                print(f"mission progress {p.current}/{p.total}", flush=True)
+            await asyncio.sleep(0.2)
+
+    try:
+        await asyncio.wait_for(progress(), timeout_s)
+    except TimeoutError:
+        sys.exit(f"fly_mission: mission not finished after {timeout_s:.0f} s")
+    print("mission finished")
+    lands_itself = items[-1].command in (NAV_LAND, NAV_RETURN_TO_LAUNCH)
+    if not lands_itself and await telemetry.in_air():
+        print("returning to launch")
+        await action.return_to_launch()
+    await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing")
+    await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
+    print("landed and disarmed")
+    return True
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import asyncio
+import contextlib
 import sys
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
@@ -19,9 +20,10 @@ async def first(stream, predicate, timeout_s: float, what: str):
     """First value of an async stream satisfying ``predicate``; exits naming ``what`` on timeout."""
 
     async def scan():
-        async for value in stream:
-            if predicate(value):
-                return value
+        async with contextlib.aclosing(stream) as values:
+            async for value in values:
+                if predicate(value):
+                    return value
 
     try:
         return await asyncio.wait_for(scan(), timeout_s)
@@ -38,21 +40,31 @@ async def run(url: str, altitude_m: float, hover_s: float) -> None:
         if system is None:
             sys.exit(f"takeoff_and_land: no autopilot on {url}")
         telemetry, action = TelemetryAsync(system), ActionAsync(system)
-        await first(telemetry.subscribe_health(),
-                    lambda h: h.is_global_position_ok and h.is_home_position_ok, 60.0, "health")  # fmt: skip
-        await action.set_takeoff_altitude(altitude_m)
-        await action.arm()
-        await action.takeoff()
-        print(f"taking off to {altitude_m:.1f} m")
-        await first(telemetry.subscribe_position(),
-                    lambda p: p.relative_altitude_m > altitude_m - 0.5, 120.0, "takeoff altitude")  # fmt: skip
-        print(f"hovering {hover_s:.0f} s")
-        await asyncio.sleep(hover_s)
-        await action.land()
-        print("landing")
-        await first(telemetry.subscribe_in_air(), lambda air: not air, 120.0, "touchdown")
-        await first(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
-        print("landed and disarmed")
+        try:
+            await _fly(telemetry, action, altitude_m, hover_s)
+        finally:
+            # Plugins first: destroying Mavsdk while a plugin lives on can crash the native library.
+            telemetry.destroy()
+            action.destroy()
+
+
+async def _fly(telemetry: TelemetryAsync, action: ActionAsync, altitude_m: float, hover_s: float) -> None:
+    """The flight itself, once connected."""
+    await first(telemetry.subscribe_health(),
+                lambda h: h.is_global_position_ok and h.is_home_position_ok, 60.0, "health")  # fmt: skip
+    await action.set_takeoff_altitude(altitude_m)
+    await action.arm()
+    await action.takeoff()
+    print(f"taking off to {altitude_m:.1f} m")
+    await first(telemetry.subscribe_position(),
+                lambda p: p.relative_altitude_m > altitude_m - 0.5, 120.0, "takeoff altitude")  # fmt: skip
+    print(f"hovering {hover_s:.0f} s")
+    await asyncio.sleep(hover_s)
+    await action.land()
+    print("landing")
+    await first(telemetry.subscribe_in_air(), lambda air: not air, 120.0, "touchdown")
+    await first(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
+    print("landed and disarmed")
 
 
 def main(argv: list[str] | None = None) -> int:

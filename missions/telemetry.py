@@ -10,7 +10,7 @@ import argparse
 import asyncio
 import sys
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
 from mavsdk.asyncio.plugins.info import InfoAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
@@ -24,31 +24,41 @@ async def run(url: str, count: int) -> None:
         if system is None:
             sys.exit(f"telemetry: no autopilot on {url}")
         telemetry, info = TelemetryAsync(system), InfoAsync(system)
-        print(f"autopilot {(await system.autopilot_type()).name}, vehicle {(await system.vehicle_type()).name}")
-        await asyncio.sleep(1.5)  # let AUTOPILOT_VERSION and the first streams arrive
         try:
-            version = await info.get_version()
-            print(f"flight software {version.flight_sw_major}.{version.flight_sw_minor}.{version.flight_sw_patch}")
-        except Exception as exc:  # the identity is optional for the printout
-            print(f"no version yet: {exc}")
-        n = 0
-        while count == 0 or n < count:
-            pos = await telemetry.position()
-            health = await telemetry.health()
-            gps = await telemetry.gps_info()
-            battery = await telemetry.battery()
-            print(
-                f"{(await telemetry.flight_mode()).name:<16} armed={await telemetry.armed()!s:<5}"
-                f" {(await telemetry.landed_state()).name:<10}"
-                f" lat={pos.latitude_deg:.7f} lon={pos.longitude_deg:.7f} rel_alt={pos.relative_altitude_m:6.2f} m"
-                f" gps={gps.fix_type.name} sats={gps.num_satellites}"
-                f" bat={battery.voltage_v:.1f} V"
-                f" health(gpos={health.is_global_position_ok}, home={health.is_home_position_ok},"
-                f" armable={health.is_armable})",
-                flush=True,
-            )
-            n += 1
-            await asyncio.sleep(1.0)
+            await _print(system, telemetry, info, count)
+        finally:
+            # Plugins first: destroying Mavsdk while a plugin lives on can crash the native library.
+            telemetry.destroy()
+            info.destroy()
+
+
+async def _print(system: System, telemetry: TelemetryAsync, info: InfoAsync, count: int) -> None:
+    """Identity once, then the telemetry lines."""
+    print(f"autopilot {(await system.autopilot_type()).name}, vehicle {(await system.vehicle_type()).name}")
+    await asyncio.sleep(1.5)  # let AUTOPILOT_VERSION and the first streams arrive
+    try:
+        version = await info.get_version()
+        print(f"flight software {version.flight_sw_major}.{version.flight_sw_minor}.{version.flight_sw_patch}")
+    except Exception as exc:  # the identity is optional for the printout
+        print(f"no version yet: {exc}")
+    n = 0
+    while count == 0 or n < count:
+        pos = await telemetry.position()
+        health = await telemetry.health()
+        gps = await telemetry.gps_info()
+        battery = await telemetry.battery()
+        print(
+            f"{(await telemetry.flight_mode()).name:<16} armed={await telemetry.armed()!s:<5}"
+            f" {(await telemetry.landed_state()).name:<10}"
+            f" lat={pos.latitude_deg:.7f} lon={pos.longitude_deg:.7f} rel_alt={pos.relative_altitude_m:6.2f} m"
+            f" gps={gps.fix_type.name} sats={gps.num_satellites}"
+            f" bat={battery.voltage_v:.1f} V"
+            f" health(gpos={health.is_global_position_ok}, home={health.is_home_position_ok},"
+            f" armable={health.is_armable})",
+            flush=True,
+        )
+        n += 1
+        await asyncio.sleep(1.0)
 
 
 def main(argv: list[str] | None = None) -> int:

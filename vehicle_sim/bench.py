@@ -31,6 +31,7 @@ PROVIDERS: list[tuple[str, str]] = [
     ("replay", "vehicle_sim.replay.bench:measure"),
     ("nav", "vehicle_sim.nav.bench:measure"),
     ("control", "vehicle_sim.control.bench:measure"),
+    ("mavlink", "vehicle_sim.mavlink.bench:measure"),
 ]
 
 

@@ -31,6 +31,7 @@ from groundnav.model.mission import (
     Mission,
     MissionItem,
     PlanMeta,
+    is_item_index,
     planned_home,
 )
 
@@ -148,7 +149,7 @@ def parse_plan(text: str, source: str = "<text>") -> Mission:
         jump_ids[jump_id] = index
         items.append(item)
     for index, item in enumerate(items):
-        if item.command == MavCmd.DO_JUMP and _is_whole(item.param1):
+        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
             # An unknown doJumpId maps as if ids were index + 1, which is what the writer
             # uses, so even an out-of-range target survives a round trip (and is then
             # reported by validation).
@@ -179,7 +180,7 @@ def format_plan(mission: Mission) -> str:
     items = []
     for index, item in enumerate(mission.items):
         params = list(item.params)
-        if item.command == MavCmd.DO_JUMP and _is_whole(item.param1):
+        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
             params[0] = item.param1 + 1
         entry: dict[str, Any] = {
             "autoContinue": bool(item.autocontinue),
@@ -313,9 +314,6 @@ def _opaque(r: _Reader, top: dict[str, Any], key: str, empty: dict[str, Any]) ->
     except ValueError:
         raise r.fail(key, "contains NaN or Infinity, which JSON does not allow") from None
 
-
-def _is_whole(value: float) -> bool:
-    return math.isfinite(value) and value == int(value)
 
 
 def _kind(value: Any) -> str:

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from groundnav.formats.atomic import write_text_atomic
 from groundnav.formats.errors import FileFormatError
-from groundnav.model.mission import MavCmd, Mission, MissionItem
+from groundnav.model.mission import MavCmd, Mission, MissionItem, is_item_index
 
 HEADER_110 = "QGC WPL 110"
 HEADER_120 = "QGC WPL 120"
@@ -86,7 +86,7 @@ def parse_waypoints(text: str, source: str = "<text>") -> Mission:
         rows = rows[1:]
     items = []
     for item in rows:
-        if item.command == MavCmd.DO_JUMP and has_home_row and _is_whole(item.param1):
+        if item.command == MavCmd.DO_JUMP and has_home_row and is_item_index(item.param1):
             item = replace(item, param1=item.param1 - 1)
         items.append(item)
     return Mission(items=tuple(items), planned_home=home)
@@ -104,7 +104,7 @@ def format_waypoints(mission: Mission) -> str:
     out = [HEADER_110]
     out.append(_format_row(0, mission.planned_home or _NO_HOME))
     for index, item in enumerate(mission.items):
-        if item.command == MavCmd.DO_JUMP and _is_whole(item.param1):
+        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
             item = replace(item, param1=item.param1 + 1)
         out.append(_format_row(index + 1, item))
     return "\n".join(out) + "\n"
@@ -225,6 +225,3 @@ def format_number(value: float) -> str:
         return str(int(value))
     return repr(float(value))
 
-
-def _is_whole(value: float) -> bool:
-    return math.isfinite(value) and value == int(value)

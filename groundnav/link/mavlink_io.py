@@ -35,6 +35,7 @@ _RECV_CHUNK_BYTES = 65535
 _SELECT_TIMEOUT_S = 0.05
 #: Datagrams / reads drained per loop before the monitor tick and heartbeat check.
 _MAX_READS_PER_TICK = 64
+_UDP_RCVBUF_BYTES = 1 << 20
 _NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
 
 
@@ -89,6 +90,11 @@ def _open_transport(config: LinkConfig) -> Any:
             )
     except Exception as exc:  # socket.gaierror, OSError, serial.SerialException, ValueError
         raise LinkError(f"cannot open {url!r}: {exc}") from None
+    sock = getattr(conn, "port", None)
+    if url.startswith(("udpin:", "udpout:", "udp:")) and isinstance(sock, socket.socket):
+        # Room for bursts (a mission download, a telemetry spike) while the thread is descheduled.
+        with contextlib.suppress(OSError):
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _UDP_RCVBUF_BYTES)
     # pymavlink's own parser is never used: stop it switching versions via os.environ.
     conn.first_byte = False
     # TCP end-of-file handlers print on stdout; the receive loop handles EOF itself.

@@ -339,11 +339,13 @@ def _item_problems(
     if item.command in _POSITIONAL_COMMANDS and item.frame not in GLOBAL_FRAMES | LOCAL_FRAMES:
         bad("frame", f"a positional command needs a global or local frame, not {item.frame}")
     # The planned home (index None) is a position, not a waypoint to reach.
-    if item.command == MavCmd.NAV_WAYPOINT and index is not None and not item.param2 > 0.0:
+    # 0 is MAVLink's "use the vehicle's NAV_ACC_RAD" (QGC writes it); otherwise > 0.
+    radius = item.param2
+    if item.command == MavCmd.NAV_WAYPOINT and index is not None and not (radius > 0.0 or radius == 0.0):
         bad(
             "param2",
-            f"acceptance radius {item.param2} m must be > 0 "
-            f"(default {DEFAULT_ACCEPTANCE_RADIUS_M:g} m)",
+            f"acceptance radius {radius} m must be > 0, or 0 for the vehicle's default "
+            f"(NAV_ACC_RAD, {DEFAULT_ACCEPTANCE_RADIUS_M:g} m here)",
         )
     if item.command == MavCmd.DO_JUMP and index is not None:
         target = item.param1
@@ -403,3 +405,12 @@ def validate_mission(mission: Mission, limits: MissionLimits | None = None) -> M
         first.problems = tuple(problems)
         raise first
     return mission
+
+
+def is_item_index(value: float) -> bool:
+    """True when a float parameter (a DO_JUMP target) holds a plausible item index.
+
+    Past 2**31 a float no longer survives the +/-1 shift between file rows and
+    item indices, and no mission is that long.
+    """
+    return math.isfinite(value) and value == int(value) and abs(value) < 2**31

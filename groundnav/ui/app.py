@@ -110,6 +110,7 @@ class GroundnavApp(App[None]):
         self._t0 = time.monotonic()
         self._last_link_state = ""
         self._pane_changed = True
+        self._poll_failed = False
 
     def compose(self) -> ComposeResult:
         """Status line and banner on top, the screens, the command line, the footer."""
@@ -154,7 +155,14 @@ class GroundnavApp(App[None]):
         Hidden screens are not updated (switching to one polls at once); maps and plots
         refresh every `PLOT_EVERY` polls.
         """
-        snap = self.session.snapshot()
+        try:
+            snap = self.session.snapshot()
+        except Exception as exc:  # noqa: BLE001 - a bad decode must never take the ground station down
+            if not self._poll_failed:
+                self.log_note(f"telemetry decode failed, keeping the last view: {exc!r}", SEV_ERROR)
+            self._poll_failed = True
+            return
+        self._poll_failed = False
         self.snapshot = snap
         self.polls += 1
         slow = self.polls % PLOT_EVERY == 0

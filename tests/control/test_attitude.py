@@ -11,6 +11,7 @@ from vehicle_sim.control.attitude import (
     N_ATT_STATE,
     attitude_error,
     attitude_step,
+    propagate_attitude,
     quat_dcm_z,
     quat_from_euler,
     quat_to_euler,
@@ -93,3 +94,13 @@ def test_non_finite_attitude_never_reaches_the_motors():
     veh = VehicleModel()
     assert np.allclose(omega, veh.hover_omega_rad_s)
     assert np.all(state == 0.0)
+
+
+def test_propagation_integrates_a_constant_bias_corrected_rate():
+    q = LEVEL.copy()
+    gyro = np.array([0.0, 0.0, 0.5 + 0.01])
+    bias = np.array([0.0, 0.0, 0.01])
+    for _ in range(250):
+        propagate_attitude(q, gyro, bias, 0.004)
+    assert quat_to_euler(q) == pytest.approx((0.0, 0.0, 0.5), abs=1e-9)
+    assert np.linalg.norm(q) == pytest.approx(1.0)

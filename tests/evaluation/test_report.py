@@ -1,3 +1,5 @@
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -85,8 +87,7 @@ def test_estimation_figures_of_a_known_error():
 
 def test_outage_drift_and_rejections_are_reported_for_fault_scenarios():
     sc = resolve("hover")
-    sc_faults = type(sc)(**{**{f: getattr(sc, f) for f in sc.__slots__},
-                            "world": Scenario("x", "y", sc.world.wind, Faults(gps_loss=(GpsLoss(2.0, 6.0),)))})
+    sc_faults = dataclasses.replace(sc, world=Scenario("x", "y", sc.world.wind, Faults(gps_loss=(GpsLoss(2.0, 6.0),))))
     t = np.arange(0.0, 10.0, 0.04)
     true_world = np.zeros((len(t), 3))
     drift = np.clip(t - 2.0, 0.0, 4.0) * 0.25  # 1 m of drift over the outage
@@ -98,3 +99,11 @@ def test_outage_drift_and_rejections_are_reported_for_fault_scenarios():
     assert f["gps_outage_drift_m"] == pytest.approx(1.0, abs=0.011)
     assert f["rejected"] == {"gps": 2, "mag": 0, "baro": 1, "flow": 0}
     assert report.fault_figures(sc, r, rec) is None
+
+
+def test_yaw_settle_time_is_when_the_error_last_leaves_the_bound():
+    t = np.arange(0.0, 10.0, 1.0)
+    err = np.array([60.0, 30.0, 6.0, 4.0, 5.5, 2.0, 1.0, 0.0, 0.0, 0.0])
+    assert report.yaw_settle_s(t, err) == 5.0
+    assert report.yaw_settle_s(t, np.zeros(10)) == 0.0
+    assert report.yaw_settle_s(t, np.full(10, 9.0)) == float("inf")

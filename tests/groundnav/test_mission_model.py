@@ -61,7 +61,6 @@ def test_valid_mission_has_no_problems_and_validates_to_itself():
         (waypoint(47.0, 8.0, 10001.0), "alt_m"),
         (waypoint(47.0, 8.0, -600.0), "alt_m"),
         (waypoint(47.0, 8.0, math.inf), "alt_m"),
-        (waypoint(47.0, 8.0, 10.0, acceptance_radius_m=0.0), "param2"),
         (waypoint(47.0, 8.0, 10.0, acceptance_radius_m=-1.0), "param2"),
         (waypoint(47.0, 8.0, 10.0, acceptance_radius_m=math.nan), "param2"),
         (waypoint(47.0, 8.0, 10.0, hold_s=math.inf), "param1"),
@@ -122,6 +121,10 @@ def test_planned_home_problems_are_mission_level():
     assert "lat_deg" in problems[0].reason
 
 
+def test_zero_acceptance_radius_means_the_vehicle_default_as_qgc_writes_it():
+    assert find_problems(_mission(waypoint(47.0, 8.0, 10.0, acceptance_radius_m=0.0))) == []
+
+
 def test_planned_home_needs_no_acceptance_radius():
     assert HOME.param2 == 0.0
     assert find_problems(_mission(waypoint(47.0, 8.0, 10.0))) == []
@@ -133,7 +136,7 @@ def test_too_many_items_is_reported():
 
 
 def test_validate_raises_the_first_problem_and_lists_all():
-    m = _mission(waypoint(91.0, 8.0, 10.0), waypoint(47.0, 8.0, 10.0, acceptance_radius_m=0.0))
+    m = _mission(waypoint(91.0, 8.0, 10.0), waypoint(47.0, 8.0, 10.0, acceptance_radius_m=-1.0))
     with pytest.raises(MissionValidationError) as info:
         validate_mission(m)
     err = info.value

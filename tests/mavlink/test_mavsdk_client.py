@@ -9,6 +9,7 @@ the flight dynamics.
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import io
 import math
 import socket
@@ -37,6 +38,9 @@ class Drone:
     thread: threading.Thread
     telemetry: TelemetryAsync
     action: ActionAsync
+    mission: MissionAsync
+    param: ParamAsync
+    info: InfoAsync
 
 
 def _free_udp_port() -> int:
@@ -59,9 +63,15 @@ async def drone():
         await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
         system = await mavsdk.first_autopilot(timeout_s=10.0)
         assert system is not None
-        yield Drone(vehicle, system, stop, thread, TelemetryAsync(system), ActionAsync(system))
+        plugins = (TelemetryAsync(system), ActionAsync(system), MissionAsync(system),
+                   ParamAsync(system), InfoAsync(system))  # fmt: skip
+        yield Drone(vehicle, system, stop, thread, *plugins)
         stop.set()
         thread.join(timeout=5)
+        # Plugins must go before Mavsdk: one garbage-collected on an executor
+        # thread while Mavsdk is destroyed crashes the native library.
+        for plugin in plugins:
+            plugin.destroy()
     link.close()
 
 
@@ -78,7 +88,7 @@ async def _until(predicate, timeout_s: float, what: str) -> None:
 
 async def test_mavsdk_sees_a_px4_quadrotor_with_our_version(drone):
     assert await drone.system.autopilot_type() == Autopilot.PX4
-    info = InfoAsync(drone.system)
+    info = drone.info
 
     async def has_version():
         try:
@@ -140,7 +150,7 @@ def _plan(n: int = 5) -> MissionPlan:
 
 
 async def test_mission_upload_download_round_trips_and_flies_to_finished(drone):
-    mission = MissionAsync(drone.system)
+    mission = drone.mission
     plan = _plan()
     await _until(drone.telemetry.health_all_ok, 10.0, "health")
     await mission.upload_mission(plan)
@@ -160,7 +170,7 @@ async def test_mission_upload_download_round_trips_and_flies_to_finished(drone):
 
 
 async def test_params_list_with_types_and_int_set_round_trips_bytewise(drone):
-    param = ParamAsync(drone.system)
+    param = drone.param
     all_params = await param.get_all_params()
     ints = {p.name: p.value for p in all_params.int_params}
     floats = {p.name: p.value for p in all_params.float_params}
@@ -176,20 +186,20 @@ async def test_params_list_with_types_and_int_set_round_trips_bytewise(drone):
 
 
 async def test_stopping_heartbeats_disconnects_within_3_5_s(drone):
-    states = drone.system.is_connected_state()
-    drone.stop.set()
-    drone.thread.join(timeout=5)
+    async with contextlib.aclosing(drone.system.is_connected_state()) as states:
+        drone.stop.set()
+        drone.thread.join(timeout=5)
 
-    async def wait_disconnected():
-        async for connected in states:
-            if not connected:
-                return
+        async def wait_disconnected():
+            async for connected in states:
+                if not connected:
+                    return
 
-    await asyncio.wait_for(wait_disconnected(), 3.5 + 1.0)  # 1 s of slack for the last heartbeat
+        await asyncio.wait_for(wait_disconnected(), 3.5 + 1.0)  # 1 s of slack for the last heartbeat
 
 
 async def test_pause_set_current_and_resume_continue_from_the_chosen_item(drone):
-    mission = MissionAsync(drone.system)
+    mission = drone.mission
     await _until(drone.telemetry.health_all_ok, 10.0, "health")
     await mission.upload_mission(_plan())
     drone.vehicle.speed_mps = 2.0
@@ -208,7 +218,7 @@ async def test_pause_set_current_and_resume_continue_from_the_chosen_item(drone)
 
 
 async def test_clear_mission_reports_no_mission(drone):
-    mission = MissionAsync(drone.system)
+    mission = drone.mission
     await mission.upload_mission(_plan(2))
     await mission.clear_mission()
     assert drone.vehicle.mission() == ()
@@ -224,3 +234,14 @@ async def test_gps_fault_clears_global_position_ok_within_2_s(drone):
         return not (await t.health()).is_global_position_ok
 
     await _until(gps_bad, 2.0, "is_global_position_ok False")
+
+
+async def test_goto_location_repositions_via_command_int(drone):
+    await _until(drone.telemetry.health_all_ok, 10.0, "health")
+    await drone.action.arm()
+    await drone.action.takeoff()
+    lat, lon, _ = ned_to_geodetic(40.0, -20.0, 0.0)
+    await drone.action.goto_location(lat, lon, 20.0 + 8.0, math.nan)  # 8 m above the 20 m home
+    target = drone.vehicle.target
+    assert target == pytest.approx((40.0, -20.0, -8.0), abs=0.05)
+    assert drone.vehicle.mode.name == "AUTO_LOITER"

@@ -80,15 +80,10 @@ _garbage = hs.one_of(
 )
 
 
-@pytest.fixture(scope="module")
-def aligned_estimator_state(short_flight):
-    return short_flight
-
-
 @settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(garbage=hs.lists(_garbage, min_size=1, max_size=8))
-def test_garbage_samples_never_produce_nan(aligned_estimator_state, garbage):
-    flight = aligned_estimator_state
+def test_garbage_samples_never_produce_nan(short_flight, garbage):
+    flight = short_flight
     est = Estimator()
     n = 0
     for s in flight.samples:

@@ -10,7 +10,6 @@ import pytest
 
 from tests.nav.metrics import errors, rms
 from tests.nav.synth import HOME, SynthOptions, make_flight
-from vehicle_sim.nav import health
 from vehicle_sim.nav.estimator import Estimator
 from vehicle_sim.nav.ins import quat_to_euler
 from vehicle_sim.nav.runner import run

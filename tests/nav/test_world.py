@@ -62,9 +62,12 @@ def square_runs(square_flight):
     }
 
 
-@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf", "srcdkf-additive16"])
 def test_world_square_flight_accuracy_meets_targets(square_flight, square_runs, kind):
-    h = square_runs[(kind, False)]
+    if kind == "srcdkf-additive16":
+        h = run(square_flight.samples, "srcdkf", "additive16", every_n_imu=5)
+    else:
+        h = square_runs[(kind, False)]
     e = square_flight.err(h)
     m = h.t_s > 5.0
     assert np.degrees(rms(e["tilt"], m)).max() < 1.0

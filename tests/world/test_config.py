@@ -82,3 +82,11 @@ def test_a_single_table_can_be_read_on_its_own(tmp_path):
 def test_airframe_that_cannot_lift_itself_is_rejected():
     with pytest.raises(ConfigError, match="omega_max_rad_s"):
         Airframe(omega_max_rad_s=200.0)
+
+
+def test_airframe_loads_from_its_table_and_names_a_bad_key(tmp_path):
+    path = _write(tmp_path, "[airframe]\nmass_kg = 2.2\n")
+    assert Airframe.from_toml(path).mass_kg == 2.2
+    path = _write(tmp_path, "[airframe]\nmas_kg = 2.2\n")
+    with pytest.raises(ConfigError, match=r"airframe\.mas_kg"):
+        Airframe.from_toml(path)

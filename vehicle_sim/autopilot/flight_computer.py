@@ -7,6 +7,12 @@ autopilot every 25th tick (10 Hz), guidance and the position loop every 5th
 `motor_cmd_rad_s` holds the motor speeds until the next IMU sample. Control
 and autopilot fly on the estimator's `NavSolution` and the raw gyro minus the
 estimated bias; nothing here reads truth.
+
+The navigation solution is fetched with the position loop (50 Hz, and always
+before the autopilot runs); on the ticks in between the attitude loop
+propagates the last solution's attitude with the bias-corrected gyro, the same
+strapdown step the filter's own time update takes (PX4's output-predictor
+idea), so the filter's full solution is not rebuilt at IMU rate.
 """
 
 from __future__ import annotations
@@ -20,7 +26,7 @@ import numpy as np
 from vehicle_sim.autopilot.commander import Autopilot, AutopilotInputs
 from vehicle_sim.autopilot.params import NAV_CONFIG_FIELDS, ParamStore
 from vehicle_sim.autopilot.status import BatteryState
-from vehicle_sim.control.attitude import MOTORS_FLY, MOTORS_IDLE, MOTORS_OFF
+from vehicle_sim.control.attitude import MOTORS_FLY, MOTORS_IDLE, MOTORS_OFF, propagate_attitude
 from vehicle_sim.control.controller import Controller
 from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.guidance import GoalKind, Guidance
@@ -29,7 +35,8 @@ from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.samples import GpsSample, ImuSample, Sample
 
-#: IMU ticks per position-loop tick (250 Hz / 50 Hz) and per autopilot tick (/ 10 Hz).
+#: IMU ticks per position-loop tick (250 Hz / 50 Hz) and per autopilot tick (/ 10 Hz);
+#: the navigation solution is fetched at the position-loop rate.
 POSITION_DIVIDER = 5
 AUTOPILOT_DIVIDER = 25
 
@@ -114,7 +121,7 @@ class FlightComputer:
     Attributes:
         autopilot: modes, mission and failsafes (the MAVLink layer's command API).
         controller, guidance: the control cascade.
-        nav: the last navigation solution the controllers used.
+        nav: the last navigation solution (fetched at 50 Hz).
         motor_cmd_rad_s: (4,) motor speed commands, M1..M4, held between IMU samples.
         last_gps: the last GPS sample (None before the first).
         last_imu: the last IMU sample (None before the first).
@@ -138,6 +145,7 @@ class FlightComputer:
         self.guidance = Guidance()
         self._params_version = self.params.version
         self.nav: NavSolution = estimator.solution()
+        self._q_wxyz = np.array(self.nav.q_wxyz, dtype=float)
         self.motor_cmd_rad_s = np.zeros(4)
         self.last_gps: GpsSample | None = None
         self.last_imu: ImuSample | None = None
@@ -173,11 +181,16 @@ class FlightComputer:
     def _control_tick(self, imu: ImuSample) -> None:
         self.last_imu = imu
         t = imu.t_s
-        nav = self.estimator.solution()
-        self.nav = nav
-        ap = self.autopilot
         k = self._tick
         self._tick += 1
+        if k % POSITION_DIVIDER == 0:
+            nav = self.estimator.solution()
+            self.nav = nav
+            self._q_wxyz[:] = nav.q_wxyz
+        else:
+            nav = self.nav
+            propagate_attitude(self._q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, imu.dt_s)
+        ap = self.autopilot
         if k % AUTOPILOT_DIVIDER == 0:
             ap.update(
                 AutopilotInputs(
@@ -219,5 +232,5 @@ class FlightComputer:
         else:
             mode = MOTORS_FLY
         self.motor_cmd_rad_s = self.controller.attitude_update(
-            mode, nav.q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, ap.in_air, imu.dt_s
+            mode, self._q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, ap.in_air, imu.dt_s
         )

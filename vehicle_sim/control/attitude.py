@@ -231,6 +231,30 @@ def attitude_step(
     log_out[7] = kept
 
 
+@njit(cache=True)
+def propagate_attitude(q, gyro_raw_rad_s, gyro_bias_rad_s, dt_s):
+    """Advance q (body->NED, scalar first) in place by one IMU window of bias-corrected rate.
+
+    q <- q (x) exp(theta / 2), theta = (gyro - bias) dt: the same strapdown step
+    the estimator's time update takes, used between navigation refreshes.
+    """
+    tx = (gyro_raw_rad_s[0] - gyro_bias_rad_s[0]) * dt_s
+    ty = (gyro_raw_rad_s[1] - gyro_bias_rad_s[1]) * dt_s
+    tz = (gyro_raw_rad_s[2] - gyro_bias_rad_s[2]) * dt_s
+    angle = math.sqrt(tx * tx + ty * ty + tz * tz)
+    if angle > 1e-12:
+        k = math.sin(0.5 * angle) / angle
+        d0, d1, d2, d3 = math.cos(0.5 * angle), tx * k, ty * k, tz * k
+    else:
+        d0, d1, d2, d3 = 1.0, 0.5 * tx, 0.5 * ty, 0.5 * tz
+    r0, r1, r2, r3 = quat_mul(q[0], q[1], q[2], q[3], d0, d1, d2, d3)
+    r0, r1, r2, r3 = _normalise4(r0, r1, r2, r3)
+    q[0] = r0
+    q[1] = r1
+    q[2] = r2
+    q[3] = r3
+
+
 def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
     """Body->NED quaternion (scalar first) from ZYX Euler angles, rad."""
     cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)

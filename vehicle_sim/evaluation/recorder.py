@@ -33,12 +33,12 @@ from vehicle_sim.nav import state as st
 from vehicle_sim.nav.estimator import Estimator
 from vehicle_sim.nav.ins import quat_to_euler
 from vehicle_sim.nav.solution import NavSolution
-from vehicle_sim.samples import GpsSample, ImuSample, MagSample, Sample
+from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample, Sample
 from vehicle_sim.world.world import World
 
-#: Sample type name -> key of the per-update timing table.
-_SAMPLE_KINDS = {"ImuSample": "imu", "GpsSample": "gps", "MagSample": "mag", "BaroSample": "baro",
-                 "FlowSample": "flow", "RangeSample": "range"}
+#: Sample type -> key of the per-update timing table.
+_SAMPLE_KINDS: dict[type, str] = {ImuSample: "imu", GpsSample: "gps", MagSample: "mag", BaroSample: "baro",
+                                  FlowSample: "flow", RangeSample: "range"}
 
 
 @dataclass(frozen=True, slots=True)
@@ -157,7 +157,7 @@ class RecordingEstimator:
         inner.handle(sample)
         dt_us = (time.thread_time_ns() - t0) * 1e-3
         if was_aligned:
-            self._update_us.setdefault(_SAMPLE_KINDS.get(type(sample).__name__, "other"), []).append(dt_us)
+            self._update_us.setdefault(_SAMPLE_KINDS.get(type(sample), "other"), []).append(dt_us)
         if isinstance(sample, ImuSample):
             self._after_imu(sample, was_aligned)
         elif isinstance(sample, GpsSample):

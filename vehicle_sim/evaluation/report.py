@@ -30,6 +30,8 @@ ROUTE_COMMANDS = frozenset({MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME})
 REJECTION_SOURCES = {"gps": "gps_p", "mag": "mag", "baro": "baro", "flow": "flow"}
 #: Seconds a hold must have lasted before it is scored.
 HOVER_SETTLE_S = 5.0
+#: The yaw error bound of ``yaw_settle_s``, deg.
+YAW_SETTLE_BOUND_DEG = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -182,14 +184,27 @@ def estimation_errors(rec: Recording) -> EstimationErrors:
     return EstimationErrors(rec.t_s, dp, dv, euler, angle, err15, rec.P15)
 
 
+def yaw_settle_s(t_s: np.ndarray, yaw_error_deg: np.ndarray, bound_deg: float = YAW_SETTLE_BOUND_DEG) -> float:
+    """Time from the first epoch until the yaw error stays within `bound_deg` for good, s."""
+    outside = np.nonzero(np.abs(yaw_error_deg) > bound_deg)[0]
+    if not len(outside):
+        return 0.0
+    last = outside[-1]
+    return float(t_s[last + 1] - t_s[0]) if last + 1 < len(t_s) else math.inf
+
+
 def estimation_figures(rec: Recording) -> dict:
-    """The estimation keys: RMSEs over the whole run after alignment, NEES, raw GPS."""
+    """The estimation keys: RMSEs over the whole run after alignment, NEES, raw GPS.
+
+    Extra keys: ``horizontal_rmse_m``, ``yaw_settle_s`` (see `yaw_settle_s`; None
+    when the error never settles), ``nees_dof`` and ``epochs``.
+    """
     e = estimation_errors(rec)
     nan3 = [None, None, None]
     out: dict = {
         "position_rmse_m": nan3, "velocity_rmse_mps": nan3, "attitude_rmse_deg": nan3,
         "max_attitude_error_deg": None, "nees_mean": None, "gps_raw_position_rmse_m": nan3,
-        "horizontal_rmse_m": None, "nees_dof": 15, "epochs": int(len(e.t_s)),
+        "horizontal_rmse_m": None, "yaw_settle_s": None, "nees_dof": 15, "epochs": int(len(e.t_s)),
     }
     if len(e.t_s):
         out.update(
@@ -199,6 +214,7 @@ def estimation_figures(rec: Recording) -> dict:
             max_attitude_error_deg=_f(np.max(e.angle_deg)),
             nees_mean=_f(np.mean(metrics.nees(e.err15, e.P15))),
             horizontal_rmse_m=_f(np.sqrt(np.mean(np.sum(e.pos_m[:, :2] ** 2, axis=1)))),
+            yaw_settle_s=_f(yaw_settle_s(e.t_s, e.euler_deg[:, 2])),
         )
     if len(rec.gps_t_pps_s):
         gps_err = rec.gps_pos_ned_m - truth_in_estimator_frame(rec.gps_true_pos_ned_m, rec.origin_offset_ned_m)
@@ -305,6 +321,7 @@ TABLE_ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("attitude RMSE pitch (°)", "< 3 req.", ("estimation", "attitude_rmse_deg", 1)),
     ("attitude RMSE yaw (°)", "< 3 req.", ("estimation", "attitude_rmse_deg", 2)),
     ("max attitude error (°)", "—", ("estimation", "max_attitude_error_deg")),
+    ("yaw settles within 5° after (s)", "—", ("estimation", "yaw_settle_s")),
     ("NEES mean (15 states)", "≈ 15", ("estimation", "nees_mean")),
     ("GPS outage drift (m)", "—", ("faults", "gps_outage_drift_m")),
     ("GPS rejected", "—", ("faults", "rejected", "gps")),

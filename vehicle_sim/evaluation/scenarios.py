@@ -30,12 +30,13 @@ which is flown in a light breeze with `PATH_DEFAULTS`.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
-from collections.abc import Mapping
 
 import numpy as np
 
@@ -134,8 +135,7 @@ class EvalScenario:
 
     def shortened(self, duration_s: float) -> EvalScenario:
         """The same scenario cut to `duration_s` (tests), faults and commands kept as written."""
-        return EvalScenario(self.name, self.description, self.source, self.mission, self.home, self.world,
-                            duration_s, self.params, self.commands, self.hover, self.harness)
+        return dataclasses.replace(self, duration_s=duration_s)
 
 
 def load_scenario_file(path: str | Path) -> EvalScenario:

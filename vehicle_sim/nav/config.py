@@ -96,6 +96,10 @@ class NavConfig:
     flow_max_range_m: float = 30.0
     flow_max_tilt_rad: float = math.radians(45.0)
     range_max_age_s: float = 0.2
+    # Range finder, monitored against height for hagl_ratio (not fused).
+    range_noise_m: float = 0.02
+    range_noise_frac: float = 0.01
+    hagl_gate_sigma: float = 5.0
     # Health (4.5).
     no_aid_timeout_s: float = 1.0
     valid_timeout_s: float = 5.0

@@ -214,6 +214,10 @@ class InsEkf:
         """Replace the covariance (resets)."""
         self.P = np.array(P, dtype=float)
 
+    def pos_variances(self) -> np.ndarray:
+        """Variances of the N, E, D position errors, m^2."""
+        return np.diag(self.P)[st.E_POS].copy()
+
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray,
                 Sq: np.ndarray) -> None:
         """Time update over one IMU window."""

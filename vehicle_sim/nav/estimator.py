@@ -36,12 +36,11 @@ from vehicle_sim.nav.aiding.mag import fuse_mag, tilt_compensated_heading_rad
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
-from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, biases_within, quat_from_euler, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, biases_within, quat_from_euler, quat_to_dcm, quat_to_euler
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 _FILTERS = {"srcdkf": InsSrcdkf, "ekf": InsEkf}
-_N, _E, _D = st.E_POS.start, st.E_POS.start + 1, st.E_POS.start + 2
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -160,7 +159,7 @@ class Estimator:
             return NavSolution(self.t_s, z, z, _ro(np.array([1.0, 0, 0, 0])), z, z, float("inf"),
                                float("inf"), False, False, False, False, olat, olon, oalt)
         x = self.filt.x
-        P = self.covariance()
+        pv = self.filt.pos_variances()
         q = x[st.QUAT] / np.linalg.norm(x[st.QUAT])
         flags = self._flags()
         return NavSolution(
@@ -170,8 +169,8 @@ class Estimator:
             q_wxyz=_ro(q),
             gyro_bias_rad_s=_ro(x[st.BG]),
             accel_bias_mps2=_ro(x[st.BA]),
-            pos_horiz_accuracy_m=float(np.sqrt(max(P[_N, _N], P[_E, _E]))),
-            pos_vert_accuracy_m=float(np.sqrt(P[_D, _D])),
+            pos_horiz_accuracy_m=float(np.sqrt(max(pv[0], pv[1]))),
+            pos_vert_accuracy_m=float(np.sqrt(pv[2])),
             attitude_valid=bool(flags & health.FLAG_ATTITUDE),
             velocity_valid=self._recent(("gps_v", "flow"), self.cfg.valid_timeout_s),
             pos_horiz_valid=self._recent(("gps_p", "flow"), self.cfg.valid_timeout_s),
@@ -470,11 +469,10 @@ class Estimator:
         if not math.isfinite(self._ground_down_m):
             self._ground_down_m = float(self.filt.x[st.I_POS + 2]) + s.distance_m * cos_tilt
         pred = (self._ground_down_m - float(self.filt.x[st.I_POS + 2])) / cos_tilt
-        P = self.covariance()
-        sig = 0.02 + 0.01 * s.distance_m
-        ivar = float(P[_D, _D]) / cos_tilt**2 + sig**2
+        sig = self.cfg.range_noise_m + self.cfg.range_noise_frac * s.distance_m
+        ivar = float(self.filt.pos_variances()[2]) / cos_tilt**2 + sig**2
         nu = s.distance_m - pred
-        tr = np.array([nu * nu / (25.0 * ivar)])
+        tr = np.array([nu * nu / (self.cfg.hagl_gate_sigma**2 * ivar)])
         self.aid["hagl"] = AidStatus(np.array([s.distance_m]), np.array([sig**2]), np.array([nu]),
                                      np.array([ivar]), tr, False, bool(tr[0] > 1.0), s.t_s,
                                      "hagl: range checked against height (monitor only)")
@@ -630,8 +628,3 @@ def _xi(q: np.ndarray) -> np.ndarray:
     """Xi(q) (4, 3): q (x) [0, w] = Xi(q) w (2.2)."""
     w, x, y, z = q
     return np.array([[-x, -y, -z], [w, -z, y], [z, w, -x], [-y, x, w]])
-
-
-def heading_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> float:
-    """Signed yaw difference est - true, rad in (-pi, pi]."""
-    return wrap_pi(quat_to_euler(q_est_wxyz)[2] - quat_to_euler(q_true_wxyz)[2])

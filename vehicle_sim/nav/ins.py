@@ -85,23 +85,6 @@ def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
 
 
 @njit(cache=True)
-def quat_exp(tx: float, ty: float, tz: float, out: np.ndarray) -> None:
-    """Exp of a rotation vector (rad) into a unit quaternion ``out`` (2.3)."""
-    ang = math.sqrt(tx * tx + ty * ty + tz * tz)
-    if ang < 1e-12:
-        out[0] = 1.0
-        out[1] = 0.5 * tx
-        out[2] = 0.5 * ty
-        out[3] = 0.5 * tz
-        return
-    s = math.sin(0.5 * ang) / ang
-    out[0] = math.cos(0.5 * ang)
-    out[1] = s * tx
-    out[2] = s * ty
-    out[3] = s * tz
-
-
-@njit(cache=True)
 def quat_log(q: np.ndarray, out: np.ndarray) -> None:
     """Log of a unit quaternion into a rotation vector (rad), shortest way round."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -469,6 +452,11 @@ class InsSrcdkf:
     def set_covariance(self, P: np.ndarray) -> None:
         """Replace the covariance (resets)."""
         self.S = np.linalg.cholesky(P)
+
+    def pos_variances(self) -> np.ndarray:
+        """Variances of the N, E, D position errors (row norms of S), m^2."""
+        rows = self.S[st.POS]
+        return np.einsum("ij,ij->i", rows, rows)
 
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray,
                 Sq: np.ndarray) -> None:

@@ -9,10 +9,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
-from vehicle_sim.world.config import check
+from vehicle_sim.world.config import check, load_toml
 
 #: Motor position signs (x forward, y right) in units of the motor offset, PX4 order.
 MOTOR_XY_SIGNS = ((1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0))
@@ -81,6 +82,15 @@ class Airframe:
             "omega_max_rad_s",
             "the motors cannot lift the airframe (4 T_max <= m g)",
         )
+
+    @classmethod
+    def from_toml(cls, path: str | Path, table: str | None = "airframe") -> Airframe:
+        """Load from the [airframe] table of a TOML file (table=None: the whole file).
+
+        Raises:
+            ConfigError: naming the file and the bad or unknown key.
+        """
+        return load_toml(cls, path, table)
 
     @property
     def motor_offset_m(self) -> float:

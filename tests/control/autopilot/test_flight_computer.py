@@ -89,3 +89,13 @@ def test_a_parameter_change_reaches_the_controller():
     for k in range(6):
         fc.handle(_imu(k))
     assert fc.controller.gains.pos_p_xy == 0.5
+
+
+def test_the_navigation_solution_is_fetched_at_50_hz():
+    fc, est = _fc()
+    calls = []
+    solution = est.solution
+    est.solution = lambda: calls.append(1) or solution()
+    for k in range(250):
+        fc.handle(_imu(k))
+    assert len(calls) == 50

@@ -32,6 +32,19 @@ def svg_to_text(svg: str) -> str:
     return "\n".join(lines).strip("\n") + "\n"
 
 
+async def settled_screenshot(pilot, attempts: int = 5) -> str:
+    """A screenshot taken once two consecutive ones agree (a loaded machine can lag a layout pass)."""
+    await pilot.pause()
+    previous = svg_to_text(pilot.app.export_screenshot())
+    for _ in range(attempts):
+        await pilot.pause(0.1)
+        svg = pilot.app.export_screenshot()
+        if svg_to_text(svg) == previous:
+            return svg
+        previous = svg_to_text(svg)
+    return svg
+
+
 def assert_matches_snapshot(svg: str, name: str) -> None:
     """Compare a screenshot with ``snapshots/<name>.txt`` (written when updating)."""
     text = svg_to_text(svg)

@@ -176,3 +176,17 @@ async def test_command_line_completes_mavproxy_words():
         await pilot.pause()
         await pilot.press("right")
         assert app.command_input.value == "wp upload"
+
+
+async def test_a_failing_snapshot_is_reported_once_and_the_app_keeps_running():
+    class Broken(ScriptedSession):
+        def snapshot(self):
+            raise ValueError("corrupt field")
+
+    app = GroundnavApp(session=Broken())
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause(0.35)
+        assert app.is_running
+        assert app.messages_log.lines_added == 1
+        await pilot.press("2")
+        assert app.switcher.current == "plan"

@@ -74,3 +74,15 @@ async def test_demo_connects_uploads_shows_link_loss_and_stops_the_simulator_on_
         assert simulators_for_port(gcs_arg)  # still running until the demo context ends
     assert proc.poll() is not None
     assert simulators_for_port(gcs_arg) == []
+
+
+def test_stop_simulator_kills_a_child_that_ignores_sigterm():
+    import subprocess
+    import sys
+
+    from groundnav.demo import stop_simulator
+
+    child = subprocess.Popen([sys.executable, "-c", "import signal, time; signal.signal(signal.SIGTERM, signal.SIG_IGN); "
+                              "print('ready', flush=True); time.sleep(60)"], stdout=subprocess.PIPE)
+    assert child.stdout.readline() == b"ready\n"
+    assert stop_simulator(child, grace_s=0.5) == -signal.SIGKILL

@@ -62,7 +62,7 @@ def test_out_of_range_values_are_kept_and_reported_on_their_cell():
     ed.set_cell(1, "lat_deg", "95")
     problems = ed.problems()
     assert [(p.item_index, p.field) for p in problems] == [(1, "lat_deg")]
-    ed.set_cell(3, "param2", "0")
+    ed.set_cell(3, "param2", "-1")
     assert (3, "param2") in {(p.item_index, p.field) for p in ed.problems()}
 
 

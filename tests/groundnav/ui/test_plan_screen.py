@@ -163,3 +163,20 @@ async def test_planning_works_offline_and_upload_says_why_not():
         await pilot.press("a", "ctrl+w")
         await pilot.pause()
         assert "no vehicle connected" in str(app.query_one("#plan-result").render())
+
+
+async def test_download_replaces_the_plan_and_keeps_the_planned_home():
+    from groundnav.model.mission import waypoint
+
+    session = ScriptedSession()
+    session.download_result = Mission(items=(waypoint(47.398, 8.546, 12.0), waypoint(47.399, 8.546, 12.0)))
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "ctrl+r")
+        await pilot.pause()
+        assert plan.editor.items == session.download_result.items
+        assert plan.editor.mission.planned_home == HOME
+        assert "download: ACCEPTED" in str(app.query_one("#plan-result").render())
+        await pilot.press("u")  # a download is undoable like any edit
+        assert len(plan.editor.items) == 1

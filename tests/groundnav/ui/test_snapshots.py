@@ -6,7 +6,7 @@ from groundnav.ui.app import GroundnavApp
 
 from tests.groundnav.ui.fakes import ScriptedSession
 from tests.groundnav.ui.frozen import flying_snapshot, loop_mission
-from tests.groundnav.ui.snapshot import assert_matches_snapshot
+from tests.groundnav.ui.snapshot import assert_matches_snapshot, settled_screenshot
 
 SIZE = (120, 40)
 
@@ -17,8 +17,7 @@ async def test_main_screens_match_their_snapshots(screen):
                        refresh_period_s=3600.0)
     async with app.run_test(size=SIZE) as pilot:
         app.poll()  # two polls: the plots refresh every other one
-        await pilot.pause()
-        assert_matches_snapshot(app.export_screenshot(), f"{screen}_screen")
+        assert_matches_snapshot(await settled_screenshot(pilot), f"{screen}_screen")
 
 
 async def test_link_lost_snapshot_shows_the_banner():
@@ -28,5 +27,4 @@ async def test_link_lost_snapshot_shows_the_banner():
     snap = replace(snap, status=replace(snap.status, link_state="lost", heartbeat_age_s=4.0))
     app = GroundnavApp(session=ScriptedSession(snap), mission=loop_mission(), refresh_period_s=3600.0)
     async with app.run_test(size=SIZE) as pilot:
-        await pilot.pause()
-        assert_matches_snapshot(app.export_screenshot(), "fly_link_lost")
+        assert_matches_snapshot(await settled_screenshot(pilot), "fly_link_lost")

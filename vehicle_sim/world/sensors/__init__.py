@@ -1,0 +1,6 @@
+"""Sensor error models, one module each: imu, mag, gps, baro, flow, rangefinder.
+
+Each has a frozen config dataclass (units in the names), a packer of its kernel
+constants, a per-run state drawn from its own generator, and a numba kernel with
+the measurement equation, which `vehicle_sim.world.engine` calls at the sensor rate.
+"""

@@ -1,0 +1,63 @@
+"""The delay buffer: restore at the PPS time, fuse, replay windows and in-window updates."""
+
+import numpy as np
+
+from vehicle_sim.nav.delay import DelayBuffer
+
+
+class _Counter:
+    """A stand-in filter whose state is the list of operations applied."""
+
+    def __init__(self):
+        self.ops = ()
+
+    def snapshot(self):
+        return self.ops
+
+    def restore(self, snap):
+        self.ops = snap
+
+
+def _buffer_with_events(filt, n=10):
+    buf = DelayBuffer(8)
+    for k in range(n):
+        filt.ops = filt.ops + (f"imu{k}",)
+        buf.push(k * 0.004, np.zeros(3), np.zeros(3), 0.004, filt.snapshot())
+        if k % 3 == 0:
+            ev = lambda k=k: setattr(filt, "ops", filt.ops + (f"mag{k}",))  # noqa: E731
+            ev()
+            buf.attach(ev)
+    return buf
+
+
+def test_delayed_fusion_replays_windows_and_in_window_updates_in_order():
+    f = _Counter()
+    buf = _buffer_with_events(f)
+    live = f.ops
+    replayed = buf.fuse_delayed(
+        0.021, f.restore, f.snapshot,
+        lambda slot: setattr(f, "ops", f.ops + (f"imu{round(slot.t_s / 0.004)}",)),
+        lambda: setattr(f, "ops", f.ops + ("gps",)),
+    )
+    assert replayed == 4  # slots at 24, 28, 32, 36 ms follow the 20 ms one
+    gps = f.ops.index("gps")
+    assert f.ops[:gps] == live[: live.index("imu5") + 1]
+    assert [o for o in f.ops if o != "gps"] == list(live)
+
+
+def test_fix_older_than_the_buffer_is_not_fused():
+    f = _Counter()
+    buf = _buffer_with_events(f)
+    before = f.ops
+    assert buf.fuse_delayed(0.001, f.restore, f.snapshot, lambda s: None, lambda: None) == -1
+    assert f.ops == before
+
+
+def test_a_later_older_stamped_fix_replays_the_earlier_one():
+    f = _Counter()
+    buf = _buffer_with_events(f)
+    step = lambda slot: setattr(f, "ops", f.ops + (f"imu{round(slot.t_s / 0.004)}",))  # noqa: E731
+    buf.fuse_delayed(0.030, f.restore, f.snapshot, step, lambda: setattr(f, "ops", f.ops + ("gps1",)))
+    buf.fuse_delayed(0.025, f.restore, f.snapshot, step, lambda: setattr(f, "ops", f.ops + ("gps2",)))
+    assert f.ops.count("gps1") == 1 and f.ops.count("gps2") == 1
+    assert f.ops.index("gps2") < f.ops.index("gps1")
