@@ -27,6 +27,12 @@ LOOP_MISSION = Path("missions") / "loop.plan"
 DEFAULT_PORT = 14550
 STOP_GRACE_S = 5.0
 _PR_SET_PDEATHSIG = 1
+#: Shown in the messages log when the demo opens.
+DEMO_NOTES = (
+    "demo: the simulator is starting; wait for GPS 3D and EST green in the status line",
+    "demo: 2 = plan (the loop is loaded), ctrl+w = upload, 1 = fly, a = arm, m = start mission (each confirmed with y)",
+    "demo: r = RTL, l = land, ? = every key, : = command line (e.g. mode hold), ctrl+q = quit (stops the simulator)",
+)
 
 
 def find_loop_mission() -> Path | None:
@@ -153,7 +159,8 @@ def demo_app(
             station = Station.open(config, log_name="demo")
         except OSError as exc:
             raise CommandFailed(f"cannot listen on UDP {port}: {exc} (try --port 0)") from None
-        app = GroundnavApp(session=LiveSession(station), mission=mission, mission_path=mission_path, start_screen="fly")
+        app = GroundnavApp(session=LiveSession(station), mission=mission, mission_path=mission_path,
+                           start_screen="fly", notes=DEMO_NOTES)
         try:
             yield app, proc
         finally:

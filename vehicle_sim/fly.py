@@ -1,95 +1,144 @@
-"""`vehicle-sim fly`: a short headless flight of the world with the truth-fed scripted flyer.
+"""`vehicle-sim fly`: a short headless flight of the real closed loop, printed as it happens.
 
-Spool up, take off to 5 m, fly a small square, land; print one line a second
-(time, phase, position, height, speed, battery, sensor sample counts) and a
-summary. This is what `make demo` runs until the ground station exists.
+The steppable `vehicle_sim.simulate.Simulation` (the world, and the flight
+computer flying on its SR-CDKF) gets a 10 m `paper_loop` mission at 5 m; the
+mission starts as soon as the arming checks pass (estimator aligned, GPS origin
+set). One line per simulated second shows the mode, the estimated and the true
+position (both in the world's NED frame about home), the estimation error, the
+horizontal distance to the current target as the autopilot sees it, and the
+autopilot's events; a summary ends the run. This is what `make demo` runs until
+the ground station's demo lands.
 """
 
 from __future__ import annotations
 
 import argparse
+import math
 import time
+
+#: Loop side and height, m, and the state checks' period, s.
+SIDE_M = 10.0
+ALT_M = 5.0
+CHECK_S = 0.1
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `vehicle-sim fly`."""
-    p = sub.add_parser("fly", help="a short headless scripted flight of the simulated world")
+    p = sub.add_parser("fly", help="fly a small waypoint loop in the closed-loop simulation, printed live")
     p.add_argument("--seed", type=int, default=1, help="random seed of the world (default 1)")
-    p.add_argument("--duration", type=float, default=20.0, help="simulated seconds at most (default 20)")
+    p.add_argument("--duration", type=float, default=120.0, help="simulated seconds at most (default 120)")
     p.set_defaults(func=lambda args: main(args.seed, args.duration))
 
 
 def main(seed: int, duration_s: float) -> int:
-    """Fly, print, and return the exit code (0 when the vehicle landed or the time ran out)."""
-    import math
-    from collections import Counter
+    """Fly, print, and return the exit code (0 when the vehicle landed or the time ran out, 2 on bad input)."""
+    import numpy as np
 
-    from vehicle_sim.world.scripted import FlightPlan, fly_scripted
-    from vehicle_sim.world.world import World
+    from vehicle_sim.autopilot.mission import POSITION_COMMANDS, MavCmd, paper_loop
+    from vehicle_sim.autopilot.status import EventKind, MissionState
+    from vehicle_sim.geodesy import Home
+    from vehicle_sim.simulate import Simulation
 
-    if not duration_s > 0.0 or not math.isfinite(duration_s):
+    if not (math.isfinite(duration_s) and duration_s > 0.0):
         print(f"fly: --duration must be a positive number of seconds, got {duration_s}")
         return 2
     wall0 = time.perf_counter()
-    world = World(seed=seed)
-    plan = FlightPlan(
-        setpoints=FlightPlan.square(side_m=2.0, alt_m=5.0, hold_s=0.5).setpoints,
-        takeoff_alt_m=5.0,
-        climb_mps=1.5,
-        land_mps=0.75,
-        cruise_mps=2.0,
-    )
-    home = world.home
-    field = world.magnetic_field
+    home = Home()
+    mission = paper_loop(home.lat_deg, home.lon_deg, side_m=SIDE_M, alt_rel_m=ALT_M)
+    sim = Simulation(mission=mission, params={"RTL_RETURN_ALT": ALT_M}, seed=seed, home=home)
+    ap = sim.autopilot
+    waypoints = [it.seq for it in mission if it.command == MavCmd.NAV_WAYPOINT]
     print(
-        f"vehicle-sim fly: seed {seed}, home {home.lat_deg:.4f} N {home.lon_deg:.4f} E {home.alt_amsl_m:.0f} m, "
-        f"field {field.intensity_gauss:.3f} G, dec {field.declination_deg:+.2f} deg, inc {field.inclination_deg:+.2f} deg"
+        f"vehicle-sim fly: seed {seed}, home {home.lat_deg:.4f} N {home.lon_deg:.4f} E; "
+        f"mission: {len(waypoints)} waypoints, a {SIDE_M:.0f} m square at {ALT_M:.0f} m, then return and land; "
+        f"SR-CDKF in the loop"
     )
-    print(f"{'t_s':>6} {'phase':9} {'north':>6} {'east':>6} {'height':>6} {'speed':>5} {'batt_V':>6}  samples")
-    counts: Counter[str] = Counter()
-    state = {"next_print_s": 0.0, "max_height_m": 0.0, "phase": "", "airborne_speed": 0.0}
-    names = {
-        "ImuSample": "imu",
-        "MagSample": "mag",
-        "GpsSample": "gps",
-        "BaroSample": "baro",
-        "FlowSample": "flow",
-        "RangeSample": "range",
-    }
+    print(
+        f"{'t_s':>5} {'mode':7} {'arm':3} {'item':>4}  {'est N':>6} {'est E':>6} {'est D':>6}  "
+        f"{'true N':>6} {'true E':>6} {'true D':>6}  {'err_m':>5} {'to_m':>5}  events"
+    )
+    started = False
+    flew = False
+    landed = False
+    max_err_h_m = max_err_v_m = 0.0
+    event_cursor = 0
+    origin = sim.nav_origin_ned_m
+    t_stop_s = duration_s
+    while sim.t_s < t_stop_s - 1e-9 and not landed:
+        t_line_s = min(sim.t_s + 1.0, t_stop_s)
+        while sim.t_s < t_line_s - 1e-9:
+            sim.run_until(min(sim.t_s + CHECK_S, t_line_s))
+            if not started and ap.status().arm_ready:
+                started = ap.start_mission().accepted
+            nav = sim.fc.nav
+            if nav.origin_lat_deg is not None and not origin.any():
+                origin = sim.nav_origin_ned_m
+            if nav.pos_horiz_valid and origin.any():
+                err = np.asarray(nav.pos_ned_m) + origin - sim.world.truth.pos_ned_m
+                max_err_h_m = max(max_err_h_m, math.hypot(err[0], err[1]))
+                max_err_v_m = max(max_err_v_m, abs(float(err[2])))
+            flew = flew or ap.in_air
+            if flew and not ap.armed:
+                landed = True
+                break
+        events = ap.events_since(event_cursor)
+        event_cursor += len(events)
+        print(_line(sim, origin, POSITION_COMMANDS, [e.text for e in events]))
 
-    def line(truth, phase: str) -> None:
-        speed = math.sqrt(float(truth.vel_ned_mps @ truth.vel_ned_mps))
-        c = " ".join(f"{names[k]} {counts[k]}" for k in names)
-        print(
-            f"{truth.t_s:6.2f} {phase:9} {truth.pos_ned_m[0]:6.2f} {truth.pos_ned_m[1]:6.2f} "
-            f"{truth.height_agl_m:6.2f} {speed:5.2f} {truth.battery_voltage_v:6.2f}  {c}"
+    truth = sim.world.truth
+    wall_s = time.perf_counter() - wall0
+    reached = [e.seq for e in ap.events_since(0) if e.kind == EventKind.ITEM_REACHED]
+    n_wp = sum(seq in reached for seq in waypoints)
+    from_home_m = math.hypot(float(truth.pos_ned_m[0]), float(truth.pos_ned_m[1]))
+    if landed:
+        outcome = f"landed at {truth.t_s:.1f} s, {from_home_m:.2f} m from home"
+    else:
+        outcome = (
+            f"time ran out at {truth.t_s:.1f} s (--duration {duration_s:g}) in {ap.mode.name}, "
+            f"{'armed' if ap.armed else 'disarmed'}, item {ap.mission.current}, "
+            f"height {-float(truth.pos_ned_m[2]):.2f} m, {from_home_m:.2f} m from home"
         )
-
-    def on_tick(truth, new, phase: str) -> None:
-        for s in new:
-            counts[type(s).__name__] += 1
-        state["max_height_m"] = max(state["max_height_m"], truth.height_agl_m)
-        if not truth.on_ground:
-            state["airborne_speed"] = float(truth.vel_ned_mps[2])
-        if truth.t_s + 1e-9 >= state["next_print_s"] or phase != state["phase"]:
-            line(truth, phase)
-            state["next_print_s"] = math.floor(truth.t_s + 1e-9) + 1.0
-            state["phase"] = phase
-
-    fly_scripted(world, plan, duration_s, on_tick=on_tick, keep=False)
-    truth = world.truth
-    if state["next_print_s"] <= truth.t_s:
-        line(truth, state["phase"])
-    wall = time.perf_counter() - wall0
-    landed = state["phase"] == "landed"
-    outcome = (
-        f"landed at {truth.t_s:.2f} s, {math.hypot(*truth.pos_ned_m[:2]):.2f} m from the start, "
-        f"touchdown at {state['airborne_speed']:.2f} m/s"
-        if landed
-        else f"time ran out in phase {state['phase']} at height {truth.height_agl_m:.2f} m"
+    complete = "mission complete" if ap.mission.state == MissionState.COMPLETE else "mission not complete"
+    print(f"{outcome}; waypoints reached {n_wp}/{len(waypoints)}, {complete}")
+    battery = ap.status().battery
+    charge = f"; battery {battery.remaining:.1%} left ({battery.voltage_v:.2f} V)" if battery else ""
+    print(
+        f"max estimation error (estimate vs truth, once valid): {max_err_h_m:.2f} m horizontal, "
+        f"{max_err_v_m:.2f} m vertical{charge}"
     )
-    print(f"{outcome}; max height {state['max_height_m']:.2f} m; battery {truth.battery_remaining:.1%} left")
-    rates = ", ".join(f"{names[k]} {counts[k] / truth.t_s:.0f} Hz" for k in names) if truth.t_s > 0 else ""
-    print(f"sensor rates: {rates}")
-    print(f"{truth.t_s:.1f} simulated s in {wall:.2f} wall s (start-up and numba compile/cache load included)")
+    print(
+        f"{truth.t_s:.1f} simulated s in {wall_s:.1f} wall s ({truth.t_s / wall_s:.1f}x real time; "
+        f"start-up and numba compile/cache load included)"
+    )
     return 0
+
+
+def _line(sim, origin, position_commands, events: list[str]) -> str:
+    """One status line: time, mode, estimate and truth in world NED, error, distance to target."""
+    import numpy as np
+
+    ap = sim.autopilot
+    nav = sim.fc.nav
+    truth = sim.world.truth
+    t_pos = truth.pos_ned_m
+    if nav.origin_lat_deg is None:
+        est = "     -      -      -"
+        err = "    -"
+    else:
+        p = np.asarray(nav.pos_ned_m) + origin
+        est = f"{p[0]:6.2f} {p[1]:6.2f} {p[2]:6.2f}"
+        err = f"{float(np.linalg.norm(p - t_pos)):5.2f}"
+    to = "    -"
+    items = ap.mission.items
+    if ap.armed and nav.origin_lat_deg is not None:
+        seq = ap.mission.current
+        if seq < len(items) and items[seq].command in position_commands:
+            target = ap.item_to_ned(items[seq])
+        else:  # return to launch or landing: home is the target
+            target = ap.home.pos_ned_m if ap.home else None
+        if target is not None:
+            to = f"{math.hypot(nav.pos_ned_m[0] - target[0], nav.pos_ned_m[1] - target[1]):5.1f}"
+    return (
+        f"{truth.t_s:5.1f} {ap.mode.name:7} {'yes' if ap.armed else 'no':3} {ap.mission.current:4d}  {est}  "
+        f"{t_pos[0]:6.2f} {t_pos[1]:6.2f} {t_pos[2]:6.2f}  {err} {to}  {'; '.join(events)}"
+    )

@@ -2,7 +2,7 @@
 
 Like PX4 SITL it pushes to a ground station on UDP 14550 and to an API client
 (MAVSDK) on 14540 and answers whoever talks to it. It heartbeats MAV_STATE_BOOT
-within a second of start while the flight computer is built and compiled,
+within 2 s of start while the flight computer is built and compiled,
 prints ``vehicle-sim: ready`` once it streams and accepts commands, a status
 line every 5 s, and stops cleanly on Ctrl-C or SIGTERM.
 """
@@ -104,8 +104,7 @@ def _build(args: argparse.Namespace):
 
 def run(args: argparse.Namespace) -> int:
     """Handler of ``vehicle-sim run``; returns the exit code."""
-    from vehicle_sim.mavlink.runner import BootFailed, Runner, boot
-    from vehicle_sim.mavlink.streams import LinkKind
+    from vehicle_sim.mavlink.boot import BootFailed, boot
     from vehicle_sim.mavlink.transport import Link, parse_url
 
     for path, what in ((args.scenario, "scenario"), (args.params, "params")):
@@ -130,8 +129,15 @@ def run(args: argparse.Namespace) -> int:
             return 1
         if vehicle is None:
             return 0
+        from vehicle_sim.mavlink.runner import Runner, SimulationFailed
+        from vehicle_sim.mavlink.streams import LinkKind
+
         runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout)
-        runner.run(stop)
+        try:
+            runner.run(stop)
+        except SimulationFailed as exc:
+            print(f"vehicle-sim run: the simulation failed {exc}", file=sys.stderr)
+            return 1
     except KeyboardInterrupt:
         pass
     finally:

@@ -148,4 +148,21 @@ class RangeSample:
     valid: bool
 
 
-Sample = ImuSample | MagSample | GpsSample | BaroSample | FlowSample | RangeSample
+@dataclass(frozen=True, slots=True)
+class BatterySample:
+    """Power-module reading (voltage and current ADC, with the monitor's state of charge).
+
+    Attributes:
+        t_s: sample time, s.
+        voltage_v: pack voltage, V.
+        current_a: pack current, A.
+        remaining: state of charge 0-1 (-1 when unknown).
+    """
+
+    t_s: float
+    voltage_v: float
+    current_a: float
+    remaining: float = -1.0
+
+
+Sample = ImuSample | MagSample | GpsSample | BaroSample | FlowSample | RangeSample | BatterySample

@@ -10,9 +10,9 @@ Two forms:
   pass) and returns `SimResult`, frozen time histories of truth, estimate,
   setpoints and aid-source status, plus the event log. No I/O.
 
-The flight computer sees only sensor samples; the one other input is a
-battery-monitor reading (pack voltage, current and state of charge) taken from
-the world's battery model at 1 Hz, standing in for the power module's ADC.
+The flight computer sees only sensor samples, the battery included (the
+world's power module, `BatterySample` at 10 Hz); nothing reads truth but the
+histories.
 """
 
 from __future__ import annotations
@@ -28,12 +28,7 @@ from vehicle_sim.autopilot.commander import Autopilot
 from vehicle_sim.autopilot.flight_computer import FlightComputer, NavEstimator
 from vehicle_sim.autopilot.mission import POSITION_COMMANDS, MissionItem
 from vehicle_sim.autopilot.params import ParamStore
-from vehicle_sim.autopilot.status import (
-    AutopilotStatus,
-    BatteryState,
-    CommandResult,
-    Event,
-)
+from vehicle_sim.autopilot.status import AutopilotStatus, CommandResult, Event
 from vehicle_sim.control.vehicle import VehicleModel
 from vehicle_sim import geodesy
 from vehicle_sim.geodesy import Home
@@ -43,8 +38,6 @@ from vehicle_sim.world.world import World, WorldConfig
 
 #: One closed-loop tick: the IMU period, s.
 TICK_S = 0.004
-#: Battery monitor period, s.
-BATTERY_PERIOD_S = 1.0
 
 
 def vehicle_model_from_airframe(airframe: Airframe) -> VehicleModel:
@@ -94,7 +87,6 @@ class Simulation:
             result, reason = self.fc.autopilot.set_mission(mission)
             if reason:
                 raise ValueError(f"mission refused ({result.name}): {reason}")
-        self._t_next_battery_s = 0.0
 
     @property
     def autopilot(self) -> Autopilot:
@@ -106,25 +98,32 @@ class Simulation:
         """Simulated time, s."""
         return self.world.t_s
 
+    @property
+    def nav_origin_ned_m(self) -> np.ndarray:
+        """The estimator's NED origin in the world's NED frame, m (3,); zeros before it has one.
+
+        Add it to an estimate-frame position to compare with truth (the origin is
+        the estimator's first GPS fix, so it carries the receiver's bias then).
+        """
+        nav = self.fc.nav
+        if nav.origin_lat_deg is None:
+            out = np.zeros(3)
+        else:
+            out = geodesy.geodetic_to_ned(nav.origin_lat_deg, nav.origin_lon_deg, nav.origin_alt_m, self.world.home)
+        out.setflags(write=False)
+        return out
+
     def step(self) -> None:
         """Advance world and flight computer by one tick (4 ms)."""
         world = self.world
-        t_end = world.t_s + TICK_S
-        if t_end >= self._t_next_battery_s:
-            self._t_next_battery_s += BATTERY_PERIOD_S
-            self.fc.on_battery(self._battery_reading())
         fc = self.fc
-        for sample in world.advance(t_end, fc.motor_cmd_rad_s):
+        for sample in world.advance(world.t_s + TICK_S, fc.motor_cmd_rad_s):
             fc.handle(sample)
 
     def run_until(self, t_end_s: float) -> None:
         """Step until the simulated time reaches `t_end_s`."""
         while self.world.t_s < t_end_s - 1e-9:
             self.step()
-
-    def _battery_reading(self) -> BatteryState:
-        truth = self.world.truth
-        return BatteryState(truth.battery_voltage_v, truth.battery_current_a, truth.battery_remaining)
 
 
 class Action(Enum):
@@ -468,21 +467,9 @@ def simulate(
         final_status=ap.status(),
         mission=ap.mission.items,
         mission_ned_m=_mission_ned(ap),
-        nav_origin_ned_m=_nav_origin_in_world(sim),
+        nav_origin_ned_m=sim.nav_origin_ned_m,
         exit_reason=exit_reason,
     )
-
-
-def _nav_origin_in_world(sim: Simulation) -> np.ndarray:
-    nav = sim.fc.nav
-    if nav.origin_lat_deg is None:
-        out = np.zeros(3)
-    else:
-        out = geodesy.geodetic_to_ned(
-            nav.origin_lat_deg, nav.origin_lon_deg, nav.origin_alt_m, sim.world.home
-        )
-    out.setflags(write=False)
-    return out
 
 
 def _mission_ned(ap: Autopilot) -> np.ndarray:

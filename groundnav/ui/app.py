@@ -1,6 +1,6 @@
 """The groundnav Textual app: status line, link banner, four screens and the `:` command line.
 
-The app never waits for the link: a fixed `set_interval` poll (10 Hz) copies one
+The app never waits for the link: a fixed-schedule poll (10 Hz) copies one
 `Snapshot` from the session into the widgets inside `batch_update()`, plots refresh at
 half that rate, and urgent events (link lost/regained, failsafe messages) arrive as
 messages posted from the link thread. Every key is a `Binding` with a description;
@@ -9,6 +9,7 @@ anything that can move motors goes through `widgets/confirm.py`.
 
 from __future__ import annotations
 
+import asyncio
 import math
 import time
 from dataclasses import replace
@@ -37,6 +38,8 @@ from groundnav.ui.widgets.status_line import StatusLine
 #: Widget refresh period, s (10 Hz); plots refresh every `PLOT_EVERY` polls.
 REFRESH_PERIOD_S = 0.1
 PLOT_EVERY = 2
+#: Behind schedule by more than this, the poll loop starts afresh instead of catching up, s.
+MAX_CATCH_UP_S = 1.0
 #: MAV_SEVERITY used for the ground station's own notes.
 SEV_ERROR, SEV_WARNING, SEV_INFO = 3, 4, 6
 
@@ -60,6 +63,7 @@ class GroundnavApp(App[None]):
         mission_path: The file it came from (for saving).
         start_screen: "fly", "plan", "health" or "params".
         refresh_period_s: Poll period, s.
+        notes: Lines shown in the messages log at start (hints).
     """
 
     CSS_PATH = "groundnav.tcss"
@@ -97,6 +101,7 @@ class GroundnavApp(App[None]):
         mission_path: Path | None = None,
         start_screen: str = "fly",
         refresh_period_s: float = REFRESH_PERIOD_S,
+        notes: tuple[str, ...] = (),
     ) -> None:
         super().__init__()
         self.session: Session = session if session is not None else OfflineSession()
@@ -104,6 +109,7 @@ class GroundnavApp(App[None]):
         self._initial_path = mission_path
         self._start_screen = start_screen
         self.refresh_period_s = refresh_period_s
+        self._notes = notes
         self.snapshot = Snapshot()
         self.polls = 0
         self._messages_seen = 0
@@ -143,11 +149,24 @@ class GroundnavApp(App[None]):
         self.command_input = self.query_one("#command-line", Input)
         if self._initial_mission is not None:
             self.plan.set_mission(self._initial_mission, self._initial_path)
+        for note in self._notes:
+            self.log_note(note)
         self.session.set_urgent_handler(lambda event: self.post_message(self.Urgent(event)))
-        self.set_interval(self.refresh_period_s, self.poll)
+        self.run_worker(self._poll_loop(), name="poll", exclusive=True)
         self.action_show_pane(self._start_screen)
 
     # ----- the poll ---------------------------------------------------------------
+
+    async def _poll_loop(self) -> None:
+        """Poll on a fixed schedule; a tick delayed by a busy loop runs late rather than being
+        dropped (as `set_interval` would), and a long stall resynchronises instead of bursting."""
+        next_s = time.monotonic()
+        while True:
+            next_s += self.refresh_period_s
+            await asyncio.sleep(max(0.0, next_s - time.monotonic()))
+            if time.monotonic() - next_s > MAX_CATCH_UP_S:
+                next_s = time.monotonic()
+            self.poll()
 
     def poll(self) -> None:
         """Copy one snapshot from the session into the status line, the log and the visible screen.
@@ -176,6 +195,8 @@ class GroundnavApp(App[None]):
                 self._messages_seen = snap.message_count
             if current == "fly":
                 self.fly.show(snap, self._fly_map(snap) if slow or self._pane_changed else None)
+            elif current == "plan":
+                self.plan.show_vehicle_item(snap.status.wp_current)
             elif current == "health":
                 self.health.show(snap.health, plots=slow or self._pane_changed)
             elif current == "params":
@@ -194,7 +215,8 @@ class GroundnavApp(App[None]):
     def _show_link(self, state: str, age_s: float) -> None:
         banner = self.banner
         banner.link_state = state
-        banner.heartbeat_age_s = age_s
+        if state == LINK_LOST:
+            banner.heartbeat_age_s = age_s
         if state != self._last_link_state:
             if state == LINK_LOST:
                 self.bell()

@@ -5,6 +5,8 @@ heartbeat) over loopback UDP to a real `Station`; the app runs headless with a
 `LiveSession` on it for a few seconds. Figures:
 
 - ``ui_refresh_hz``: polls of the telemetry model per second (target >= 10);
+- ``ui_attitude_repaint_hz``: repaints of the attitude indicator (new data every poll)
+  per second while the fly screen is shown: the screen really redrawn, not just polled;
 - ``ui_input_latency_ms_p50`` / ``_max``: from a key event entering the app (F3/F1,
   switching between the fly and health screens, the two busiest) to the switch having
   happened, over a series of presses (target < 100);
@@ -37,7 +39,6 @@ def _telemetry_frames() -> list[bytes]:
     heartbeat = mav.make("HEARTBEAT", type=2, autopilot=12, base_mode=157, custom_mode=67371008,
                          system_status=4, mavlink_version=3)
     mix = [
-        mav.make("ATTITUDE", time_boot_ms=1, roll=0.05, pitch=-0.02, yaw=1.5, rollspeed=0.0, pitchspeed=0.0, yawspeed=0.0),
         mav.make("GLOBAL_POSITION_INT", time_boot_ms=1, lat=320600000, lon=1187900000, alt=19000, relative_alt=5000,
                  vx=100, vy=-50, vz=0, hdg=9000),
         mav.make("NAMED_VALUE_FLOAT", time_boot_ms=1, name="gps_p_inn", value=0.3),
@@ -50,7 +51,13 @@ def _telemetry_frames() -> list[bytes]:
     ]
     encoder = mav.Encoder(1, 1)
     frames = [encoder.encode(heartbeat)]
-    frames += [encoder.encode(mix[i % len(mix)]) for i in range(RATE_MSGS_PER_S - 1)]
+    for i in range(RATE_MSGS_PER_S - 1):
+        if i % 2:  # half the stream is ATTITUDE, turning slowly so every poll has new values
+            msg = mav.make("ATTITUDE", time_boot_ms=i, roll=0.05, pitch=-0.02, yaw=-3.0 + 6.0 * i / RATE_MSGS_PER_S,
+                           rollspeed=0.0, pitchspeed=0.0, yawspeed=0.0)
+        else:
+            msg = mix[(i // 2) % len(mix)]
+        frames.append(encoder.encode(msg))
     return frames
 
 
@@ -73,8 +80,14 @@ def _send(port: int, stop: threading.Event) -> None:
 async def _drive(app, run_s: float) -> dict[str, float]:
     from textual import events
 
+    from groundnav.ui.widgets.attitude import AttitudeIndicator
+
     async with app.run_test(size=(120, 40)) as pilot:
         await pilot.pause(0.5)
+        attitude = app.query_one(AttitudeIndicator)
+        paints = []
+        render = attitude.render
+        attitude.render = lambda: (paints.append(time.perf_counter()), render())[1]  # count real repaints
         polls0, t0 = app.polls, time.perf_counter()
         latencies_ms = []
         gap_s = run_s / (KEY_PRESSES + 1)
@@ -90,8 +103,11 @@ async def _drive(app, run_s: float) -> dict[str, float]:
             latencies_ms.append((time.perf_counter() - sent) * 1e3)
         elapsed = time.perf_counter() - t0
         refresh_hz = (app.polls - polls0 - KEY_PRESSES) / elapsed  # each switch adds one immediate poll
+        # the attitude indicator is on the fly screen, shown half of the time
+        fly_share = sum(1 for i in range(KEY_PRESSES) if i % 2 == 1) / KEY_PRESSES
     return {
         "ui_refresh_hz": refresh_hz,
+        "ui_attitude_repaint_hz": len(paints) / (elapsed * fly_share),
         "ui_input_latency_ms_p50": statistics.median(latencies_ms),
         "ui_input_latency_ms_max": max(latencies_ms),
     }

@@ -90,6 +90,17 @@ class Canvas:
                     out.append((chr(_BRAILLE_BASE + bits) if bits else " ", self._colour[r][c]))
             yield out
 
+    def runs(self) -> Iterable[list[tuple[str, str | None]]]:
+        """Yield each cell row as runs of (text, colour) with one colour per run (fewer spans to style)."""
+        for row in self.cells():
+            runs: list[tuple[str, str | None]] = []
+            for ch, colour in row:
+                if runs and runs[-1][1] == colour:
+                    runs[-1] = (runs[-1][0] + ch, colour)
+                else:
+                    runs.append((ch, colour))
+            yield runs
+
     def plain_lines(self) -> list[str]:
         """The canvas as plain text lines (no colour)."""
         return ["".join(ch for ch, _ in row) for row in self.cells()]

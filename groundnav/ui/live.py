@@ -1,7 +1,8 @@
 """The TUI's session on a real link: views built from the ground-station core.
 
 `LiveSession` wraps a `Station` (link + tlog + telemetry store). `snapshot()` decodes
-the telemetry into frozen views on the UI thread (cheap, never blocks on the link);
+the telemetry into frozen views on the UI thread (cheap, never blocks on the link) and
+keeps the whole flight's track (a point per 0.5 m moved, relative to home);
 requests (commands, mission transfers, parameter sets) each run `Station.run` on a
 worker thread and report through callbacks; link events are forwarded at once as
 urgent events.
@@ -46,6 +47,9 @@ from groundnav.ui.views import (
 
 #: Points of track and of innovation history handed to the widgets.
 TRACK_POINTS = 300
+#: The session's own track: a point each time the vehicle moved this far, up to TRACK_KEEP points.
+TRACK_STEP_M = 0.5
+TRACK_KEEP = 5000
 INNOVATION_POINTS = 120
 #: Messages kept for the log's catch-up.
 LOG_KEEP = 100
@@ -59,6 +63,11 @@ _INNOVATION_SUFFIX = "_inn"
 
 def _nan(value: float | None) -> float:
     return math.nan if value is None else float(value)
+
+
+def _whole(seconds: float) -> float:
+    """Seconds rounded down to whole ones (non-finite values unchanged)."""
+    return float(math.floor(seconds)) if math.isfinite(seconds) else seconds
 
 
 def _thin(values: list, n: int) -> list:
@@ -91,6 +100,7 @@ class LiveSession:
         self._armed_since_s: float | None = None
         self._flight_time_s = 0.0
         self._mission: Mission | None = None
+        self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_KEEP)
         self._workers: list[threading.Thread] = []
         #: Log times are shown as seconds since the session started (link clock).
         self._t0_s = station.link.now_s()
@@ -151,7 +161,8 @@ class LiveSession:
         status = StatusView(
             link_state=LINK_OK if stats is not None and stats.connected else LINK_LOST,
             link_loss_pct=0.0 if stats is None else stats.loss_pct,
-            heartbeat_age_s=math.nan if stats is None else stats.heartbeat_age_s,
+            # whole seconds: the status line and banner show no more, and an unchanged view costs no repaint
+            heartbeat_age_s=_whole(math.nan if stats is None else stats.heartbeat_age_s),
             mode=snap.mode or "-",
             armed=snap.armed,
             gps_fix_type=0 if snap.gps is None else snap.gps.fix_type,
@@ -162,7 +173,7 @@ class LiveSession:
             wp_current=-1 if snap.mission.current_seq is None else snap.mission.current_seq,
             wp_total=snap.mission.total or 0,
             wp_dist_m=self._wp_distance(snap),
-            flight_time_s=self._flight_time_s,
+            flight_time_s=_whole(self._flight_time_s),
         )
         self._collect_texts(snap)
         return Snapshot(
@@ -177,7 +188,7 @@ class LiveSession:
                 climb_mps=math.nan if snap.vel_ned_mps is None else -snap.vel_ned_mps[2],
                 landed_state=snap.landed_state_name,
             ),
-            map=self._map(sysid, snap),
+            map=self._map(snap),
             health=self._health(sysid, snap, health),
             message_count=self._log_total,
             messages=tuple(self._log),
@@ -218,21 +229,20 @@ class LiveSession:
         if texts:
             self._last_text = texts[-1]
 
-    def _map(self, sysid: int, snap: VehicleSnapshot) -> MapView:
+    def _map(self, snap: VehicleSnapshot) -> MapView:
         if snap.home_lat_deg is None or snap.home_lon_deg is None:
             return MapView()
         home = (snap.home_lat_deg, snap.home_lon_deg)
-        _, lats = self.station.telemetry.history(sysid, "lat_deg")
-        _, lons = self.station.telemetry.history(sysid, "lon_deg")
-        pairs = _thin(list(zip(lats.tolist(), lons.tolist())), TRACK_POINTS)
-        track = tuple(geodetic_to_local_ne(la, lo, *home) for la, lo in pairs)
         vehicle = None
         if snap.lat_deg is not None and snap.lon_deg is not None:
             vehicle = geodetic_to_local_ne(snap.lat_deg, snap.lon_deg, *home)
+            last = self._track[-1] if self._track else None
+            if last is None or math.hypot(vehicle[0] - last[0], vehicle[1] - last[1]) >= TRACK_STEP_M:
+                self._track.append(vehicle)
         return MapView(
             vehicle_ne_m=vehicle,
             heading_rad=_nan(snap.yaw_rad),
-            track_ne_m=track,
+            track_ne_m=tuple(_thin(list(self._track), TRACK_POINTS)),
             current_wp=self._positional_index(snap.mission.current_seq),
             home_lat_deg=home[0],
             home_lon_deg=home[1],
@@ -318,7 +328,8 @@ class LiveSession:
             except Exception as exc:  # noqa: BLE001 - any failure is reported, never raised into the UI
                 done(Outcome(False, f"failed: {exc}"))
                 return
-            text = result.describe() if hasattr(result, "describe") else str(result)
+            # A command's ACK by name (ACCEPTED, DENIED, TIMEOUT...); a mission transfer's result line.
+            text = result.result_name if hasattr(result, "result_name") else str(result)
             done(Outcome(bool(result.ok), text))
 
         self._spawn(work)

@@ -351,7 +351,8 @@ class MissionEditor:
                 item) when None.
 
         Returns:
-            (positions, acceptance radii in m; 0 for items without one).
+            (positions, acceptance radii in m: a waypoint's param2, the 3 m default when it
+            is 0 (the vehicle's NAV_ACC_RAD), 0 for items without one).
         """
         positional = [it for it in self.items if is_positional(it)]
         home = self.mission.planned_home
@@ -362,5 +363,12 @@ class MissionEditor:
         if ref_deg is None:
             return (), ()
         pts = tuple(geodetic_to_local_ne(it.lat_deg, it.lon_deg, *ref_deg) for it in positional)
-        radii = tuple(it.param2 if it.command == MavCmd.NAV_WAYPOINT else 0.0 for it in positional)
+        radii = tuple(_acceptance_radius_m(it) for it in positional)
         return pts, radii
+
+
+def _acceptance_radius_m(item: MissionItem) -> float:
+    """The circle to draw: param2 of a waypoint, the default when 0 ("vehicle's NAV_ACC_RAD")."""
+    if item.command != MavCmd.NAV_WAYPOINT:
+        return 0.0
+    return item.param2 if item.param2 > 0 else DEFAULT_ACCEPTANCE_RADIUS_M

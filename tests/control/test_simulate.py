@@ -128,12 +128,14 @@ def test_link_loss_returns_and_lands():
     assert r.exit_reason == "landed"
 
 
-def test_low_battery_returns():
+def test_low_battery_returns_on_the_power_module_samples():
     cfg = WorldConfig(battery=BatteryConfig(capacity_mah=600.0, initial_remaining=0.2))
     r = simulate(duration_s=40.0, world_config=cfg, estimator_factory=TruthNav)
     texts = [e.text for e in r.events]
     assert any(t.startswith("Battery low") for t in texts)
     assert any(t.startswith("Mode RTL: Battery critical") for t in texts)
+    # The only battery input is the world's BatterySample stream: its gauge tracks the pack.
+    assert r.final_status.battery.remaining == pytest.approx(r.truth.battery_remaining[-1], abs=0.005)
 
 
 def test_unhealthy_estimator_lands():

@@ -3,6 +3,7 @@ the MAVSDK mission script flying the paper's loop."""
 
 from __future__ import annotations
 
+import math
 import os
 import signal
 import socket
@@ -101,9 +102,14 @@ def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
         assert "mission finished" in script.stdout and "landed and disarmed" in script.stdout
         reached = {m.seq for m in gcs.of_type("MISSION_ITEM_REACHED")}
         assert {0, 2, 3, 4, 5} <= reached  # takeoff and the four corners (1 is DO_CHANGE_SPEED)
+        time.sleep(1.5)  # the GCS link streams EXTENDED_SYS_STATE at 1 Hz, MAVSDK's at 5 Hz
         assert gcs.of_type("EXTENDED_SYS_STATE")[-1].landed_state == mav.MAV_LANDED_STATE_ON_GROUND
         assert not gcs.of_type("HEARTBEAT")[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
         assert any(m.mission_state == 5 for m in gcs.of_type("MISSION_CURRENT"))
+        home, last = gcs.of_type("HOME_POSITION")[-1], gcs.of_type("GLOBAL_POSITION_INT")[-1]
+        north_m = (last.lat - home.latitude) * 1e-7 * 111_320.0
+        east_m = (last.lon - home.longitude) * 1e-7 * 111_320.0 * math.cos(math.radians(32.06))
+        assert math.hypot(north_m, east_m) < 3.0  # RTL landed at home
     finally:
         proc.send_signal(signal.SIGTERM)
         try:

@@ -124,3 +124,32 @@ def test_endpoint_upload_through_the_simulation_is_acked():
     (ack,) = of_type(send(item), "MISSION_ACK")
     assert req.seq == 0 and ack.type == mav.MAV_MISSION_ACCEPTED
     assert len(vehicle.mission()) == 1
+
+
+def _fly_without_gcs(heard_gcs: bool) -> Px4Mode:
+    """Arm, take off, then 14 s of wall clock with no ground-station heartbeat."""
+    wall = FakeWall()
+    vehicle = FlightVehicle(Simulation(seed=5), wall_clock=wall)
+    endpoint = Endpoint(vehicle, [LinkKind.GCS])
+    gcs = Encoder(255, 190)
+
+    def run(seconds: float) -> None:
+        end = vehicle.t_s + seconds
+        while vehicle.t_s < end:
+            vehicle.step()
+            wall.t = vehicle.t_s
+            if round(vehicle.t_s / vehicle.step_s) % 5 == 0:
+                endpoint.tick(wall.t)
+                endpoint.drain()
+
+    run(2.0)
+    if heard_gcs:
+        endpoint.receive(0, gcs.pack(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)), wall.t)
+    assert vehicle.arm(False).accepted and vehicle.takeoff(None).accepted
+    run(14.0)  # COM_DL_LOSS_T is 10 s, NAV_DLL_ACT 2 (return)
+    return vehicle.snapshot().mode
+
+
+def test_link_loss_failsafe_counts_from_the_last_gcs_heartbeat_and_only_after_one():
+    assert _fly_without_gcs(heard_gcs=True) in (Px4Mode.AUTO_RTL, Px4Mode.AUTO_LAND)
+    assert _fly_without_gcs(heard_gcs=False) is Px4Mode.AUTO_LOITER

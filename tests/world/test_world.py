@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
+from vehicle_sim.samples import BaroSample, BatterySample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 from vehicle_sim.scenario import Scenario
 from vehicle_sim.world.sensors.imu import ImuConfig
 from vehicle_sim.world.wind import WindConfig
@@ -35,10 +35,18 @@ def test_every_sensor_delivers_at_its_rate():
     samples = w.advance(2.0, [0.0] * 4)
     counts = {
         t: sum(isinstance(s, t) for s in samples)
-        for t in (ImuSample, MagSample, BaroSample, FlowSample, RangeSample, GpsSample)
+        for t in (ImuSample, MagSample, BaroSample, FlowSample, RangeSample, GpsSample, BatterySample)
     }
     # 10 Hz GPS: the epochs at 0.1 ... 1.8 s have arrived 120 +/- 5 ms later.
-    assert counts == {ImuSample: 500, MagSample: 100, BaroSample: 100, FlowSample: 100, RangeSample: 100, GpsSample: 18}
+    assert counts == {
+        ImuSample: 500,
+        MagSample: 100,
+        BaroSample: 100,
+        FlowSample: 100,
+        RangeSample: 100,
+        GpsSample: 18,
+        BatterySample: 20,
+    }
 
 
 def test_samples_arrive_in_time_order_within_the_advanced_window():

@@ -438,7 +438,9 @@ class Autopilot:
             if self.mission.state == MissionState.COMPLETE:
                 self.mission.set_current(0)
             if not self._in_air:
-                first_alt = self.mission.first_position_alt_rel_m() or 0.0
+                for seq in self.mission.reach_items_already_here(self._pos(), self.params, self.item_to_ned):
+                    self._emit(EventKind.ITEM_REACHED, Severity.INFO, f"Reached item {seq}", seq)
+                first_alt = self.mission.first_position_alt_rel_m(self.item_to_ned, self._home_ned()[2]) or 0.0
                 self._start_climb(max(float(self.params["MIS_TAKEOFF_ALT"]), first_alt))
             else:
                 self.mission.pause()

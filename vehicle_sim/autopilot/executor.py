@@ -106,14 +106,47 @@ class MissionExecutor:
             self.state = MissionState.PAUSED
         self._restart()
 
-    def first_position_alt_rel_m(self) -> float | None:
-        """Height above home of the first positional item from the current one, or None."""
+    def first_position_alt_rel_m(self, to_ned: Callable[[MissionItem], Vec3], home_d_m: float) -> float | None:
+        """Height above home of the first positional item from the current one, or None.
+
+        Args:
+            to_ned: converts an item to NED, honouring its frame (AMSL or relative).
+            home_d_m: home's down coordinate in the same NED frame, m.
+        """
         for item in self.items[self.current :]:
             if item.command in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME, MavCmd.NAV_TAKEOFF):
-                if math.isfinite(item.z):
-                    return item.z
-                return None
+                d = to_ned(item)[2]
+                return home_d_m - d if math.isfinite(d) else None
         return None
+
+    def reach_items_already_here(
+        self, pos_ned_m: Sequence[float], params: ParamStore, to_ned: Callable[[MissionItem], Vec3]
+    ) -> tuple[int, ...]:
+        """Count as reached the leading waypoints the vehicle already stands on.
+
+        A ground station that uploads a .waypoints file's home row as item 0 (as
+        MAVProxy does) starts the mission on top of it; PX4 reaches it at once
+        rather than climbing away first.
+
+        Returns:
+            The seqs reached.
+        """
+        reached: list[int] = []
+        while self.current < len(self.items):
+            item = self.items[self.current]
+            if item.command != MavCmd.NAV_WAYPOINT or self._hold_time_s(item) > 0.0:
+                break
+            target = to_ned(item)
+            if not all(math.isfinite(v) for v in target):
+                break
+            self._target = target
+            if not self._is_reached(item, pos_ned_m, params):
+                self._target = None
+                break
+            reached.append(item.seq)
+            self.last_reached = item.seq
+            self._advance()
+        return tuple(reached)
 
     def on_landed(self) -> None:
         """The land detector fired while a NAV_LAND item was being flown."""

@@ -1,9 +1,10 @@
 """The flight computer: estimator + autopilot + guidance + control, driven by sensor samples.
 
-`FlightComputer.handle(sample)` is the whole board: every sample goes to the
-estimator; each IMU sample (250 Hz) also ticks the control cascade — the
-autopilot every 25th tick (10 Hz), guidance and the position loop every 5th
-(50 Hz), the attitude and rate loops and the mixer every tick — and
+`FlightComputer.handle(sample)` is the whole board: every navigation sample
+goes to the estimator and power-module readings (`BatterySample`) to the
+autopilot's battery state; each IMU sample (250 Hz) also ticks the control
+cascade — the autopilot every 25th tick (10 Hz), guidance and the position
+loop every 5th (50 Hz), the attitude and rate loops and the mixer every tick — and
 `motor_cmd_rad_s` holds the motor speeds until the next IMU sample. Control
 and autopilot fly on the estimator's `NavSolution` and the raw gyro minus the
 estimated bias; nothing here reads truth.
@@ -33,7 +34,7 @@ from vehicle_sim.control.guidance import GoalKind, Guidance
 from vehicle_sim.control.vehicle import VehicleModel
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.solution import NavSolution
-from vehicle_sim.samples import GpsSample, ImuSample, Sample
+from vehicle_sim.samples import BatterySample, GpsSample, ImuSample, Sample
 
 #: IMU ticks per position-loop tick (250 Hz / 50 Hz) and per autopilot tick (/ 10 Hz);
 #: the navigation solution is fetched at the position-loop rate.
@@ -160,12 +161,11 @@ class FlightComputer:
         """Flight-computer time: the last IMU sample's, s."""
         return self.last_imu.t_s if self.last_imu is not None else 0.0
 
-    def on_battery(self, battery: BatteryState) -> None:
-        """A battery monitor reading (voltage, current, state of charge)."""
-        self._battery = battery
-
     def handle(self, sample: Sample) -> None:
         """Take one sensor sample; IMU samples also run the control cascade."""
+        if isinstance(sample, BatterySample):
+            self._on_battery(sample)
+            return
         self.estimator.handle(sample)
         if isinstance(sample, ImuSample):
             self._control_tick(sample)
@@ -173,6 +173,24 @@ class FlightComputer:
             self.last_gps = sample
             if sample.fix_type >= 3:
                 self._t_last_fix_s = sample.t_s
+
+    def _on_battery(self, s: BatterySample) -> None:
+        """Update the battery state the autopilot reads at its next tick.
+
+        A reading with a non-finite voltage or current is dropped. Without a
+        state of charge (``remaining`` < 0: a power module with no fuel gauge)
+        the last known one is kept; until one is known there is no battery
+        state, so no battery failsafe or arming check.
+        """
+        if not (math.isfinite(s.voltage_v) and math.isfinite(s.current_a) and math.isfinite(s.remaining)):
+            return
+        if 0.0 <= s.remaining:
+            remaining = min(s.remaining, 1.0)
+        elif self._battery is not None:
+            remaining = self._battery.remaining
+        else:
+            return
+        self._battery = BatteryState(s.voltage_v, s.current_a, remaining)
 
     def _estimator_ok(self) -> bool:
         flags = getattr(self.estimator, "fault_flags", 0)

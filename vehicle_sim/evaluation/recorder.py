@@ -127,7 +127,7 @@ class RecordingEstimator:
         self._progress_period_s = progress_period_s
         self._t_next_progress_s = progress_period_s
         self._t_aligned_s = math.nan
-        self._truth_ring: deque[tuple[float, np.ndarray]] = deque(maxlen=400)
+        self._truth_ring: deque[tuple[float, np.ndarray]] = deque(maxlen=50)
         self._rows: dict[str, list] = {}
         self._gps: list[tuple[float, np.ndarray, np.ndarray]] = []
         self._update_us: dict[str, list[float]] = {}
@@ -168,12 +168,8 @@ class RecordingEstimator:
         return d.mag_withheld_s > 0.0 and math.isfinite(self._t_aligned_s) and t_s < self._t_aligned_s + d.mag_withheld_s
 
     def _after_imu(self, s: ImuSample, was_aligned: bool) -> None:
-        truth = self.world.truth
-        self._truth_ring.append((truth.t_s, np.array(truth.pos_ned_m, dtype=float)))
         inner = self.inner
-        if not inner.aligned:
-            return
-        if not was_aligned:
+        if inner.aligned and not was_aligned:
             self._t_aligned_s = s.t_s
             d = self.disturbance
             if d.initial_yaw_error_deg != 0.0:
@@ -184,7 +180,13 @@ class RecordingEstimator:
             self._progress(s.t_s)
         if s.t_s + 1e-9 < self._t_next_record_s:
             return
+        # Truth is read at the record rate only (reading it costs more than a filter step);
+        # GPS epochs are interpolated between these samples (< 1 mm error at 8 m/s).
         self._t_next_record_s = s.t_s + self._record_period_s - 1e-6
+        truth = self.world.truth
+        self._truth_ring.append((truth.t_s, np.array(truth.pos_ned_m, dtype=float)))
+        if not inner.aligned:
+            return
         x = inner.filt.x
         q = x[st.QUAT] / np.linalg.norm(x[st.QUAT])
         self._add(

@@ -322,7 +322,7 @@ TABLE_ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("attitude RMSE yaw (°)", "< 3 req.", ("estimation", "attitude_rmse_deg", 2)),
     ("max attitude error (°)", "—", ("estimation", "max_attitude_error_deg")),
     ("yaw settles within 5° after (s)", "—", ("estimation", "yaw_settle_s")),
-    ("NEES mean (15 states)", "≈ 15", ("estimation", "nees_mean")),
+    ("NEES mean (15 states; 15 if consistent)", "—", ("estimation", "nees_mean")),
     ("GPS outage drift (m)", "—", ("faults", "gps_outage_drift_m")),
     ("GPS rejected", "—", ("faults", "rejected", "gps")),
     ("mag rejected", "—", ("faults", "rejected", "mag")),

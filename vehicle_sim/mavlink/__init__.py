@@ -7,5 +7,7 @@
 - microservices, sans-IO: ``heartbeat``, ``identity`` (AUTOPILOT_VERSION),
   ``timesync`` (TIMESYNC, PING), ``streams`` + ``telemetry`` (default rates,
   SET_MESSAGE_INTERVAL), ``commands``, ``mission``, ``params``, ``statustext``.
-- ``endpoint``: all of them behind one object; ``runner``: the real-time loop.
+- ``endpoint``: all of them behind one object; ``boot``: MAV_STATE_BOOT
+  heartbeats while the vehicle is built; ``runner``: the real-time loop;
+  ``bench``: the `vehicle-sim bench` figures.
 """

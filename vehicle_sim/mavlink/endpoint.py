@@ -227,7 +227,12 @@ class Endpoint:
         self._queue(self._mission.on_tick(snap, now_s), 0)
         for link, scheduler in self._schedulers.items():
             for msg_id in scheduler.due(now_s):
-                built = BUILDERS[msg_id](snap)
+                try:
+                    built = BUILDERS[msg_id](snap)
+                except Exception:  # a builder bug costs one message, not the link
+                    self.stats.encode_errors += 1
+                    log.exception("cannot build message %d", msg_id)
+                    continue
                 if built is None:
                     continue
                 msgs = built if isinstance(built, list) else [built]

@@ -7,9 +7,13 @@ station heartbeats (MAV_TYPE_GCS, on any link) feed the link-loss failsafe.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Sender
-from vehicle_sim.mavlink.vehicle import VehicleSnapshot
 from vehicle_sim.mavlink.wire import Message, mav
+
+if TYPE_CHECKING:  # the boot path imports this module before anything heavy
+    from vehicle_sim.mavlink.vehicle import VehicleSnapshot
 
 HEARTBEAT_PERIOD_S = 1.0
 #: Shortest gap between an extra on-change heartbeat and the previous one.

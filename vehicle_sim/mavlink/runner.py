@@ -1,7 +1,6 @@
 """The real-time loop: sockets <-> endpoint, the simulation paced against the wall clock.
 
-:func:`boot` heartbeats MAV_STATE_BOOT on every link while the flight computer
-is built (and compiled) in a worker thread; :class:`Runner` then steps the
+:func:`vehicle_sim.mavlink.boot.boot` brings the vehicle up; :class:`Runner` then steps the
 simulation ``speed`` times faster than the wall clock, feeds received bytes to
 the endpoint, ticks its timers on the wall clock (so every timer a peer sees is
 real time whatever ``speed`` is), and prints a one-line status every few
@@ -14,15 +13,13 @@ import select
 import socket
 import threading
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Protocol, TextIO
 
 from vehicle_sim.mavlink.endpoint import Endpoint
-from vehicle_sim.mavlink.heartbeat import build_boot_heartbeat
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.transport import Link
 from vehicle_sim.mavlink.vehicle import Vehicle
-from vehicle_sim.mavlink.wire import Encoder
 
 STATUS_PERIOD_S = 5.0
 #: Longest the loop simulates before looking at the sockets again, s of wall clock.
@@ -51,60 +48,8 @@ class SimulatedVehicle(Vehicle, Protocol):
         ...
 
 
-class BootFailed(RuntimeError):
-    """Building the flight computer raised; the message names the cause."""
-
-
-def boot(
-    links: Sequence[Link],
-    build: Callable[[], SimulatedVehicle],
-    stop: threading.Event,
-    period_s: float = 1.0,
-) -> SimulatedVehicle | None:
-    """Build the vehicle in a worker thread while heartbeating MAV_STATE_BOOT.
-
-    Args:
-        links: open links; the first heartbeat goes out at once.
-        build: constructs (and warms up) the vehicle.
-        stop: set to abandon booting.
-        period_s: heartbeat period, s.
-
-    Returns:
-        The vehicle, or None if ``stop`` was set first.
-
-    Raises:
-        BootFailed: ``build`` raised.
-    """
-    result: dict[str, object] = {}
-
-    def work() -> None:
-        try:
-            result["vehicle"] = build()
-        except BaseException as exc:  # reported to the main thread
-            result["error"] = exc
-
-    worker = threading.Thread(target=work, name="vehicle-build", daemon=True)
-    worker.start()
-    encoders = [Encoder(1, 1) for _ in links]
-    next_beat = time.monotonic()
-    while worker.is_alive() and not stop.is_set():
-        now = time.monotonic()
-        if now >= next_beat:
-            for link, enc in zip(links, encoders):
-                link.send(enc.pack(build_boot_heartbeat()), now)
-            next_beat = now + period_s
-        socks = [s for link in links for s in link.sockets()]
-        readable, _, _ = select.select(socks, [], [], min(0.05, max(0.0, next_beat - now)))
-        for sock in readable:  # keep peers known and buffers empty; requests wait
-            for link in links:
-                if sock in link.sockets():
-                    link.read(sock, now)
-    if stop.is_set():
-        return None
-    if "error" in result:
-        exc = result["error"]
-        raise BootFailed(f"{type(exc).__name__}: {exc}") from exc
-    return result["vehicle"]  # type: ignore[return-value]
+class SimulationFailed(RuntimeError):
+    """The simulation raised while stepping; the message says when and what."""
 
 
 class Runner:
@@ -139,7 +84,11 @@ class Runner:
         self.out.flush()
 
     def run(self, stop: threading.Event) -> None:
-        """Loop until ``stop`` is set; prints ``vehicle-sim: ready`` once streaming."""
+        """Loop until ``stop`` is set; prints ``vehicle-sim: ready`` once streaming.
+
+        Raises:
+            SimulationFailed: the world or the flight computer raised.
+        """
         vehicle, endpoint = self.vehicle, self.endpoint
         wall0 = time.monotonic()
         sim0 = vehicle.t_s
@@ -152,11 +101,21 @@ class Runner:
             budget_end = now + STEP_BUDGET_S
             target = sim0 + (now - wall0) * self.speed
             while vehicle.t_s + 0.5 * vehicle.step_s < target and time.monotonic() < budget_end:
-                vehicle.step()
+                try:
+                    vehicle.step()
+                except Exception as exc:
+                    raise SimulationFailed(
+                        f"at t={vehicle.t_s:.3f} s: {type(exc).__name__}: {exc}"
+                    ) from exc
             if target - vehicle.t_s > MAX_LAG_S * self.speed:
                 wall0, sim0 = time.monotonic(), vehicle.t_s  # cannot keep up: drop the debt
             now = time.monotonic()
-            endpoint.tick(now)
+            try:
+                endpoint.tick(now)
+            except Exception as exc:  # the vehicle's snapshot or events raised
+                raise SimulationFailed(
+                    f"reading the vehicle at t={vehicle.t_s:.3f} s: {type(exc).__name__}: {exc}"
+                ) from exc
             self._send(now)
             if not ready:
                 ready = True

@@ -36,9 +36,11 @@ from vehicle_sim.nav.aiding.mag import fuse_mag, tilt_compensated_heading_rad
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
-from vehicle_sim.nav.ins import GRAVITY_MPS2, InsSrcdkf, biases_within, quat_from_euler, quat_to_dcm, quat_to_euler
+from vehicle_sim.nav.ins import (
+    GRAVITY_MPS2, InsSrcdkf, biases_within, lowpass_step, norm, quat_from_euler, quat_to_dcm, quat_to_euler,
+)
 from vehicle_sim.nav.solution import NavSolution
-from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
+from vehicle_sim.samples import BaroSample, BatterySample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 _FILTERS = {"srcdkf": InsSrcdkf, "ekf": InsEkf}
 
@@ -50,16 +52,23 @@ def _ro(a: np.ndarray) -> np.ndarray:
 
 
 def _finite(*values: float) -> bool:
-    return all(math.isfinite(float(v)) for v in values)
+    for v in values:
+        if not math.isfinite(float(v)):
+            return False
+    return True
 
 
 def _finite_vec(v: np.ndarray | None, shape: tuple[int, ...], bound: float) -> bool:
+    """Shape, numeric dtype, and every element finite with |e| < bound."""
     if v is None:
         return True
     a = np.asarray(v)
     if a.shape != shape or a.dtype.kind not in "fiu":
         return False
-    return all(math.isfinite(e) and abs(e) < bound for e in a.tolist())
+    for e in a.tolist():
+        if not abs(e) < bound:  # also False for NaN and inf
+            return False
+    return True
 
 
 class Estimator:
@@ -119,6 +128,7 @@ class Estimator:
         self._P0: np.ndarray | None = None
         self._gps_reject_since: float | None = None
         self._heading_reject_since: float | None = None
+        self._solution: NavSolution | None = None  # built on demand, dropped on every change
         self.aid: dict[str, AidStatus] = {
             "gps_p": never_status(3), "gps_v": never_status(3), "mag": never_status(1),
             "baro": never_status(1), "flow": never_status(2), "accel": never_status(3),
@@ -137,6 +147,7 @@ class Estimator:
         if reason is not None:
             self.refused[reason] = self.refused.get(reason, 0) + 1
             return
+        self._solution = None
         if isinstance(sample, ImuSample):
             self._on_imu(sample)
         elif isinstance(sample, MagSample):
@@ -158,27 +169,32 @@ class Estimator:
             z = _ro(np.zeros(3))
             return NavSolution(self.t_s, z, z, _ro(np.array([1.0, 0, 0, 0])), z, z, float("inf"),
                                float("inf"), False, False, False, False, olat, olon, oalt)
-        x = self.filt.x
-        pv = self.filt.pos_variances()
-        q = x[st.QUAT] / np.linalg.norm(x[st.QUAT])
-        flags = self._flags()
-        return NavSolution(
+        if self._solution is not None:
+            return self._solution
+        x = _ro(self.filt.x)
+        pv = self.filt.pos_variances().tolist()
+        q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
+        q.setflags(write=False)
+        age = self._ages()
+        valid = self.cfg.valid_timeout_s
+        self._solution = NavSolution(
             t_s=self.t_s,
-            pos_ned_m=_ro(x[st.POS]),
-            vel_ned_mps=_ro(x[st.VEL]),
-            q_wxyz=_ro(q),
-            gyro_bias_rad_s=_ro(x[st.BG]),
-            accel_bias_mps2=_ro(x[st.BA]),
-            pos_horiz_accuracy_m=float(np.sqrt(max(pv[0], pv[1]))),
-            pos_vert_accuracy_m=float(np.sqrt(pv[2])),
-            attitude_valid=bool(flags & health.FLAG_ATTITUDE),
-            velocity_valid=self._recent(("gps_v", "flow"), self.cfg.valid_timeout_s),
-            pos_horiz_valid=self._recent(("gps_p", "flow"), self.cfg.valid_timeout_s),
-            pos_vert_valid=self._recent(("gps_p", "baro"), self.cfg.valid_timeout_s),
+            pos_ned_m=x[st.POS],
+            vel_ned_mps=x[st.VEL],
+            q_wxyz=q,
+            gyro_bias_rad_s=x[st.BG],
+            accel_bias_mps2=x[st.BA],
+            pos_horiz_accuracy_m=math.sqrt(max(pv[0], pv[1])),
+            pos_vert_accuracy_m=math.sqrt(pv[2]),
+            attitude_valid=not self.fault_flags & health.FAULT_NONFINITE_RESET,
+            velocity_valid=min(age["gps_v"], age["flow"]) <= valid,
+            pos_horiz_valid=min(age["gps_p"], age["flow"]) <= valid,
+            pos_vert_valid=min(age["gps_p"], age["baro"]) <= valid,
             origin_lat_deg=olat,
             origin_lon_deg=olon,
             origin_alt_m=oalt,
         )
+        return self._solution
 
     def status(self) -> health.EstimatorHealth:
         """The ESTIMATOR_STATUS-shaped health summary."""
@@ -206,6 +222,7 @@ class Estimator:
         """Set the yaw (keeping roll/pitch) and its 1-sigma, e.g. after a heading failure."""
         if self.filt is None:
             raise RuntimeError("estimator not aligned yet")
+        self._solution = None
         roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
         x = self.filt.x.copy()
         x[st.QUAT] = quat_from_euler(roll, pitch, yaw_rad)
@@ -249,7 +266,7 @@ class Estimator:
         if isinstance(s, RangeSample):
             ok = _finite(s.t_s, s.distance_m, s.min_distance_m, s.max_distance_m) and abs(s.distance_m) < 1e4
             return None if ok else "range: non-finite or out-of-range distance"
-        return f"unknown sample type {type(s).__name__}"
+        return None if isinstance(s, BatterySample) else f"unknown sample type {type(s).__name__}"
 
     # ------------------------------------------------------------ IMU
     def _noise(self, dt: float) -> tuple[np.ndarray, np.ndarray, int]:
@@ -286,7 +303,7 @@ class Estimator:
     def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         sigma, Sq, i_yaw = self._noise(dt)
         if self.mode == st.MODE_ADDITIVE16:
-            q = self.filt.x[st.QUAT] / np.linalg.norm(self.filt.x[st.QUAT])
+            q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
             Sq[st.QUAT, i_yaw] = 0.5 * _xi(q)[:, 2] * self.cfg.yaw_rw_rad_rthz * math.sqrt(dt)
         self.filt.predict(gyro, accel, dt, sigma, Sq)
 
@@ -307,8 +324,8 @@ class Estimator:
         self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
         if s.t_s >= self._next_accel_t:
             self._next_accel_t = s.t_s + self.cfg.accel_period_s
-            args = (self._accel_lp.copy(), float(np.linalg.norm(self._gyro_lp)),
-                    float(np.linalg.norm(self._gyro_rate_lp)), self._horizontally_aided(), s.t_s)
+            args = (self._accel_lp.copy(), float(norm(self._gyro_lp)),
+                    float(norm(self._gyro_rate_lp)), self._horizontally_aided(), s.t_s)
             self._event(lambda: self._fuse_accel(*args))
 
     def _lowpass(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
@@ -317,10 +334,7 @@ class Estimator:
             self._accel_lp = accel.copy()
             self._gyro_lp = gyro.copy()
             return
-        prev = self._gyro_lp.copy()
-        self._accel_lp += k * (accel - self._accel_lp)
-        self._gyro_lp += k * (gyro - self._gyro_lp)
-        self._gyro_rate_lp += k * ((self._gyro_lp - prev) / dt - self._gyro_rate_lp)
+        lowpass_step(self._accel_lp, self._gyro_lp, self._gyro_rate_lp, gyro, accel, k, dt)
 
     def _fuse_accel(self, accel_lp, w_norm, wdot_norm, aided, t_s) -> None:
         self.aid["accel"] = fuse_accel(self.filt, accel_lp, w_norm, wdot_norm, aided, self.cfg, t_s,
@@ -365,8 +379,8 @@ class Estimator:
         self._align_imu.append(s)
         while self._align_imu and self._align_imu[0].t_s < s.t_s - c.align_time_s:
             self._align_imu.popleft()
-        still = (abs(float(np.linalg.norm(s.accel_mps2)) - GRAVITY_MPS2) < c.align_accel_tol_mps2
-                 and float(np.linalg.norm(s.gyro_rad_s)) < c.align_gyro_tol_rad_s)
+        still = (abs(float(norm(s.accel_mps2)) - GRAVITY_MPS2) < c.align_accel_tol_mps2
+                 and float(norm(s.gyro_rad_s)) < c.align_gyro_tol_rad_s)
         if not still:
             self._align_imu.clear()
             return
@@ -440,9 +454,9 @@ class Estimator:
 
     def _stationary(self) -> bool:
         c = self.cfg
-        return (abs(float(np.linalg.norm(self._accel_lp)) - GRAVITY_MPS2) < 0.2
-                and float(np.linalg.norm(self._gyro_lp - self.filt.x[st.BG])) < c.align_gyro_tol_rad_s
-                and float(np.linalg.norm(self.filt.x[st.VEL])) < 0.3)
+        return (abs(float(norm(self._accel_lp)) - GRAVITY_MPS2) < 0.2
+                and float(norm(self._gyro_lp - self.filt.x[st.BG])) < c.align_gyro_tol_rad_s
+                and float(norm(self.filt.x[st.VEL])) < 0.3)
 
     def _on_baro(self, s: BaroSample) -> None:
         if self.filt is None:
@@ -588,24 +602,31 @@ class Estimator:
     def _horizontally_aided(self) -> bool:
         return self._recent(("gps_p", "gps_v", "flow"), self.cfg.no_aid_timeout_s)
 
+    def _ages(self) -> dict[str, float]:
+        """Time since each source last fused, s (inf if never)."""
+        t = self.t_s
+        return {name: t - a.t_last_fuse_s for name, a in self.aid.items()}
+
     def _flags(self) -> int:
         if self.filt is None:
             return 0
         c = self.cfg
+        age = self._ages()
+        no_aid, valid = c.no_aid_timeout_s, c.valid_timeout_s
         fl = health.FLAG_ATTITUDE if not (self.fault_flags & health.FAULT_NONFINITE_RESET) else 0
-        if self._recent(("gps_v", "flow"), c.no_aid_timeout_s):
+        if min(age["gps_v"], age["flow"]) <= no_aid:
             fl |= health.FLAG_VELOCITY_HORIZ
-        if self._recent(("gps_v", "baro"), c.no_aid_timeout_s):
+        if min(age["gps_v"], age["baro"]) <= no_aid:
             fl |= health.FLAG_VELOCITY_VERT
-        if self._recent(("flow",), c.no_aid_timeout_s):
+        if age["flow"] <= no_aid:
             fl |= health.FLAG_POS_HORIZ_REL | health.FLAG_PRED_POS_HORIZ_REL
-        if self._recent(("gps_p",), c.valid_timeout_s):
+        if age["gps_p"] <= valid:
             fl |= health.FLAG_POS_HORIZ_ABS | health.FLAG_PRED_POS_HORIZ_ABS
-        if self._recent(("gps_p", "baro"), c.valid_timeout_s):
+        if min(age["gps_p"], age["baro"]) <= valid:
             fl |= health.FLAG_POS_VERT_ABS
-        if self._range is not None and self._range.valid and self.t_s - self._range.t_s < c.no_aid_timeout_s:
+        if self._range is not None and self._range.valid and self.t_s - self._range.t_s < no_aid:
             fl |= health.FLAG_POS_VERT_AGL
-        if not self._horizontally_aided():
+        if min(age["gps_p"], age["gps_v"], age["flow"]) > no_aid:
             fl |= health.FLAG_CONST_POS_MODE
         if self.aid["gps_p"].rejected:
             fl |= health.FLAG_GPS_GLITCH
@@ -616,7 +637,7 @@ class Estimator:
 
 def _map15_to16(q_wxyz: np.ndarray) -> np.ndarray:
     """(16, 15) map of an error15 perturbation to additive16: dq = 1/2 Xi(q) dtheta (2.2)."""
-    q = q_wxyz / np.linalg.norm(q_wxyz)
+    q = q_wxyz / norm(q_wxyz)
     T = np.zeros((st.N_STATES, st.N_ERR15))
     for full, err in ((st.POS, st.E_POS), (st.VEL, st.E_VEL), (st.BA, st.E_BA), (st.BG, st.E_BG)):
         T[full, err] = np.eye(3)

@@ -9,6 +9,7 @@ The per-source values are named for MAVLink NAMED_VALUE_FLOAT (<= 10 chars):
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -99,13 +100,13 @@ class EstimatorHealth:
 
 def source_health(s: AidStatus, components: slice | None = None) -> SourceHealth:
     """Summarise a status, optionally over some of its components."""
-    tr = s.test_ratio if components is None else s.test_ratio[components]
-    if tr.size == 0 or not np.all(np.isfinite(tr)):
+    part = slice(None) if components is None else components
+    tr = s.test_ratio.tolist()[part]
+    if not tr or not all(map(math.isfinite, tr)):
         return SourceHealth(0.0, 0.0, 0.0)
-    k = int(np.argmax(tr))
-    inn = s.innovation if components is None else s.innovation[components]
-    ivar = s.innovation_var if components is None else s.innovation_var[components]
-    return SourceHealth(float(np.sqrt(tr[k])), float(inn[k]), float(ivar[k]))
+    k = tr.index(max(tr))  # the first largest, as np.argmax
+    first = part.start or 0
+    return SourceHealth(math.sqrt(tr[k]), float(s.innovation[first + k]), float(s.innovation_var[first + k]))
 
 
 def summarise(
@@ -133,8 +134,8 @@ def summarise(
         mag_ratio=src["mag"].test_ratio,
         hagl_ratio=src["hagl"].test_ratio,
         tas_ratio=0.0,
-        pos_horiz_accuracy=float(np.sqrt(max(P_pos[0, 0], P_pos[1, 1]))),
-        pos_vert_accuracy=float(np.sqrt(P_pos[2, 2])),
+        pos_horiz_accuracy=math.sqrt(max(float(P_pos[0, 0]), float(P_pos[1, 1]))),
+        pos_vert_accuracy=math.sqrt(float(P_pos[2, 2])),
         filter_fault_flags=fault_flags,
         resets=resets,
         refused_samples=refused,

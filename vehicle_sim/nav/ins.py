@@ -138,9 +138,16 @@ def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.nda
     )
 
 
+def norm(v: np.ndarray) -> float:
+    """Euclidean norm of a small vector: ``np.linalg.norm`` bit for bit, without its overhead."""
+    a = np.asarray(v, dtype=float)
+    return math.sqrt(a.dot(a))
+
+
 def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
     """q_wxyz to ZYX (roll, pitch, yaw), rad."""
-    w, x, y, z = (float(c) for c in q_wxyz / np.linalg.norm(q_wxyz))
+    q = np.asarray(q_wxyz, dtype=float)
+    w, x, y, z = (q / norm(q)).tolist()
     roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
     pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
     yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
@@ -156,6 +163,19 @@ def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.nd
     out = np.empty(3)
     quat_log(dq, out)
     return out
+
+
+@njit(cache=True)
+def lowpass_step(
+    accel_lp: np.ndarray, gyro_lp: np.ndarray, gyro_rate_lp: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
+    k: float, dt: float,
+) -> None:
+    """First-order low-pass of specific force, body rate and its derivative, in place (3.1 gating)."""
+    for i in range(3):
+        prev = gyro_lp[i]
+        accel_lp[i] += k * (accel[i] - accel_lp[i])
+        gyro_lp[i] += k * (gyro[i] - gyro_lp[i])
+        gyro_rate_lp[i] += k * ((gyro_lp[i] - prev) / dt - gyro_rate_lp[i])
 
 
 # ------------------------------------------------------------ manifold hooks

@@ -23,7 +23,7 @@ import numba
 import numpy as np
 
 from vehicle_sim.world import battery, dynamics, wind
-from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, rangefinder
+from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, power, rangefinder
 
 
 def _offsets(**sizes: int) -> dict[str, tuple[int, int]]:
@@ -49,6 +49,7 @@ STATE_LAYOUT = _offsets(
     flow_acc=flow.N_ACC,
     gps=gps.N_STATE,
     battery=battery.N_STATE,
+    power=power.N_STATE,
     wind=MAX_WIND_STATES,
 )
 PARAM_LAYOUT = _offsets(
@@ -60,6 +61,7 @@ PARAM_LAYOUT = _offsets(
     range=rangefinder.N_PARAMS,
     gps=gps.N_PARAMS,
     battery=battery.N_PARAMS,
+    power=power.N_PARAMS,
     wind_mean=3,
     field_ned=3,
     scalars=3,
@@ -79,6 +81,7 @@ FLOW0, FLOW1 = STATE_LAYOUT["flow"]
 FACC0, FACC1 = STATE_LAYOUT["flow_acc"]
 GPS0, GPS1 = STATE_LAYOUT["gps"]
 BAT0, BAT1 = STATE_LAYOUT["battery"]
+POW0, POW1 = STATE_LAYOUT["power"]
 W0, _ = STATE_LAYOUT["wind"]
 PD0, PD1 = PARAM_LAYOUT["dyn"]
 PI0, PI1 = PARAM_LAYOUT["imu"]
@@ -88,6 +91,7 @@ PF0, PF1 = PARAM_LAYOUT["flow"]
 PR0, PR1 = PARAM_LAYOUT["range"]
 PG0, PG1 = PARAM_LAYOUT["gps"]
 PBAT0, PBAT1 = PARAM_LAYOUT["battery"]
+PPOW0, PPOW1 = PARAM_LAYOUT["power"]
 PWM0, PWM1 = PARAM_LAYOUT["wind_mean"]
 PFN0, PFN1 = PARAM_LAYOUT["field_ned"]
 P_CG_HEIGHT, P_HOME_ALT, P_DT = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["scalars"][1])
@@ -95,15 +99,22 @@ P_CG_HEIGHT, P_HOME_ALT, P_DT = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["
 # Output row layout: [kind, t_s, payload...].
 ROW_KIND, ROW_T = 0, 1
 N_COLS = 12
-KIND_IMU, KIND_MAG, KIND_BARO, KIND_FLOW, KIND_RANGE, KIND_GPS = 0, 1, 2, 3, 4, 5
-N_SENSORS = 6
+KIND_IMU, KIND_MAG, KIND_BARO, KIND_FLOW, KIND_RANGE, KIND_GPS, KIND_POWER = 0, 1, 2, 3, 4, 5, 6
+N_SENSORS = 7
 
 # Noise streams.
-STREAM_WIND, STREAM_IMU, STREAM_MAG, STREAM_BARO, STREAM_FLOW, STREAM_RANGE, STREAM_GPS = 0, 1, 2, 3, 4, 5, 6
-N_STREAMS = 7
+STREAM_WIND, STREAM_IMU, STREAM_MAG, STREAM_BARO, STREAM_FLOW, STREAM_RANGE, STREAM_GPS, STREAM_POWER = range(8)
+N_STREAMS = 8
 #: Normals a stream must hold to be sure of covering one more physics step.
 MAX_NOISE_PER_STEP = max(
-    MAX_WIND_STATES, imu.N_NOISE, mag.N_NOISE, baro.N_NOISE, flow.N_NOISE, rangefinder.N_NOISE, gps.N_NOISE
+    MAX_WIND_STATES,
+    imu.N_NOISE,
+    mag.N_NOISE,
+    baro.N_NOISE,
+    flow.N_NOISE,
+    rangefinder.N_NOISE,
+    gps.N_NOISE,
+    power.N_NOISE,
 )
 
 # Tables packed as row blocks of one 2D array (see `pack_tables`).
@@ -204,6 +215,7 @@ def _run(
     flow_acc = st[FACC0:FACC1]
     gps_s = st[GPS0:GPS1]
     bat_s = st[BAT0:BAT1]
+    pow_s = st[POW0:POW1]
     n_wind = ist[I_N_WIND]
     wind_state = st[W0 : W0 + n_wind]
     dyn_p = par[PD0:PD1]
@@ -214,6 +226,7 @@ def _run(
     range_p = par[PR0:PR1]
     gps_p = par[PG0:PG1]
     bat_p = par[PBAT0:PBAT1]
+    pow_p = par[PPOW0:PPOW1]
     wind_mean = par[PWM0:PWM1]
     field_ned = par[PFN0:PFN1]
     cg_h = par[P_CG_HEIGHT]
@@ -226,6 +239,7 @@ def _run(
     p_flow = ist[I_PERIODS + KIND_FLOW]
     p_range = ist[I_PERIODS + KIND_RANGE]
     p_gps = ist[I_PERIODS + KIND_GPS]
+    p_power = ist[I_PERIODS + KIND_POWER]
     block = noise.shape[1]
     tmp3 = np.empty(3)
     tmp3b = np.empty(3)
@@ -331,6 +345,12 @@ def _run(
             row[ROW_T] = t
             row[2] = d
             row[3] = 1.0 if valid else 0.0
+            rows += 1
+        if k % p_power == 0:
+            row = out[rows]
+            row[ROW_KIND] = KIND_POWER
+            row[ROW_T] = t
+            power.power_measure(bat_s, pow_s, pow_p, _take(noise, ist, STREAM_POWER, power.N_NOISE), row[2:5])
             rows += 1
         if k % p_gps == 0:
             row = out[rows]

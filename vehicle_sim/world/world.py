@@ -9,8 +9,8 @@ Contract (stable; the flight computer's simulation loop and the tests rely on it
   four rotor-speed commands (rad/s, PX4 motor order, clipped to [0, omega_max])
   held until ``t_end_s`` (rounded to the physics grid), and returns every sensor
   sample (`vehicle_sim.samples`) that became available in (t, t_end], in arrival
-  order (ties: IMU, mag, baro, flow, range; GPS by its arrival time). The closed
-  loop calls it every 4 ms (250 Hz).
+  order (ties: IMU, mag, baro, flow, range, power module; GPS by its arrival
+  time). The closed loop calls it every 4 ms (250 Hz).
 - ``world.t_s``: simulated time, s (the flight computer's clock: 0 at boot).
 - ``world.truth``: a frozen `TruthState` snapshot (for evaluation, tests and the
   truth-fed scripted flyer only; the flight computer never reads it).
@@ -40,18 +40,28 @@ import numpy as np
 
 from vehicle_sim import geodesy
 from vehicle_sim.geodesy import Home, MagneticField
-from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample, Sample
+from vehicle_sim.samples import (
+    BaroSample,
+    BatterySample,
+    FlowSample,
+    GpsSample,
+    ImuSample,
+    MagSample,
+    RangeSample,
+    Sample,
+)
 from vehicle_sim.scenario import Scenario
 from vehicle_sim.world import battery, dynamics, engine, wind
 from vehicle_sim.world.airframe import Airframe
 from vehicle_sim.world.battery import BatteryConfig
 from vehicle_sim.world.config import ConfigError, check, load_toml
-from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, rangefinder
+from vehicle_sim.world.sensors import baro, flow, gps, imu, mag, power, rangefinder
 from vehicle_sim.world.sensors.baro import BaroConfig
 from vehicle_sim.world.sensors.flow import FlowConfig
 from vehicle_sim.world.sensors.gps import GpsConfig
 from vehicle_sim.world.sensors.imu import ImuConfig
 from vehicle_sim.world.sensors.mag import MagConfig
+from vehicle_sim.world.sensors.power import PowerModuleConfig
 from vehicle_sim.world.sensors.rangefinder import RangeFinderConfig
 
 #: Length of each noise block, normals per stream.
@@ -72,6 +82,7 @@ class WorldConfig:
         airframe: the airframe constants.
         imu, mag, gps, baro, flow, range_finder: sensor models.
         battery: the battery pack.
+        power: the power module measuring it (BatterySample).
     """
 
     physics_rate_hz: float = 1000.0
@@ -83,10 +94,11 @@ class WorldConfig:
     flow: FlowConfig = field(default_factory=FlowConfig)
     range_finder: RangeFinderConfig = field(default_factory=RangeFinderConfig)
     battery: BatteryConfig = field(default_factory=BatteryConfig)
+    power: PowerModuleConfig = field(default_factory=PowerModuleConfig)
 
     def __post_init__(self) -> None:
         check(self.physics_rate_hz >= 100.0, "physics_rate_hz", f"must be >= 100, got {self.physics_rate_hz}")
-        for name in ("imu", "mag", "gps", "baro", "flow", "range_finder"):
+        for name in ("imu", "mag", "gps", "baro", "flow", "range_finder", "power"):
             rate = getattr(self, name).rate_hz
             ratio = self.physics_rate_hz / rate
             check(
@@ -97,7 +109,7 @@ class WorldConfig:
 
     @classmethod
     def from_toml(cls, path: str | Path) -> WorldConfig:
-        """Load from a TOML file with tables [airframe], [imu], [mag], [gps], [baro], [flow], ...
+        """Load from a TOML file with tables [airframe], [imu], [mag], [gps], [baro], [flow], [power], ...
 
         Raises:
             ConfigError: naming the file and the bad or unknown key.
@@ -207,11 +219,15 @@ class World:
         cfg = self.config
         af = cfg.airframe
         self._dt_s = 1.0 / cfg.physics_rate_hz
-        names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery")
+        # New components go at the end: SeedSequence children are numbered, so the
+        # existing ones keep their noise.
+        names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery", "power")
         self._rngs = dict(
             zip(names, (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(names))))
         )
-        self._stream_rngs = [self._rngs[n] for n in names[: engine.N_STREAMS]]
+        streams = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "power")  # engine.STREAM_* order
+        assert len(streams) == engine.N_STREAMS
+        self._stream_rngs = [self._rngs[n] for n in streams]
 
         # All float state in one vector, all constants in another (engine.STATE_LAYOUT,
         # engine.PARAM_LAYOUT); the attributes below are named views into them.
@@ -265,6 +281,7 @@ class World:
             cfg.period_steps(cfg.flow.rate_hz),
             cfg.period_steps(cfg.range_finder.rate_hz),
             cfg.period_steps(cfg.gps.rate_hz),
+            cfg.period_steps(cfg.power.rate_hz),
         ]
         view["imu"][:] = imu.imu_init_state(cfg.imu, self._rngs["imu"])
         pview["imu"][:] = imu.imu_params(cfg.imu)
@@ -281,6 +298,8 @@ class World:
         pview["gps"][:] = gps.gps_params(cfg.gps)
         view["battery"][:] = battery.battery_init_state(cfg.battery)
         pview["battery"][:] = battery.battery_params(cfg.battery, af.yaw_moment_ratio_m, af.thrust_coeff_n_per_rad2_s2)
+        view["power"][:] = power.power_init_state(cfg.battery)
+        pview["power"][:] = power.power_params(cfg.power, cfg.battery)
         mag_events, baro_events, flow_events = _fault_tables(self.scenario)
         self._gps_pending: deque[_PendingFix] = deque()
         self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
@@ -413,6 +432,8 @@ class World:
                 append(FlowSample(row[1], row[2], block[i, 3:5], block[i, 5:8] if flow_gyro else None, int(row[8])))
             elif kind == engine.KIND_RANGE:
                 append(RangeSample(row[1], row[2], rmin, rmax, row[3] != 0.0))
+            elif kind == engine.KIND_POWER:
+                append(BatterySample(row[1], row[2], row[3], row[4]))
             else:
                 self._gps_epoch(row[1], block[i, 2:5], block[i, 5:8])
 

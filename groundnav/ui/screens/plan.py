@@ -78,6 +78,8 @@ class PlanPane(Vertical):
         self._edit: tuple[str, int, str] | None = None  # (kind, row, field)
         self.transfer_busy = False
         self._shown_range: tuple[int, int] | None = None
+        #: The vehicle's current item (MISSION_CURRENT seq), -1 when unknown.
+        self.vehicle_item = -1
 
     def compose(self) -> ComposeResult:
         """Summary, table and map side by side, error line, edit field, transfer bar."""
@@ -114,7 +116,7 @@ class PlanPane(Vertical):
         problems = self.editor.problems()
         typed = {cell: text for cell, (text, _) in self.rejected.items()}
         self._shown_range = self.selected_range()
-        self.table.show(self.editor.items, problems, typed, self._shown_range)
+        self.table.show(self.editor.items, problems, typed, self._shown_range, self.vehicle_item)
         pts, radii = self.editor.local_waypoints()
         self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii)
         self.query_one("#plan-summary", Static).update(self.summary_text())
@@ -126,6 +128,12 @@ class PlanPane(Vertical):
             error.update(Text(f"{len(lines)} problem(s): " + "; ".join(lines[:3]) + more, "bold red"))
         else:
             error.update(Text("mission valid", "green"))
+
+    def show_vehicle_item(self, seq: int) -> None:
+        """Mark the item the vehicle is flying to (from the poll); redraws only on change."""
+        if seq != self.vehicle_item:
+            self.vehicle_item = seq
+            self.refresh_view()
 
     def summary_text(self) -> Text:
         """File, planned home, default radius, totals."""

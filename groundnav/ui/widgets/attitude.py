@@ -35,6 +35,7 @@ def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
     w0 = int(round(cx - len(wing) // 2))
     out = Text(no_wrap=True)
     for row in range(height):
+        cells: list[tuple[str, str]] = []
         for col in range(width):
             x_rows = (col - cx) / 2.0  # cells are about twice as tall as wide
             y_horizon = cy + shift - slope * x_rows
@@ -44,7 +45,12 @@ def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
                 ch = "_" if abs(slope) < 0.3 else ("/" if slope > 0 else "\\")
             if row == round(cy) and w0 <= col < w0 + len(wing):
                 ch, style = wing[col - w0], f"bold yellow {style}"
-            out.append(ch, style)
+            if cells and cells[-1][1] == style:
+                cells[-1] = (cells[-1][0] + ch, style)
+            else:
+                cells.append((ch, style))
+        for run, style in cells:
+            out.append(run, style)
         if row < height - 1:
             out.append("\n")
     return out

@@ -48,11 +48,11 @@ def plot_text(series: tuple[tuple[str, tuple[float, ...]], ...], width: int, hei
         if len(pts) == 1:
             canvas.set_dot(round(pts[0][0]), round(pts[0][1]), colour)
     out = Text(no_wrap=True)
-    for r, row in enumerate(canvas.cells()):
+    for r, row in enumerate(canvas.runs()):
         label = f"{hi:7.2f} " if r == 0 else (f"{lo:7.2f} " if r == rows - 1 else " " * 8)
         out.append(label, "dim")
-        for ch, colour in row:
-            out.append(ch, colour or "")
+        for run, colour in row:
+            out.append(run, colour or "")
         out.append("\n")
     for k, (name, samples) in enumerate(series):
         last = next((v for v in reversed(samples) if math.isfinite(v)), math.nan)

@@ -63,9 +63,9 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
         arrow = arrows[int(((math.degrees(view.heading_rad) % 360) + 45) // 90) % 4]
         canvas.text(int(vx // 2), int(vy // 4), arrow, "bold white on red")
     out = Text(no_wrap=True)
-    for row in canvas.cells():
-        for ch, colour in row:
-            out.append(ch, colour or "")
+    for row in canvas.runs():
+        for run, colour in row:
+            out.append(run, colour or "")
         out.append("\n")
     metres_per_cell = 2 / scale
     out.append(f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints", "dim")

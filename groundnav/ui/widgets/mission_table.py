@@ -48,6 +48,7 @@ class MissionTable(DataTable):
         problems: list[MissionValidationError],
         rejected: dict[tuple[int, str], str],
         selected: tuple[int, int] | None,
+        vehicle_item: int = -1,
     ) -> None:
         """Redraw every row.
 
@@ -56,13 +57,15 @@ class MissionTable(DataTable):
             problems: Validation problems; their cells are marked.
             rejected: (row, field) -> text the user typed that was not a value; shown in place.
             selected: Inclusive row range selected for a range edit, or None.
+            vehicle_item: The item the vehicle is flying to (marked with >), -1 for none.
         """
         bad = {(p.item_index, p.field) for p in problems if p.item_index is not None}
         cursor = self.cursor_coordinate
         self.clear()
         for i, item in enumerate(items):
             in_range = selected is not None and selected[0] <= i <= selected[1]
-            cells = [Text(str(i), RANGE_STYLE if in_range else "")]
+            marker = ">" if i == vehicle_item else ""
+            cells = [Text(f"{marker}{i}", "bold magenta" if marker else (RANGE_STYLE if in_range else ""))]
             for column in COLUMNS:
                 if (i, column.field) in rejected:
                     cells.append(Text(rejected[(i, column.field)], ERROR_STYLE))

@@ -1,4 +1,5 @@
 import math
+from dataclasses import replace
 
 import pytest
 
@@ -6,7 +7,7 @@ from vehicle_sim.autopilot.mission import MavCmd, MavFrame, MissionItem, Mission
 from vehicle_sim.autopilot.status import EventKind, FlightMode, LandedState, MissionState
 from vehicle_sim.control.guidance import GoalKind
 
-from tests.control.autopilot.harness import Harness, latlon
+from tests.control.autopilot.harness import HOME, Harness, latlon
 
 
 def _wp(seq, n, e, alt=5.0, **kw):
@@ -30,6 +31,16 @@ def test_mission_from_the_ground_climbs_to_the_higher_of_takeoff_and_first_item_
     assert h.ap.mode == FlightMode.MISSION and h.ap.armed
     assert h.ap.goal.target_ned_m == pytest.approx((0.0, 0.0, -8.0))
     assert h.ap.landed_state == LandedState.TAKEOFF
+
+
+def test_an_uploaded_home_row_is_reached_at_once_and_its_amsl_altitude_is_not_a_climb_target():
+    h = Harness(MIS_TAKEOFF_ALT=5.0)
+    lat, lon = latlon(0.0, 0.0)
+    home_row = replace(MissionItem.waypoint(0, lat, lon, HOME.alt_amsl_m), frame=MavFrame.GLOBAL)
+    _start(h, [home_row, _wp(1, 30, 0, alt=5.0)])
+    assert _reached(h) == [0]
+    assert h.ap.status().mission_seq == 1
+    assert h.ap.goal.target_ned_m == pytest.approx((0.0, 0.0, -5.0))
 
 
 def test_land_detection_is_off_during_the_initial_climb():

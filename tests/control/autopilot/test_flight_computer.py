@@ -5,7 +5,7 @@ from vehicle_sim.autopilot.flight_computer import FlightComputer
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import FlightMode
 from vehicle_sim.control.vehicle import VehicleModel
-from vehicle_sim.samples import GpsSample, ImuSample
+from vehicle_sim.samples import BatterySample, GpsSample, ImuSample
 
 from tests.control.autopilot.harness import HOME, nav_at
 
@@ -99,3 +99,47 @@ def test_the_navigation_solution_is_fetched_at_50_hz():
     for k in range(250):
         fc.handle(_imu(k))
     assert len(calls) == 50
+
+
+def test_battery_samples_feed_the_autopilot_not_the_estimator():
+    fc, est = _fc()
+    fc.handle(_gps(0.0))
+    fc.handle(BatterySample(0.1, 15.2, 12.5, 0.8))
+    for k in range(30):
+        fc.handle(_imu(k))
+    assert est.samples == 1 + 30
+    battery = fc.autopilot.status().battery
+    assert (battery.voltage_v, battery.current_a, battery.remaining) == (15.2, 12.5, 0.8)
+
+
+def test_a_low_battery_sample_refuses_arming():
+    fc, _ = _fc()
+    fc.handle(_gps(0.0))
+    fc.handle(BatterySample(0.1, 14.0, 0.5, 0.1))
+    for k in range(30):
+        fc.handle(_imu(k))
+    result = fc.autopilot.arm()
+    assert not result.accepted and "battery low" in result.reason
+
+
+def test_a_battery_sample_without_charge_keeps_the_last_known_charge():
+    fc, _ = _fc()
+    fc.handle(BatterySample(0.1, 16.0, 1.0))  # no fuel gauge yet: no battery state at all
+    fc.handle(_imu(0))
+    assert fc.autopilot.status().battery is None
+    fc.handle(BatterySample(0.2, 15.9, 1.0, 0.7))
+    fc.handle(BatterySample(0.3, 15.8, 2.0))
+    for k in range(1, 30):
+        fc.handle(_imu(k))
+    battery = fc.autopilot.status().battery
+    assert (battery.voltage_v, battery.current_a, battery.remaining) == (15.8, 2.0, 0.7)
+
+
+def test_a_non_finite_battery_sample_is_dropped():
+    fc, _ = _fc()
+    fc.handle(BatterySample(0.1, 16.0, 1.0, 0.9))
+    fc.handle(BatterySample(0.2, float("nan"), 1.0, 0.5))
+    fc.handle(BatterySample(0.3, 16.0, float("inf"), 0.5))
+    for k in range(30):
+        fc.handle(_imu(k))
+    assert fc.autopilot.status().battery.remaining == 0.9

@@ -52,24 +52,28 @@ async def test_demo_connects_uploads_shows_link_loss_and_stops_the_simulator_on_
             while time.monotonic() - t0 < CONNECT_LIMIT_S and not (status.mode not in ("-", "") and status.gps_fix_type >= 3):
                 await pilot.pause(0.25)
                 status = app.snapshot.status
-            assert status.link_state == "ok", (tmp_path / "sim.log").read_text()[-2000:]
-            assert status.gps_fix_type >= 3 and not status.mode.startswith(("-", "UNKNOWN"))
+            elapsed = time.monotonic() - t0
+            sim_log = (tmp_path / "sim.log").read_text()[-1500:]
+            assert status.link_state == "ok", f"no link after {elapsed:.1f} s; simulator said:\n{sim_log}"
+            assert status.gps_fix_type >= 3 and not status.mode.startswith(("-", "UNKNOWN")), (
+                f"after {elapsed:.1f} s: mode {status.mode}, GPS fix {status.gps_fix_type}; simulator said:\n{sim_log}")
             assert "GPS 3D" in str(app.status_line.render())
             # upload the loop and watch the progress bar and the vehicle's answer
             await pilot.press("2", "ctrl+w")
             deadline = time.monotonic() + 10.0
             while plan.transfer_busy and time.monotonic() < deadline:
                 await pilot.pause(0.1)
-            assert "upload: accepted" in str(plan.query_one("#plan-result").render())
+            result = str(plan.query_one("#plan-result").render())
+            assert "upload: accepted" in result, result
             assert plan.query_one("#plan-progress").progress == 1.0
             # freeze the simulator: the banner comes up after the heartbeat timeout and goes on resume
             banner = app.query_one(LinkBanner)
             os.kill(proc.pid, signal.SIGSTOP)
             try:
-                assert await wait_until(pilot, lambda: banner.display, 8.0)
+                assert await wait_until(pilot, lambda: banner.display, 8.0), "no banner 8 s after the simulator froze"
             finally:
                 os.kill(proc.pid, signal.SIGCONT)
-            assert await wait_until(pilot, lambda: not banner.display, 8.0)
+            assert await wait_until(pilot, lambda: not banner.display, 8.0), "banner still up 8 s after the resume"
             await pilot.press("ctrl+q")
         assert simulators_for_port(gcs_arg)  # still running until the demo context ends
     assert proc.poll() is not None

@@ -12,7 +12,7 @@ import numpy as np
 
 from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
-from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_ACCEL
+from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_ACCEL, norm
 
 _NO_PAR = np.zeros(1)
 
@@ -36,7 +36,7 @@ def fuse_accel(
         return skipped(prev, accel_lp_mps2, var, "accel: disabled")
     if cfg.accel_mode == "unaided" and horizontally_aided:
         return skipped(prev, accel_lp_mps2, var, "accel: off while horizontally aided")
-    static_ok = abs(float(np.linalg.norm(accel_lp_mps2)) - GRAVITY_MPS2) < cfg.accel_sigma_a_mps2
+    static_ok = abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < cfg.accel_sigma_a_mps2
     rate_ok = gyro_lp_norm_rad_s < cfg.accel_sigma_g_rad_s
     rate_rate_ok = gyro_rate_lp_norm_rad_s2 < cfg.accel_sigma_w_rad_s2
     if not (static_ok and rate_ok and rate_rate_ok):

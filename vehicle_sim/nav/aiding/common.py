@@ -7,9 +7,11 @@ gate -> fuse / reject / reset with a one-line reason, and returns an
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from vehicle_sim.nav.ins import UpdateCandidate, factor_ok
 
@@ -91,12 +93,46 @@ def try_fuse(
     """
     c = filt.candidate(sensor, y, sigma, par)
     var = sigma * sigma
-    tr = test_ratios(c, gate_sigma)
-    if not (factor_ok(c.x, c.cov) and np.isfinite(c.nis)):
-        return finish(c, y, var, np.zeros_like(tr), False, t_s, prev, f"{name}: non-finite update skipped")
-    if np.any(c.innovation_var < var * (1.0 - 1e-9)):
+    tr, verdict = gate(c.x, c.cov, c.innovation, c.innovation_var, c.nis, var, gate_sigma)
+    if verdict == GATE_NONFINITE:
+        return finish(c, y, var, tr, False, t_s, prev, f"{name}: non-finite update skipped")
+    if verdict == GATE_BELOW_NOISE:
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: innovation variance below noise, skipped")
-    if np.max(tr) > 1.0:
+    if verdict == GATE_REJECTED:
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: rejected, test ratio {np.max(tr):.2f} > 1")
     filt.commit(c)
     return finish(c, y, var, tr, True, t_s, prev, f"{name}: fused")
+
+
+GATE_FUSE = 0
+GATE_NONFINITE = 1
+GATE_BELOW_NOISE = 2
+GATE_REJECTED = 3
+
+
+@njit(cache=True)
+def gate(
+    x: np.ndarray, cov: np.ndarray, nu: np.ndarray, ivar: np.ndarray, nis_value: float, var: np.ndarray,
+    gate_sigma: float,
+) -> tuple[np.ndarray, int]:
+    """Test ratios and verdict (``GATE_*``) of one candidate, in ``try_fuse``'s order of checks.
+
+    The ratios are ``test_ratios``' (zeros for a non-finite update).
+    """
+    ny = nu.shape[0]
+    tr = np.zeros(ny)
+    if not (factor_ok(x, cov) and math.isfinite(nis_value)):
+        return tr, GATE_NONFINITE
+    g2 = gate_sigma**2
+    below = False
+    rejected = False
+    for i in range(ny):
+        v = ivar[i]
+        below = below or v < var[i] * (1.0 - 1e-9)
+        if v < 1e-300:
+            v = 1e-300
+        tr[i] = nu[i] ** 2 / (g2 * v)
+        rejected = rejected or tr[i] > 1.0
+    if below:
+        return tr, GATE_BELOW_NOISE
+    return tr, GATE_REJECTED if rejected else GATE_FUSE

@@ -16,7 +16,7 @@ import numpy as np
 from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav import state as st
-from vehicle_sim.nav.ins import SENSOR_HEADING, SENSOR_MAG, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.ins import SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
 
 
 def tilt_compensated_heading_rad(field_body_gauss: np.ndarray, roll_rad: float, pitch_rad: float,
@@ -50,8 +50,8 @@ def fuse_mag(
         full_vector: fuse the 3-axis vector (else heading only).
         cfg: tuning. t_s: time, s. prev: previous status (its shape is kept: 3 or 1).
     """
-    strength = float(np.linalg.norm(field_body_gauss))
-    ref_strength = float(np.linalg.norm(field_ref_ned_gauss))
+    strength = float(norm(field_body_gauss))
+    ref_strength = float(norm(field_ref_ned_gauss))
     R = np.empty((3, 3))
     quat_to_dcm(filt.x[st.QUAT], R)
     incl = inclination_rad(R @ field_body_gauss)
