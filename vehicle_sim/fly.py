@@ -34,7 +34,7 @@ def main(seed: int, duration_s: float) -> int:
     """Fly, print, and return the exit code (0 when the vehicle landed or the time ran out, 2 on bad input)."""
     import numpy as np
 
-    from vehicle_sim.autopilot.mission import POSITION_COMMANDS, MavCmd, paper_loop
+    from vehicle_sim.autopilot.mission import MavCmd, paper_loop
     from vehicle_sim.autopilot.status import EventKind, MissionState
     from vehicle_sim.geodesy import Home
     from vehicle_sim.simulate import Simulation
@@ -62,7 +62,7 @@ def main(seed: int, duration_s: float) -> int:
     landed = False
     max_err_h_m = max_err_v_m = 0.0
     event_cursor = 0
-    origin = sim.nav_origin_ned_m
+    origins = _OriginCache(sim)
     t_stop_s = duration_s
     while sim.t_s < t_stop_s - 1e-9 and not landed:
         t_line_s = min(sim.t_s + 1.0, t_stop_s)
@@ -71,9 +71,8 @@ def main(seed: int, duration_s: float) -> int:
             if not started and ap.status().arm_ready:
                 started = ap.start_mission().accepted
             nav = sim.fc.nav
-            if nav.origin_lat_deg is not None and not origin.any():
-                origin = sim.nav_origin_ned_m
-            if nav.pos_horiz_valid and origin.any():
+            origin = origins.get()
+            if nav.pos_horiz_valid and origin is not None:
                 err = np.asarray(nav.pos_ned_m) + origin - sim.world.truth.pos_ned_m
                 max_err_h_m = max(max_err_h_m, math.hypot(err[0], err[1]))
                 max_err_v_m = max(max_err_v_m, abs(float(err[2])))
@@ -83,7 +82,7 @@ def main(seed: int, duration_s: float) -> int:
                 break
         events = ap.events_since(event_cursor)
         event_cursor += len(events)
-        print(_line(sim, origin, POSITION_COMMANDS, [e.text for e in events]))
+        print(_line(sim, origins.get(), [e.text for e in events]))
 
     truth = sim.world.truth
     wall_s = time.perf_counter() - wall0
@@ -113,15 +112,36 @@ def main(seed: int, duration_s: float) -> int:
     return 0
 
 
-def _line(sim, origin, position_commands, events: list[str]) -> str:
+class _OriginCache:
+    """The estimator's origin in the world's NED frame, converted again only when it moves."""
+
+    def __init__(self, sim) -> None:
+        self._sim = sim
+        self._key: tuple | None = None
+        self._ned_m = None
+
+    def get(self):
+        """(3,) world NED of the estimator's origin, m; None before it has one."""
+        nav = self._sim.fc.nav
+        key = (nav.origin_lat_deg, nav.origin_lon_deg, nav.origin_alt_m)
+        if nav.origin_lat_deg is None:
+            return None
+        if key != self._key:
+            self._key, self._ned_m = key, self._sim.nav_origin_ned_m
+        return self._ned_m
+
+
+def _line(sim, origin, events: list[str]) -> str:
     """One status line: time, mode, estimate and truth in world NED, error, distance to target."""
     import numpy as np
+
+    from vehicle_sim.autopilot.mission import POSITION_COMMANDS
 
     ap = sim.autopilot
     nav = sim.fc.nav
     truth = sim.world.truth
     t_pos = truth.pos_ned_m
-    if nav.origin_lat_deg is None:
+    if origin is None:
         est = "     -      -      -"
         err = "    -"
     else:
@@ -130,9 +150,9 @@ def _line(sim, origin, position_commands, events: list[str]) -> str:
         err = f"{float(np.linalg.norm(p - t_pos)):5.2f}"
     to = "    -"
     items = ap.mission.items
-    if ap.armed and nav.origin_lat_deg is not None:
+    if ap.armed and origin is not None:
         seq = ap.mission.current
-        if seq < len(items) and items[seq].command in position_commands:
+        if seq < len(items) and items[seq].command in POSITION_COMMANDS:
             target = ap.item_to_ned(items[seq])
         else:  # return to launch or landing: home is the target
             target = ap.home.pos_ned_m if ap.home else None

@@ -5,8 +5,9 @@ heartbeat) over loopback UDP to a real `Station`; the app runs headless with a
 `LiveSession` on it for a few seconds. Figures:
 
 - ``ui_refresh_hz``: polls of the telemetry model per second (target >= 10);
-- ``ui_attitude_repaint_hz``: repaints of the attitude indicator (new data every poll)
-  per second while the fly screen is shown: the screen really redrawn, not just polled;
+- ``ui_attitude_repaint_hz``: render calls of the attitude indicator (new data every
+  poll) per second of fly screen shown; at or above the poll rate means every poll
+  reached the screen, not just the model (switches and layout passes add a few);
 - ``ui_input_latency_ms_p50`` / ``_max``: from a key event entering the app (F3/F1,
   switching between the fly and health screens, the two busiest) to the switch having
   happened, over a series of presses (target < 100);
@@ -89,6 +90,7 @@ async def _drive(app, run_s: float) -> dict[str, float]:
         render = attitude.render
         attitude.render = lambda: (paints.append(time.perf_counter()), render())[1]  # count real repaints
         polls0, t0 = app.polls, time.perf_counter()
+        on_fly_since, fly_s = t0, 0.0  # the app starts on the fly screen
         latencies_ms = []
         gap_s = run_s / (KEY_PRESSES + 1)
         for i in range(KEY_PRESSES):
@@ -101,13 +103,17 @@ async def _drive(app, run_s: float) -> dict[str, float]:
             while app.switcher.current != target and time.perf_counter() - sent < 2.0:
                 await asyncio.sleep(0.001)
             latencies_ms.append((time.perf_counter() - sent) * 1e3)
+            if target == "health":
+                fly_s += sent - on_fly_since
+            else:
+                on_fly_since = sent
         elapsed = time.perf_counter() - t0
+        if app.switcher.current == "fly":
+            fly_s += time.perf_counter() - on_fly_since
         refresh_hz = (app.polls - polls0 - KEY_PRESSES) / elapsed  # each switch adds one immediate poll
-        # the attitude indicator is on the fly screen, shown half of the time
-        fly_share = sum(1 for i in range(KEY_PRESSES) if i % 2 == 1) / KEY_PRESSES
     return {
         "ui_refresh_hz": refresh_hz,
-        "ui_attitude_repaint_hz": len(paints) / (elapsed * fly_share),
+        "ui_attitude_repaint_hz": len(paints) / fly_s,
         "ui_input_latency_ms_p50": statistics.median(latencies_ms),
         "ui_input_latency_ms_max": max(latencies_ms),
     }

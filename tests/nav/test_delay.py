@@ -18,6 +18,17 @@ class _Counter:
         self.ops = snap
 
 
+def _stepper(filt):
+    """A propagate callback: one "imu<k>" operation per replayed window, then its snapshot."""
+
+    def propagate(slots):
+        for slot in slots:
+            filt.ops = filt.ops + (f"imu{round(slot.t_s / 0.004)}",)
+            slot.snap = filt.snapshot()
+
+    return propagate
+
+
 def _buffer_with_events(filt, n=10):
     buf = DelayBuffer(8)
     for k in range(n):
@@ -34,11 +45,7 @@ def test_delayed_fusion_replays_windows_and_in_window_updates_in_order():
     f = _Counter()
     buf = _buffer_with_events(f)
     live = f.ops
-    replayed = buf.fuse_delayed(
-        0.021, f.restore, f.snapshot,
-        lambda slot: setattr(f, "ops", f.ops + (f"imu{round(slot.t_s / 0.004)}",)),
-        lambda: setattr(f, "ops", f.ops + ("gps",)),
-    )
+    replayed = buf.fuse_delayed(0.021, f.restore, _stepper(f), lambda: setattr(f, "ops", f.ops + ("gps",)))
     assert replayed == 4  # slots at 24, 28, 32, 36 ms follow the 20 ms one
     gps = f.ops.index("gps")
     assert f.ops[:gps] == live[: live.index("imu5") + 1]
@@ -49,15 +56,15 @@ def test_fix_older_than_the_buffer_is_not_fused():
     f = _Counter()
     buf = _buffer_with_events(f)
     before = f.ops
-    assert buf.fuse_delayed(0.001, f.restore, f.snapshot, lambda s: None, lambda: None) == -1
+    assert buf.fuse_delayed(0.001, f.restore, _stepper(f), lambda: None) == -1
     assert f.ops == before
 
 
 def test_a_later_older_stamped_fix_replays_the_earlier_one():
     f = _Counter()
     buf = _buffer_with_events(f)
-    step = lambda slot: setattr(f, "ops", f.ops + (f"imu{round(slot.t_s / 0.004)}",))  # noqa: E731
-    buf.fuse_delayed(0.030, f.restore, f.snapshot, step, lambda: setattr(f, "ops", f.ops + ("gps1",)))
-    buf.fuse_delayed(0.025, f.restore, f.snapshot, step, lambda: setattr(f, "ops", f.ops + ("gps2",)))
+    step = _stepper(f)
+    buf.fuse_delayed(0.030, f.restore, step, lambda: setattr(f, "ops", f.ops + ("gps1",)))
+    buf.fuse_delayed(0.025, f.restore, step, lambda: setattr(f, "ops", f.ops + ("gps2",)))
     assert f.ops.count("gps1") == 1 and f.ops.count("gps2") == 1
     assert f.ops.index("gps2") < f.ops.index("gps1")

@@ -63,16 +63,18 @@ class DelayBuffer:
         self,
         t_pps_s: float,
         restore: Callable[[tuple], None],
-        snapshot: Callable[[], tuple],
-        predict: Callable[[Slot], None],
+        propagate: Callable[[list[Slot]], None],
         fuse: Callable[[], None],
     ) -> int:
         """Fuse a measurement valid at ``t_pps_s`` and re-propagate to now.
 
         Args:
             t_pps_s: time of validity, s.
-            restore, snapshot: the filter's state get/set.
-            predict: runs one stored IMU window's time update.
+            restore: puts the filter at a snapshot.
+            propagate: runs the time updates of consecutive stored windows in order,
+                refreshing each one's ``snap``; called once per run of windows up to
+                (and including) the next one with measurement updates, so a compiled
+                filter can replay a whole run in one call.
             fuse: applies the delayed measurement at the restored time.
 
         Returns:
@@ -92,12 +94,15 @@ class DelayBuffer:
             ev()
         fuse()
         slot.events.append(fuse)
-        replayed = 0
+        run: list[Slot] = []
         for k in range(j + 1, len(self._slots)):
             s = self._slots[k]
-            predict(s)
-            s.snap = snapshot()
-            for ev in s.events:
-                ev()
-            replayed += 1
-        return replayed
+            run.append(s)
+            if s.events:
+                propagate(run)
+                run = []
+                for ev in s.events:
+                    ev()
+        if run:
+            propagate(run)
+        return len(self._slots) - 1 - j

@@ -101,6 +101,22 @@ def ekf_predict(
 
 
 @njit(cache=True)
+def ekf_predict_run(
+    x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, sigma_noise: np.ndarray,
+    Sq: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``ekf_predict`` over k consecutive IMU windows in one call; (xs (k, 16), Ps (k, 15, 15))."""
+    k = gyro.shape[0]
+    xs = np.empty((k, x.shape[0]))
+    Ps = np.empty((k, P.shape[0], P.shape[1]))
+    for i in range(k):
+        x, P = ekf_predict(x, P, gyro[i], accel[i], dt[i], sigma_noise[i], Sq[i])
+        xs[i] = x
+        Ps[i] = P
+    return xs, Ps
+
+
+@njit(cache=True)
 def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -> np.ndarray:
     """Analytic H (ny, 15) of ``ins.observe`` w.r.t. the error15 state (5.2)."""
     H = np.zeros((ny, st.N_ERR15))
@@ -222,6 +238,13 @@ class InsEkf:
                 Sq: np.ndarray) -> None:
         """Time update over one IMU window."""
         self.x, self.P = ekf_predict(self.x, self.P, gyro, accel, dt, sigma_noise, Sq)
+
+    def predict_run(self, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, sigma_noise: np.ndarray,
+                    Sq: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Time updates over k stored windows (see ``ekf_predict_run``); the snapshot after each."""
+        xs, Ps = ekf_predict_run(self.x, self.P, gyro, accel, dt, sigma_noise, Sq)
+        self.x, self.P = xs[-1], Ps[-1]
+        return list(zip(xs, Ps))
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
         """Compute the update for one measurement without committing it."""

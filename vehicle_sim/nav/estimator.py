@@ -544,8 +544,7 @@ class Estimator:
         if self.naive_gps or lag <= 0.0:
             self._event(fuse)
         else:
-            n = self._buffer.fuse_delayed(s.t_pps_s, self.filt.restore, self.filt.snapshot,
-                                          self._replay_predict, fuse)
+            n = self._buffer.fuse_delayed(s.t_pps_s, self.filt.restore, self._replay, fuse)
             if n < 0:
                 self.aid["gps_p"] = skipped(self.aid["gps_p"], obs.pos_ned_m, obs.pos_std_m**2,
                                             "gps: older than the delay buffer, dropped")
@@ -554,8 +553,21 @@ class Estimator:
             self._housekeeping()
         self._gps_glitch_check(obs, s)
 
-    def _replay_predict(self, slot: Slot) -> None:
-        self._predict(slot.gyro_rad_s, slot.accel_mps2, slot.dt_s)
+    def _replay(self, slots: list[Slot]) -> None:
+        """Re-run the time updates of stored windows, refreshing their snapshots (one compiled call)."""
+        if self.mode == st.MODE_ADDITIVE16:  # its yaw noise column follows q step by step
+            for slot in slots:
+                self._predict(slot.gyro_rad_s, slot.accel_mps2, slot.dt_s)
+                slot.snap = self.filt.snapshot()
+            return
+        noise = [self._noise(slot.dt_s) for slot in slots]
+        snaps = self.filt.predict_run(
+            np.array([slot.gyro_rad_s for slot in slots]), np.array([slot.accel_mps2 for slot in slots]),
+            np.array([slot.dt_s for slot in slots]), np.array([n[0] for n in noise]),
+            np.array([n[1] for n in noise]),
+        )
+        for slot, snap in zip(slots, snaps):
+            slot.snap = snap
 
     def _fuse_gps(self, obs: gps_aid.GpsObservation, t_s: float) -> None:
         self.aid["gps_p"], self.aid["gps_v"] = gps_aid.fuse_gps(

@@ -334,6 +334,30 @@ def srcdkf_predict(
     return x_new, S_new
 
 
+@njit(cache=True)
+def srcdkf_predict_run(
+    x: np.ndarray, S: np.ndarray, mode: int, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray,
+    sigma_noise: np.ndarray, Sq: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """``srcdkf_predict`` over k consecutive IMU windows in one call (the delayed-GPS replay).
+
+    Args:
+        x, S, mode: state, factor and attitude mode before the first window.
+        gyro, accel: (k, 3). dt: (k,). sigma_noise: (k, 6). Sq: (k, n, nq).
+
+    Returns:
+        (xs (k, 16), Ss (k, n, n)): the state and factor after each window.
+    """
+    k = gyro.shape[0]
+    xs = np.empty((k, x.shape[0]))
+    Ss = np.empty((k, S.shape[0], S.shape[1]))
+    for i in range(k):
+        x, S = srcdkf_predict(x, S, mode, gyro[i], accel[i], dt[i], sigma_noise[i], Sq[i])
+        xs[i] = x
+        Ss[i] = S
+    return xs, Ss
+
+
 # ---------------------------------------------------------- observations h
 @njit(cache=True)
 def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
@@ -482,6 +506,13 @@ class InsSrcdkf:
                 Sq: np.ndarray) -> None:
         """Time update over one IMU window (see ``srcdkf_predict``)."""
         self.x, self.S = srcdkf_predict(self.x, self.S, self.mode, gyro, accel, dt, sigma_noise, Sq)
+
+    def predict_run(self, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, sigma_noise: np.ndarray,
+                    Sq: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Time updates over k stored windows (see ``srcdkf_predict_run``); the snapshot after each."""
+        xs, Ss = srcdkf_predict_run(self.x, self.S, self.mode, gyro, accel, dt, sigma_noise, Sq)
+        self.x, self.S = xs[-1], Ss[-1]
+        return list(zip(xs, Ss))
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
         """Compute the update for one measurement without committing it."""
