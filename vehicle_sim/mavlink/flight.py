@@ -250,7 +250,8 @@ class FlightVehicle:
                 baro_ok=self._fresh(BaroSample, t),
                 gps_ok=gps_ok,
                 flow_present=flow is not None,
-                flow_ok=self._fresh(FlowSample, t) and flow is not None and flow.quality > 0,
+                # Quality 0 (out of range, e.g. on the ground) is not a sensor fault.
+                flow_ok=self._fresh(FlowSample, t),
                 range_present=rng is not None,
                 range_ok=self._fresh(RangeSample, t) and rng is not None and rng.valid,
                 ahrs_ok=nav.attitude_valid,
