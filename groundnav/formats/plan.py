@@ -18,20 +18,17 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.common import map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
 from groundnav.model.mission import (
     GLOBAL_FRAMES,
-    MavCmd,
     MavFrame,
     Mission,
     MissionItem,
     PlanMeta,
-    is_item_index,
     planned_home,
 )
 
@@ -148,16 +145,13 @@ def parse_plan(text: str, source: str = "<text>") -> Mission:
             raise r.fail(f"{path}.doJumpId", f"doJumpId {jump_id} is used twice")
         jump_ids[jump_id] = index
         items.append(item)
-    for index, item in enumerate(items):
-        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
-            # An unknown doJumpId maps as if ids were index + 1, which is what the writer
-            # uses, so even an out-of-range target survives a round trip (and is then
-            # reported by validation).
-            target = jump_ids.get(int(item.param1), item.param1 - 1)
-            items[index] = replace(item, param1=float(target))
+    # An unknown doJumpId maps as if ids were index + 1, which is what the writer uses,
+    # so even an out-of-range target survives a round trip (and is then reported by
+    # validation).
+    mapped = map_jump_targets(items, lambda jump_id: jump_ids.get(int(jump_id), jump_id - 1))
 
     return Mission(
-        items=tuple(items),
+        items=mapped,
         planned_home=home,
         fence_json=_opaque(r, top, "geoFence", _EMPTY_FENCE),
         rally_json=_opaque(r, top, "rallyPoints", _EMPTY_RALLY),
@@ -176,23 +170,20 @@ def format_plan(mission: Mission) -> str:
     """
     home = mission.planned_home
     home_position = [0, 0, 0] if home is None else [home.lat_deg, home.lon_deg, home.alt_m]
-    home_position = [v if math.isfinite(v) else None for v in home_position]
+    home_position = [_number_or_null(v) for v in home_position]
     items = []
-    for index, item in enumerate(mission.items):
-        params = list(item.params)
-        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
-            params[0] = item.param1 + 1
+    for index, item in enumerate(map_jump_targets(mission.items, lambda item_index: item_index + 1)):
         entry: dict[str, Any] = {
             "autoContinue": bool(item.autocontinue),
             "command": int(item.command),
             "doJumpId": index + 1,
             "frame": int(item.frame),
-            "params": [v if math.isfinite(v) else None for v in params],
+            "params": [_number_or_null(v) for v in item.params],
             "type": "SimpleItem",
         }
         if item.frame in GLOBAL_FRAMES:
             entry["AMSLAltAboveTerrain"] = None
-            entry["Altitude"] = item.alt_m if math.isfinite(item.alt_m) else None
+            entry["Altitude"] = _number_or_null(item.alt_m)
             entry["AltitudeMode"] = _ALTITUDE_MODE[MavFrame(item.frame)]
         items.append(entry)
     meta = mission.meta
@@ -231,12 +222,7 @@ def read_plan(path: str | os.PathLike[str]) -> Mission:
         FileFormatError: The file is malformed (names the line or JSON path).
         OSError: The file cannot be read.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(str(p), f"not UTF-8 text ({exc.reason})") from exc
-    return parse_plan(text, source=str(p))
+    return read_and_parse(path, parse_plan)
 
 
 def write_plan(mission: Mission, path: str | os.PathLike[str]) -> None:
@@ -280,19 +266,7 @@ def _parse_item(r: _Reader, raw: Any, path: str, index: int) -> tuple[MissionIte
     jump_id = index + 1
     if "doJumpId" in entry:
         jump_id = r.integer(entry["doJumpId"], f"{path}.doJumpId")
-    item = MissionItem(
-        command=command,
-        frame=frame,
-        param1=p[0],
-        param2=p[1],
-        param3=p[2],
-        param4=p[3],
-        lat_deg=p[4],
-        lon_deg=p[5],
-        alt_m=p[6],
-        autocontinue=auto_continue,
-    )
-    return item, jump_id
+    return MissionItem.from_params(command, frame, p, autocontinue=auto_continue), jump_id
 
 
 def _optional_int(r: _Reader, parent: dict[str, Any], key: str, default: int) -> int:
@@ -314,6 +288,10 @@ def _opaque(r: _Reader, top: dict[str, Any], key: str, empty: dict[str, Any]) ->
     except ValueError:
         raise r.fail(key, "contains NaN or Infinity, which JSON does not allow") from None
 
+
+def _number_or_null(value: float) -> float | None:
+    # JSON has no NaN: QGC writes an unset number as null.
+    return value if math.isfinite(value) else None
 
 
 def _kind(value: Any) -> str:

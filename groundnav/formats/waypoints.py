@@ -16,14 +16,12 @@ the model.
 
 from __future__ import annotations
 
-import math
 import os
-from dataclasses import replace
-from pathlib import Path
 
 from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.common import format_number, map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
-from groundnav.model.mission import MavCmd, Mission, MissionItem, is_item_index
+from groundnav.model.mission import MavCmd, Mission, MissionItem
 
 HEADER_110 = "QGC WPL 110"
 HEADER_120 = "QGC WPL 120"
@@ -84,12 +82,8 @@ def parse_waypoints(text: str, source: str = "<text>") -> Mission:
     if has_home_row and rows:
         home = None if rows[0] == _NO_HOME else rows[0]
         rows = rows[1:]
-    items = []
-    for item in rows:
-        if item.command == MavCmd.DO_JUMP and has_home_row and is_item_index(item.param1):
-            item = replace(item, param1=item.param1 - 1)
-        items.append(item)
-    return Mission(items=tuple(items), planned_home=home)
+    items = map_jump_targets(rows, lambda row: row - 1) if has_home_row else tuple(rows)
+    return Mission(items=items, planned_home=home)
 
 
 def format_waypoints(mission: Mission) -> str:
@@ -103,9 +97,7 @@ def format_waypoints(mission: Mission) -> str:
     """
     out = [HEADER_110]
     out.append(_format_row(0, mission.planned_home or _NO_HOME))
-    for index, item in enumerate(mission.items):
-        if item.command == MavCmd.DO_JUMP and is_item_index(item.param1):
-            item = replace(item, param1=item.param1 + 1)
+    for index, item in enumerate(map_jump_targets(mission.items, lambda item_index: item_index + 1)):
         out.append(_format_row(index + 1, item))
     return "\n".join(out) + "\n"
 
@@ -123,12 +115,7 @@ def read_waypoints(path: str | os.PathLike[str]) -> Mission:
         FileFormatError: The file is malformed (names the line) or not UTF-8 text.
         OSError: The file cannot be read.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(str(p), f"not UTF-8 text ({exc.reason})") from exc
-    return parse_waypoints(text, source=str(p))
+    return read_and_parse(path, parse_waypoints)
 
 
 def write_waypoints(mission: Mission, path: str | os.PathLike[str]) -> None:
@@ -190,18 +177,8 @@ def _parse_row(text: str, expected_index: int, source: str, line_no: int) -> Mis
         raise FileFormatError(
             source, "frame must be 0..255 and command 0..65535", line=line_no
         )
-    return MissionItem(
-        command=ints[3],
-        frame=ints[2],
-        param1=floats[0],
-        param2=floats[1],
-        param3=floats[2],
-        param4=floats[3],
-        lat_deg=floats[4],
-        lon_deg=floats[5],
-        alt_m=floats[6],
-        current=bool(ints[1]),
-        autocontinue=bool(ints[11]),
+    return MissionItem.from_params(
+        ints[3], ints[2], floats, current=bool(ints[1]), autocontinue=bool(ints[11])
     )
 
 
@@ -210,18 +187,4 @@ def _format_row(index: int, item: MissionItem) -> str:
     fields.extend(format_number(v) for v in item.params)
     fields.append(str(int(item.autocontinue)))
     return "\t".join(fields)
-
-
-def format_number(value: float) -> str:
-    """Shortest decimal text that reads back to the same float ("10", "47.3977419", "nan").
-
-    Args:
-        value: The number.
-
-    Returns:
-        Its text.
-    """
-    if math.isfinite(value) and value == int(value) and abs(value) < 1e15:
-        return str(int(value))
-    return repr(float(value))
 

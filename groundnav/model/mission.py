@@ -19,6 +19,7 @@ seq). The file formats translate: a `.waypoints` row number counts the home row,
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
 
@@ -151,6 +152,26 @@ class MissionItem:
             self.lon_deg,
             self.alt_m,
         )
+
+    @classmethod
+    def from_params(
+        cls,
+        command: int,
+        frame: int,
+        params: Sequence[float],
+        *,
+        current: bool = False,
+        autocontinue: bool = True,
+    ) -> MissionItem:
+        """The item whose `params` are `params` (param1..param7, MAVLink order).
+
+        Raises:
+            ValueError: `params` does not hold exactly 7 numbers.
+        """
+        if len(params) != 7:
+            raise ValueError(f"expected 7 params, got {len(params)}")
+        p1, p2, p3, p4, lat_deg, lon_deg, alt_m = params
+        return cls(command, frame, p1, p2, p3, p4, lat_deg, lon_deg, alt_m, current, autocontinue)
 
 
 def waypoint(
@@ -289,7 +310,7 @@ class MissionValidationError(ValueError):
 
 
 #: Commands whose lat/lon/alt are a position the vehicle goes to or acts at.
-_POSITIONAL_COMMANDS = frozenset(
+NAV_POSITION_COMMANDS = frozenset(
     {
         MavCmd.NAV_WAYPOINT,
         MavCmd.NAV_LOITER_UNLIM,
@@ -336,7 +357,7 @@ def _item_problems(
         for name in ("lat_deg", "lon_deg", "alt_m"):
             if math.isinf(getattr(item, name)):
                 bad(name, "must be finite (NaN means 'unset')")
-    if item.command in _POSITIONAL_COMMANDS and item.frame not in GLOBAL_FRAMES | LOCAL_FRAMES:
+    if item.command in NAV_POSITION_COMMANDS and item.frame not in GLOBAL_FRAMES | LOCAL_FRAMES:
         bad("frame", f"a positional command needs a global or local frame, not {item.frame}")
     # The planned home (index None) is a position, not a waypoint to reach.
     # 0 is MAVLink's "use the vehicle's NAV_ACC_RAD" (QGC writes it); otherwise > 0.

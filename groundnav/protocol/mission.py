@@ -14,13 +14,15 @@ Messages in and out are pymavlink `common` dialect message objects; the link pac
 them. Messages from other systems, for another GCS or another mission type are
 ignored.
 
-Retries: the message that awaits an answer is resent every `resend_interval_s`
-(default 0.25 s, PX4's re-request period) for as long as the transfer progresses; it
-fails with TIMEOUT only when no progress (a new item requested or received, the final
-ACK) happens for `item_timeout_s` (default 5 s), about 20 tries per item. So a lossy
-link slows a transfer down but does not break it. A MISSION_ACK error from the vehicle ends the transfer at once and its
-MAV_MISSION_RESULT is reported verbatim, except INVALID_SEQUENCE, which ArduPilot
-sends for an out-of-order item while the transfer goes on.
+Retries (the `TransferOptions` every transfer takes as keywords): the message that
+awaits an answer is resent every `resend_interval_s` (default 0.25 s, PX4's re-request
+period) for as long as the transfer progresses; it fails with TIMEOUT only when no
+progress (a new item requested or received, the final ACK) happens for
+`item_timeout_s` (default 5 s), about 20 tries per item. So a lossy link slows a
+transfer down but does not break it. A MISSION_ACK error from the vehicle ends the
+transfer at once and its MAV_MISSION_RESULT is reported verbatim, except
+INVALID_SEQUENCE, which ArduPilot sends for an out-of-order item while the transfer
+goes on.
 
 The vehicle's deprecated MISSION_REQUEST is answered in kind with MISSION_ITEM (float
 lat/lon, as QGC does); MISSION_REQUEST_INT with MISSION_ITEM_INT.
@@ -33,7 +35,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from enum import Enum
-from typing import Any
+from typing import Any, TypedDict, Unpack
 
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -122,7 +124,24 @@ def encode_item(
     scale = 1e7 if item.frame in GLOBAL_FRAMES else 1e4 if item.frame in LOCAL_FRAMES else 1.0
     x = _to_int32(item.lat_deg * scale, seq, "lat_deg")
     y = _to_int32(item.lon_deg * scale, seq, "lon_deg")
-    return mavlink.MAVLink_mission_item_int_message(
+    return _item_message(
+        mavlink.MAVLink_mission_item_int_message,
+        item, seq, x, y, target_system, target_component, mission_type,
+    )
+
+
+def _item_message(
+    message_class: Any,
+    item: MissionItem,
+    seq: int,
+    x: float,
+    y: float,
+    target_system: int,
+    target_component: int,
+    mission_type: int,
+) -> Any:
+    # MISSION_ITEM and MISSION_ITEM_INT have the same fields; only x/y's encoding differs.
+    return message_class(
         target_system,
         target_component,
         seq,
@@ -156,18 +175,11 @@ def decode_item(msg: Any) -> MissionItem:
         scale = 1e7 if msg.frame in GLOBAL_FRAMES else 1e4 if msg.frame in LOCAL_FRAMES else 1.0
         x = math.nan if msg.x == INT32_UNSET else msg.x / scale
         y = math.nan if msg.y == INT32_UNSET else msg.y / scale
-    return MissionItem(
-        command=msg.command,
-        frame=msg.frame,
-        param1=float(msg.param1),
-        param2=float(msg.param2),
-        param3=float(msg.param3),
-        param4=float(msg.param4),
-        lat_deg=x,
-        lon_deg=y,
-        alt_m=float(msg.z),
-        current=bool(msg.current),
-        autocontinue=bool(msg.autocontinue),
+    params = (
+        float(msg.param1), float(msg.param2), float(msg.param3), float(msg.param4), x, y, float(msg.z)
+    )
+    return MissionItem.from_params(
+        msg.command, msg.frame, params, current=bool(msg.current), autocontinue=bool(msg.autocontinue)
     )
 
 
@@ -180,6 +192,20 @@ def _to_int32(value: float, seq: int, field: str) -> int:
     return scaled
 
 
+class TransferOptions(TypedDict, total=False):
+    """The keyword options every transfer takes.
+
+    Attributes:
+        resend_interval_s: Resend period of the message awaiting an answer, s (default 0.25).
+        item_timeout_s: Give up after this long without progress, s (default 5).
+        own_system: The GCS system id; when given, messages for other GCSs are ignored.
+    """
+
+    resend_interval_s: float
+    item_timeout_s: float
+    own_system: int | None
+
+
 class _Transfer(ABC):
     """What every transfer shares: partner filter, resend timer, deadline, result."""
 
@@ -188,10 +214,10 @@ class _Transfer(ABC):
         target_system: int,
         target_component: int,
         mission_type: int,
-        resend_interval_s: float,
-        item_timeout_s: float,
-        on_progress: ProgressCallback | None,
-        own_system: int | None,
+        *,
+        resend_interval_s: float = 0.25,
+        item_timeout_s: float = 5.0,
+        own_system: int | None = None,
     ) -> None:
         if not resend_interval_s > 0 or not item_timeout_s > 0:
             raise ValueError("resend_interval_s and item_timeout_s must be > 0")
@@ -201,7 +227,6 @@ class _Transfer(ABC):
         self.resend_interval_s = resend_interval_s
         self.item_timeout_s = item_timeout_s
         self.resends = 0
-        self._on_progress = on_progress
         self._own_system = own_system
         self._result: TransferResult | None = None
         self._started = False
@@ -306,11 +331,6 @@ class _Transfer(ABC):
         self._t_sent_s = now_s
         return [msg]
 
-    def _progressed(self, now_s: float, done: int, total: int) -> None:
-        self._t_progress_s = now_s
-        if self._on_progress is not None:
-            self._on_progress(done, total)
-
     def _finish(self, status: TransferStatus, mission_result: int | None, detail: str) -> None:
         self._pending = None
         self._result = TransferResult(status, mission_result, detail)
@@ -342,7 +362,30 @@ class _Transfer(ABC):
         )
 
 
-class MissionUpload(_Transfer):
+class _ItemTransfer(_Transfer):
+    """Upload or download: reports progress; a cancel sends MISSION_ACK OPERATION_CANCELLED."""
+
+    def __init__(
+        self,
+        target_system: int,
+        target_component: int,
+        mission_type: int,
+        on_progress: ProgressCallback | None,
+        **options: Unpack[TransferOptions],
+    ) -> None:
+        super().__init__(target_system, target_component, mission_type, **options)
+        self._on_progress = on_progress
+
+    def _progressed(self, now_s: float, done: int, total: int) -> None:
+        self._t_progress_s = now_s
+        if self._on_progress is not None:
+            self._on_progress(done, total)
+
+    def _cancel_messages(self) -> list[Any]:
+        return [self._ack(MAV_MISSION_OPERATION_CANCELLED)]
+
+
+class MissionUpload(_ItemTransfer):
     """Upload items to the vehicle (MISSION_COUNT, then answer each request).
 
     Args:
@@ -351,10 +394,8 @@ class MissionUpload(_Transfer):
         target_system: Vehicle system id.
         target_component: Vehicle component id (0 = accept answers from any).
         mission_type: MAV_MISSION_TYPE.
-        resend_interval_s: Resend period of the message awaiting an answer, s.
-        item_timeout_s: Give up after this long without progress, s.
         on_progress: Called with (items the vehicle has, total) as that grows.
-        own_system: The GCS system id; when given, messages for other GCSs are ignored.
+        **options: Resend period, timeout and own system id (see `TransferOptions`).
 
     Raises:
         ValueError: An item cannot be encoded, or more than 65535 items.
@@ -367,20 +408,10 @@ class MissionUpload(_Transfer):
         target_component: int = 1,
         mission_type: int = MissionType.MISSION,
         *,
-        resend_interval_s: float = 0.25,
-        item_timeout_s: float = 5.0,
         on_progress: ProgressCallback | None = None,
-        own_system: int | None = None,
+        **options: Unpack[TransferOptions],
     ) -> None:
-        super().__init__(
-            target_system,
-            target_component,
-            mission_type,
-            resend_interval_s,
-            item_timeout_s,
-            on_progress,
-            own_system,
-        )
+        super().__init__(target_system, target_component, mission_type, on_progress, **options)
         if len(items) > 65535:
             raise ValueError(f"{len(items)} items exceed the MAVLink limit of 65535")
         self.count = len(items)
@@ -439,22 +470,10 @@ class MissionUpload(_Transfer):
 
     def _float_message(self, seq: int) -> Any:
         item = self._items[seq]
-        return mavlink.MAVLink_mission_item_message(
-            self.target_system,
-            self.target_component,
-            seq,
-            int(item.frame),
-            int(item.command),
-            int(item.current),
-            int(item.autocontinue),
-            item.param1,
-            item.param2,
-            item.param3,
-            item.param4,
-            item.lat_deg,
-            item.lon_deg,
-            item.alt_m,
-            self.mission_type,
+        return _item_message(
+            mavlink.MAVLink_mission_item_message,
+            item, seq, item.lat_deg, item.lon_deg,
+            self.target_system, self.target_component, self.mission_type,
         )
 
     def _timeout_detail(self) -> str:
@@ -470,21 +489,16 @@ class MissionUpload(_Transfer):
             f"within {self.item_timeout_s:g} s"
         )
 
-    def _cancel_messages(self) -> list[Any]:
-        return [self._ack(MAV_MISSION_OPERATION_CANCELLED)]
 
-
-class MissionDownload(_Transfer):
+class MissionDownload(_ItemTransfer):
     """Download the vehicle's items (MISSION_REQUEST_LIST, then request each).
 
     Args:
         target_system: Vehicle system id.
         target_component: Vehicle component id (0 = accept answers from any).
         mission_type: MAV_MISSION_TYPE.
-        resend_interval_s: Resend period of the request awaiting an answer, s.
-        item_timeout_s: Give up after this long without progress, s.
         on_progress: Called with (items received, total) as that grows.
-        own_system: The GCS system id; when given, messages for other GCSs are ignored.
+        **options: Resend period, timeout and own system id (see `TransferOptions`).
     """
 
     def __init__(
@@ -493,20 +507,10 @@ class MissionDownload(_Transfer):
         target_component: int = 1,
         mission_type: int = MissionType.MISSION,
         *,
-        resend_interval_s: float = 0.25,
-        item_timeout_s: float = 5.0,
         on_progress: ProgressCallback | None = None,
-        own_system: int | None = None,
+        **options: Unpack[TransferOptions],
     ) -> None:
-        super().__init__(
-            target_system,
-            target_component,
-            mission_type,
-            resend_interval_s,
-            item_timeout_s,
-            on_progress,
-            own_system,
-        )
+        super().__init__(target_system, target_component, mission_type, on_progress, **options)
         self.count: int | None = None
         self._received: list[MissionItem] = []
 
@@ -564,9 +568,6 @@ class MissionDownload(_Transfer):
             f"within {self.item_timeout_s:g} s"
         )
 
-    def _cancel_messages(self) -> list[Any]:
-        return [self._ack(MAV_MISSION_OPERATION_CANCELLED)]
-
 
 class MissionClear(_Transfer):
     """Clear the vehicle's list (MISSION_CLEAR_ALL until a MISSION_ACK).
@@ -575,9 +576,8 @@ class MissionClear(_Transfer):
         target_system: Vehicle system id.
         target_component: Vehicle component id (0 = accept answers from any).
         mission_type: MAV_MISSION_TYPE; ALL (255) clears mission, fence and rally.
-        resend_interval_s: Resend period, s.
-        item_timeout_s: Give up after this long without an ACK, s.
-        own_system: The GCS system id; when given, messages for other GCSs are ignored.
+        **options: Resend period, timeout without an ACK and own system id (see
+            `TransferOptions`).
     """
 
     def __init__(
@@ -585,20 +585,9 @@ class MissionClear(_Transfer):
         target_system: int = 1,
         target_component: int = 1,
         mission_type: int = MissionType.MISSION,
-        *,
-        resend_interval_s: float = 0.25,
-        item_timeout_s: float = 5.0,
-        own_system: int | None = None,
+        **options: Unpack[TransferOptions],
     ) -> None:
-        super().__init__(
-            target_system,
-            target_component,
-            mission_type,
-            resend_interval_s,
-            item_timeout_s,
-            None,
-            own_system,
-        )
+        super().__init__(target_system, target_component, mission_type, **options)
 
     def _type_matches(self, msg_type: int) -> bool:
         return self.mission_type == MissionType.ALL or msg_type == self.mission_type
@@ -631,9 +620,7 @@ class MissionSetCurrent(_Transfer):
         seq: The item to make current.
         target_system: Vehicle system id.
         target_component: Vehicle component id (0 = accept answers from any).
-        resend_interval_s: Resend period, s.
-        item_timeout_s: Give up after this long, s.
-        own_system: The GCS system id; when given, messages for other GCSs are ignored.
+        **options: Resend period, timeout and own system id (see `TransferOptions`).
     """
 
     def __init__(
@@ -641,20 +628,9 @@ class MissionSetCurrent(_Transfer):
         seq: int,
         target_system: int = 1,
         target_component: int = 1,
-        *,
-        resend_interval_s: float = 0.25,
-        item_timeout_s: float = 5.0,
-        own_system: int | None = None,
+        **options: Unpack[TransferOptions],
     ) -> None:
-        super().__init__(
-            target_system,
-            target_component,
-            MissionType.MISSION,
-            resend_interval_s,
-            item_timeout_s,
-            None,
-            own_system,
-        )
+        super().__init__(target_system, target_component, MissionType.MISSION, **options)
         if not 0 <= seq <= 65535:
             raise ValueError(f"seq {seq} is outside 0..65535")
         self.seq = seq

@@ -24,10 +24,10 @@ from groundnav.model.mission import Mission, MissionItem
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
+from groundnav.protocol.params import ParamSet, decode_value, param_name
 from groundnav.station import Station
 from groundnav.ui.commands import Command
 from groundnav.ui.mission_edit import geodetic_to_local_ne, is_positional
-from groundnav.ui.param_protocol import ParamSet, decode_value, param_name
 from groundnav.ui.session import DoneCallback, DownloadCallback, Outcome, ProgressCallback, UrgentEvent
 from groundnav.ui.views import (
     LINK_LOST,

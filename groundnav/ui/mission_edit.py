@@ -17,6 +17,7 @@ from dataclasses import dataclass, replace
 from groundnav.model.mission import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     GLOBAL_FRAMES,
+    NAV_POSITION_COMMANDS,
     MavCmd,
     Mission,
     MissionItem,
@@ -145,21 +146,6 @@ def local_ne_to_geodetic(north_m: float, east_m: float, lat0_deg: float, lon0_de
     lat = lat0_deg + math.degrees(north_m / EARTH_RADIUS_M)
     lon = lon0_deg + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(lat0_deg))))
     return lat, lon
-
-
-#: Commands whose lat/lon/alt place the vehicle (their altitude is what `set_altitude` changes).
-NAV_POSITION_COMMANDS = frozenset(
-    {
-        MavCmd.NAV_WAYPOINT,
-        MavCmd.NAV_LOITER_UNLIM,
-        MavCmd.NAV_LOITER_TURNS,
-        MavCmd.NAV_LOITER_TIME,
-        MavCmd.NAV_LAND,
-        MavCmd.NAV_TAKEOFF,
-        MavCmd.NAV_LOITER_TO_ALT,
-        MavCmd.NAV_SPLINE_WAYPOINT,
-    }
-)
 
 
 def has_altitude(item: MissionItem) -> bool:

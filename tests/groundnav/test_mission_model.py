@@ -151,3 +151,12 @@ def test_items_with_unset_params_compare_equal_and_hash_alike():
     assert a != replace(a, param4=0.0)
     assert a != replace(a, current=True)
     assert len({a, b}) == 1
+
+
+def test_item_from_params_is_the_inverse_of_params():
+    item = MissionItem(MavCmd.NAV_LOITER_TIME, MavFrame.GLOBAL, 5.0, 0.0, 2.0, math.nan, 47.1, 8.2, 30.0,
+                       current=True, autocontinue=False)
+    again = MissionItem.from_params(item.command, item.frame, item.params, current=True, autocontinue=False)
+    assert again == item and again.params[6] == 30.0
+    with pytest.raises(ValueError, match="expected 7 params, got 6"):
+        MissionItem.from_params(MavCmd.NAV_WAYPOINT, MavFrame.GLOBAL, item.params[:6])

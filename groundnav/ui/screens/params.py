@@ -12,7 +12,7 @@ from textual.containers import Vertical
 from textual.message import Message
 from textual.widgets import DataTable, Input, Label
 
-from groundnav.ui.param_file import ParamFileError, read_params, write_params
+from groundnav.formats.params import ParamFileError, read_params, write_params
 from groundnav.ui.screens.param_diff import ParamChange, ParamDiffScreen
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import ParamView

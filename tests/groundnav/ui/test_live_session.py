@@ -7,10 +7,10 @@ import pytest
 
 from groundnav.config import load_config, with_overrides
 from groundnav.link import messages as mav
+from groundnav.protocol.params import int32_to_wire
 from groundnav.station import Station
 from groundnav.ui.commands import parse_command
 from groundnav.ui.live import LiveSession
-from groundnav.ui.param_protocol import int32_to_wire
 from groundnav.ui.views import LINK_LOST, LINK_OK
 
 from tests.groundnav.link_fake_vehicle import FakeVehicle

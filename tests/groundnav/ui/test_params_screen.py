@@ -3,7 +3,7 @@
 from pathlib import Path
 
 from groundnav.ui.app import GroundnavApp
-from groundnav.ui.param_file import parse_params, read_params
+from groundnav.formats.params import read_params
 from groundnav.ui.screens.param_diff import ParamDiffScreen
 from groundnav.ui.screens.params import check_value
 from groundnav.ui.session import Outcome
@@ -85,19 +85,3 @@ async def test_save_writes_every_parameter(tmp_path: Path):
         await pilot.pause()
         saved = {e.name: e.value for e in read_params(tmp_path / "out.params")}
         assert saved["SYS_AUTOSTART"] == 4001.0 and saved["MPC_XY_CRUISE"] == 2.0 and len(saved) == 5
-
-
-def test_param_files_in_all_three_layouts_parse():
-    text = "# comment\n1\t1\tA_ONE\t1.5\t9\nB_TWO,2\nC_THREE 3  # trailing\n"
-    assert [(e.name, e.value) for e in parse_params(text)] == [("A_ONE", 1.5), ("B_TWO", 2.0), ("C_THREE", 3.0)]
-
-
-def test_malformed_param_file_names_the_line():
-    import pytest
-
-    from groundnav.ui.param_file import ParamFileError
-
-    with pytest.raises(ParamFileError, match=":2: value 'x' of B is not a number"):
-        parse_params("A 1\nB x\n", "f.params")
-    with pytest.raises(ParamFileError, match="appears twice"):
-        parse_params("A 1\nA 2\n")

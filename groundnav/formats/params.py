@@ -73,7 +73,11 @@ def read_params(path: str | os.PathLike[str]) -> tuple[ParamEntry, ...]:
         OSError: The file cannot be read.
     """
     p = Path(path)
-    return parse_params(p.read_text(encoding="utf-8"), str(p))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError as exc:
+        raise ParamFileError(f"{p}: not UTF-8 text (byte {exc.start})") from None
+    return parse_params(text, str(p))
 
 
 def format_params(values: list[tuple[str, float, bool]], sysid: int = 1, compid: int = 1) -> str:

@@ -3,7 +3,7 @@
 import math
 
 from groundnav.link import messages as mav
-from groundnav.ui.param_protocol import ParamSet, decode_value, int32_to_wire, wire_to_int32
+from groundnav.protocol.params import ParamSet, decode_value, int32_to_wire, wire_to_int32
 
 
 def echo(name: str, value: float, param_type: int = 9, sysid: int = 1):
