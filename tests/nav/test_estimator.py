@@ -120,3 +120,18 @@ def test_downdate_update_mode_tracks_the_joseph_qr_mode(short_flight):
     b = run(short_flight.samples, every_n_imu=50, config=NavConfig(srcdkf_update="downdate"))
     assert np.abs(a.pos_ned_m - b.pos_ned_m).max() < 1e-3
     assert np.abs(a.cov - b.cov).max() < 1e-6
+
+
+def test_solution_is_reused_until_the_next_sample_and_is_read_only(short_flight):
+    est = Estimator()
+    _feed_until(est, short_flight, 8.0)
+    first = est.solution()
+    assert est.solution() is first
+    with pytest.raises(ValueError):
+        first.pos_ned_m[0] = 1.0
+    nxt = next(s for s in short_flight.samples if isinstance(s, ImuSample) and s.t_s > est.t_s)
+    est.handle(nxt)
+    second = est.solution()
+    assert second is not first and second.t_s == nxt.t_s
+    assert not np.array_equal(second.pos_ned_m, first.pos_ned_m)
+    assert np.allclose(np.linalg.norm(second.q_wxyz), 1.0, atol=1e-15)

@@ -130,3 +130,27 @@ def test_additive16_keeps_a_unit_quaternion_and_full_rank_factor():
 def test_ekf_refuses_additive16():
     with pytest.raises(ValueError, match="error15"):
         InsEkf(np.zeros(16), np.eye(16), st.MODE_ADDITIVE16)
+
+
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+def test_replay_run_of_time_updates_equals_one_update_per_window_bit_for_bit(kind):
+    rng = np.random.default_rng(4)
+    x = np.zeros(16)
+    x[6:10] = quat_from_euler(0.1, -0.05, 1.0)
+    P = np.diag(np.r_[np.full(3, 1.0), np.full(3, 0.1), np.full(3, 1e-3), np.full(3, 1e-4), np.full(3, 1e-6)])
+    k = 7
+    gyro, accel = rng.normal(0, 0.2, (k, 3)), np.array([0.0, 0.0, -9.8]) + rng.normal(0, 0.5, (k, 3))
+    dt = np.full(k, 0.004)
+    sigma = np.tile(np.r_[np.full(3, 0.05), np.full(3, 0.005)], (k, 1))
+    Sq = np.tile(np.diag(np.full(15, 1e-4)), (k, 1, 1))
+    one = InsSrcdkf(x, P, st.MODE_ERROR15) if kind == "srcdkf" else InsEkf(x, P, st.MODE_ERROR15)
+    run = InsSrcdkf(x, P, st.MODE_ERROR15) if kind == "srcdkf" else InsEkf(x, P, st.MODE_ERROR15)
+    steps = []
+    for i in range(k):
+        one.predict(gyro[i], accel[i], dt[i], sigma[i], Sq[i])
+        steps.append(one.snapshot())
+    snaps = run.predict_run(gyro, accel, dt, sigma, Sq)
+    assert len(snaps) == k
+    for (xa, Ca), (xb, Cb) in zip(steps, snaps):
+        assert np.array_equal(xa, xb) and np.array_equal(Ca, Cb)
+    assert np.array_equal(run.x, one.x) and np.array_equal(run.covariance(), one.covariance())

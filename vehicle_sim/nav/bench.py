@@ -5,7 +5,8 @@ shared machine do not count) of one compiled update called from Python, in
 microseconds; the state comes from a short static alignment so the factors
 are realistic. ``srcdkf_gps_repropagation_us`` is one delayed GPS fusion through
 ``Estimator.handle`` including the replay to now (120 ms lag at 250 Hz, with the
-in-window mag/baro updates). ``srcdkf_to_ekf_cost_ratio`` is the estimators'
+in-window mag/baro updates). ``solution_us`` / ``status_us``: building the
+NavSolution after a sample / the health summary. ``srcdkf_to_ekf_cost_ratio`` is the estimators'
 CPU time per simulated second over a recorded scripted-world square loop
 (``vehicle_sim.world.scripted``; the closed-loop ``loop`` scenario comes later).
 """
@@ -127,6 +128,8 @@ def measure() -> dict[str, float | dict[str, float]]:
         else:
             est.handle(s)
     out["srcdkf_gps_repropagation_us"] = float(np.median(gps_times)) / 1e3
+    out["solution_us"] = _median_batch_us(lambda: (_drop_solution(est), est.solution()))
+    out["status_us"] = _median_batch_us(est.status)
     samples = _loop_samples()
     sim_s = samples[-1].t_s
     for kind in ("srcdkf", "ekf"):
@@ -138,6 +141,11 @@ def measure() -> dict[str, float | dict[str, float]]:
     out["srcdkf_to_ekf_cost_ratio"] = out["srcdkf_cpu_ms_per_sim_s"] / out["ekf_cpu_ms_per_sim_s"]
     out["srcdkf_to_ekf_core_cost_ratio"] = out["srcdkf_core_cpu_ms_per_sim_s"] / out["ekf_core_cpu_ms_per_sim_s"]
     return out
+
+
+def _drop_solution(est: Estimator) -> None:
+    """Forget the cached solution, as the next sample would (so ``solution()`` builds it)."""
+    est._solution = None
 
 
 def _time_core(est: Estimator) -> list[float]:
@@ -161,6 +169,7 @@ def _time_core(est: Estimator) -> list[float]:
         if est.filt is not None and not hasattr(est.filt, "_timed"):
             est.filt._timed = True
             wrap(est.filt, "predict")
+            wrap(est.filt, "predict_run")
             wrap(est.filt, "candidate")
 
     est._align_step = align_then_wrap
