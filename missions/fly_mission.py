@@ -18,15 +18,16 @@ from __future__ import annotations
 
 import argparse
 import asyncio
-import contextlib
 import sys
 from pathlib import Path
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
+from _common import connected, wait_until
+
+PROG = "fly_mission"
 NAV_RETURN_TO_LAUNCH, NAV_LAND = 20, 21
 
 
@@ -42,37 +43,11 @@ async def load_items(mission_raw: MissionRawAsync, path: Path) -> list[MissionIt
     return items
 
 
-async def wait_until(stream, predicate, timeout_s: float, what: str):
-    """First value of an async stream satisfying ``predicate``, or exit naming ``what``."""
-
-    async def first():
-        async with contextlib.aclosing(stream) as values:
-            async for value in values:
-                if predicate(value):
-                    return value
-
-    try:
-        return await asyncio.wait_for(first(), timeout_s)
-    except TimeoutError:
-        sys.exit(f"fly_mission: timed out after {timeout_s:.0f} s waiting for {what}")
-
-
 async def fly(path: Path, url: str, timeout_s: float) -> bool:
     """Fly ``path`` on the autopilot at ``url``; True when it ended landed and disarmed."""
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as mavsdk:
-        await mavsdk.add_any_connection(url)
-        system = await mavsdk.first_autopilot(timeout_s=30.0)
-        if system is None:
-            sys.exit(f"fly_mission: no autopilot on {url}")
-        telemetry, action = TelemetryAsync(system), ActionAsync(system)
-        mission_raw = MissionRawAsync(system)
-        try:
-            return await _fly(path, timeout_s, telemetry, action, mission_raw)
-        finally:
-            # Plugins first: destroying Mavsdk while a plugin lives on can crash the native library.
-            for plugin in (telemetry, action, mission_raw):
-                plugin.destroy()
+    plugins = (TelemetryAsync, ActionAsync, MissionRawAsync)
+    async with connected(url, PROG, *plugins) as (_, telemetry, action, mission_raw):
+        return await _fly(path, timeout_s, telemetry, action, mission_raw)
 
 
 async def _fly(
@@ -85,6 +60,7 @@ async def _fly(
         lambda h: h.is_global_position_ok and h.is_home_position_ok,
         60.0,
         "global position and home",
+        PROG,
     )
     items = await load_items(mission_raw, path)
     print(f"uploading {len(items)} items from {path.name}")
@@ -107,14 +83,14 @@ async def _fly(
     try:
         await asyncio.wait_for(progress(), timeout_s)
     except TimeoutError:
-        sys.exit(f"fly_mission: mission not finished after {timeout_s:.0f} s")
+        sys.exit(f"{PROG}: mission not finished after {timeout_s:.0f} s")
     print("mission finished")
     lands_itself = items[-1].command in (NAV_LAND, NAV_RETURN_TO_LAUNCH)
     if not lands_itself and await telemetry.in_air():
         print("returning to launch")
         await action.return_to_launch()
-    await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing")
-    await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm")
+    await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 300.0, "landing", PROG)
+    await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm", PROG)
     print("landed and disarmed")
     return True
 

@@ -10,26 +10,17 @@ import argparse
 import asyncio
 import sys
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, System
+from mavsdk.asyncio import System
 from mavsdk.asyncio.plugins.info import InfoAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+from _common import connected
 
 
 async def run(url: str, count: int) -> None:
     """Print identity once, then one telemetry line per second (``count`` lines; 0 = forever)."""
-    config = Configuration.create_with_component_type(ComponentType.GROUND_STATION)
-    async with Mavsdk(config) as mavsdk:
-        await mavsdk.add_any_connection(url)
-        system = await mavsdk.first_autopilot(timeout_s=30.0)
-        if system is None:
-            sys.exit(f"telemetry: no autopilot on {url}")
-        telemetry, info = TelemetryAsync(system), InfoAsync(system)
-        try:
-            await _print(system, telemetry, info, count)
-        finally:
-            # Plugins first: destroying Mavsdk while a plugin lives on can crash the native library.
-            telemetry.destroy()
-            info.destroy()
+    async with connected(url, "telemetry", TelemetryAsync, InfoAsync) as (system, telemetry, info):
+        await _print(system, telemetry, info, count)
 
 
 async def _print(system: System, telemetry: TelemetryAsync, info: InfoAsync, count: int) -> None:

@@ -85,6 +85,11 @@ def _build(args: argparse.Namespace):
     from vehicle_sim.scenario import Scenario, load_scenario
     from vehicle_sim.simulate import Simulation
 
+    from vehicle_sim.warmup import warm_kernel_cache
+
+    problem = warm_kernel_cache()  # compiles outside this process, so the boot heartbeat keeps going
+    if problem:
+        print(f"vehicle-sim: {problem}; compiling in-process", file=sys.stderr, flush=True)
     scenario = load_scenario(args.scenario) if args.scenario else Scenario()
     if args.wind is not None:
         speed, from_deg = args.wind

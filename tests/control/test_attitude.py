@@ -13,11 +13,10 @@ from vehicle_sim.control.attitude import (
     attitude_step,
     propagate_attitude,
     quat_dcm_z,
-    quat_from_euler,
-    quat_to_euler,
 )
 from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.vehicle import VehicleModel
+from vehicle_sim.quat import quat_from_euler, quat_to_euler
 
 LEVEL = np.array([1.0, 0.0, 0.0, 0.0])
 
@@ -39,11 +38,6 @@ def test_with_zero_yaw_weight_only_the_thrust_axis_error_remains():
     tilt = math.acos(quat_dcm_z(*q_des)[2])
     assert e[2] == pytest.approx(0.0, abs=1e-12)
     assert np.linalg.norm(e) == pytest.approx(2.0 * math.sin(tilt / 2.0))
-
-
-def test_euler_round_trip():
-    r, p, y = quat_to_euler(quat_from_euler(0.2, -0.3, 2.5))
-    assert (r, p, y) == pytest.approx((0.2, -0.3, 2.5))
 
 
 def _step(mode, q_des, q, gyro, state=None):

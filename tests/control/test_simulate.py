@@ -7,8 +7,8 @@ import pytest
 
 from vehicle_sim.autopilot.mission import MissionItem, paper_loop
 from vehicle_sim.autopilot.status import EventKind, FlightMode, MissionState
-from vehicle_sim.control.attitude import quat_to_euler
 from vehicle_sim.geodesy import Home
+from vehicle_sim.quat import quat_to_euler
 from vehicle_sim.scenario import Faults, GpsLoss, GustEvent, Scenario, WindConfig
 from vehicle_sim.simulate import Action, ScheduledCommand, Simulation, simulate
 from vehicle_sim.world.battery import BatteryConfig

@@ -16,6 +16,7 @@ from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import (
     ACCEPTED,
     CommandResult,
+    HomePosition,
     LandedState,
     MavResult,
     MissionState,
@@ -26,7 +27,6 @@ from vehicle_sim.mavlink.vehicle import (
     Battery,
     EstimatorHealth,
     GpsRaw,
-    Home,
     ItemReached,
     RawSensors,
     SensorHealth,
@@ -79,7 +79,7 @@ class ScriptedVehicle:
         self.health = SensorHealth()
         self.gcs_silence_s: float | None = None
         self.events: list[VehicleEvent] = []
-        self.home = Home(HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M, (0.0, 0.0, 0.0))
+        self.home = HomePosition(HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M, (0.0, 0.0, 0.0))
         self.reached: list[int] = []
 
     # ----- Vehicle interface ----------------------------------------------

@@ -29,24 +29,33 @@ class FakeWall:
         return self.t
 
 
+class Loop:
+    """The flight vehicle behind an endpoint with a GCS link, on a wall clock the test moves."""
+
+    def __init__(self, seed: int) -> None:
+        self.wall = FakeWall()
+        self.vehicle = FlightVehicle(Simulation(seed=seed), wall_clock=self.wall)
+        self.endpoint = Endpoint(self.vehicle, [LinkKind.GCS])
+        self.msgs: list = []
+
+    def run(self, seconds: float) -> None:
+        """Fly ``seconds`` on, ticking the endpoint every 5th step; what it sends goes to ``msgs``."""
+        end = self.vehicle.t_s + seconds
+        while self.vehicle.t_s < end:
+            self.vehicle.step()
+            self.wall.t = self.vehicle.t_s
+            if round(self.vehicle.t_s / self.vehicle.step_s) % 5 == 0:
+                self.endpoint.tick(self.wall.t)
+                for _, data in self.endpoint.drain():
+                    self.msgs.extend(Decoder().decode_datagram(data))
+
+
 @pytest.fixture(scope="module")
 def flying():
     """A vehicle that booted on the ground for 3 s, then armed and took off to 5 m."""
-    wall = FakeWall()
-    vehicle = FlightVehicle(Simulation(seed=3), wall_clock=wall)
-    endpoint = Endpoint(vehicle, [LinkKind.GCS])
-    record = {"ground": None, "msgs": []}
-
-    def run(seconds: float) -> None:
-        end = vehicle.t_s + seconds
-        while vehicle.t_s < end:
-            vehicle.step()
-            wall.t = vehicle.t_s
-            if round(vehicle.t_s / vehicle.step_s) % 5 == 0:
-                endpoint.tick(wall.t)
-                for _, data in endpoint.drain():
-                    record["msgs"].extend(Decoder().decode_datagram(data))
-
+    loop = Loop(seed=3)
+    vehicle, run = loop.vehicle, loop.run
+    record = {"ground": None, "msgs": loop.msgs}
     run(3.0)
     record["ground"] = vehicle.snapshot()
     record["ground_msgs"] = list(record["msgs"])
@@ -128,23 +137,12 @@ def test_endpoint_upload_through_the_simulation_is_acked():
 
 def _fly_without_gcs(heard_gcs: bool) -> Px4Mode:
     """Arm, take off, then 14 s of wall clock with no ground-station heartbeat."""
-    wall = FakeWall()
-    vehicle = FlightVehicle(Simulation(seed=5), wall_clock=wall)
-    endpoint = Endpoint(vehicle, [LinkKind.GCS])
+    loop = Loop(seed=5)
+    vehicle, run = loop.vehicle, loop.run
     gcs = Encoder(255, 190)
-
-    def run(seconds: float) -> None:
-        end = vehicle.t_s + seconds
-        while vehicle.t_s < end:
-            vehicle.step()
-            wall.t = vehicle.t_s
-            if round(vehicle.t_s / vehicle.step_s) % 5 == 0:
-                endpoint.tick(wall.t)
-                endpoint.drain()
-
     run(2.0)
     if heard_gcs:
-        endpoint.receive(0, gcs.pack(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)), wall.t)
+        loop.endpoint.receive(0, gcs.pack(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)), loop.wall.t)
     assert vehicle.arm(False).accepted and vehicle.takeoff(None).accepted
     run(14.0)  # COM_DL_LOSS_T is 10 s, NAV_DLL_ACT 2 (return)
     return vehicle.snapshot().mode

@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from vehicle_sim.mavlink.px4_modes import Px4Mode, mode_from_custom, mode_from_set_mode
+from vehicle_sim.mavlink.px4_modes import Px4Mode, base_mode, mode_from_set_mode
 
 
 @pytest.mark.parametrize(
@@ -23,10 +23,10 @@ def test_custom_mode_packs_main_and_sub_like_px4(mode, custom):
 
 
 def test_base_mode_matches_px4_typical_values():
-    assert Px4Mode.AUTO_MISSION.base_mode(armed=False) == 29
-    assert Px4Mode.AUTO_MISSION.base_mode(armed=True) == 157
-    assert Px4Mode.POSCTL.base_mode(armed=True) == 209
-    assert Px4Mode.OFFBOARD.base_mode(armed=False) == 9
+    assert base_mode(Px4Mode.AUTO_MISSION, armed=False) == 29
+    assert base_mode(Px4Mode.AUTO_MISSION, armed=True) == 157
+    assert base_mode(Px4Mode.POSCTL, armed=True) == 209
+    assert base_mode(Px4Mode.OFFBOARD, armed=False) == 9
 
 
 def test_do_set_mode_decodes_mavsdk_and_mavproxy_forms():
@@ -41,4 +41,4 @@ def test_do_set_mode_with_nan_or_unknown_numbers_names_no_mode():
     assert mode_from_set_mode(1.0, math.nan, 4.0) is None
     assert mode_from_set_mode(1.0, 4.0, 7.0) is None  # reserved sub-mode
     assert mode_from_set_mode(1.0, 1e30, 0.0) is None
-    assert mode_from_custom(0, 0) is None
+    assert Px4Mode.from_numbers(0, 0) is None

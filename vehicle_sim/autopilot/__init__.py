@@ -1,7 +1,8 @@
 """The autopilot: flight modes, mission executor, failsafes, parameter table.
 
 API for the MAVLink layer (everything acts at the flight computer's current
-time; nothing here blocks or does I/O)::
+time; nothing here blocks or does I/O); import each name from its module, so
+importing the light `status` types never pulls in the commander::
 
     fc = FlightComputer(params=ParamStore(), estimator=...)   # flight_computer.py
     ap = fc.autopilot                                         # commander.Autopilot
@@ -45,55 +46,3 @@ baro, LAND after COM_GPS_LOSS_T; estimator unhealthy COM_EST_FS_T s -> LAND;
 GCS link silent COM_DL_LOSS_T s -> NAV_DLL_ACT (1 hold, 2 RTL, 3 land);
 battery at BAT_CRIT_THR -> COM_LOW_BAT_ACT (2 land, 3 RTL), BAT_EMERGEN_THR -> LAND.
 """
-
-from vehicle_sim.autopilot.commander import Autopilot, AutopilotInputs
-from vehicle_sim.autopilot.mission import (
-    ItemProblem,
-    MavCmd,
-    MavFrame,
-    MissionItem,
-    MissionResult,
-    check_item,
-    check_mission,
-)
-from vehicle_sim.autopilot.params import PARAMS, Param, ParamStore, ParamType
-from vehicle_sim.autopilot.status import (
-    AutopilotStatus,
-    BatteryState,
-    CommandResult,
-    Event,
-    EventKind,
-    FlightMode,
-    HomePosition,
-    LandedState,
-    MavResult,
-    MissionState,
-    Severity,
-)
-
-__all__ = [
-    "PARAMS",
-    "Autopilot",
-    "AutopilotInputs",
-    "AutopilotStatus",
-    "BatteryState",
-    "CommandResult",
-    "Event",
-    "EventKind",
-    "FlightMode",
-    "HomePosition",
-    "ItemProblem",
-    "LandedState",
-    "MavCmd",
-    "MavFrame",
-    "MavResult",
-    "MissionItem",
-    "MissionResult",
-    "MissionState",
-    "Param",
-    "ParamStore",
-    "ParamType",
-    "Severity",
-    "check_item",
-    "check_mission",
-]

@@ -1,8 +1,9 @@
 """What the autopilot tells the outside: command results, events, and the state snapshot.
 
 All frozen: the MAVLink layer and `simulate` read them without reaching into the
-autopilot. Enum values are the MAVLink ones (MAV_RESULT, MAV_LANDED_STATE,
-MISSION_STATE, MAV_SEVERITY) so they go on the wire unchanged.
+autopilot. Enum values are the PX4 and MAVLink ones (PX4 main/sub modes,
+MAV_RESULT, MAV_LANDED_STATE, MISSION_STATE, MAV_SEVERITY) so they go on the
+wire unchanged.
 """
 
 from __future__ import annotations
@@ -11,39 +12,73 @@ from dataclasses import dataclass
 from enum import Enum, IntEnum
 
 
-class FlightMode(Enum):
-    """The flight modes, valued (PX4 main mode, PX4 sub mode)."""
+class _Px4Numbers:
+    """PX4's (main mode, sub mode) numbering, shared by `Px4Mode` and `FlightMode`."""
 
-    HOLD = (4, 3)
-    TAKEOFF = (4, 2)
-    MISSION = (4, 4)
-    RTL = (4, 5)
-    LAND = (4, 6)
+    value: tuple[int, int]
 
     @property
     def main(self) -> int:
-        """PX4 main mode (4 = AUTO)."""
+        """PX4 main mode number (4 = AUTO)."""
         return self.value[0]
 
     @property
     def sub(self) -> int:
-        """PX4 AUTO sub-mode."""
+        """PX4 AUTO sub-mode number (0 outside AUTO)."""
         return self.value[1]
 
     @property
     def custom_mode(self) -> int:
-        """HEARTBEAT ``custom_mode``: main << 16 | sub << 24."""
+        """HEARTBEAT ``custom_mode``: main << 16 | sub << 24 (PX4 ``px4_custom_mode.h``)."""
         return (self.main << 16) | (self.sub << 24)
+
+
+class Px4Mode(_Px4Numbers, Enum):
+    """Every PX4 mode as (main mode, sub mode): the one table of PX4 mode numbers."""
+
+    MANUAL = (1, 0)
+    ALTCTL = (2, 0)
+    POSCTL = (3, 0)
+    AUTO_READY = (4, 1)
+    AUTO_TAKEOFF = (4, 2)
+    AUTO_LOITER = (4, 3)
+    AUTO_MISSION = (4, 4)
+    AUTO_RTL = (4, 5)
+    AUTO_LAND = (4, 6)
+    ACRO = (5, 0)
+    OFFBOARD = (6, 0)
+    STABILIZED = (7, 0)
+
+    @classmethod
+    def from_numbers(cls, main: int, sub: int) -> Px4Mode | None:
+        """The mode for PX4 main/sub numbers, as PX4 reads them.
+
+        AUTO sub 0 means MISSION and POSCTL.SLOW (3, 2) flies as POSCTL here.
+
+        Returns:
+            The mode, or None for numbers that name no PX4 mode.
+        """
+        if main == 4 and sub == 0:
+            return cls.AUTO_MISSION
+        if main == 3 and sub == 2:
+            return cls.POSCTL
+        return next((mode for mode in cls if mode.value == (main, sub)), None)
+
+
+class FlightMode(_Px4Numbers, Enum):
+    """The modes this autopilot flies, valued as their `Px4Mode` (main mode, sub mode)."""
+
+    HOLD = Px4Mode.AUTO_LOITER.value
+    TAKEOFF = Px4Mode.AUTO_TAKEOFF.value
+    MISSION = Px4Mode.AUTO_MISSION.value
+    RTL = Px4Mode.AUTO_RTL.value
+    LAND = Px4Mode.AUTO_LAND.value
 
     @classmethod
     def from_px4(cls, main: int, sub: int) -> FlightMode | None:
-        """The mode for PX4 main/sub numbers (AUTO sub 0 = MISSION, as PX4), else None."""
-        if main == 4 and sub == 0:
-            return cls.MISSION
-        for mode in cls:
-            if mode.value == (main, sub):
-                return mode
-        return None
+        """The mode for PX4 main/sub numbers (`Px4Mode.from_numbers`), else None."""
+        px4 = Px4Mode.from_numbers(main, sub)
+        return next((mode for mode in cls if px4 is not None and mode.value == px4.value), None)
 
 
 class MavResult(IntEnum):

@@ -36,6 +36,7 @@ from vehicle_sim.control.gains import (
 )
 from vehicle_sim.control.mixer import mix
 from vehicle_sim.control.vehicle import V_HOVER_OMEGA, V_JX, V_JY, V_JZ, V_KT, V_TIDLE, V_TMAX
+from vehicle_sim.quat import qmul_wxyz
 
 # Motor modes for `attitude_step`.
 MOTORS_OFF, MOTORS_IDLE, MOTORS_FLY = 0, 1, 2
@@ -53,17 +54,6 @@ L_TORQUE = slice(3, 6)
 L_THRUST = 6
 L_YAW_KEPT = 7
 N_ATT_LOG = 8
-
-
-@njit(cache=True)
-def quat_mul(a0, a1, a2, a3, b0, b1, b2, b3):
-    """Hamilton product a (x) b of two scalar-first quaternions given as components."""
-    return (
-        a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-        a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-        a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-        a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-    )
 
 
 @njit(cache=True)
@@ -108,9 +98,9 @@ def attitude_error(q, q_des, yaw_weight):
     if abs(r1) > 1.0 - 1e-5 or abs(r2) > 1.0 - 1e-5:
         red0, red1, red2, red3 = d0, d1, d2, d3
     else:
-        red0, red1, red2, red3 = quat_mul(r0, r1, r2, r3, c0, c1, c2, c3)
+        red0, red1, red2, red3 = qmul_wxyz(r0, r1, r2, r3, c0, c1, c2, c3)
     # Yaw left between the reduced and the full setpoint, scaled by the weight.
-    m0, m1, m2, m3 = quat_mul(red0, -red1, -red2, -red3, d0, d1, d2, d3)
+    m0, m1, m2, m3 = qmul_wxyz(red0, -red1, -red2, -red3, d0, d1, d2, d3)
     if m0 < 0.0:
         m0, m1, m2, m3 = -m0, -m1, -m2, -m3
     m0 = min(max(m0, -1.0), 1.0)
@@ -118,8 +108,8 @@ def attitude_error(q, q_des, yaw_weight):
     w = min(max(yaw_weight, 0.0), 1.0)
     y0 = math.cos(w * math.acos(m0))
     y3 = math.sin(w * math.asin(m3))
-    f0, f1, f2, f3 = quat_mul(red0, red1, red2, red3, y0, 0.0, 0.0, y3)
-    e0, e1, e2, e3 = quat_mul(c0, -c1, -c2, -c3, f0, f1, f2, f3)
+    f0, f1, f2, f3 = qmul_wxyz(red0, red1, red2, red3, y0, 0.0, 0.0, y3)
+    e0, e1, e2, e3 = qmul_wxyz(c0, -c1, -c2, -c3, f0, f1, f2, f3)
     if e0 < 0.0:
         e1, e2, e3 = -e1, -e2, -e3
     ez = 2.0 * e3
@@ -247,33 +237,9 @@ def propagate_attitude(q, gyro_raw_rad_s, gyro_bias_rad_s, dt_s):
         d0, d1, d2, d3 = math.cos(0.5 * angle), tx * k, ty * k, tz * k
     else:
         d0, d1, d2, d3 = 1.0, 0.5 * tx, 0.5 * ty, 0.5 * tz
-    r0, r1, r2, r3 = quat_mul(q[0], q[1], q[2], q[3], d0, d1, d2, d3)
+    r0, r1, r2, r3 = qmul_wxyz(q[0], q[1], q[2], q[3], d0, d1, d2, d3)
     r0, r1, r2, r3 = _normalise4(r0, r1, r2, r3)
     q[0] = r0
     q[1] = r1
     q[2] = r2
     q[3] = r3
-
-
-def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    """Body->NED quaternion (scalar first) from ZYX Euler angles, rad."""
-    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
-def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
-    """ZYX Euler angles (roll, pitch, yaw), rad, of a body->NED quaternion."""
-    w, x, y, z = (float(v) for v in q_wxyz)
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw

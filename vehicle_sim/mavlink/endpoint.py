@@ -19,7 +19,7 @@ from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
-from vehicle_sim.mavlink.px4_modes import mode_from_custom
+from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Out, Sender, addressed_to_us
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
@@ -186,7 +186,7 @@ class Endpoint:
             self.stats.wrong_target += 1
             return
         if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            mode = mode_from_custom((msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
+            mode = Px4Mode.from_numbers((msg.custom_mode >> 16) & 0xFF, (msg.custom_mode >> 24) & 0xFF)
             if mode is not None:
                 self.vehicle.set_mode(mode)
 

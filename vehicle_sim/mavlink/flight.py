@@ -30,6 +30,7 @@ from vehicle_sim.autopilot.status import (
     CommandResult,
     EventKind,
     FlightMode,
+    HomePosition,
     MavResult,
 )
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -39,7 +40,6 @@ from vehicle_sim.mavlink.vehicle import (
     EstimatorHealth,
     FlowRaw,
     GpsRaw,
-    Home,
     ItemReached,
     RangeRaw,
     RawSensors,
@@ -48,6 +48,7 @@ from vehicle_sim.mavlink.vehicle import (
     VehicleEvent,
     VehicleSnapshot,
 )
+from vehicle_sim.quat import quat_to_euler
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, MagSample, RangeSample
 from vehicle_sim.simulate import TICK_S, Simulation
 
@@ -59,15 +60,6 @@ SENSOR_TIMEOUT_S = 1.0
 ACCEL_RANGE_MPS2 = 16 * 9.80665
 #: Time constant of the vibration metric, s.
 VIBRATION_TAU_S = 1.0
-
-
-def _euler_zyx(q: np.ndarray) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) rad from a body->NED quaternion, scalar first."""
-    w, x, y, z = (float(v) for v in q)
-    roll = math.atan2(2.0 * (w * x + y * z), 1.0 - 2.0 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x))))
-    yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-    return roll, pitch, yaw
 
 
 def _vec(a: np.ndarray | None, n: int) -> tuple[float, ...]:
@@ -105,7 +97,7 @@ class FlightVehicle:
         self._t_est_wall = -math.inf
         self._origin_key: tuple[float, float, float] | None = None
         self._origin: geodesy.Home | None = None
-        self._first_fix_home: Home | None = None
+        self._first_fix_home: HomePosition | None = None
         self._cells = sim.world.config.battery.cells
         self._consumed_mah = 0.0
         self._t_consumed_s = 0.0
@@ -196,7 +188,7 @@ class FlightVehicle:
         gps_ok = gps_sample is not None and gps_sample.fix_type >= 3 and t - gps_sample.t_s < SENSOR_TIMEOUT_S
         home = self._home(status, position_ok and gps_ok, lat, lon, alt, pos)
         alt_rel = (home.pos_ned_m[2] - float(pos[2])) if home is not None else -float(pos[2])
-        roll, pitch, yaw = _euler_zyx(nav.q_wxyz)
+        roll, pitch, yaw = quat_to_euler(nav.q_wxyz)
         imu = fc.last_imu
         gyro = (imu.gyro_rad_s - nav.gyro_bias_rad_s) if imu is not None else None
         mag: MagSample | None = self._last.get(MagSample)  # type: ignore[assignment]
@@ -274,12 +266,12 @@ class FlightVehicle:
         )
 
     def _home(self, status: AutopilotStatus, fix_ok: bool, lat: float, lon: float, alt: float,
-              pos: np.ndarray) -> Home | None:  # fmt: skip
+              pos: np.ndarray) -> HomePosition | None:  # fmt: skip
         h = status.home
         if h is not None and math.isfinite(h.lat_deg):
-            return Home(h.lat_deg, h.lon_deg, h.alt_amsl_m, tuple(h.pos_ned_m))  # type: ignore[arg-type]
+            return h
         if self._first_fix_home is None and fix_ok:
-            self._first_fix_home = Home(lat, lon, alt, _vec(pos, 3))  # type: ignore[arg-type]
+            self._first_fix_home = HomePosition(lat, lon, alt, _vec(pos, 3))  # type: ignore[arg-type]
         return self._first_fix_home
 
     @staticmethod

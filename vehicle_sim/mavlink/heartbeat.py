@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from vehicle_sim.mavlink.px4_modes import base_mode
 from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Sender
 from vehicle_sim.mavlink.wire import Message, mav
 
@@ -34,7 +35,7 @@ def build_heartbeat(snap: VehicleSnapshot) -> Message:
     return mav.MAVLink_heartbeat_message(
         mav.MAV_TYPE_QUADROTOR,
         mav.MAV_AUTOPILOT_PX4,
-        snap.mode.base_mode(snap.armed),
+        base_mode(snap.mode, snap.armed),
         snap.mode.custom_mode,
         system_status(snap),
         3,

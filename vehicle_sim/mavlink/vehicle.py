@@ -13,24 +13,8 @@ from typing import Protocol
 
 from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.params import ParamStore
-from vehicle_sim.autopilot.status import CommandResult, LandedState, MissionState
+from vehicle_sim.autopilot.status import CommandResult, HomePosition, LandedState, MissionState
 from vehicle_sim.mavlink.px4_modes import Px4Mode
-
-
-@dataclass(frozen=True, slots=True)
-class Home:
-    """The home position.
-
-    Attributes:
-        lat_deg, lon_deg: WGS-84, deg.
-        alt_amsl_m: altitude above mean sea level, m.
-        pos_ned_m: home in the local NED frame about the estimator origin, m.
-    """
-
-    lat_deg: float
-    lon_deg: float
-    alt_amsl_m: float
-    pos_ned_m: tuple[float, float, float]
 
 
 @dataclass(frozen=True, slots=True)
@@ -251,7 +235,7 @@ class VehicleSnapshot:
     pos_ned_m: tuple[float, float, float]
     vel_ned_mps: tuple[float, float, float]
     position_valid: bool
-    home: Home | None
+    home: HomePosition | None
     gps: GpsRaw
     sensors: RawSensors
     flow: FlowRaw | None

@@ -24,6 +24,8 @@ _FORMATS = (
     ["%.6f"] + ["%.8f"] * 4 + ["%.4f"] * 6 + ["%d"] * (1 + len(VALID_FLAGS)) + ["%.4f"] * 2
     + ["%.4f", "%.0f"] * len(AID_SOURCES)
 )
+_ROW_FORMAT = ",".join(_FORMATS) + "\n"
+_CSV_BLOCK_ROWS = 2048
 
 
 def csv_header() -> str:
@@ -53,7 +55,11 @@ def write_csv(path: str | Path, result: ReplayResult) -> None:
     path = Path(path)
     tmp = path.with_name(path.name + ".tmp")
     with tmp.open("w", newline="") as f:
-        np.savetxt(f, table, fmt=_FORMATS, delimiter=",", header=csv_header(), comments="")
+        f.write(csv_header() + "\n")
+        # np.savetxt's text (`fmt % row` per row), formatted a block of rows per % operation
+        for start in range(0, len(table), _CSV_BLOCK_ROWS):
+            block = table[start:start + _CSV_BLOCK_ROWS]
+            f.write(_ROW_FORMAT * len(block) % tuple(block.ravel().tolist()))
     tmp.replace(path)
 
 

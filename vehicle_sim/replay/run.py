@@ -162,34 +162,36 @@ def replay(
 
     samples = window(log, t_from_s, t_to_s)
     est = Estimator(kind=estimator, attitude=attitude, config=nav_config(log))
-    n_rows = sum(1 for s in samples if isinstance(s, ImuSample))
-    rec = _Recorder(n_rows)
-    events: dict[str, list[tuple[float, float, bool]]] = {k: [] for k in AID_SOURCES}
-    latest = np.full((2, len(AID_SOURCES)), np.nan)
-    index = {name: i for i, name in enumerate(AID_SOURCES)}
+    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]))
+    events = _EventLog()
+    own = {cls: tuple((name, AID_SOURCES.index(name)) for name in names) for cls, names in _OWN_SOURCES.items()}
+    aid = est.aid  # the estimator's live status table (mutated in place by `handle`)
+    handle, clock = est.handle, time.perf_counter
     wall = 0.0
     for s in samples:
-        own = _OWN_SOURCES[type(s)]
-        before = [est.aid[name] for name in own]
-        t0 = time.perf_counter()
-        est.handle(s)
-        wall += time.perf_counter() - t0
-        for name, old in zip(own, before):
-            status = est.aid[name]
+        sources = own[type(s)]
+        before = [aid[name] for name, _ in sources]
+        t0 = clock()
+        handle(s)
+        wall += clock() - t0
+        for (name, col), old in zip(sources, before):
+            status = aid[name]
             if status is not old and (status.fused or status.rejected):
-                events[name].append((s.t_s, status.max_ratio, status.fused))
-                latest[:, index[name]] = (status.max_ratio, 1.0 if status.fused else 0.0)
-        if isinstance(s, ImuSample):
-            rec.row(s.t_s, est, latest)
-    position_aided = bool(events["gps_p"] or events["flow"])
+                events.add(name, col, s.t_s, status.max_ratio, status.fused, rec.i)
+        if type(s) is ImuSample:
+            rec.row(est)
+    position_aided = bool(events.rows["gps_p"] or events.rows["flow"])
+    ratio, fused = events.held(rec.n)
     return ReplayResult(
         estimator=estimator,
         attitude=attitude,
         **rec.arrays(position_aided),
-        events=MappingProxyType({k: _events(v) for k, v in events.items()}),
+        aid_ratio=ratio,
+        aid_fused=fused,
+        events=MappingProxyType({k: _events(v) for k, v in events.rows.items()}),
         origin=(est.origin.lat_deg, est.origin.lon_deg, est.origin.alt_amsl_m) if est.origin else None,
-        fused=MappingProxyType({k: sum(1 for e in v if e[2]) for k, v in events.items()}),
-        rejected=MappingProxyType({k: sum(1 for e in v if not e[2]) for k, v in events.items()}),
+        fused=MappingProxyType({k: sum(1 for e in v if e[2]) for k, v in events.rows.items()}),
+        rejected=MappingProxyType({k: sum(1 for e in v if not e[2]) for k, v in events.rows.items()}),
         refused=MappingProxyType(dict(est.refused)),
         resets=est.resets,
         position_aided=position_aided,
@@ -197,61 +199,122 @@ def replay(
     )
 
 
-def _events(rows: list[tuple[float, float, bool]]) -> AidEvents:
+def _events(rows: list[tuple[float, float, bool, int]]) -> AidEvents:
     if not rows:
         return AidEvents(np.zeros(0), np.zeros(0), np.zeros(0, dtype=bool))
-    t, ratio, fused = zip(*rows)
+    t, ratio, fused, _ = zip(*rows)
     return AidEvents(np.array(t), np.array(ratio), np.array(fused, dtype=bool))
 
 
-class _Recorder:
-    """Preallocated row storage; one row per IMU sample."""
+class _EventLog:
+    """Every gated measurement, with the row it happened before (for the held columns)."""
 
-    def __init__(self, n: int) -> None:
+    def __init__(self) -> None:
+        self.rows: dict[str, list[tuple[float, float, bool, int]]] = {k: [] for k in AID_SOURCES}
+        self._cols: list[int] = []
+
+    def add(self, name: str, col: int, t_s: float, ratio: float, fused: bool, row: int) -> None:
+        self.rows[name].append((t_s, ratio, fused, row))
+        self._cols.append(col)
+
+    def held(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """Each source's latest (test ratio, fused 0/1) at every row, NaN before its first; (n, S) each."""
+        ratio = np.full((n, len(AID_SOURCES)), np.nan)
+        fused = np.full((n, len(AID_SOURCES)), np.nan)
+        rows = np.arange(n)
+        for col, name in enumerate(AID_SOURCES):
+            ev = self.rows[name]
+            if not ev:
+                continue
+            _, r, f, at = zip(*ev)
+            # an event seen before row k was recorded shows from row k on, until the next one
+            last = np.searchsorted(np.array(at), rows, side="right") - 1
+            seen = last >= 0
+            ratio[seen, col] = np.array(r)[last[seen]]
+            fused[seen, col] = np.where(np.array(f), 1.0, 0.0)[last[seen]]
+        return ratio, fused
+
+
+class _Recorder:
+    """Row storage, one row per IMU sample, filled from the estimator's solutions in chunks.
+
+    A row keeps a reference to the (immutable) solution; every `_CHUNK_ROWS` rows
+    they are copied into the preallocated columns at once, which keeps the
+    per-row cost to one list append and the memory bounded.
+    """
+
+    _CHUNK_ROWS = 4096
+
+    def __init__(self, t_s: np.ndarray) -> None:
+        n = t_s.size
+        self.n = n
         self.i = 0
         self._flags = 0
         self._next_flags_t = -np.inf
-        self.t = np.full(n, np.nan)
+        self._pending: list = []  # NavSolution, or None before alignment, one per row from `_done`
+        self._done = 0
+        self._flag_rows: list[int] = []
+        self._flag_values: list[int] = []
+        self.t = t_s
+        self._t = t_s.tolist()
         self.q = np.full((n, 4), np.nan)
         self.pos = np.full((n, 3), np.nan)
         self.vel = np.full((n, 3), np.nan)
-        self.flags = np.zeros(n, dtype=np.int64)
         self.valid = np.zeros((n, len(VALID_FLAGS)), dtype=bool)
         self.acc = np.full((n, 2), np.nan)
-        self.ratio = np.full((n, len(AID_SOURCES)), np.nan)
-        self.fused = np.full((n, len(AID_SOURCES)), np.nan)
+        self.aligned = np.zeros(n, dtype=bool)
 
-    def row(self, t_s: float, est, latest: np.ndarray) -> None:
+    def row(self, est) -> None:
+        """Record the estimate after the IMU sample of row `i`."""
         i = self.i
         self.i += 1
-        self.t[i] = t_s
-        self.ratio[i] = latest[0]
-        self.fused[i] = latest[1]
-        if not est.aligned:
+        if est.aligned:
+            sol = est.solution()
+            t_s = self._t[i]
+            if t_s >= self._next_flags_t:
+                self._flag_rows.append(i)
+                self._flag_values.append(est.status().flags)
+                self._next_flags_t = t_s + FLAGS_PERIOD_S
+        else:
+            sol = None
+        self._pending.append(sol)
+        if len(self._pending) >= self._CHUNK_ROWS:
+            self._flush()
+
+    def _flush(self) -> None:
+        rows = [self._done + k for k, sol in enumerate(self._pending) if sol is not None]
+        sols = [sol for sol in self._pending if sol is not None]
+        self._done += len(self._pending)
+        self._pending = []
+        if not sols:
             return
-        sol = est.solution()
-        self.q[i] = sol.q_wxyz
-        valid = (sol.attitude_valid, sol.velocity_valid, sol.pos_horiz_valid, sol.pos_vert_valid)
-        self.valid[i] = valid
-        if sol.pos_horiz_valid:
-            self.pos[i, :2] = sol.pos_ned_m[:2]
-        if sol.pos_vert_valid:
-            self.pos[i, 2] = sol.pos_ned_m[2]
-        if sol.velocity_valid:
-            self.vel[i] = sol.vel_ned_mps
-        self.acc[i] = (sol.pos_horiz_accuracy_m, sol.pos_vert_accuracy_m)
-        if t_s >= self._next_flags_t:
-            self._flags = est.status().flags
-            self._next_flags_t = t_s + FLAGS_PERIOD_S
-        self.flags[i] = self._flags
+        self.aligned[rows] = True
+        self.q[rows] = [sol.q_wxyz for sol in sols]
+        valid = np.array(
+            [(sol.attitude_valid, sol.velocity_valid, sol.pos_horiz_valid, sol.pos_vert_valid) for sol in sols],
+            dtype=bool,
+        )
+        self.valid[rows] = valid
+        pos = np.array([sol.pos_ned_m for sol in sols])
+        vel = np.array([sol.vel_ned_mps for sol in sols])
+        self.pos[rows, :2] = np.where(valid[:, 2:3], pos[:, :2], np.nan)
+        self.pos[rows, 2] = np.where(valid[:, 3], pos[:, 2], np.nan)
+        self.vel[rows] = np.where(valid[:, 1:2], vel, np.nan)
+        self.acc[rows] = [(sol.pos_horiz_accuracy_m, sol.pos_vert_accuracy_m) for sol in sols]
 
     def arrays(self, position_aided: bool) -> dict:
+        self._flush()
+        # ESTIMATOR_STATUS flags: each sample held until the next, 0 before alignment
+        flags = np.zeros(self.n, dtype=np.int64)
+        if self._flag_rows:
+            last = np.searchsorted(np.array(self._flag_rows), np.arange(self.n), side="right") - 1
+            held = np.array(self._flag_values, dtype=np.int64)[np.maximum(last, 0)]
+            flags = np.where(self.aligned & (last >= 0), held, 0)
         pos, vel = self.pos, self.vel
         if not position_aided:  # attitude-only: no position or velocity to report
             pos = np.full_like(pos, np.nan)
             vel = np.full_like(vel, np.nan)
         return {
             "t_s": self.t, "q_wxyz": self.q, "pos_ned_m": pos, "vel_ned_mps": vel,
-            "flags": self.flags, "valid": self.valid, "accuracy_m": self.acc,
-            "aid_ratio": self.ratio, "aid_fused": self.fused,
+            "flags": flags, "valid": self.valid, "accuracy_m": self.acc,
         }

@@ -135,13 +135,13 @@ def _cut_offset(blob: bytes) -> int | None:
     pyulog stops silently at a cut message; walking the message framing says
     whether (and where) the file was cut.
     """
-    pos = _HEADER_BYTES
-    while pos + _MSG_HEADER_BYTES <= len(blob):
-        end = pos + _MSG_HEADER_BYTES + int.from_bytes(blob[pos:pos + 2], "little")
-        if end > len(blob):
+    pos, size = _HEADER_BYTES, len(blob)
+    while pos + _MSG_HEADER_BYTES <= size:
+        end = pos + _MSG_HEADER_BYTES + (blob[pos] | blob[pos + 1] << 8)  # little-endian uint16 msg_size
+        if end > size:
             break
         pos = end
-    return pos if pos < len(blob) else None
+    return pos if pos < size else None
 
 
 def _parse(name: str, blob: bytes):
