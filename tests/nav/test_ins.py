@@ -12,9 +12,9 @@ from vehicle_sim.nav.ins import (
     boxplus,
     ins_step,
     observe,
-    quat_from_euler,
     quat_to_euler,
 )
+from vehicle_sim.quat import quat_from_euler
 
 
 def _state(rng):

@@ -37,9 +37,10 @@ from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
 from vehicle_sim.nav.ins import (
-    GRAVITY_MPS2, InsSrcdkf, biases_within, lowpass_step, norm, quat_from_euler, quat_to_dcm, quat_to_euler,
+    GRAVITY_MPS2, InsSrcdkf, biases_within, lowpass_step, norm, quat_to_dcm, quat_to_euler,
 )
 from vehicle_sim.nav.solution import NavSolution
+from vehicle_sim.quat import quat_from_euler
 from vehicle_sim.samples import BaroSample, BatterySample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 _FILTERS = {"srcdkf": InsSrcdkf, "ekf": InsEkf}

@@ -25,6 +25,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
+from vehicle_sim import quat
+
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.srcdkf import H_STEP, nis, predict_factor, row_sq_norms, tria, update_factor
 
@@ -123,21 +125,6 @@ def quat_yaw(q: np.ndarray) -> float:
     return math.atan2(2.0 * (w * z + x * y), w * w + x * x - y * y - z * z)
 
 
-def quat_from_euler(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
-    """ZYX Euler angles to q_wxyz (body -> NED)."""
-    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-    return np.array(
-        [
-            cr * cp * cy + sr * sp * sy,
-            sr * cp * cy - cr * sp * sy,
-            cr * sp * cy + sr * cp * sy,
-            cr * cp * sy - sr * sp * cy,
-        ]
-    )
-
-
 def norm(v: np.ndarray) -> float:
     """Euclidean norm of a small vector: ``np.linalg.norm`` bit for bit, without its overhead."""
     a = np.asarray(v, dtype=float)
@@ -145,13 +132,9 @@ def norm(v: np.ndarray) -> float:
 
 
 def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
-    """q_wxyz to ZYX (roll, pitch, yaw), rad."""
+    """q_wxyz (normalised here, as the filter's may have drifted) to ZYX (roll, pitch, yaw), rad."""
     q = np.asarray(q_wxyz, dtype=float)
-    w, x, y, z = (q / norm(q)).tolist()
-    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
-    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
-    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
-    return roll, pitch, yaw
+    return quat.quat_to_euler(q / norm(q))
 
 
 def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.ndarray:
