@@ -120,7 +120,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def main(json_path: str | None, long: bool) -> int:
     """Entry point of `vehicle-sim bench`."""
-    repeats = 15 if long else 5
+    repeats = 15 if long else 3
 
     def progress(msg: str) -> None:
         print(f"bench: {msg}", file=sys.stderr, flush=True)

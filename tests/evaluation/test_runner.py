@@ -42,7 +42,7 @@ def check_report(rep, hover, mission, faults, nullable=()):
     if mission:
         m = rep["mission"]
         assert set(m) == MISSION_KEYS
-        assert isinstance(m["waypoints_total"], int) and isinstance(m["waypoints_reached"], int)
+        assert isinstance(m["waypoints_total"], float) and isinstance(m["waypoints_reached"], float)
         assert 0 <= m["waypoints_reached"] <= m["waypoints_total"]
         assert isinstance(m["landed"], bool)
         for k in MISSION_KEYS - {"waypoints_total", "waypoints_reached", "landed"}:

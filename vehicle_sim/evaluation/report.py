@@ -129,8 +129,9 @@ def mission_figures(result: SimResult, offset_ned_m: np.ndarray) -> dict | None:
     nav_seqs = {it.seq for it in items if it.command in NAV_COMMANDS}
     reached = {e.seq for e in result.events if e.kind == EventKind.ITEM_REACHED and e.seq in nav_seqs}
     out = {
-        "waypoints_total": len(nav_seqs),
-        "waypoints_reached": len(reached),
+        # The schema: every number is a float (only the rejected counts are ints).
+        "waypoints_total": float(len(nav_seqs)),
+        "waypoints_reached": float(len(reached)),
         "mean_track_deviation_m": None,
         "max_track_deviation_m": None,
         "mean_track_deviation_true_m": None,
