@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import io
 import json
 import math
 
@@ -12,7 +13,7 @@ import pytest
 
 from tests.replay.synthetic import stationary_dataflash, stationary_ulog
 from tests.replay.test_fixture_log import FIXTURE
-from vehicle_sim.replay import command
+from vehicle_sim.replay import command, report
 from vehicle_sim.replay.formats import read_log
 from vehicle_sim.replay.metrics import compare
 from vehicle_sim.replay.report import STATE_COLUMNS, STATUS_COLUMNS
@@ -192,3 +193,19 @@ def test_a_log_the_filter_cannot_align_on_says_so(tmp_path, capsys):
     assert run_cli(path, "--json", tmp_path / "m.json") == 0
     assert "never aligned" in capsys.readouterr().out
     assert json.loads((tmp_path / "m.json").read_text())["tilt_rmse_deg"] is None
+
+
+def test_csv_text_is_numpys_savetxt_of_the_history_across_write_blocks(tmp_path):
+    path = tmp_path / "still.ulg"
+    path.write_bytes(stationary_ulog(duration_s=9.0))
+    result = replay(read_log(path))
+    assert result.t_s.size > report._CSV_BLOCK_ROWS  # more than one formatting block
+    report.write_csv(tmp_path / "est.csv", result)
+    header, rows = read_csv(tmp_path / "est.csv")
+    ratio_fused = np.stack([result.aid_ratio, result.aid_fused], axis=2).reshape(result.t_s.size, -1)
+    table = np.column_stack([result.t_s, result.q_wxyz, result.pos_ned_m, result.vel_ned_mps, result.flags,
+                             result.valid, np.where(np.isfinite(result.accuracy_m), result.accuracy_m, np.nan),
+                             ratio_fused])
+    expected = io.StringIO()
+    np.savetxt(expected, table, fmt=report._FORMATS, delimiter=",", header=",".join(header), comments="")
+    assert (tmp_path / "est.csv").read_text() == expected.getvalue()

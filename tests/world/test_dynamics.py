@@ -152,7 +152,6 @@ def test_vehicle_takes_off_above_hover_thrust():
 
 
 def test_landing_never_goes_below_ground_and_comes_to_rest_level():
-    af = Airframe()
     tilt = math.radians(5.0)
     w = World(
         initial=InitialState(

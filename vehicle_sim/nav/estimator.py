@@ -72,6 +72,33 @@ def _finite_vec(v: np.ndarray | None, shape: tuple[int, ...], bound: float) -> b
     return True
 
 
+#: NavSolution's validity fields, in the order `solution_validity` returns them.
+VALIDITY_FIELDS = ("attitude_valid", "velocity_valid", "pos_horiz_valid", "pos_vert_valid")
+
+
+def solution_validity(fault_flags, age_gps_p_s, age_gps_v_s, age_flow_s, age_baro_s, valid_timeout_s: float):
+    """The four validity flags of a `NavSolution`, from how long ago each source fused.
+
+    The one statement of the rule: `Estimator.solution` applies it to scalars and
+    batch recorders (the log replay) to whole columns of equal-shape arrays.
+
+    Returns:
+        (attitude_valid, velocity_valid, pos_horiz_valid, pos_vert_valid).
+    """
+    return (
+        (fault_flags & health.FAULT_NONFINITE_RESET) == 0,
+        np.minimum(age_gps_v_s, age_flow_s) <= valid_timeout_s,
+        np.minimum(age_gps_p_s, age_flow_s) <= valid_timeout_s,
+        np.minimum(age_gps_p_s, age_baro_s) <= valid_timeout_s,
+    )
+
+
+def position_accuracy_m(pos_variances):
+    """1-sigma horizontal and vertical accuracy from the N, E, D variances (..., 3), m."""
+    pv = np.asarray(pos_variances, dtype=float)
+    return np.sqrt(np.maximum(pv[..., 0], pv[..., 1])), np.sqrt(pv[..., 2])
+
+
 class Estimator:
     """Navigation filter facade.
 
@@ -173,7 +200,7 @@ class Estimator:
         if self._solution is not None:
             return self._solution
         x = _ro(self.filt.x)
-        pv = self.filt.pos_variances().tolist()
+        pv = self.filt.pos_variances()
         q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
         q.setflags(write=False)
         age = self._ages()
@@ -185,12 +212,9 @@ class Estimator:
             q_wxyz=q,
             gyro_bias_rad_s=x[st.BG],
             accel_bias_mps2=x[st.BA],
-            pos_horiz_accuracy_m=math.sqrt(max(pv[0], pv[1])),
-            pos_vert_accuracy_m=math.sqrt(pv[2]),
-            attitude_valid=not self.fault_flags & health.FAULT_NONFINITE_RESET,
-            velocity_valid=min(age["gps_v"], age["flow"]) <= valid,
-            pos_horiz_valid=min(age["gps_p"], age["flow"]) <= valid,
-            pos_vert_valid=min(age["gps_p"], age["baro"]) <= valid,
+            **dict(zip(("pos_horiz_accuracy_m", "pos_vert_accuracy_m"), map(float, position_accuracy_m(pv)))),
+            **dict(zip(VALIDITY_FIELDS, (bool(v) for v in solution_validity(
+                self.fault_flags, age["gps_p"], age["gps_v"], age["flow"], age["baro"], valid)))),
             origin_lat_deg=olat,
             origin_lon_deg=olon,
             origin_alt_m=oalt,

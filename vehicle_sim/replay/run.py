@@ -18,6 +18,8 @@ from types import MappingProxyType
 
 import numpy as np
 
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.estimator import position_accuracy_m, solution_validity
 from vehicle_sim.replay.logdata import LogData, LogReadError
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
@@ -162,24 +164,23 @@ def replay(
 
     samples = window(log, t_from_s, t_to_s)
     est = Estimator(kind=estimator, attitude=attitude, config=nav_config(log))
-    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]))
+    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), est.cfg.valid_timeout_s)
     events = _EventLog()
-    own = {cls: tuple((name, AID_SOURCES.index(name)) for name in names) for cls, names in _OWN_SOURCES.items()}
-    aid = est.aid  # the estimator's live status table (mutated in place by `handle`)
-    handle, clock = est.handle, time.perf_counter
+    handle, clock, record = est.handle, time.perf_counter, rec.row
+    imu_sources = _OWN_SOURCES[ImuSample]
     wall = 0.0
     for s in samples:
-        sources = own[type(s)]
-        before = [aid[name] for name, _ in sources]
+        sources = _OWN_SOURCES[type(s)]
+        before = [est.aid[name] for name in sources]
         t0 = clock()
         handle(s)
         wall += clock() - t0
-        for (name, col), old in zip(sources, before):
-            status = aid[name]
+        for name, old in zip(sources, before):
+            status = est.aid[name]
             if status is not old and (status.fused or status.rejected):
-                events.add(name, col, s.t_s, status.max_ratio, status.fused, rec.i)
-        if type(s) is ImuSample:
-            rec.row(est)
+                events.add(name, s.t_s, status.max_ratio, status.fused, rec.i)
+        if sources is imu_sources:
+            record(est)
     position_aided = bool(events.rows["gps_p"] or events.rows["flow"])
     ratio, fused = events.held(rec.n)
     return ReplayResult(
@@ -211,11 +212,10 @@ class _EventLog:
 
     def __init__(self) -> None:
         self.rows: dict[str, list[tuple[float, float, bool, int]]] = {k: [] for k in AID_SOURCES}
-        self._cols: list[int] = []
 
-    def add(self, name: str, col: int, t_s: float, ratio: float, fused: bool, row: int) -> None:
+    def add(self, name: str, t_s: float, ratio: float, fused: bool, row: int) -> None:
+        """One gated measurement of `name`, seen before row `row` was recorded."""
         self.rows[name].append((t_s, ratio, fused, row))
-        self._cols.append(col)
 
     def held(self, n: int) -> tuple[np.ndarray, np.ndarray]:
         """Each source's latest (test ratio, fused 0/1) at every row, NaN before its first; (n, S) each."""
@@ -236,22 +236,25 @@ class _EventLog:
 
 
 class _Recorder:
-    """Row storage, one row per IMU sample, filled from the estimator's solutions in chunks.
+    """Row storage, one row per IMU sample, filled in chunks from the estimator's raw state.
 
-    A row keeps a reference to the (immutable) solution; every `_CHUNK_ROWS` rows
-    they are copied into the preallocated columns at once, which keeps the
-    per-row cost to one list append and the memory bounded.
+    Building an ``Estimator.solution()`` per row costs more than the rest of the
+    replay layer together, so a row keeps only what the solution is made of
+    (the state vector, the position variances, the times the aiding sources
+    last fused, the fault flags); every `_CHUNK_ROWS` rows `_flush` turns them
+    into the solution's values, column at once, with the solution's own
+    arithmetic (`tests/replay/test_run.py` holds the two equal row by row).
     """
 
     _CHUNK_ROWS = 4096
 
-    def __init__(self, t_s: np.ndarray) -> None:
+    def __init__(self, t_s: np.ndarray, valid_timeout_s: float) -> None:
         n = t_s.size
         self.n = n
         self.i = 0
-        self._flags = 0
+        self._valid_timeout_s = valid_timeout_s
         self._next_flags_t = -np.inf
-        self._pending: list = []  # NavSolution, or None before alignment, one per row from `_done`
+        self._pending: list = []  # one per row from `_done`: raw state tuple, or None before alignment
         self._done = 0
         self._flag_rows: list[int] = []
         self._flag_values: list[int] = []
@@ -268,39 +271,46 @@ class _Recorder:
         """Record the estimate after the IMU sample of row `i`."""
         i = self.i
         self.i += 1
-        if est.aligned:
-            sol = est.solution()
+        f = est.filt
+        if f is None:  # not aligned yet
+            self._pending.append(None)
+        else:
+            aid = est.aid
+            self._pending.append((
+                f.x.copy(), f.pos_variances(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
+                aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s,
+            ))
             t_s = self._t[i]
             if t_s >= self._next_flags_t:
                 self._flag_rows.append(i)
                 self._flag_values.append(est.status().flags)
                 self._next_flags_t = t_s + FLAGS_PERIOD_S
-        else:
-            sol = None
-        self._pending.append(sol)
         if len(self._pending) >= self._CHUNK_ROWS:
             self._flush()
 
     def _flush(self) -> None:
-        rows = [self._done + k for k, sol in enumerate(self._pending) if sol is not None]
-        sols = [sol for sol in self._pending if sol is not None]
+        rows = [self._done + k for k, r in enumerate(self._pending) if r is not None]
+        raw = [r for r in self._pending if r is not None]
         self._done += len(self._pending)
         self._pending = []
-        if not sols:
+        if not raw:
             return
+        xs, pvs, t_s, faults, t_gps_p, t_gps_v, t_flow, t_baro = zip(*raw)
+        x = np.array(xs)
+        pv = np.array(pvs)
+        t = np.array(t_s)
+        # Estimator.solution(): q normalised by ins.norm (sqrt of the dot), a row at a time
+        norms = np.array([math.sqrt(q.dot(q)) for q in (xi[st.QUAT] for xi in xs)])
+        age_p, age_v, age_f, age_b = (t - np.array(tl) for tl in (t_gps_p, t_gps_v, t_flow, t_baro))
+        valid = np.column_stack(solution_validity(np.array(faults), age_p, age_v, age_f, age_b, self._valid_timeout_s))
         self.aligned[rows] = True
-        self.q[rows] = [sol.q_wxyz for sol in sols]
-        valid = np.array(
-            [(sol.attitude_valid, sol.velocity_valid, sol.pos_horiz_valid, sol.pos_vert_valid) for sol in sols],
-            dtype=bool,
-        )
+        self.q[rows] = x[:, st.QUAT] / norms[:, None]
         self.valid[rows] = valid
-        pos = np.array([sol.pos_ned_m for sol in sols])
-        vel = np.array([sol.vel_ned_mps for sol in sols])
+        pos, vel = x[:, st.POS], x[:, st.VEL]
         self.pos[rows, :2] = np.where(valid[:, 2:3], pos[:, :2], np.nan)
         self.pos[rows, 2] = np.where(valid[:, 3], pos[:, 2], np.nan)
         self.vel[rows] = np.where(valid[:, 1:2], vel, np.nan)
-        self.acc[rows] = [(sol.pos_horiz_accuracy_m, sol.pos_vert_accuracy_m) for sol in sols]
+        self.acc[rows] = np.column_stack(position_accuracy_m(pv))
 
     def arrays(self, position_aided: bool) -> dict:
         self._flush()
