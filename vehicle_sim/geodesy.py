@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import datetime as dt
 import functools
+import functools
 import math
 from dataclasses import dataclass
 
@@ -123,8 +124,9 @@ def ned_to_geodetic(pos_ned_m: np.ndarray, home: Home) -> tuple:
     return np.asarray(lat, float), np.asarray(lon, float), np.asarray(alt, float)
 
 
+@functools.lru_cache(maxsize=64)
 def magnetic_field(lat_deg: float, lon_deg: float, alt_m: float, date: dt.date = DEFAULT_FIELD_DATE) -> MagneticField:
-    """The IGRF main field at a place and date.
+    """The IGRF main field at a place and date (cached: a pure function costing ~12 ms).
 
     Args:
         lat_deg, lon_deg: geodetic latitude / longitude, degrees.

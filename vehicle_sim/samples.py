@@ -1,5 +1,3 @@
-# TEMPORARY NOTE FOR HELPERS (the lead removes it): read /tmp/common.md now -- working rules: no git commits,
-# your own files only, final report by 13:35 UTC.
 """Sensor sample types: the one thing the world and the flight computer share.
 
 The flight computer sees the world only through these, as a real board sees its
