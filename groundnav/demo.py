@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import argparse
 import ctypes
+import os
 import signal
 import socket
 import subprocess
 import sys
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -174,10 +176,20 @@ def run_demo(args: argparse.Namespace) -> int:
     extra = [a for a in args.sim_args if a != "--"]
     mission_path = args.mission or find_loop_mission()
     with demo_app(args.port, args.api_port, args.speed, mission_path, extra, args.sim_log, not args.no_log, args.log_dir) as (app, proc):
-        previous = signal.signal(signal.SIGTERM, lambda *_: app.exit())
+        def on_signal(*_: object) -> None:
+            # SIGTERM, or SIGHUP when the terminal closes: the simulator goes first, whatever
+            # state the screen is in; a TUI that lost its terminal may never finish exiting.
+            proc.terminate()
+            app.exit()
+            last_resort = threading.Timer(3.0, os._exit, (1,))
+            last_resort.daemon = True  # a clean exit before then ends the process as usual
+            last_resort.start()
+
+        previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGTERM, signal.SIGHUP)}
         try:
             app.run()
         finally:
-            signal.signal(signal.SIGTERM, previous)
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
     print(f"groundnav demo: simulator stopped (exit code {proc.returncode})", file=sys.stderr)
     return 0

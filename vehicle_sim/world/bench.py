@@ -8,6 +8,10 @@ cache load) happen before the clock starts.
 
 ``world_realtime_factor_best_window``: the same, over the fastest 0.4 s window of
 the run, a figure less sensitive to other load on a shared machine.
+
+``world_realtime_factor_cpu``: simulated seconds per second of this thread's CPU
+time over the whole run: what the world costs, whatever else the machine runs
+(on an idle machine it approaches ``world_realtime_factor``).
 """
 
 from __future__ import annotations
@@ -41,14 +45,17 @@ def measure() -> dict[str, float]:
     t0 = world.t_s
     tick = 0
     walls = []
+    cpu_start = time.thread_time()
     for _ in range(n_windows):
         start = time.perf_counter()
         for _ in range(WINDOW_TICKS):
             tick += 1
             world.advance(t0 + tick * CONTROL_PERIOD_S, cmd)
         walls.append(time.perf_counter() - start)
+    cpu_s = time.thread_time() - cpu_start
     window_s = WINDOW_TICKS * CONTROL_PERIOD_S
     return {
         "world_realtime_factor": n_windows * window_s / sum(walls),
         "world_realtime_factor_best_window": window_s / min(walls),
+        "world_realtime_factor_cpu": n_windows * window_s / cpu_s,
     }

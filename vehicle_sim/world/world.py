@@ -303,6 +303,8 @@ class World:
         mag_events, baro_events, flow_events = _fault_tables(self.scenario)
         self._gps_pending: deque[_PendingFix] = deque()
         self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
+        # Load pymap3d and derive the home's geodetic frame now rather than at the first fix.
+        geodesy.ned_to_geodetic(np.zeros((1, 3)), self.home)
 
         self._noise = np.empty((engine.N_STREAMS, NOISE_BLOCK))
         self._cursors = self._ist[engine.I_CURSORS : engine.I_CURSORS + engine.N_STREAMS]
@@ -461,13 +463,14 @@ class World:
     def _deliver_gps(self, t_end_s: float, samples: list[Sample]) -> None:
         """Insert the fixes that have arrived by t_end_s into samples, in arrival order.
 
-        The geodetic conversion (pymap3d, ~0.1 ms a call whatever the batch size) runs
-        once for every fix queued so far, so a fix that is already measured but not yet
-        due is converted together with the one being delivered.
+        The geodetic conversion (pymap3d) costs ~0.1 ms a call whatever the batch size, so it runs
+        only when a due fix is not converted yet, and then for every fix queued so far: a
+        fix already measured but not yet due is converted together with the one being
+        delivered, and the next delivery needs no call (one call per two fixes at 10 Hz).
         """
         pending = self._gps_pending
-        todo = [f for f in pending if f.geodetic is None and not f.lost]
-        if todo:
+        if any(f.geodetic is None and not f.lost for f in pending if f.arrival_s <= t_end_s):
+            todo = [f for f in pending if f.geodetic is None and not f.lost]
             lat, lon, alt = geodesy.ned_to_geodetic(np.array([f.pos_ned for f in todo]), self.home)
             for f, la, lo, al in zip(todo, lat.tolist(), lon.tolist(), alt.tolist()):
                 f.geodetic = (la, lo, al)
