@@ -28,11 +28,11 @@ from vehicle_sim import geodesy
 from vehicle_sim.nav import health
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.aiding import gps as gps_aid
-from vehicle_sim.nav.aiding.accel import fuse_accel
-from vehicle_sim.nav.aiding.baro import fuse_baro, updated_offset_m
+from vehicle_sim.nav.aiding.accel import fuse_prepared_accel, prepare_accel
+from vehicle_sim.nav.aiding.baro import fuse_prepared_baro, prepare_baro, updated_offset_m
 from vehicle_sim.nav.aiding.common import AidStatus, never_status, skipped
-from vehicle_sim.nav.aiding.flow import fuse_flow
-from vehicle_sim.nav.aiding.mag import fuse_mag, tilt_compensated_heading_rad
+from vehicle_sim.nav.aiding.flow import fuse_prepared_flow, prepare_flow
+from vehicle_sim.nav.aiding.mag import fuse_prepared_mag, prepare_mag, tilt_compensated_heading_rad
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
@@ -63,17 +63,13 @@ def _finite_vec(v: np.ndarray | None, shape: tuple[int, ...], bound: float) -> b
     """Shape, numeric dtype, and every element finite with |e| < bound."""
     if v is None:
         return True
-    a = np.asarray(v)
+    a = v if type(v) is np.ndarray else np.asarray(v)
     if a.shape != shape or a.dtype.kind not in "fiu":
         return False
     for e in a.tolist():
         if not abs(e) < bound:  # also False for NaN and inf
             return False
     return True
-
-
-#: NavSolution's validity fields, in the order `solution_validity` returns them.
-VALIDITY_FIELDS = ("attitude_valid", "velocity_valid", "pos_horiz_valid", "pos_vert_valid")
 
 
 def solution_validity(fault_flags, age_gps_p_s, age_gps_v_s, age_flow_s, age_baro_s, valid_timeout_s: float):
@@ -127,6 +123,7 @@ class Estimator:
         self.mode = st.ATTITUDE_MODES[attitude]
         self.cfg = config or NavConfig()
         self.naive_gps = naive_gps or not self.cfg.gps_delay_compensation
+        self._bias_limits = (self.cfg.accel_bias_limit_mps2, self.cfg.gyro_bias_limit_rad_s)
         self.filt: InsSrcdkf | InsEkf | None = None
         self.t_s = 0.0
         self.refused: dict[str, int] = {}
@@ -204,7 +201,9 @@ class Estimator:
         q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
         q.setflags(write=False)
         age = self._ages()
-        valid = self.cfg.valid_timeout_s
+        h_acc, v_acc = position_accuracy_m(pv)
+        att_ok, vel_ok, pos_h_ok, pos_v_ok = solution_validity(
+            self.fault_flags, age["gps_p"], age["gps_v"], age["flow"], age["baro"], self.cfg.valid_timeout_s)
         self._solution = NavSolution(
             t_s=self.t_s,
             pos_ned_m=x[st.POS],
@@ -212,9 +211,12 @@ class Estimator:
             q_wxyz=q,
             gyro_bias_rad_s=x[st.BG],
             accel_bias_mps2=x[st.BA],
-            **dict(zip(("pos_horiz_accuracy_m", "pos_vert_accuracy_m"), map(float, position_accuracy_m(pv)))),
-            **dict(zip(VALIDITY_FIELDS, (bool(v) for v in solution_validity(
-                self.fault_flags, age["gps_p"], age["gps_v"], age["flow"], age["baro"], valid)))),
+            pos_horiz_accuracy_m=float(h_acc),
+            pos_vert_accuracy_m=float(v_acc),
+            attitude_valid=bool(att_ok),
+            velocity_valid=bool(vel_ok),
+            pos_horiz_valid=bool(pos_h_ok),
+            pos_vert_valid=bool(pos_v_ok),
             origin_lat_deg=olat,
             origin_lon_deg=olon,
             origin_alt_m=oalt,
@@ -349,9 +351,10 @@ class Estimator:
         self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
         if s.t_s >= self._next_accel_t:
             self._next_accel_t = s.t_s + self.cfg.accel_period_s
-            args = (self._accel_lp.copy(), float(norm(self._gyro_lp)),
-                    float(norm(self._gyro_rate_lp)), self._horizontally_aided(), s.t_s)
-            self._event(lambda: self._fuse_accel(*args))
+            prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)),
+                                 float(norm(self._gyro_rate_lp)), self._horizontally_aided(), self.cfg)
+            t_s = s.t_s
+            self._event(lambda: self._fuse_accel(prep, t_s))
 
     def _lowpass(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         k = min(1.0, dt / self.cfg.accel_lowpass_tau_s)
@@ -361,9 +364,8 @@ class Estimator:
             return
         lowpass_step(self._accel_lp, self._gyro_lp, self._gyro_rate_lp, gyro, accel, k, dt)
 
-    def _fuse_accel(self, accel_lp, w_norm, wdot_norm, aided, t_s) -> None:
-        self.aid["accel"] = fuse_accel(self.filt, accel_lp, w_norm, wdot_norm, aided, self.cfg, t_s,
-                                       self.aid["accel"])
+    def _fuse_accel(self, prep, t_s: float) -> None:
+        self.aid["accel"] = fuse_prepared_accel(self.filt, prep, self.cfg, t_s, self.aid["accel"])
 
     def _event(self, fn) -> None:
         """Apply a measurement update now and remember it for GPS replays."""
@@ -381,10 +383,11 @@ class Estimator:
             self._set_cov15(self._P0.copy())
             self._buffer.clear()
             return
-        if not biases_within(f.x, self.cfg.accel_bias_limit_mps2, self.cfg.gyro_bias_limit_rad_s):
+        a_lim, g_lim = self._bias_limits
+        if not biases_within(f.x, a_lim, g_lim):
             x = f.x.copy()
-            x[st.BA] = np.clip(x[st.BA], -self.cfg.accel_bias_limit_mps2, self.cfg.accel_bias_limit_mps2)
-            x[st.BG] = np.clip(x[st.BG], -self.cfg.gyro_bias_limit_rad_s, self.cfg.gyro_bias_limit_rad_s)
+            x[st.BA] = np.clip(x[st.BA], -a_lim, a_lim)
+            x[st.BG] = np.clip(x[st.BG], -g_lim, g_lim)
             f.x = x
             self.fault_flags |= health.FAULT_BIAS_LIMIT
         self._last_good_x = f.x
@@ -456,8 +459,9 @@ class Estimator:
                 self._align_mag.popleft()
             return
         full = self.cfg.mag_mode == "3axis" or (self.cfg.mag_mode == "auto" and self._on_ground())
-        field = np.asarray(s.field_body_gauss, dtype=float)
-        self._event(lambda: self._fuse_mag(field, full, s.t_s))
+        prep = prepare_mag(np.asarray(s.field_body_gauss, dtype=float), self._field_ref_ned, full, self.cfg)
+        t_s = s.t_s
+        self._event(lambda: self._fuse_mag(prep, t_s))
         m = self.aid["mag"]
         if not full and m.rejected and m.innovation.size == 1:
             if self._heading_reject_since is None:
@@ -470,8 +474,8 @@ class Estimator:
         else:
             self._heading_reject_since = None
 
-    def _fuse_mag(self, field: np.ndarray, full: bool, t_s: float) -> None:
-        self.aid["mag"] = fuse_mag(self.filt, field, self._field_ref_ned, full, self.cfg, t_s, self.aid["mag"])
+    def _fuse_mag(self, prep: tuple, t_s: float) -> None:
+        self.aid["mag"] = fuse_prepared_mag(self.filt, prep, self.cfg, t_s, self.aid["mag"])
 
     def _on_ground(self) -> bool:
         """Stationary and within 0.5 m of the alignment height: where 3-axis mag is safe."""
@@ -491,13 +495,16 @@ class Estimator:
         if not math.isfinite(self._baro_offset_m):
             self._baro_offset_m = s.alt_m + float(self.filt.x[st.I_POS + 2])
         alt = s.alt_m
-        self._event(lambda: self._fuse_baro(alt, s.t_s))
+        prep = prepare_baro(alt, self.cfg)
+        t_s = s.t_s
+        self._event(lambda: self._fuse_baro(prep, t_s))
         if self._recent(("gps_p",), self.cfg.no_aid_timeout_s):
             self._baro_offset_m = updated_offset_m(self._baro_offset_m, alt, -float(self.filt.x[st.I_POS + 2]),
                                                    0.02, self.cfg)
 
-    def _fuse_baro(self, alt: float, t_s: float) -> None:
-        self.aid["baro"] = fuse_baro(self.filt, alt, self._baro_offset_m, self.cfg, t_s, self.aid["baro"])
+    def _fuse_baro(self, prep: tuple[np.ndarray, np.ndarray, np.ndarray], t_s: float) -> None:
+        self.aid["baro"] = fuse_prepared_baro(self.filt, *prep, self._baro_offset_m, self.cfg, t_s,
+                                              self.aid["baro"])
 
     def _on_range(self, s: RangeSample) -> None:
         self._range = s
@@ -533,11 +540,12 @@ class Estimator:
             rng = r.distance_m if ok else float("nan")
         roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
         tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
-        q = s.quality
-        self._event(lambda: self._fuse_flow(rate, body, rng, q, tilt, s.t_s))
+        prep = prepare_flow(rate, body, rng, s.quality, tilt, self.cfg)
+        t_s = s.t_s
+        self._event(lambda: self._fuse_flow(prep, t_s))
 
-    def _fuse_flow(self, rate, body, rng, quality, tilt, t_s) -> None:
-        self.aid["flow"] = fuse_flow(self.filt, rate, body, rng, quality, tilt, self.cfg, t_s, self.aid["flow"])
+    def _fuse_flow(self, prep, t_s: float) -> None:
+        self.aid["flow"] = fuse_prepared_flow(self.filt, prep, self.cfg, t_s, self.aid["flow"])
 
     def _on_gps(self, s: GpsSample) -> None:
         bad = gps_aid.quality_reason(s, self.cfg)

@@ -134,7 +134,8 @@ def norm(v: np.ndarray) -> float:
 def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
     """q_wxyz (normalised here, as the filter's may have drifted) to ZYX (roll, pitch, yaw), rad."""
     q = np.asarray(q_wxyz, dtype=float)
-    return quat.quat_to_euler(q / norm(q))
+    n = math.sqrt(q.dot(q))  # norm(q); the division on Python floats is q / n bit for bit
+    return quat.quat_to_euler([v / n for v in q.tolist()])
 
 
 def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.ndarray:

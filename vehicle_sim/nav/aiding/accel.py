@@ -17,29 +17,46 @@ from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_ACCEL, norm
 _NO_PAR = np.zeros(1)
 
 
-def fuse_accel(
-    filt, accel_lp_mps2: np.ndarray, gyro_lp_norm_rad_s: float, gyro_rate_lp_norm_rad_s2: float,
-    horizontally_aided: bool, cfg: NavConfig, t_s: float, prev: AidStatus,
-) -> AidStatus:
-    """Try one gravity update.
+def prepare_accel(
+    accel_lp_mps2: np.ndarray, gyro_lp_norm_rad_s: float, gyro_rate_lp_norm_rad_s2: float,
+    horizontally_aided: bool, cfg: NavConfig,
+) -> tuple[np.ndarray, np.ndarray, str | None]:
+    """The state-independent part of a gravity update, computed once (replays reuse it).
 
     Args:
-        filt: the core filter.
         accel_lp_mps2: low-pass specific force, FRD (3,).
         gyro_lp_norm_rad_s: |low-pass body rate|.
         gyro_rate_lp_norm_rad_s2: |low-pass angular acceleration|.
         horizontally_aided: GPS or flow fused within the no-aid timeout.
-        cfg: tuning. t_s: time, s. prev: previous status.
+        cfg: tuning.
+
+    Returns:
+        (y, var, skip_reason): skip_reason is None when the gating passes.
     """
     var = np.full(3, cfg.accel_noise_mps2**2)
     if cfg.accel_mode == "off":
-        return skipped(prev, accel_lp_mps2, var, "accel: disabled")
+        return accel_lp_mps2, var, "accel: disabled"
     if cfg.accel_mode == "unaided" and horizontally_aided:
-        return skipped(prev, accel_lp_mps2, var, "accel: off while horizontally aided")
+        return accel_lp_mps2, var, "accel: off while horizontally aided"
     static_ok = abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < cfg.accel_sigma_a_mps2
     rate_ok = gyro_lp_norm_rad_s < cfg.accel_sigma_g_rad_s
     rate_rate_ok = gyro_rate_lp_norm_rad_s2 < cfg.accel_sigma_w_rad_s2
     if not (static_ok and rate_ok and rate_rate_ok):
-        return skipped(prev, accel_lp_mps2, var, "accel: not quasi-static, skipped")
+        return accel_lp_mps2, var, "accel: not quasi-static, skipped"
+    return accel_lp_mps2, var, None
+
+
+def fuse_prepared_accel(
+    filt, prep: tuple[np.ndarray, np.ndarray, str | None], cfg: NavConfig, t_s: float, prev: AidStatus,
+) -> AidStatus:
+    """Try one gravity update from ``prepare_accel``'s output.
+
+    Args:
+        filt: the core filter. prep: ``prepare_accel``'s output.
+        cfg: tuning. t_s: time, s. prev: previous status.
+    """
+    y, var, skip_reason = prep
+    if skip_reason is not None:
+        return skipped(prev, y, var, skip_reason)
     sigma = np.full(3, cfg.accel_noise_mps2)
-    return try_fuse(filt, SENSOR_ACCEL, accel_lp_mps2, sigma, _NO_PAR, cfg.accel_gate_sigma, t_s, prev, "accel")
+    return try_fuse(filt, SENSOR_ACCEL, y, sigma, _NO_PAR, cfg.accel_gate_sigma, t_s, prev, "accel")

@@ -78,7 +78,7 @@ def finish(
 
 def try_fuse(
     filt, sensor: int, y: np.ndarray, sigma: np.ndarray, par: np.ndarray, gate_sigma: float,
-    t_s: float, prev: AidStatus, name: str,
+    t_s: float, prev: AidStatus, name: str, var: np.ndarray | None = None,
 ) -> AidStatus:
     """Innovation and gate, then fuse or reject (the shared middle of every source).
 
@@ -87,12 +87,14 @@ def try_fuse(
         sensor: ``ins.SENSOR_*`` model. y: measurement. sigma: its 1-sigma noise.
         par: model parameters. gate_sigma: gate in standard deviations.
         t_s: time of validity, s. prev: the source's previous status. name: for the reason.
+        var: ``sigma * sigma`` when the caller already has it (replays reuse it).
 
     Returns:
         The new status; the filter holds the posterior iff ``fused``.
     """
     c = filt.candidate(sensor, y, sigma, par)
-    var = sigma * sigma
+    if var is None:
+        var = sigma * sigma
     tr, verdict = gate(c.x, c.cov, c.innovation, c.innovation_var, c.nis, var, gate_sigma)
     if verdict == GATE_NONFINITE:
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: non-finite update skipped")
@@ -101,7 +103,7 @@ def try_fuse(
     if verdict == GATE_REJECTED:
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: rejected, test ratio {np.max(tr):.2f} > 1")
     filt.commit(c)
-    return finish(c, y, var, tr, True, t_s, prev, f"{name}: fused")
+    return AidStatus(y, var, c.innovation, c.innovation_var, tr, True, False, t_s, name + ": fused", c.nis)
 
 
 GATE_FUSE = 0

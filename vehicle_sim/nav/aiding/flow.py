@@ -18,30 +18,49 @@ from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.ins import SENSOR_FLOW
 
 
-def fuse_flow(
-    filt, flow_rate_rad_s: np.ndarray, body_rate_rad_s: np.ndarray, range_m: float, quality: int,
-    tilt_rad: float, cfg: NavConfig, t_s: float, prev: AidStatus,
-) -> AidStatus:
-    """Try one flow update.
+def prepare_flow(
+    flow_rate_rad_s: np.ndarray, body_rate_rad_s: np.ndarray, range_m: float, quality: int,
+    tilt_rad: float, cfg: NavConfig,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None]:
+    """The state-independent part of a flow update, computed once per sample (replays reuse it).
 
     Args:
-        filt: the core filter.
         flow_rate_rad_s: mean flow rate over the window, x/y (2,).
         body_rate_rad_s: mean body rate about x/y over the same window (2,).
         range_m: range along the boresight, m (negative or NaN: unknown).
-        quality: 0..255. tilt_rad: estimated tilt from level.
-        cfg: tuning. t_s: time, s. prev: previous status.
+        quality: 0..255. tilt_rad: estimated tilt from level. cfg: tuning.
+
+    Returns:
+        (y, sigma, var, par, skip_reason): skip_reason is None when the sample is valid.
     """
     y = np.asarray(flow_rate_rad_s, dtype=float) - np.asarray(body_rate_rad_s, dtype=float)
     q = min(max(quality, 0), 255) / 255.0
     s = cfg.flow_noise_max_rad_s - q * (cfg.flow_noise_max_rad_s - cfg.flow_noise_min_rad_s)
     sigma = np.array([s, s])
+    var = sigma * sigma
+    par = np.array([range_m])
     if quality < cfg.flow_min_quality:
-        return skipped(prev, y, sigma**2, f"flow: quality {quality} too low")
+        return y, sigma, var, par, f"flow: quality {quality} too low"
     if not (math.isfinite(range_m) and cfg.flow_min_range_m <= range_m <= cfg.flow_max_range_m):
-        return skipped(prev, y, sigma**2, f"flow: range {range_m:.2f} m outside the valid band")
+        return y, sigma, var, par, f"flow: range {range_m:.2f} m outside the valid band"
     if float(np.max(np.abs(flow_rate_rad_s))) > cfg.flow_max_rate_rad_s:
-        return skipped(prev, y, sigma**2, "flow: rate above the sensor maximum")
+        return y, sigma, var, par, "flow: rate above the sensor maximum"
     if tilt_rad > cfg.flow_max_tilt_rad:
-        return skipped(prev, y, sigma**2, "flow: tilt too large")
-    return try_fuse(filt, SENSOR_FLOW, y, sigma, np.array([range_m]), cfg.flow_gate_sigma, t_s, prev, "flow")
+        return y, sigma, var, par, "flow: tilt too large"
+    return y, sigma, var, par, None
+
+
+def fuse_prepared_flow(
+    filt, prep: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, str | None], cfg: NavConfig, t_s: float,
+    prev: AidStatus,
+) -> AidStatus:
+    """Try one flow update from ``prepare_flow``'s output.
+
+    Args:
+        filt: the core filter. prep: ``prepare_flow``'s output.
+        cfg: tuning. t_s: time, s. prev: previous status.
+    """
+    y, sigma, var, par, skip_reason = prep
+    if skip_reason is not None:
+        return skipped(prev, y, var, skip_reason)
+    return try_fuse(filt, SENSOR_FLOW, y, sigma, par, cfg.flow_gate_sigma, t_s, prev, "flow", var)

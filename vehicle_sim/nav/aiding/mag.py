@@ -37,39 +37,60 @@ def inclination_rad(field_ned_gauss: np.ndarray) -> float:
     return math.atan2(float(field_ned_gauss[2]), math.hypot(float(field_ned_gauss[0]), float(field_ned_gauss[1])))
 
 
-def fuse_mag(
-    filt, field_body_gauss: np.ndarray, field_ref_ned_gauss: np.ndarray, full_vector: bool,
-    cfg: NavConfig, t_s: float, prev: AidStatus,
-) -> AidStatus:
-    """Try one magnetometer update.
+def prepare_mag(
+    field_body_gauss: np.ndarray, field_ref_ned_gauss: np.ndarray, full_vector: bool, cfg: NavConfig,
+) -> tuple:
+    """The state-independent part of a magnetometer update, computed once (replays reuse it).
 
     Args:
-        filt: the core filter.
         field_body_gauss: measured field, FRD, gauss (3,).
         field_ref_ned_gauss: expected field in NED, gauss (3,).
         full_vector: fuse the 3-axis vector (else heading only).
-        cfg: tuning. t_s: time, s. prev: previous status (its shape is kept: 3 or 1).
+        cfg: tuning.
+
+    Returns:
+        (field, full_vector, strength_reason, ref_incl_rad, sigma, var, par, decl_rad):
+        strength_reason is None when the field strength check passes.
     """
+    field = np.asarray(field_body_gauss, dtype=float)
     strength = float(norm(field_body_gauss))
     ref_strength = float(norm(field_ref_ned_gauss))
+    strength_reason = None
+    if not abs(strength - ref_strength) < cfg.mag_strength_tol_gauss:
+        strength_reason = f"mag: strength {strength:.3f} G off reference {ref_strength:.3f} G"
+    ref_incl = inclination_rad(field_ref_ned_gauss)
+    if full_vector:
+        sigma = np.full(3, cfg.mag_noise_gauss)
+        par = np.asarray(field_ref_ned_gauss, dtype=float)
+        decl = 0.0
+    else:
+        sigma = np.array([cfg.heading_noise_rad])
+        par = np.zeros(1)
+        decl = math.atan2(float(field_ref_ned_gauss[1]), float(field_ref_ned_gauss[0]))
+    return field, full_vector, strength_reason, ref_incl, sigma, sigma**2, par, decl
+
+
+def fuse_prepared_mag(filt, prep: tuple, cfg: NavConfig, t_s: float, prev: AidStatus) -> AidStatus:
+    """Try one magnetometer update: the attitude-dependent parts (inclination, heading) and the fusion.
+
+    Args:
+        filt: the core filter. prep: ``prepare_mag``'s output.
+        cfg: tuning. t_s: time, s. prev: previous status (its shape is kept: 3 or 1).
+    """
+    field, full_vector, strength_reason, ref_incl, sigma, var, par, decl = prep
     R = np.empty((3, 3))
     quat_to_dcm(filt.x[st.QUAT], R)
-    incl = inclination_rad(R @ field_body_gauss)
-    strength_ok = abs(strength - ref_strength) < cfg.mag_strength_tol_gauss
-    incl_ok = abs(incl - inclination_rad(field_ref_ned_gauss)) < cfg.mag_incl_tol_rad
+    incl = inclination_rad(R @ field)
+    incl_ok = abs(incl - ref_incl) < cfg.mag_incl_tol_rad
     if full_vector:
-        y = np.asarray(field_body_gauss, dtype=float)
-        sigma = np.full(3, cfg.mag_noise_gauss)
-        sensor, gate, par = SENSOR_MAG, cfg.mag_gate_sigma, np.asarray(field_ref_ned_gauss, dtype=float)
+        y = field
+        sensor, gate = SENSOR_MAG, cfg.mag_gate_sigma
     else:
         roll, pitch, _ = quat_to_euler(filt.x[st.QUAT])
-        decl = math.atan2(float(field_ref_ned_gauss[1]), float(field_ref_ned_gauss[0]))
-        y = np.array([tilt_compensated_heading_rad(field_body_gauss, roll, pitch, decl)])
-        sigma = np.array([cfg.heading_noise_rad])
-        sensor, gate, par = SENSOR_HEADING, cfg.heading_gate_sigma, np.zeros(1)
-    if not strength_ok:
-        return skipped(prev, y, sigma**2, f"mag: strength {strength:.3f} G off reference {ref_strength:.3f} G")
+        y = np.array([tilt_compensated_heading_rad(field, roll, pitch, decl)])
+        sensor, gate = SENSOR_HEADING, cfg.heading_gate_sigma
+    if strength_reason is not None:
+        return skipped(prev, y, var, strength_reason)
     if not incl_ok:
-        return skipped(prev, y, sigma**2, f"mag: inclination {math.degrees(incl):.1f} deg off reference")
-    return try_fuse(filt, sensor, y, sigma, par, gate, t_s, prev, "mag" if full_vector else "heading")
-
+        return skipped(prev, y, var, f"mag: inclination {math.degrees(incl):.1f} deg off reference")
+    return try_fuse(filt, sensor, y, sigma, par, gate, t_s, prev, "mag" if full_vector else "heading", var)
