@@ -19,10 +19,11 @@ from textual.app import App, ComposeResult
 from textual.binding import Binding
 from textual.message import Message
 from textual.suggester import SuggestFromList
-from textual.widgets import ContentSwitcher, Footer, Input
+from textual.widgets import ContentSwitcher, Input
 
 from groundnav.model.mission import Mission
 from groundnav.ui.commands import COMPLETIONS, Command, CommandError, parse_command
+from groundnav.ui.completion import Completion, complete
 from groundnav.ui.screens.fly import FlyPane
 from groundnav.ui.screens.health import HealthPane
 from groundnav.ui.screens.help import HelpScreen
@@ -30,7 +31,9 @@ from groundnav.ui.screens.params import ParamsPane
 from groundnav.ui.screens.plan import PlanPane
 from groundnav.ui.session import OfflineSession, Outcome, Session, UrgentEvent
 from groundnav.ui.views import LINK_LOST, LogLine, MapView, Snapshot
+from groundnav.ui.widgets.command_line import CommandLine
 from groundnav.ui.widgets.confirm import ConfirmDialog
+from groundnav.ui.widgets.key_hints import KeyHints
 from groundnav.ui.widgets.link_banner import LinkBanner
 from groundnav.ui.widgets.messages_log import MessagesLog
 from groundnav.ui.widgets.status_line import StatusLine
@@ -70,10 +73,10 @@ class GroundnavApp(App[None]):
     TITLE = "groundnav"
 
     BINDINGS = [
-        Binding("f1,1", "show_pane('fly')", "Fly"),
-        Binding("f2,2", "show_pane('plan')", "Plan"),
-        Binding("f3,3", "show_pane('health')", "Health"),
-        Binding("f4,4", "show_pane('params')", "Params"),
+        Binding("f1,1", "show_pane('fly')", "Fly", key_display="1"),
+        Binding("f2,2", "show_pane('plan')", "Plan", key_display="2"),
+        Binding("f3,3", "show_pane('health')", "Health", key_display="3"),
+        Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
@@ -119,7 +122,7 @@ class GroundnavApp(App[None]):
         self._poll_failed = False
 
     def compose(self) -> ComposeResult:
-        """Status line and banner on top, the screens, the command line, the footer."""
+        """Status line and banner on top, the screens, the command line, the key hints (nothing overlaps)."""
         yield StatusLine(id="status")
         yield LinkBanner(id="banner")
         with ContentSwitcher(initial=self._start_screen, id="panes"):
@@ -127,13 +130,14 @@ class GroundnavApp(App[None]):
             yield PlanPane(id="plan")
             yield HealthPane(id="health")
             yield ParamsPane(id="params")
-        yield Input(
-            placeholder=": command (help for the list, right arrow completes, Esc to close)",
+        yield CommandLine(
+            self.complete_command_line,
+            placeholder=": command (Tab completes, help for the list, Esc to close)",
             suggester=SuggestFromList(COMPLETIONS, case_sensitive=False),
             id="command-line",
             classes="hidden",
         )
-        yield Footer()
+        yield KeyHints(id="key-hints")
 
     def on_mount(self) -> None:
         """Open the initial mission, start the poll, focus the first screen."""
@@ -146,7 +150,7 @@ class GroundnavApp(App[None]):
         self.params = self.query_one(ParamsPane)
         self.messages_log = self.query_one("#fly-messages", MessagesLog)
         self.switcher = self.query_one(ContentSwitcher)
-        self.command_input = self.query_one("#command-line", Input)
+        self.command_input = self.query_one("#command-line", CommandLine)
         if self._initial_mission is not None:
             self.plan.set_mission(self._initial_mission, self._initial_path)
         for note in self._notes:
@@ -188,6 +192,7 @@ class GroundnavApp(App[None]):
         current = self.switcher.current
         with self.batch_update():
             self.status_line.status = snap.status
+            self.status_line.mission_note = self.plan.upload_note
             self._show_link(snap.status.link_state, snap.status.heartbeat_age_s)
             new = snap.message_count - self._messages_seen
             if new > 0:
@@ -256,8 +261,12 @@ class GroundnavApp(App[None]):
         """Open the `:` command line."""
         line = self.command_input
         line.remove_class("hidden")
-        line.value = ""
+        line.reset()
         line.focus()
+
+    def complete_command_line(self, line: str) -> Completion:
+        """Tab on the command line: parameter names come from the last downloaded list."""
+        return complete(line, (p.name for p in self.snapshot.params))
 
     def action_close_command_line(self) -> None:
         """Close the command line without running anything."""
@@ -343,6 +352,8 @@ class GroundnavApp(App[None]):
     def on_groundnav_app_command_done(self, message: CommandDone) -> None:
         """Report a vehicle command's result."""
         outcome = message.outcome
+        if message.command.action == "wp_clear" and outcome.ok:
+            self.plan.vehicle_confirmed((), "clear")
         self.log_note(f"{message.command.text}: {outcome.text}", SEV_INFO if outcome.ok else SEV_ERROR)
         self.notify(f"{message.command.text}: {outcome.text}", severity="information" if outcome.ok else "error")
 

@@ -40,7 +40,7 @@ class HelpScreen(ModalScreen[None]):
                 for key, description in keys:
                     table.add_row(key, description)
                 yield Static(table)
-            cmds = Table(title="Command line  (press : then type; MAVProxy words)", title_justify="left", expand=True, show_edge=False)
+            cmds = Table(title="Command line  (press : then type; MAVProxy words; Tab completes, Tab again cycles)", title_justify="left", expand=True, show_edge=False)
             cmds.add_column("command", style="bold cyan", no_wrap=True)
             cmds.add_column("does")
             for usage, description in VOCABULARY:

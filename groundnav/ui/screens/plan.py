@@ -17,7 +17,12 @@ from textual.message import Message
 from textual.widgets import Input, Label, ProgressBar, Static
 
 from groundnav.formats.mission_file import load_mission, save_mission
-from groundnav.model.mission import DEFAULT_ACCEPTANCE_RADIUS_M, Mission, planned_home
+from groundnav.model.mission import (
+    DEFAULT_ACCEPTANCE_RADIUS_M,
+    Mission,
+    MissionItem,
+    planned_home,
+)
 from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
@@ -80,6 +85,13 @@ class PlanPane(Vertical):
         self._shown_range: tuple[int, int] | None = None
         #: The vehicle's current item (MISSION_CURRENT seq), -1 when unknown.
         self.vehicle_item = -1
+        #: The items the vehicle last confirmed holding, and how ("upload", "download", "clear");
+        #: None until one of those succeeds (the vehicle's mission is unknown).
+        self.vehicle_items: tuple[MissionItem, ...] | None = None
+        self.vehicle_items_by = ""
+        self._uploading: tuple[MissionItem, ...] = ()
+        #: How the plan differs from the vehicle's mission ("" when they match), kept by `refresh_view`.
+        self.upload_note = ""
 
     def compose(self) -> ComposeResult:
         """Summary, table and map side by side, error line, edit field, transfer bar."""
@@ -111,8 +123,28 @@ class PlanPane(Vertical):
         row = self.table.cursor_coordinate.row
         return (min(self.range_anchor, row), max(self.range_anchor, row))
 
+    def sync_note(self) -> str:
+        """How the plan differs from what the vehicle last confirmed, "" when it is the same.
+
+        Only the items count: the planned home is never uploaded.
+        """
+        if self.vehicle_items is None:
+            return "not uploaded" if self.editor.items else ""
+        if self.editor.items == self.vehicle_items:
+            return ""
+        if self.vehicle_items_by == "clear":
+            return "not uploaded (vehicle mission cleared)"
+        return f"modified since {self.vehicle_items_by}"
+
+    def vehicle_confirmed(self, items: tuple[MissionItem, ...], how: str) -> None:
+        """Record what the vehicle now holds after a successful upload, download or clear."""
+        self.vehicle_items = items
+        self.vehicle_items_by = how
+        self.refresh_view()
+
     def refresh_view(self) -> None:
         """Redraw table, map, summary and the error line from the editor."""
+        self.upload_note = self.sync_note()
         problems = self.editor.problems()
         typed = {cell: text for cell, (text, _) in self.rejected.items()}
         self._shown_range = self.selected_range()
@@ -136,10 +168,16 @@ class PlanPane(Vertical):
             self.refresh_view()
 
     def summary_text(self) -> Text:
-        """File, planned home, default radius, totals."""
+        """Upload state, file, planned home, totals, default radius (wraps at narrow widths)."""
         m = self.editor.mission
         stats = self.editor.stats()
-        out = Text(no_wrap=True, overflow="ellipsis")
+        out = Text()
+        if self.upload_note:
+            out.append(f"● {self.upload_note}", "bold black on yellow")
+            out.append("  ")
+        elif self.vehicle_items is not None:
+            out.append("✓ on vehicle", "bold green")
+            out.append("  ")
         name = self.path.name if self.path else "(unsaved plan)"
         out.append(name + ("*" if self.dirty else ""), "bold")
         home = m.planned_home
@@ -147,8 +185,8 @@ class PlanPane(Vertical):
             out.append("  home: not set (H)", "yellow")
         else:
             out.append(f"  home {home.lat_deg:.7f} {home.lon_deg:.7f} {home.alt_m:.1f} m AMSL")
-        out.append(f"  {len(m.items)} items  default accept {DEFAULT_ACCEPTANCE_RADIUS_M:g} m")
-        out.append(f"  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {m.meta.hover_speed_mps:g} m/s")
+        out.append(f"  {len(m.items)} items  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {m.meta.hover_speed_mps:g} m/s")
+        out.append(f"  default accept {DEFAULT_ACCEPTANCE_RADIUS_M:g} m")
         return out
 
     def _after_edit(self, cursor_row: int | None = None) -> None:
@@ -363,6 +401,7 @@ class PlanPane(Vertical):
             self._error("not uploaded: the plan is empty (use wp clear to clear the vehicle)")
             return
         self._start_transfer("upload")
+        self._uploading = self.editor.items
         self.app.session.upload_mission(
             self.editor.mission,
             lambda f: self.post_message(self.TransferProgress(f)),
@@ -394,8 +433,11 @@ class PlanPane(Vertical):
         self.query_one("#plan-result", Label).update(Text(f"{event.what}: {event.outcome.text}", style))
         if event.outcome.ok:
             self.query_one(ProgressBar).update(progress=1.0)
-            if event.mission is not None:
+            if event.what == "upload":
+                self.vehicle_confirmed(self._uploading, "upload")
+            elif event.mission is not None:
                 home = self.editor.mission.planned_home
                 mission = event.mission if event.mission.planned_home is not None or home is None else Mission(items=event.mission.items, planned_home=home)
+                self.vehicle_items, self.vehicle_items_by = mission.items, "download"
                 self.set_mission(mission, None, dirty=True)
         self.app.log_note(f"mission {event.what}: {event.outcome.text}", 6 if event.outcome.ok else 3)

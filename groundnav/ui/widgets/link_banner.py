@@ -30,6 +30,16 @@ class LinkBanner(Widget):
         self.set_class(state == LINK_LOST, "-lost")
 
     def render(self) -> Text:
-        """Draw the banner text."""
-        age = f" (no heartbeat for {self.heartbeat_age_s:.0f} s)" if math.isfinite(self.heartbeat_age_s) else ""
-        return Text(f" COMMUNICATION LOST{age} - the vehicle runs its own failsafe; waiting for the link ")
+        """Draw the banner text, in its shorter wording when the full one does not fit."""
+        return Text(banner_text(self.heartbeat_age_s, self.size.width), no_wrap=True, overflow="ellipsis")
+
+
+def banner_text(heartbeat_age_s: float, width: int = 0) -> str:
+    """The banner's words: the full sentence, or a shorter one that fits `width` cells (0: no limit)."""
+    known = math.isfinite(heartbeat_age_s)
+    age = f" (no heartbeat for {heartbeat_age_s:.0f} s)" if known else ""
+    full = f" COMMUNICATION LOST{age} - the vehicle runs its own failsafe; waiting for the link "
+    if not width or len(full) <= width:
+        return full
+    age = f" (no heartbeat {heartbeat_age_s:.0f} s)" if known else ""
+    return f" COMMUNICATION LOST{age} - vehicle on its own failsafe; waiting "

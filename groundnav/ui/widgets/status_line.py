@@ -26,47 +26,77 @@ def format_flight_time(seconds: float) -> str:
     return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
 
 
-def status_text(v: StatusView) -> Text:
-    """Render a status view as one line of styled text."""
-    t = Text(no_wrap=True, overflow="ellipsis")
+def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
+    """(text, style) per field, in priority order; `short` drops the labels a reader can do without."""
     if v.link_state == LINK_OK:
-        t.append(f"LINK {v.link_loss_pct:.0f}% loss", "green" if v.link_loss_pct < 10 else "yellow")
+        loss = f"LINK {v.link_loss_pct:.0f}%" + ("" if short else " loss")
+        link = (loss, "green" if v.link_loss_pct < 10 else "yellow")
     elif v.link_state == LINK_LOST:
-        t.append("LINK LOST", "bold white on red")
+        link = ("LINK LOST", "bold white on red")
     elif v.link_state == LINK_WAITING:
-        t.append("LINK waiting", "yellow")
+        link = ("LINK waiting", "yellow")
     else:
-        t.append("OFFLINE (planning)", "dim")
-    t.append(" | ")
-    t.append(v.mode, "bold")
-    t.append(" | ")
-    t.append("ARMED" if v.armed else "disarmed", "bold red" if v.armed else "green")
-    t.append(" | GPS ")
+        link = ("OFFLINE" if short else "OFFLINE (planning)", "dim")
     fix = GPS_FIX_NAMES.get(v.gps_fix_type, str(v.gps_fix_type))
-    t.append(f"{fix} {v.satellites} sats", "green" if v.gps_fix_type >= 3 else "yellow")
-    t.append(" | BAT ")
+    gps = f"GPS {fix}({v.satellites})" if short else f"GPS {fix} {v.satellites} sats"
     low = math.isfinite(v.battery_pct) and v.battery_pct < 25
-    t.append(f"{_num(v.battery_v, '.1f', 'V')} {_num(v.battery_pct, '.0f', '%')}", "red" if low else "")
-    t.append(" | EST ")
-    t.append(v.estimator_grade, GRADE_STYLE.get(v.estimator_grade, "dim"))
-    t.append(" | WP ")
-    if v.wp_total > 0 and v.wp_current >= 0:
-        t.append(f"{v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}")
-    else:
-        t.append("-")
-    t.append(f" | {format_flight_time(v.flight_time_s)}")
+    bat = f"BAT {_num(v.battery_v, '.1f', 'V')} {_num(v.battery_pct, '.0f', '%')}"
+    if short:  # "15.9V 71%" says what it is; an unknown battery still needs its label
+        bat = bat.removeprefix("BAT ") if math.isfinite(v.battery_v) else "BAT -"
+    wp = f"WP {v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}" if v.wp_total > 0 and v.wp_current >= 0 else "WP -"
+    return [
+        link,
+        (v.mode, "bold"),
+        ("ARMED", "bold red") if v.armed else ("disarmed", "green"),
+        (gps, "green" if v.gps_fix_type >= 3 else "yellow"),
+        (bat, "red" if low else ""),
+        (f"EST {v.estimator_grade}", GRADE_STYLE.get(v.estimator_grade, "dim")),
+        (wp, ""),
+        (format_flight_time(v.flight_time_s), ""),
+    ]
+
+
+def _join(fields: list[tuple[str, str]], separator: str) -> Text:
+    t = Text(no_wrap=True, overflow="ellipsis")
+    for i, (text, style) in enumerate(fields):
+        if i:
+            t.append(separator)
+        t.append(text, style)
     return t
 
 
+def status_text(v: StatusView, width: int = 0, mission_note: str = "") -> Text:
+    """Render a status view as one line that fits `width` cells when it can.
+
+    The full wording is used when it fits; otherwise labels shorten ("GPS 3D(14)"
+    for "GPS 3D 14 sats") and the separators narrow, so no field is lost at 80
+    columns. `mission_note` ("not uploaded"...) is added last, only if there is room.
+
+    Args:
+        v: The vehicle state.
+        width: Cells available; 0 means no limit.
+        mission_note: The planner's mission state, "" for none.
+    """
+    note = [(f"● {mission_note}", "bold yellow")] if mission_note else []
+    attempts = [(short, sep, extra) for extra in (note, []) for short, sep in ((False, " | "), (True, " | "), (True, "  "))]
+    for short, sep, extra in attempts:
+        text = _join(_fields(v, short) + extra, sep)
+        if not width or text.cell_len <= width:
+            return text
+    return text
+
+
 class StatusLine(Widget):
-    """One line of vehicle state, always on screen."""
+    """One line of vehicle state, always on screen, worded to fit its width."""
 
     DEFAULT_CSS = """
     StatusLine { height: 1; }
     """
 
     status: reactive[StatusView] = reactive(StatusView)
+    #: The planner's mission state ("not uploaded", "modified since upload"), "" when in step.
+    mission_note: reactive[str] = reactive("")
 
     def render(self) -> Text:
         """Draw the status line."""
-        return status_text(self.status)
+        return status_text(self.status, self.content_size.width, self.mission_note)

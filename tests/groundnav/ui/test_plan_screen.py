@@ -5,6 +5,7 @@ from pathlib import Path
 from groundnav.formats.mission_file import load_mission
 from groundnav.model.mission import Mission, planned_home
 from groundnav.ui.app import GroundnavApp
+from groundnav.ui.session import Outcome
 from groundnav.ui.widgets.mission_table import ERROR_STYLE
 from groundnav.ui.screens.plan import PlanPane
 
@@ -180,3 +181,103 @@ async def test_download_replaces_the_plan_and_keeps_the_planned_home():
         assert "download: ACCEPTED" in str(app.query_one("#plan-result").render())
         await pilot.press("u")  # a download is undoable like any edit
         assert len(plan.editor.items) == 1
+
+
+def summary(app) -> str:
+    return str(app.query_one("#plan-summary").render())
+
+
+async def test_not_uploaded_marker_clears_after_a_successful_upload_and_returns_on_edit():
+    session = ScriptedSession()
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "a")
+        assert "● not uploaded" in summary(app)
+        app.poll()
+        assert "● not uploaded" in app.status_line.render().plain
+        await pilot.press("ctrl+w")
+        await pilot.pause()
+        assert plan.upload_note == ""
+        assert "✓ on vehicle" in summary(app) and "not uploaded" not in summary(app)
+        app.poll()
+        assert "●" not in app.status_line.render().plain
+        await pilot.press("a")
+        assert "● modified since upload" in summary(app)
+        await pilot.press("u")  # back to what the vehicle holds
+        assert "✓ on vehicle" in summary(app)
+
+
+async def test_failed_upload_keeps_the_marker_because_the_old_mission_stays_on_the_vehicle():
+    session = ScriptedSession()
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "ctrl+w")
+        await pilot.pause()
+        await pilot.press("a")
+        session.outcome = Outcome(False, "upload: MAV_MISSION_NO_SPACE")
+        await pilot.press("ctrl+w")
+        await pilot.pause()
+        assert len(session.uploads) == 2
+        assert "MAV_MISSION_NO_SPACE" in str(app.query_one("#plan-result").render())
+        assert plan.upload_note == "modified since upload"
+        assert len(plan.vehicle_items) == 1  # still the first upload
+
+
+async def test_loaded_file_is_not_uploaded_until_sent(tmp_path: Path):
+    session = ScriptedSession()
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("a", "ctrl+w")
+        await pilot.pause()
+        path = tmp_path / "other.plan"
+        app.run_command_line(f"wp save {path}")
+        app.run_command_line(f"wp load {path}")  # the same items: still what the vehicle holds
+        await pilot.pause()
+        assert "✓ on vehicle" in summary(app)
+        await pilot.press("a")
+        app.run_command_line(f"wp save {path}")
+        await pilot.press("x")
+        app.run_command_line(f"wp load {path}")
+        await pilot.pause()
+        assert "● modified since upload" in summary(app)
+
+
+async def test_download_clears_the_marker_and_wp_clear_sets_it():
+    from groundnav.model.mission import waypoint
+
+    session = ScriptedSession()
+    session.download_result = Mission(items=(waypoint(47.398, 8.546, 12.0),))
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "a")
+        assert plan.upload_note == "not uploaded"
+        await pilot.press("ctrl+r")
+        await pilot.pause()
+        assert plan.upload_note == ""
+        app.run_command_line("wp clear")
+        await pilot.pause()
+        assert plan.upload_note == "not uploaded (vehicle mission cleared)"
+        assert "● not uploaded (vehicle mission cleared)" in summary(app)
+
+
+async def test_failed_download_keeps_the_marker():
+    session = ScriptedSession()
+    session.outcome = Outcome(False, "download: timed out")
+    app = planner_app(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "ctrl+r")
+        await pilot.pause()
+        assert plan.upload_note == "not uploaded"
+        assert len(plan.editor.items) == 1
+
+
+async def test_empty_plan_with_nothing_known_shows_no_marker():
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        assert app.query_one(PlanPane).upload_note == ""
+        assert "●" not in summary(app) and "✓" not in summary(app)

@@ -75,3 +75,27 @@ def test_braille_dots_combine_within_a_cell():
     assert c.plain_lines() == [chr(0x2800 + 0x01 + 0x80)]
     c.set_dot(5, 5)  # outside: ignored
     assert c.plain_lines() == [chr(0x2881)]
+
+
+def test_status_line_shortens_its_labels_to_fit_80_columns_and_adds_the_mission_note_only_if_room():
+    v = StatusView(link_state="ok", link_loss_pct=1.2, mode="MISSION", armed=True, gps_fix_type=3, satellites=14,
+                   battery_v=15.9, battery_pct=71, estimator_grade="amber", wp_current=3, wp_total=6, wp_dist_m=14.6,
+                   flight_time_s=83)
+    wide = status_text(v, 118, "not uploaded").plain
+    assert "GPS 3D 14 sats" in wide and wide.endswith("● not uploaded")
+    narrow = status_text(v, 78, "not uploaded").plain
+    assert len(narrow) <= 78 and "●" not in narrow
+    for part in ("LINK 1%", "MISSION", "ARMED", "GPS 3D(14)", "15.9V 71%", "EST amber", "WP 3/6 15m", "1:23"):
+        assert part in narrow
+    assert "BAT -" in status_text(StatusView(), 78).plain  # an unknown battery keeps its label
+
+
+def test_key_hints_wrap_between_hints_never_inside_one():
+    from groundnav.ui.widgets.key_hints import GAP, pack_hints
+
+    hints = [("a", "Arm"), ("t", "Takeoff"), ("m", "Start mission"), ("ctrl+x", "A very long description indeed")]
+    rows = pack_hints(hints, 20)
+    assert [h for row in rows for h in row] == hints
+    assert rows[0] == [("a", "Arm"), ("t", "Takeoff")]  # 5 + GAP + 9 = 16 cells; the next would not fit
+    assert all(len(row) == 1 or sum(len(k) + 1 + len(d) for k, d in row) + GAP * (len(row) - 1) <= 20 for row in rows)
+    assert pack_hints(hints, 0) == [hints]
