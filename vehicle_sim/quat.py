@@ -14,7 +14,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def qmul_wxyz(aw, ax, ay, az, bw, bx, by, bz):
     """Hamilton product a (x) b of two scalar-first quaternions given as components.
 

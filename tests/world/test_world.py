@@ -37,14 +37,14 @@ def test_every_sensor_delivers_at_its_rate():
         t: sum(isinstance(s, t) for s in samples)
         for t in (ImuSample, MagSample, BaroSample, FlowSample, RangeSample, GpsSample, BatterySample)
     }
-    # 10 Hz GPS: the epochs at 0.1 ... 1.8 s have arrived 120 +/- 5 ms later.
+    # 5 Hz GPS: the epochs at 0.2 ... 1.8 s have arrived 120 +/- 5 ms later.
     assert counts == {
         ImuSample: 500,
         MagSample: 100,
         BaroSample: 100,
         FlowSample: 100,
         RangeSample: 100,
-        GpsSample: 18,
+        GpsSample: 9,
         BatterySample: 20,
     }
 

@@ -55,7 +55,7 @@ L_YAW_KEPT = 7
 N_ATT_LOG = 8
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_dcm_z(q0, q1, q2, q3):
     """Third column of R(q) (body z axis in NED) for a unit quaternion body->NED."""
     return (
@@ -65,13 +65,13 @@ def quat_dcm_z(q0, q1, q2, q3):
     )
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _normalise4(q0, q1, q2, q3):
     n = math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
     return q0 / n, q1 / n, q2 / n, q3 / n
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_error(q, q_des, yaw_weight):
     """PX4's yaw-deprioritised attitude error 2 sign(q_e,w) q_e,v, rad, body FRD.
 
@@ -117,7 +117,7 @@ def attitude_error(q, q_des, yaw_weight):
     return 2.0 * e1, 2.0 * e2, ez
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def attitude_step(
     motor_mode, pos_out, q, gyro_raw_rad_s, gyro_bias_rad_s, integrate, state, gains, vehicle,
     dt_s, omega_out, log_out,
@@ -220,7 +220,7 @@ def attitude_step(
     log_out[7] = kept
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def propagate_attitude(q, gyro_raw_rad_s, gyro_bias_rad_s, dt_s):
     """Advance q (body->NED, scalar first) in place by one IMU window of bias-corrected rate.
 

@@ -46,7 +46,7 @@ def allocation_matrix(arm_offset_m: float, torque_ratio_m: float) -> np.ndarray:
     return m
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def mix(thrust_n, tau_x, tau_y, tau_z, vehicle, omega_out):
     """Motor speeds for a collective thrust and body torques, desaturated.
 

@@ -56,12 +56,12 @@ O_ACC_DES = slice(10, 13)
 N_POS_OUT = 13
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _clamp(x, lo, hi):
     return min(max(x, lo), hi)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def body_z_to_quat(zx, zy, zz, yaw_rad, out, offset):
     """Attitude whose body z axis is the unit vector z and whose heading is yaw.
 
@@ -119,7 +119,7 @@ def body_z_to_quat(zx, zy, zz, yaw_rad, out, offset):
     out[offset + 3] = qz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def position_step(
     p_sp, v_ff, a_ff, yaw_sp_rad, xy_pos_mode, z_pos_mode, pos, vel, integrate, state, gains,
     vehicle, dt_s, out,
@@ -236,7 +236,7 @@ def position_step(
     out[12] = fz / m + GRAVITY_MPS2
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def reset_state(state):
     """Zero a controller state vector (integrators, filters) in place."""
     for i in range(state.shape[0]):

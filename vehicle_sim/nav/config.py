@@ -82,6 +82,9 @@ class NavConfig:
     gps_reset_timeout_s: float = 7.0
     gps_max_delay_s: float = 0.5
     gps_delay_compensation: bool = True
+    # Longest stretch of IMU windows a GPS replay integrates in one time update
+    # (0: each window exactly as live); 0.02 s spans the 50 Hz aiding interval.
+    gps_replay_window_s: float = 0.02
     # Barometer (3.5).
     baro_noise_m: float = 0.3
     baro_gate_sigma: float = 5.0

@@ -6,6 +6,9 @@ valid at ``t_pps`` restores the newest slot at or before it, re-applies that
 slot's updates, fuses the fix, then replays every later IMU window *and every
 later mag/baro/flow/accel update* in order, so no in-window information is lost.
 The fix itself joins the slot's updates, so a later, older-stamped fix replays it.
+A replay may integrate several windows in one time update and leave the
+windows inside such a merge without a snapshot (``snap is None``); a later fix
+valid at one of them restores the newest earlier snapshot and replays forward.
 """
 
 from __future__ import annotations
@@ -19,13 +22,13 @@ import numpy as np
 
 @dataclass(slots=True)
 class Slot:
-    """One IMU window in the buffer (mutable: replays refresh ``snap``)."""
+    """One IMU window in the buffer (mutable: replays refresh ``snap``, None inside a merge)."""
 
     t_s: float
     gyro_rad_s: np.ndarray
     accel_mps2: np.ndarray
     dt_s: float
-    snap: tuple
+    snap: tuple | None
     events: list[Callable[[], None]] = field(default_factory=list)
 
 
@@ -72,30 +75,40 @@ class DelayBuffer:
             t_pps_s: time of validity, s.
             restore: puts the filter at a snapshot.
             propagate: runs the time updates of consecutive stored windows in order,
-                refreshing each one's ``snap``; called once per run of windows up to
+                refreshing the last one's ``snap`` and each other one's (or setting it
+                to None where it merged windows); called once per run of windows up to
                 (and including) the next one with measurement updates, so a compiled
                 filter can replay a whole run in one call.
             fuse: applies the delayed measurement at the restored time.
 
         Returns:
             The number of IMU windows replayed, or -1 when ``t_pps_s`` is older
-            than the buffer (nothing done).
+            than the buffer's oldest snapshot (nothing done).
         """
         j = -1
         for k in range(len(self._slots) - 1, -1, -1):
             if self._slots[k].t_s <= t_pps_s:
                 j = k
                 break
-        if j < 0:
+        i = j
+        while i >= 0 and self._slots[i].snap is None:
+            i -= 1
+        if i < 0:
             return -1
-        slot = self._slots[j]
+        slot = self._slots[i]
         restore(slot.snap)
         for ev in slot.events:
             ev()
+        self._replay(i + 1, j + 1, propagate)
         fuse()
-        slot.events.append(fuse)
+        self._slots[j].events.append(fuse)
+        self._replay(j + 1, len(self._slots), propagate)
+        return len(self._slots) - 1 - i
+
+    def _replay(self, start: int, stop: int, propagate: Callable[[list[Slot]], None]) -> None:
+        """Re-run slots[start:stop]: runs of time updates, each slot's measurement updates in order."""
         run: list[Slot] = []
-        for k in range(j + 1, len(self._slots)):
+        for k in range(start, stop):
             s = self._slots[k]
             run.append(s)
             if s.events:
@@ -105,4 +118,3 @@ class DelayBuffer:
                     ev()
         if run:
             propagate(run)
-        return len(self._slots) - 1 - j

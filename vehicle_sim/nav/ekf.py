@@ -42,7 +42,7 @@ from vehicle_sim.nav.ins import (
 _IP, _IV, _IA, _IBA, _IBG = 0, 3, st.IE_ATT, st.IE_BA, st.IE_BG
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _skew_into(M: np.ndarray, r0: int, c0: int, v0: float, v1: float, v2: float, k: float) -> None:
     """M[r0:r0+3, c0:c0+3] += k [v]x."""
     M[r0, c0 + 1] += -k * v2
@@ -53,7 +53,7 @@ def _skew_into(M: np.ndarray, r0: int, c0: int, v0: float, v1: float, v2: float,
     M[r0 + 2, c0 + 1] += k * v0
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def process_jacobian(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float) -> np.ndarray:
     """Discrete error-state transition F = I + Fc dt (15, 15)."""
     R = np.empty((3, 3))
@@ -84,7 +84,7 @@ def process_jacobian(x: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: flo
     return F
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ekf_predict(
     x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float,
     sigma_noise: np.ndarray, Sq: np.ndarray,
@@ -100,7 +100,7 @@ def ekf_predict(
     return x_new, 0.5 * (P_new + P_new.T)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ekf_predict_run(
     x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, sigma_noise: np.ndarray,
     Sq: np.ndarray,
@@ -116,7 +116,7 @@ def ekf_predict_run(
     return xs, Ps
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -> np.ndarray:
     """Analytic H (ny, 15) of ``ins.observe`` w.r.t. the error15 state (5.2)."""
     H = np.zeros((ny, st.N_ERR15))
@@ -172,7 +172,7 @@ def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -
     return H
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ekf_measure(
     x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:

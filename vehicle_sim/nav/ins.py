@@ -25,7 +25,6 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from vehicle_sim import quat
 
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.srcdkf import H_STEP, nis, predict_factor, row_sq_norms, tria, update_factor
@@ -47,7 +46,7 @@ _IP, _IV, _IQ, _IBA, _IBG = st.I_POS, st.I_VEL, st.I_QUAT, st.I_BA, st.I_BG
 
 
 # ---------------------------------------------------------------- quaternions
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _qmul(aw, ax, ay, az, bw, bx, by, bz):
     """Hamilton product on scalars (no temporaries in the hot loops)."""
     return (
@@ -58,7 +57,7 @@ def _qmul(aw, ax, ay, az, bw, bx, by, bz):
     )
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _qexp(tx, ty, tz):
     """Exp of a rotation vector on scalars.
 
@@ -75,7 +74,7 @@ def _qexp(tx, ty, tz):
     return math.cos(0.5 * ang), k * tx, k * ty, k * tz
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     """Hamilton product a (x) b (scalar first) into ``out``."""
     aw, ax, ay, az = a[0], a[1], a[2], a[3]
@@ -86,7 +85,7 @@ def quat_mul(a: np.ndarray, b: np.ndarray, out: np.ndarray) -> None:
     out[3] = aw * bz + ax * by - ay * bx + az * bw
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_log(q: np.ndarray, out: np.ndarray) -> None:
     """Log of a unit quaternion into a rotation vector (rad), shortest way round."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -102,7 +101,7 @@ def quat_log(q: np.ndarray, out: np.ndarray) -> None:
     out[2] = k * z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_to_dcm(q: np.ndarray, R: np.ndarray) -> None:
     """R(q/|q|) = C_b^n into ``R`` (3, 3) (2.2)."""
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
@@ -118,7 +117,7 @@ def quat_to_dcm(q: np.ndarray, R: np.ndarray) -> None:
     R[2, 2] = 1.0 - 2.0 * (x * x + y * y)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def quat_yaw(q: np.ndarray) -> float:
     """ZYX yaw of q, rad in (-pi, pi]."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -131,11 +130,19 @@ def norm(v: np.ndarray) -> float:
     return math.sqrt(a.dot(a))
 
 
+@njit(cache=True, error_model="numpy")
 def quat_to_euler(q_wxyz: np.ndarray) -> tuple[float, float, float]:
-    """q_wxyz (normalised here, as the filter's may have drifted) to ZYX (roll, pitch, yaw), rad."""
-    q = np.asarray(q_wxyz, dtype=float)
-    n = math.sqrt(q.dot(q))  # norm(q); the division on Python floats is q / n bit for bit
-    return quat.quat_to_euler([v / n for v in q.tolist()])
+    """q_wxyz (normalised here, as the filter's may have drifted) to ZYX (roll, pitch, yaw), rad.
+
+    Compiled, the same expressions as ``vehicle_sim.quat.quat_to_euler``: the
+    aiding sources call it on every mag, flow and range sample.
+    """
+    n = math.sqrt(q_wxyz[0] * q_wxyz[0] + q_wxyz[1] * q_wxyz[1] + q_wxyz[2] * q_wxyz[2] + q_wxyz[3] * q_wxyz[3])
+    w, x, y, z = q_wxyz[0] / n, q_wxyz[1] / n, q_wxyz[2] / n, q_wxyz[3] / n
+    roll = math.atan2(2 * (w * x + y * z), 1 - 2 * (x * x + y * y))
+    pitch = math.asin(max(-1.0, min(1.0, 2 * (w * y - z * x))))
+    yaw = math.atan2(2 * (w * z + x * y), 1 - 2 * (y * y + z * z))
+    return roll, pitch, yaw
 
 
 def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.ndarray:
@@ -149,7 +156,7 @@ def attitude_error_rad(q_est_wxyz: np.ndarray, q_true_wxyz: np.ndarray) -> np.nd
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lowpass_step(
     accel_lp: np.ndarray, gyro_lp: np.ndarray, gyro_rate_lp: np.ndarray, gyro: np.ndarray, accel: np.ndarray,
     k: float, dt: float,
@@ -163,7 +170,7 @@ def lowpass_step(
 
 
 # ------------------------------------------------------------ manifold hooks
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def boxplus(x: np.ndarray, d: np.ndarray, mode: int, out: np.ndarray) -> None:
     """out = x (+) d: additive except the error15 attitude, q (x) Exp(dtheta)."""
     if mode == st.MODE_ADDITIVE16:
@@ -179,7 +186,7 @@ def boxplus(x: np.ndarray, d: np.ndarray, mode: int, out: np.ndarray) -> None:
         out[_IBA + i] = x[_IBA + i] + d[st.IE_BA + i]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def boxminus(x1: np.ndarray, x0: np.ndarray, mode: int, out: np.ndarray) -> None:
     """out = x1 (-) x0, the inverse of ``boxplus``."""
     if mode == st.MODE_ADDITIVE16:
@@ -208,7 +215,7 @@ def boxminus(x1: np.ndarray, x0: np.ndarray, mode: int, out: np.ndarray) -> None
 
 
 # ---------------------------------------------------------------- process f
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ins_step(
     x: np.ndarray, noise: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, out: np.ndarray
 ) -> None:
@@ -240,7 +247,7 @@ def ins_step(
         out[_IBA + n] = x[_IBA + n]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def additive16_guard(x: np.ndarray, S: np.ndarray) -> np.ndarray:
     """Normalise q and project S on the tangent space with a radial floor (2.4)."""
     qn = math.sqrt(x[_IQ] ** 2 + x[_IQ + 1] ** 2 + x[_IQ + 2] ** 2 + x[_IQ + 3] ** 2)
@@ -262,7 +269,7 @@ def additive16_guard(x: np.ndarray, S: np.ndarray) -> np.ndarray:
     return tria(M)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def srcdkf_predict(
     x: np.ndarray,
     S: np.ndarray,
@@ -318,7 +325,7 @@ def srcdkf_predict(
     return x_new, S_new
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def srcdkf_predict_run(
     x: np.ndarray, S: np.ndarray, mode: int, gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray,
     sigma_noise: np.ndarray, Sq: np.ndarray,
@@ -343,7 +350,7 @@ def srcdkf_predict_run(
 
 
 # ---------------------------------------------------------- observations h
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> None:
     """Predicted observation of ``sensor`` for state x into ``out`` (3.1-3.5).
 
@@ -381,13 +388,13 @@ def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> Non
         out[1] = vbx / par[0]
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def wrap_pi(a: float) -> float:
     """Wrap an angle to (-pi, pi]."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def srcdkf_measure(
     x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray,
     par: np.ndarray, downdate: bool = False,
@@ -483,8 +490,7 @@ class InsSrcdkf:
 
     def pos_variances(self) -> np.ndarray:
         """Variances of the N, E, D position errors (row norms of S), m^2."""
-        rows = self.S[st.POS]
-        return np.einsum("ij,ij->i", rows, rows)
+        return row_sq_norms(self.S[st.POS])
 
     def predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray,
                 Sq: np.ndarray) -> None:
@@ -520,7 +526,7 @@ class InsSrcdkf:
         return factor_ok(self.x, self.S)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def biases_within(x: np.ndarray, accel_limit: float, gyro_limit: float) -> bool:
     """True when every bias component lies inside its learning limit (4.4)."""
     for i in range(3):
@@ -529,7 +535,7 @@ def biases_within(x: np.ndarray, accel_limit: float, gyro_limit: float) -> bool:
     return True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def factor_ok(x: np.ndarray, S: np.ndarray) -> bool:
     """x and S finite, S's diagonal positive and not singular relative to its largest entry."""
     for v in x:

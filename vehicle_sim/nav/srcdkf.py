@@ -31,7 +31,7 @@ from numba import njit
 H_STEP = math.sqrt(3.0)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cdkf_weights(L: int, h: float) -> tuple[float, float, float, float]:
     """Return (w0m, wim, sqrt(wc1), sqrt(wc2)) for augmented dimension L (1.1)."""
     h2 = h * h
@@ -40,7 +40,7 @@ def cdkf_weights(L: int, h: float) -> tuple[float, float, float, float]:
     return w0m, wim, 1.0 / (2.0 * h), math.sqrt(h2 - 1.0) / (2.0 * h2)
 
 
-@njit(cache=True, fastmath={"reassoc", "contract", "nsz", "arcp"})
+@njit(cache=True, error_model="numpy", fastmath={"reassoc", "contract", "nsz", "arcp"})
 def tria(M: np.ndarray) -> np.ndarray:
     """Lower-triangular S with S S^T = M M^T, positive diagonal (``qr{M}`` of 1.2).
 
@@ -76,7 +76,7 @@ def tria(M: np.ndarray) -> np.ndarray:
     return S
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def cholupdate_down(S: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, bool]:
     """Factor of S S^T - U U^T by hyperbolic rotations, one column of U at a time (1.6).
 
@@ -103,7 +103,7 @@ def cholupdate_down(S: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, bool]:
     return L, True
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def forward_solve(Lo: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Solve Lo X = B for lower-triangular Lo (n, n), B (n, k)."""
     n, k = B.shape
@@ -117,7 +117,7 @@ def forward_solve(Lo: np.ndarray, B: np.ndarray) -> np.ndarray:
     return X
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def backward_solve_t(Lo: np.ndarray, B: np.ndarray) -> np.ndarray:
     """Solve Lo^T X = B for lower-triangular Lo (n, n), B (n, k)."""
     n, k = B.shape
@@ -131,7 +131,7 @@ def backward_solve_t(Lo: np.ndarray, B: np.ndarray) -> np.ndarray:
     return X
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sigma_deltas(Sa: np.ndarray, h: float) -> np.ndarray:
     """Sigma-point perturbations [0, +h Sa, -h Sa] as rows, shape (2L+1, L) (1.3-2)."""
     L = Sa.shape[0]
@@ -143,7 +143,7 @@ def sigma_deltas(Sa: np.ndarray, h: float) -> np.ndarray:
     return Z
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def predict_factor(D: np.ndarray, Sq: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
     """Time-update mean and factor from propagated deltas (1.3-4..6).
 
@@ -178,7 +178,7 @@ def predict_factor(D: np.ndarray, Sq: np.ndarray, h: float) -> tuple[np.ndarray,
     return mean, tria(M)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def update_factor(
     S: np.ndarray, Y: np.ndarray, y: np.ndarray, Sn: np.ndarray, h: float, downdate: bool = False
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -269,7 +269,7 @@ def update_factor(
     return dx, tria(Mx), nu, Sy, KT.T.copy()
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def row_sq_norms(Sy: np.ndarray) -> np.ndarray:
     """diag(Sy Sy^T): the innovation variances."""
     ny, m = Sy.shape
@@ -280,7 +280,7 @@ def row_sq_norms(Sy: np.ndarray) -> np.ndarray:
     return out
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def nis(Sy: np.ndarray, nu: np.ndarray) -> float:
     """Normalised innovation squared nu^T (Sy Sy^T)^-1 nu via one triangular solve."""
     e = forward_solve(Sy, nu.reshape(-1, 1).copy())

@@ -74,13 +74,13 @@ def battery_init_state(cfg: BatteryConfig) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def open_circuit_v(soc: float, cells: float) -> float:
     """Pack open-circuit voltage at a state of charge, V."""
     return cells * np.interp(min(max(soc, 0.0), 1.0), OCV_SOC, OCV_CELL_V)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def battery_step(rotor_rad_s: np.ndarray, dt_s: float, s: np.ndarray, p: np.ndarray) -> None:
     """Draw one step's charge for the rotors' power; updates soc, voltage and currents."""
     mech_w = 0.0

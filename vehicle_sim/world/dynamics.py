@@ -66,7 +66,7 @@ def airframe_params(airframe: Airframe) -> np.ndarray:
     return p
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def body_to_ned(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, float, float]:
     """R(q) v for a w-first quaternion q (array with q[0..3]) and a body vector v."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -77,7 +77,7 @@ def body_to_ned(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, 
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def ned_to_body(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, float, float]:
     """R(q)^T v for a w-first quaternion q and an NED vector v."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -88,7 +88,7 @@ def ned_to_body(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, 
     )
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def specific_force_body(x: np.ndarray, wind_ned: np.ndarray, p: np.ndarray) -> tuple[float, float, float]:
     """Airborne specific force f^b = (-T e3 + F_aero^b) / m, FRD, m/s^2 (accelerometer truth)."""
     kt = p[P_KT]
@@ -99,7 +99,7 @@ def specific_force_body(x: np.ndarray, wind_ned: np.ndarray, p: np.ndarray) -> t
     return (-mu_eff * vr0 - body * vr0, -mu_eff * vr1 - body * vr1, -thrust / p[P_MASS] - body * vr2)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def derivative(x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, p: np.ndarray, xdot: np.ndarray) -> None:
     """xdot = f(x, cmd, wind): the equations of the module docstring.
 
@@ -147,7 +147,7 @@ def derivative(x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, p: np.ndarr
         xdot[13 + i] = (c - x[13 + i]) / p[P_TAU_M]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def normalize_quaternion(x: np.ndarray) -> None:
     """Renormalise x[6:10] in place."""
     n = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
@@ -155,7 +155,7 @@ def normalize_quaternion(x: np.ndarray) -> None:
         x[i] /= n
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def rk4_step(
     x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, dt_s: float, p: np.ndarray, work: np.ndarray
 ) -> None:
@@ -180,7 +180,7 @@ def rk4_step(
     normalize_quaternion(x)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _levelling_rate(x: np.ndarray) -> None:
     """Set the body rate of a landed vehicle: roll/pitch back to level on its legs, no yaw."""
     d0, d1, _ = ned_to_body(x[6:10], 0.0, 0.0, 1.0)
@@ -190,7 +190,7 @@ def _levelling_rate(x: np.ndarray) -> None:
     x[12] = 0.0
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def step(
     x: np.ndarray,
     cmd: np.ndarray,

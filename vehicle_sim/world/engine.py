@@ -142,20 +142,20 @@ def pack_tables(tables: list[np.ndarray], ist: np.ndarray) -> np.ndarray:
     return packed
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _table(tables: np.ndarray, ist: np.ndarray, which: int) -> np.ndarray:
     i = I_TABLES + 3 * which
     return tables[ist[i] : ist[i] + ist[i + 1], : ist[i + 2]]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _take(noise: np.ndarray, ist: np.ndarray, stream: int, n: int) -> np.ndarray:
     c = ist[I_CURSORS + stream]
     ist[I_CURSORS + stream] = c + n
     return noise[stream, c : c + n]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _window_offset(events: np.ndarray, t_s: float, cols: int, out: np.ndarray) -> None:
     """Sum columns 2.. of events (t_start, t_end, values...) active at t_s into out."""
     for j in range(cols):
@@ -371,7 +371,7 @@ TRUTH_TEMP, TRUTH_BARO_BIAS = 12, 13
 N_TRUTH = 14
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def truth_extras(st: np.ndarray, par: np.ndarray, ist: np.ndarray, out: np.ndarray) -> None:
     """Truth that is not a state: NED acceleration, current sensor biases, IMU temperature.
 

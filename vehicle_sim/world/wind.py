@@ -189,7 +189,7 @@ def turbulence_filter(wind: WindConfig, dt_s: float) -> TurbulenceFilter:
     return TurbulenceFilter(a, l, rotation @ c, p0)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def wind_step(
     t_s: float,
     state: np.ndarray,

@@ -112,7 +112,7 @@ GATE_BELOW_NOISE = 2
 GATE_REJECTED = 3
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def gate(
     x: np.ndarray, cov: np.ndarray, nu: np.ndarray, ivar: np.ndarray, nis_value: float, var: np.ndarray,
     gate_sigma: float,

@@ -43,7 +43,7 @@ def prepare_flow(
         return y, sigma, var, par, f"flow: quality {quality} too low"
     if not (math.isfinite(range_m) and cfg.flow_min_range_m <= range_m <= cfg.flow_max_range_m):
         return y, sigma, var, par, f"flow: range {range_m:.2f} m outside the valid band"
-    if float(np.max(np.abs(flow_rate_rad_s))) > cfg.flow_max_rate_rad_s:
+    if max(abs(float(flow_rate_rad_s[0])), abs(float(flow_rate_rad_s[1]))) > cfg.flow_max_rate_rad_s:
         return y, sigma, var, par, "flow: rate above the sensor maximum"
     if tilt_rad > cfg.flow_max_tilt_rad:
         return y, sigma, var, par, "flow: tilt too large"

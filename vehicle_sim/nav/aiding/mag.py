@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numba import njit
 
 from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
@@ -19,12 +20,13 @@ from vehicle_sim.nav import state as st
 from vehicle_sim.nav.ins import SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
 
 
+@njit(cache=True, error_model="numpy")
 def tilt_compensated_heading_rad(field_body_gauss: np.ndarray, roll_rad: float, pitch_rad: float,
                                  declination_rad: float) -> float:
     """Heading from a body-frame field and a roll/pitch, rad in (-pi, pi]."""
     cr, sr = math.cos(roll_rad), math.sin(roll_rad)
     cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    mx, my, mz = (float(v) for v in field_body_gauss)
+    mx, my, mz = field_body_gauss[0], field_body_gauss[1], field_body_gauss[2]
     # R_x(phi) then R_y(theta).
     y1 = cr * my - sr * mz
     z1 = sr * my + cr * mz
@@ -32,9 +34,26 @@ def tilt_compensated_heading_rad(field_body_gauss: np.ndarray, roll_rad: float, 
     return wrap_pi(math.atan2(-y1, hx) + declination_rad)
 
 
+@njit(cache=True, error_model="numpy")
 def inclination_rad(field_ned_gauss: np.ndarray) -> float:
     """Dip angle of a field vector, positive down, rad."""
-    return math.atan2(float(field_ned_gauss[2]), math.hypot(float(field_ned_gauss[0]), float(field_ned_gauss[1])))
+    return math.atan2(field_ned_gauss[2], math.hypot(field_ned_gauss[0], field_ned_gauss[1]))
+
+
+@njit(cache=True, error_model="numpy")
+def field_angles(q_wxyz: np.ndarray, field_body_gauss: np.ndarray, declination_rad: float) -> tuple[float, float]:
+    """(inclination of the field rotated to NED, tilt-compensated heading) at attitude q, rad.
+
+    The attitude-dependent half of a magnetometer update in one compiled call:
+    it runs for every sample and again in every GPS replay.
+    """
+    R = np.empty((3, 3))
+    quat_to_dcm(q_wxyz, R)
+    ned = np.empty(3)
+    for i in range(3):
+        ned[i] = R[i, 0] * field_body_gauss[0] + R[i, 1] * field_body_gauss[1] + R[i, 2] * field_body_gauss[2]
+    roll, pitch, _ = quat_to_euler(q_wxyz)
+    return inclination_rad(ned), tilt_compensated_heading_rad(field_body_gauss, roll, pitch, declination_rad)
 
 
 def prepare_mag(
@@ -78,16 +97,13 @@ def fuse_prepared_mag(filt, prep: tuple, cfg: NavConfig, t_s: float, prev: AidSt
         cfg: tuning. t_s: time, s. prev: previous status (its shape is kept: 3 or 1).
     """
     field, full_vector, strength_reason, ref_incl, sigma, var, par, decl = prep
-    R = np.empty((3, 3))
-    quat_to_dcm(filt.x[st.QUAT], R)
-    incl = inclination_rad(R @ field)
+    incl, heading = field_angles(filt.x[st.QUAT], field, decl)
     incl_ok = abs(incl - ref_incl) < cfg.mag_incl_tol_rad
     if full_vector:
         y = field
         sensor, gate = SENSOR_MAG, cfg.mag_gate_sigma
     else:
-        roll, pitch, _ = quat_to_euler(filt.x[st.QUAT])
-        y = np.array([tilt_compensated_heading_rad(field, roll, pitch, decl)])
+        y = np.array([heading])
         sensor, gate = SENSOR_HEADING, cfg.heading_gate_sigma
     if strength_reason is not None:
         return skipped(prev, y, var, strength_reason)

@@ -79,13 +79,13 @@ def baro_init_state(cfg: BaroConfig, rng: np.random.Generator) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def pressure_pa(alt_m: float) -> float:
     """ISA troposphere static pressure at a pressure altitude, Pa."""
     return 101325.0 * (1.0 - 2.25577e-5 * alt_m) ** 5.25588
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def baro_measure(
     alt_true_m: float,
     height_agl_m: float,

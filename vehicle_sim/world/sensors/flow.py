@@ -101,7 +101,7 @@ def flow_reset(acc: np.ndarray) -> None:
     acc[A_MIN_RANGE] = np.inf
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def boresight_range_m(x: np.ndarray, cg_height_m: float) -> float:
     """Range from the CG to flat ground along body +z, m; inf when looking at the sky."""
     cos_tilt = 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8])
@@ -111,7 +111,7 @@ def boresight_range_m(x: np.ndarray, cg_height_m: float) -> float:
     return max(height, 0.0) / cos_tilt
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def los_rate(x: np.ndarray, cg_height_m: float) -> tuple[float, float]:
     """True flow rates (F_x, F_y), rad/s, from the state x (see module docstring)."""
     r = max(boresight_range_m(x, cg_height_m), 1e-3)
@@ -122,7 +122,7 @@ def los_rate(x: np.ndarray, cg_height_m: float) -> tuple[float, float]:
     return x[10] - vby / r, x[11] + vbx / r
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def flow_accumulate(x: np.ndarray, cg_height_m: float, dt_s: float, acc: np.ndarray) -> None:
     """Add one physics step of truth to the window accumulator."""
     fx, fy = los_rate(x, cg_height_m)
@@ -137,7 +137,7 @@ def flow_accumulate(x: np.ndarray, cg_height_m: float, dt_s: float, acc: np.ndar
     acc[A_MAX_RANGE] = max(acc[A_MAX_RANGE], r)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def flow_measure(
     acc: np.ndarray,
     dropout: bool,

@@ -6,8 +6,9 @@
 measured at the epoch (the PPS-aligned true time, ``t_pps_s``) and delivered
 ``latency_s`` +/- ``latency_jitter_s`` (uniform) later. The world converts the
 measured NED position to geodetic with `vehicle_sim.geodesy`; scheduled faults
-(loss, jumps) act on the measured value. Defaults: u-blox M8 class (10 Hz,
-120 ms); set rate_hz = 5 for a u-blox 6 of the paper's era.
+(loss, jumps) act on the measured value. Defaults: u-blox M8 class accuracy
+and 120 ms latency at 5 Hz, the rate of the paper's u-blox 6 era and of PX4
+SITL (an M8 runs 5-10 Hz; set rate_hz = 10 for a modern receiver).
 """
 
 from __future__ import annotations
@@ -46,7 +47,7 @@ class GpsConfig:
         time_to_first_fix_s: time after boot before the first 3D fix, s.
     """
 
-    rate_hz: float = 10.0
+    rate_hz: float = 5.0
     latency_s: float = 0.12
     latency_jitter_s: float = 0.005
     pos_bias_std_horizontal_m: float = 1.0
@@ -112,7 +113,7 @@ def gps_init_state(cfg: GpsConfig, rng: np.random.Generator) -> np.ndarray:
     return sig * rng.standard_normal(3)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def gps_measure(
     pos_ned: np.ndarray,
     vel_ned: np.ndarray,

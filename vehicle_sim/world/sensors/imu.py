@@ -170,13 +170,13 @@ def imu_init_state(cfg: ImuConfig, rng: np.random.Generator) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_temperature_c(t_s: float, p: np.ndarray) -> float:
     """Sensor temperature during warm-up, deg C."""
     return p[P_TAMB] + p[P_TRISE] * (1.0 - math.exp(-t_s / p[P_TTAU]))
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_bias(s: np.ndarray, p: np.ndarray, temp_c: float, gyro_out: np.ndarray, accel_out: np.ndarray) -> None:
     """Current total additive bias (turn-on + GM + RW + temperature), gyro rad/s and accel m/s^2."""
     dtemp = temp_c - p[P_T0]
@@ -185,7 +185,7 @@ def imu_bias(s: np.ndarray, p: np.ndarray, temp_c: float, gyro_out: np.ndarray, 
         accel_out[i] = s[21 + i] + s[33 + i] + s[39 + i] + s[27 + i] * dtemp
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def imu_measure(
     omega_mean: np.ndarray,
     f_mean: np.ndarray,
@@ -224,7 +224,7 @@ def imu_measure(
         s[39 + i] += p[P_RW_A] * xi[15 + i]
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def _static_series(s: np.ndarray, p: np.ndarray, temp_c: float, xi: np.ndarray, gyro: np.ndarray, accel: np.ndarray):
     zero = np.zeros(3)
     for k in range(xi.shape[0]):

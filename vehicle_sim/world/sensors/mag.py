@@ -87,7 +87,7 @@ def mag_init_state(cfg: MagConfig, rng: np.random.Generator) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def mag_measure(
     field_body: np.ndarray,
     motor_current_a: float,

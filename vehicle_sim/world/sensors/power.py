@@ -68,7 +68,7 @@ def power_init_state(pack: battery.BatteryConfig) -> np.ndarray:
     return s
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def power_measure(bat_s: np.ndarray, s: np.ndarray, p: np.ndarray, xi: np.ndarray, out: np.ndarray) -> None:
     """One reading of the battery state ``bat_s``; writes (voltage V, current A, remaining) to out."""
     current = bat_s[battery.S_CURRENT] + p[P_SIG_I] * xi[1]

@@ -49,7 +49,7 @@ def range_params(cfg: RangeFinderConfig) -> np.ndarray:
     return np.array([cfg.noise_std_m, cfg.noise_range_fraction, cfg.min_distance_m, cfg.max_distance_m])
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, error_model="numpy")
 def range_measure(true_range_m: float, p: np.ndarray, xi: np.ndarray) -> tuple[float, bool]:
     """One reading from the true boresight range: (distance_m, valid)."""
     if true_range_m < p[P_MIN]:
