@@ -34,6 +34,18 @@ class NavConfig:
     pos_rw_horiz_m_rthz: float = 0.0
     pos_rw_vert_m_rthz: float = 0.0
     yaw_rw_rad_rthz: float = 0.01
+    # Datum errors the 16 states cannot separate (README, NEES; sensors-and-vehicle.md 4.1,
+    # 4.3, 4.4): the GPS Gauss-Markov position bias (u-blox M8 class), the residual
+    # magnetometer field after calibration (5-10 mG) and the accelerometer scale factor
+    # and misalignment after calibration. The filter runs relative to these datums and
+    # `covariance()` adds them as consider terms; the GPS bias's drift 2 sigma^2 / tau
+    # is also the horizontal position random walk.
+    gps_pos_bias_std_horiz_m: float = 1.0
+    gps_pos_bias_std_vert_m: float = 2.0
+    gps_pos_bias_tau_s: float = 60.0
+    mag_residual_gauss: float = 0.01
+    accel_scale_std: float = 0.005
+    accel_misalignment_std: float = 0.002
     # Bias learning limits (4.4).
     gyro_bias_limit_rad_s: float = 0.15
     accel_bias_limit_mps2: float = 0.6
@@ -82,6 +94,8 @@ class NavConfig:
     gps_reset_timeout_s: float = 7.0
     gps_max_delay_s: float = 0.5
     gps_delay_compensation: bool = True
+    # False: GPS is a consider (Schmidt) update that never moves the attitude (3.3 Ambiguity).
+    gps_updates_attitude: bool = True
     # Barometer (3.5).
     baro_noise_m: float = 0.3
     baro_gate_sigma: float = 5.0
@@ -120,5 +134,7 @@ class NavConfig:
             raise ValueError(f"NavConfig.mag_mode must be auto|heading|3axis, got {self.mag_mode!r}")
         if self.srcdkf_update not in ("joseph_qr", "downdate"):
             raise ValueError(f"NavConfig.srcdkf_update must be joseph_qr|downdate, got {self.srcdkf_update!r}")
+        if self.gps_pos_bias_tau_s <= 0.0:
+            raise ValueError(f"NavConfig.gps_pos_bias_tau_s must be > 0, got {self.gps_pos_bias_tau_s}")
         if self.buffer_slots < 8:
             raise ValueError(f"NavConfig.buffer_slots must be >= 8, got {self.buffer_slots}")

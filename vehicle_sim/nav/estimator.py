@@ -34,6 +34,7 @@ from vehicle_sim.nav.aiding.common import AidStatus, never_status, skipped
 from vehicle_sim.nav.aiding.flow import fuse_prepared_flow, prepare_flow
 from vehicle_sim.nav.aiding.mag import fuse_prepared_mag, prepare_mag, tilt_compensated_heading_rad
 from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.datum import datum_covariance15, gps_bias_drift_m_rthz
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
 from vehicle_sim.nav.ins import (
@@ -197,7 +198,8 @@ class Estimator:
         if self._solution is not None:
             return self._solution
         x = _ro(self.filt.x)
-        pv = self.filt.pos_variances()
+        pv = self.filt.pos_variances() + np.array([self.cfg.gps_pos_bias_std_horiz_m] * 2
+                                                  + [self.cfg.gps_pos_bias_std_vert_m]) ** 2
         q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
         q.setflags(write=False)
         age = self._ages()
@@ -232,6 +234,15 @@ class Estimator:
     def covariance(self) -> np.ndarray:
         """Error-state covariance in the error15 layout (15, 15): p, v, dtheta, b_a, b_g.
 
+        The filter's covariance plus the datum errors it runs relative to (``datum.py``),
+        so it describes the error against truth.
+        """
+        P = self._covariance15()
+        return P + datum_covariance15(self.cfg, self.filt.x[st.QUAT], self._field_ref_ned)
+
+    def _covariance15(self) -> np.ndarray:
+        """The filter's own covariance in the error15 layout (what resets edit).
+
         In additive16 the quaternion block is mapped with P_theta = 4 Xi^T P_q Xi (2.2).
         """
         if self.filt is None:
@@ -254,7 +265,7 @@ class Estimator:
         x = self.filt.x.copy()
         x[st.QUAT] = quat_from_euler(roll, pitch, yaw_rad)
         self.filt.x = x
-        P = self.covariance()
+        P = self._covariance15()
         ia = st.IE_ATT + 2
         P[ia, :] = 0.0
         P[:, ia] = 0.0
@@ -308,7 +319,10 @@ class Estimator:
         cols = [(blocks["ba"].start + i, c.accel_bias_rw_mps3_rthz * math.sqrt(dt)) for i in range(3)]
         cols += [(blocks["bg"].start + i, c.gyro_bias_rw_rad_s2_rthz * math.sqrt(dt)) for i in range(3)]
         rt = math.sqrt(dt)
-        cols += [(blocks["pos"].start + i, c.pos_rw_horiz_m_rthz * rt) for i in range(2)]
+        # The GPS bias drift is a horizontal position random walk relative to the datum.
+        pos_rw_h = math.hypot(c.pos_rw_horiz_m_rthz, gps_bias_drift_m_rthz(c.gps_pos_bias_std_horiz_m,
+                                                                           c.gps_pos_bias_tau_s))
+        cols += [(blocks["pos"].start + i, pos_rw_h * rt) for i in range(2)]
         cols += [(blocks["pos"].start + 2, c.pos_rw_vert_m_rthz * rt)]
         Sq_cols = [(row, s) for row, s in cols if s > 0.0]
         Sq = np.zeros((n, len(Sq_cols) + 1))
@@ -628,7 +642,7 @@ class Estimator:
             self._baro_offset_m += float(x[st.I_POS + 2]) - old_down
         if math.isfinite(self._ground_down_m):
             self._ground_down_m += float(x[st.I_POS + 2]) - old_down
-        P = self.covariance()
+        P = self._covariance15()
         pv_rows = slice(st.E_POS.start, st.E_VEL.stop)
         P[pv_rows, :] = 0.0
         P[:, pv_rows] = 0.0

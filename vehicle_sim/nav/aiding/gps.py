@@ -2,7 +2,10 @@
 
 Model p_gps = p(t_pps) + n_p, v_gps = v(t_pps) + n_v; the caller (``delay.py``)
 puts the filter at the fix's PPS time first. Noise is the receiver's
-eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``.
+eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``;
+horizontally only eph's white part, since the filter runs relative to the
+receiver's slow bias (``datum.py``). ``gps_updates_attitude=False`` zeroes the
+attitude rows of the gain (consider update).
 Position and velocity are gated separately (5 sigma): both pass -> one 6-dim
 update; one passes -> that half alone; none -> both rejected (GPS glitch).
 """
@@ -14,7 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vehicle_sim.nav.aiding.common import AidStatus, finish, skipped, test_ratios, try_fuse
+from vehicle_sim.nav import state as st
 from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.datum import gps_white_std_m
 from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok
 from vehicle_sim.samples import GpsSample
 
@@ -52,7 +57,7 @@ def quality_reason(s: GpsSample, cfg: NavConfig) -> str | None:
 
 def observation(s: GpsSample, pos_ned_m: np.ndarray, cfg: NavConfig) -> GpsObservation:
     """Attach the noise model to a fix already converted to NED."""
-    ph = max(s.eph_m, cfg.gps_pos_noise_min_m)
+    ph = gps_white_std_m(s.eph_m, cfg.gps_pos_bias_std_horiz_m, cfg.gps_pos_noise_min_m)
     pv = max(s.epv_m, cfg.gps_pos_noise_min_m)
     v = max(s.sacc_mps, cfg.gps_vel_noise_min_mps)
     return GpsObservation(
