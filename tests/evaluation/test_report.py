@@ -80,6 +80,9 @@ def test_estimation_figures_of_a_known_error():
     assert e["max_attitude_error_deg"] == pytest.approx(2.0)
     expected_nees = np.sum(err**2) / 0.01 + yaw**2
     assert e["nees_mean"] == pytest.approx(expected_nees)
+    assert e["nees_band_fraction"] == 1.0  # 26.0 lies inside [6.262, 27.488]
+    small = crafted.recording(t, true_world - OFFSET + 0.3 * err, true_world, OFFSET, P_diag, q_est=q_est, gps=gps)
+    assert report.estimation_figures(small)["nees_band_fraction"] == 0.0  # 2.3: below the band
     assert e["gps_raw_position_rmse_m"] == pytest.approx([1.0, 0.0, 2.0])
     cost = report.cost_figures(rec)
     assert cost["time_update_median"] == 20.0 and cost["measurement_update_median"] == 7.0

@@ -11,7 +11,7 @@ from vehicle_sim.scenario import BaroSpike, Faults, FlowDropout, GpsJump, GpsLos
 
 HOVER_KEYS = {"north_1sigma_m", "east_1sigma_m", "down_1sigma_m", "max_horizontal_m", "max_speed_mps"}
 ESTIMATION_KEYS = {"position_rmse_m", "velocity_rmse_mps", "attitude_rmse_deg", "max_attitude_error_deg",
-                   "nees_mean", "gps_raw_position_rmse_m"}
+                   "nees_mean", "nees_band_fraction", "gps_raw_position_rmse_m"}
 MISSION_KEYS = {"waypoints_total", "waypoints_reached", "mean_track_deviation_m", "max_track_deviation_m",
                 "mean_track_deviation_true_m", "max_track_deviation_true_m", "lap_time_s", "landed"}
 TOP_KEYS = {"scenario", "estimator", "attitude_mode", "seed", "sim_duration_s", "wall_s", "realtime_factor",

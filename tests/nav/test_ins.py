@@ -154,3 +154,32 @@ def test_replay_run_of_time_updates_equals_one_update_per_window_bit_for_bit(kin
     for (xa, Ca), (xb, Cb) in zip(steps, snaps):
         assert np.array_equal(xa, xb) and np.array_equal(Ca, Cb)
     assert np.array_equal(run.x, one.x) and np.array_equal(run.covariance(), one.covariance())
+
+
+@pytest.mark.parametrize("filt_cls", [InsSrcdkf, InsEkf])
+def test_gps_consider_update_leaves_attitude_and_matches_dense_joseph(filt_cls):
+    """gps_updates_attitude=False: the GPS fix moves no attitude and P+ is the Joseph form of the masked K."""
+    from vehicle_sim.nav.aiding.gps import attitude_consider_mask
+    from vehicle_sim.nav.ins import SENSOR_GPS_PV
+
+    rng = np.random.default_rng(11)
+    x = np.zeros(st.N_STATES)
+    x[st.QUAT] = quat_from_euler(0.1, -0.05, 1.0)
+    A = rng.normal(size=(st.N_ERR15, st.N_ERR15))
+    P = 0.01 * (A @ A.T) + 0.01 * np.eye(st.N_ERR15)  # correlated, so attitude would move
+    f = filt_cls(x, P, st.MODE_ERROR15)
+    y = np.array([1.0, -0.5, 0.2, 0.3, 0.1, -0.2])
+    sigma = np.array([0.5, 0.5, 0.7, 0.3, 0.3, 0.3])
+    mask = attitude_consider_mask(st.MODE_ERROR15)
+    c = f.candidate(SENSOR_GPS_PV, y, sigma, np.zeros(1), mask)
+    free = f.candidate(SENSOR_GPS_PV, y, sigma, np.zeros(1))
+    assert np.array_equal(c.x[st.QUAT], x[st.QUAT])
+    assert not np.allclose(free.x[st.QUAT], x[st.QUAT])
+    H = np.zeros((6, st.N_ERR15))
+    H[:, :6] = np.eye(6)
+    Pxy = P @ H.T
+    Pyy = H @ P @ H.T + np.diag(sigma**2)
+    K = mask[:, None] * (Pxy @ np.linalg.inv(Pyy))
+    P_joseph = P - K @ Pxy.T - Pxy @ K.T + K @ Pyy @ K.T
+    P_new = c.cov @ c.cov.T if filt_cls is InsSrcdkf else c.cov
+    assert np.allclose(P_new, P_joseph, atol=1e-12)

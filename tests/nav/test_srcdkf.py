@@ -103,3 +103,24 @@ def test_downdate_and_joseph_qr_updates_agree():
     b = update_factor(S, Y, np.ones(ny), Sn, H_STEP, True)
     assert np.allclose(a[0], b[0], atol=1e-12)
     assert np.allclose(a[1] @ a[1].T, b[1] @ b[1].T, atol=1e-10)
+
+
+def test_masked_gain_update_factor_equals_dense_joseph_form():
+    """A consider update (rows of K zeroed) keeps an exact factor, also when a downdate was asked for."""
+    rng = np.random.default_rng(7)
+    n, ny = 6, 3
+    S = _random_factor(rng, n)
+    H = rng.normal(size=(ny, n))
+    Y = np.vstack([np.zeros(n), H_STEP * S.T, -H_STEP * S.T]) @ H.T
+    Sn = 0.4 * np.eye(ny)
+    mask = np.array([1.0, 1.0, 0.0, 0.0, 1.0, 1.0])
+    P = S @ S.T
+    Pxy = P @ H.T
+    Pyy = H @ P @ H.T + Sn @ Sn.T
+    K = mask[:, None] * (Pxy @ np.linalg.inv(Pyy))
+    P_joseph = P - K @ Pxy.T - Pxy @ K.T + K @ Pyy @ K.T
+    for downdate in (False, True):
+        dx, S_new, nu, _, _ = update_factor(S, Y, np.ones(ny), Sn, H_STEP, downdate, mask)
+        assert np.allclose(S_new @ S_new.T, P_joseph, atol=1e-12)
+        assert np.all(dx[mask == 0.0] == 0.0)
+        assert np.allclose(dx, K @ nu, atol=1e-12)

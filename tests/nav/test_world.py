@@ -8,6 +8,7 @@ import pytest
 
 from tests.nav.metrics import errors, rms
 from vehicle_sim.nav import health
+from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.runner import run
 from vehicle_sim.scenario import BaroSpike, Faults, GpsJump, MagDisturbance, Scenario, WindConfig
 from vehicle_sim.world.scripted import FlightPlan, fly_scripted
@@ -92,21 +93,30 @@ def test_world_delayed_gps_beats_naive_during_manoeuvres(square_flight, square_r
     assert rms(np.linalg.norm(ed["vel"][:, :2], axis=1), moving) < rms(np.linalg.norm(en["vel"][:, :2], axis=1), moving)
 
 
-def test_world_nees_of_velocity_and_gyro_bias_is_consistent(square_flight, square_runs):
-    """Block NEES of the well-modelled states stays within 3x its dimension on average.
+def test_world_full_nees_inside_single_run_band_at_most_epochs(square_flight, square_runs):
+    """Full 15-state NEES (p, v, dtheta, b_a, b_g against truth) in the chi2(15) 95 % band.
 
-    The full 15-state NEES is not consistent on the world: the GPS Gauss-Markov
-    bias, the magnetometer's hard-iron/motor field and the accelerometer scale
-    errors are not states of the paper's 16-state model (see the README).
+    From 10 s: alignment ends at ~1 s and the yaw and gyro-bias transients of the
+    first seconds (not covered by the datum terms) are over by then (README, NEES).
     """
     h = square_runs[("srcdkf", False)]
     e = square_flight.err(h)
     i = e["idx"]
+    x = np.hstack([-e["pos"], -e["vel"], e["att"], -(h.accel_bias_mps2 - square_flight.accel_bias[i]),
+                   -(h.gyro_bias_rad_s - square_flight.gyro_bias[i])])
+    nees = np.einsum("ni,ni->n", x, np.linalg.solve(h.cov, x[..., None])[..., 0])
     m = h.t_s > 10.0
-    for sl, err in ((slice(3, 6), -e["vel"]), (slice(12, 15), -(h.gyro_bias_rad_s - square_flight.gyro_bias[i]))):
-        P = h.cov[:, sl, sl]
-        nees = np.einsum("ni,ni->n", err, np.linalg.solve(P, err[..., None])[..., 0])
-        assert nees[m].mean() < 3 * 3.0
+    inside = (nees[m] > 6.262) & (nees[m] < 27.488)  # chi2(15) 2.5 % / 97.5 %
+    assert inside.mean() >= 0.9
+
+
+def test_world_gps_consider_update_keeps_accuracy(square_flight):
+    h = run(square_flight.samples, config=NavConfig(gps_updates_attitude=False), every_n_imu=5)
+    e = square_flight.err(h)
+    m = h.t_s > 5.0
+    assert np.degrees(rms(e["tilt"], m)).max() < 1.0
+    assert rms(np.linalg.norm(e["pos"][:, :2], axis=1), m) < 2.0
+    assert h.resets == 0
 
 
 @pytest.fixture(scope="session")

@@ -32,6 +32,8 @@ REJECTION_SOURCES = {"gps": "gps_p", "mag": "mag", "baro": "baro", "flow": "flow
 HOVER_SETTLE_S = 5.0
 #: The yaw error bound of ``yaw_settle_s``, deg.
 YAW_SETTLE_BOUND_DEG = 5.0
+#: Single-run two-sided 95 % band of a chi2(15) NEES (2.5 % and 97.5 % points).
+NEES15_BAND = (6.262, 27.488)
 
 
 @dataclass(frozen=True, slots=True)
@@ -198,22 +200,26 @@ def estimation_figures(rec: Recording) -> dict:
     """The estimation keys: RMSEs over the whole run after alignment, NEES, raw GPS.
 
     Extra keys: ``horizontal_rmse_m``, ``yaw_settle_s`` (see `yaw_settle_s`; None
-    when the error never settles), ``nees_dof`` and ``epochs``.
+    when the error never settles), ``nees_band_fraction`` (epochs inside
+    `NEES15_BAND`), ``nees_dof`` and ``epochs``.
     """
     e = estimation_errors(rec)
     nan3 = [None, None, None]
     out: dict = {
         "position_rmse_m": nan3, "velocity_rmse_mps": nan3, "attitude_rmse_deg": nan3,
-        "max_attitude_error_deg": None, "nees_mean": None, "gps_raw_position_rmse_m": nan3,
+        "max_attitude_error_deg": None, "nees_mean": None, "nees_band_fraction": None,
+        "gps_raw_position_rmse_m": nan3,
         "horizontal_rmse_m": None, "yaw_settle_s": None, "nees_dof": 15, "epochs": int(len(e.t_s)),
     }
     if len(e.t_s):
+        nees = metrics.nees(e.err15, e.P15)
         out.update(
             position_rmse_m=_fl(metrics.rmse(e.pos_m)),
             velocity_rmse_mps=_fl(metrics.rmse(e.vel_mps)),
             attitude_rmse_deg=_fl(metrics.rmse(e.euler_deg)),
             max_attitude_error_deg=_f(np.max(e.angle_deg)),
-            nees_mean=_f(np.mean(metrics.nees(e.err15, e.P15))),
+            nees_mean=_f(np.mean(nees)),
+            nees_band_fraction=_f(np.mean((nees > NEES15_BAND[0]) & (nees < NEES15_BAND[1]))),
             horizontal_rmse_m=_f(np.sqrt(np.mean(np.sum(e.pos_m[:, :2] ** 2, axis=1)))),
             yaw_settle_s=_f(yaw_settle_s(e.t_s, e.euler_deg[:, 2])),
         )
@@ -324,6 +330,7 @@ TABLE_ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("max attitude error (°)", "—", ("estimation", "max_attitude_error_deg")),
     ("yaw settles within 5° after (s)", "—", ("estimation", "yaw_settle_s")),
     ("NEES mean (15 states; 15 if consistent)", "—", ("estimation", "nees_mean")),
+    ("NEES epochs inside the single-run chi2(15) 95 % band", "—", ("estimation", "nees_band_fraction")),
     ("GPS outage drift (m)", "—", ("faults", "gps_outage_drift_m")),
     ("GPS rejected", "—", ("faults", "rejected", "gps")),
     ("mag rejected", "—", ("faults", "rejected", "mag")),

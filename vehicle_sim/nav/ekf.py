@@ -174,9 +174,12 @@ def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -
 
 @njit(cache=True)
 def ekf_measure(
-    x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray
+    x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
+    gain_mask: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
-    """EKF measurement update with the Joseph form (5.2).
+    """EKF measurement update with the Joseph form (5.2), exact for any gain.
+
+    ``gain_mask`` (15,) scales the rows of K (0 = consider state, estimator.md 3.3).
 
     Returns:
         (x+, P+, innovation, innovation variances, NIS), not yet committed.
@@ -193,6 +196,8 @@ def ekf_measure(
     Pyy = H @ PHt + Rm
     Pyy_inv = np.linalg.inv(Pyy)
     K = PHt @ Pyy_inv
+    if gain_mask is not None:
+        K = K * gain_mask[:, None]
     IKH = np.eye(st.N_ERR15) - K @ H
     P_new = IKH @ P @ IKH.T + K @ Rm @ K.T
     x_new = np.empty(st.N_STATES)
@@ -246,9 +251,10 @@ class InsEkf:
         self.x, self.P = xs[-1], Ps[-1]
         return list(zip(xs, Ps))
 
-    def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
-        """Compute the update for one measurement without committing it."""
-        x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par)
+    def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
+                  gain_mask: np.ndarray | None = None) -> UpdateCandidate:
+        """Compute the update for one measurement without committing it (``gain_mask``: see ``ekf_measure``)."""
+        x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par, gain_mask)
         return UpdateCandidate(nu, ivar, e, x, P)
 
     def commit(self, c: UpdateCandidate) -> None:

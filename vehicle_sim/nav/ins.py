@@ -390,7 +390,7 @@ def wrap_pi(a: float) -> float:
 @njit(cache=True)
 def srcdkf_measure(
     x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray,
-    par: np.ndarray, downdate: bool = False,
+    par: np.ndarray, downdate: bool = False, gain_mask: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """SR-CDKF measurement update of one sensor, additive noise (1.4, 1.5).
 
@@ -399,6 +399,7 @@ def srcdkf_measure(
         sensor: ``SENSOR_*``. y: measurement (ny,). sigma_y: its 1-sigma noise (ny,).
         par: model parameters (see ``observe``).
         downdate: thesis Cholesky downdate instead of the Joseph-QR factor.
+        gain_mask: (n,) row scale of K, 0 for consider states (None: all updated).
 
     Returns:
         (x+, S+, innovation nu, innovation variances, NIS); the caller gates
@@ -428,7 +429,7 @@ def srcdkf_measure(
     Sn = np.zeros((ny, ny))
     for i in range(ny):
         Sn[i, i] = sigma_y[i]
-    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h, downdate)
+    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h, downdate, gain_mask)
     x_new = np.empty(st.N_STATES)
     boxplus(x, dx, mode, x_new)
     if mode == st.MODE_ADDITIVE16:
@@ -498,9 +499,11 @@ class InsSrcdkf:
         self.x, self.S = xs[-1], Ss[-1]
         return list(zip(xs, Ss))
 
-    def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray) -> UpdateCandidate:
-        """Compute the update for one measurement without committing it."""
-        x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate)
+    def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
+                  gain_mask: np.ndarray | None = None) -> UpdateCandidate:
+        """Compute the update for one measurement without committing it (``gain_mask``: see ``update_factor``)."""
+        x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate,
+                                           gain_mask)
         return UpdateCandidate(nu, ivar, e, x, S)
 
     def commit(self, c: UpdateCandidate) -> None:

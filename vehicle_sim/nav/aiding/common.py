@@ -79,6 +79,7 @@ def finish(
 def try_fuse(
     filt, sensor: int, y: np.ndarray, sigma: np.ndarray, par: np.ndarray, gate_sigma: float,
     t_s: float, prev: AidStatus, name: str, var: np.ndarray | None = None,
+    gain_mask: np.ndarray | None = None,
 ) -> AidStatus:
     """Innovation and gate, then fuse or reject (the shared middle of every source).
 
@@ -88,11 +89,12 @@ def try_fuse(
         par: model parameters. gate_sigma: gate in standard deviations.
         t_s: time of validity, s. prev: the source's previous status. name: for the reason.
         var: ``sigma * sigma`` when the caller already has it (replays reuse it).
+        gain_mask: row scale of the gain, 0 for states the update must not move.
 
     Returns:
         The new status; the filter holds the posterior iff ``fused``.
     """
-    c = filt.candidate(sensor, y, sigma, par)
+    c = filt.candidate(sensor, y, sigma, par, gain_mask)
     if var is None:
         var = sigma * sigma
     tr, verdict = gate(c.x, c.cov, c.innovation, c.innovation_var, c.nis, var, gate_sigma)

@@ -76,7 +76,8 @@ def fuse_gps(
     """
     y = np.concatenate([obs.pos_ned_m, obs.vel_ned_mps])
     sigma = np.concatenate([obs.pos_std_m, obs.vel_std_mps])
-    c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR)
+    mask = None if cfg.gps_updates_attitude else attitude_consider_mask(filt.mode)
+    c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR, mask)
     if not (factor_ok(c.x, c.cov) and np.isfinite(c.nis)):
         return (skipped(prev_p, obs.pos_ned_m, obs.pos_std_m**2, "gps: non-finite update skipped"),
                 skipped(prev_v, obs.vel_ned_mps, obs.vel_std_mps**2, "gps: non-finite update skipped"))
@@ -93,17 +94,24 @@ def fuse_gps(
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
         sp = try_fuse(filt, SENSOR_GPS_P, obs.pos_ned_m, obs.pos_std_m, _NO_PAR, cfg.gps_pos_gate_sigma,
-                      t_s, prev_p, "gps_p")
+                      t_s, prev_p, "gps_p", gain_mask=mask)
         return sp, sv
     sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], False, t_s, prev_p,
                 f"gps_p: rejected, test ratio {np.max(tr[:3]):.2f} > 1 (glitch)")
     if v_ok:
         sv = try_fuse(filt, SENSOR_GPS_V, obs.vel_ned_mps, obs.vel_std_mps, _NO_PAR, cfg.gps_vel_gate_sigma,
-                      t_s, prev_v, "gps_v")
+                      t_s, prev_v, "gps_v", gain_mask=mask)
     else:
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
     return sp, sv
+
+
+def attitude_consider_mask(mode: int) -> np.ndarray:
+    """Gain row scale with zeros on the attitude rows of the error space of ``mode``."""
+    mask = np.ones(st.n_err(mode))
+    mask[st.err_blocks(mode)["att"]] = 0.0
+    return mask
 
 
 def _half(c: UpdateCandidate, start: int) -> UpdateCandidate:
