@@ -110,12 +110,14 @@ def test_world_full_nees_inside_single_run_band_at_most_epochs(square_flight, sq
     assert inside.mean() >= 0.9
 
 
-def test_world_gps_consider_update_keeps_accuracy(square_flight):
+def test_world_gps_consider_update_keeps_position_but_costs_tilt(square_flight, square_runs):
+    """gps_updates_attitude=False: GPS no longer levels the attitude, so tilt is worse (README)."""
     h = run(square_flight.samples, config=NavConfig(gps_updates_attitude=False), every_n_imu=5)
-    e = square_flight.err(h)
+    e, e_default = square_flight.err(h), square_flight.err(square_runs[("srcdkf", False)])
     m = h.t_s > 5.0
-    assert np.degrees(rms(e["tilt"], m)).max() < 1.0
     assert rms(np.linalg.norm(e["pos"][:, :2], axis=1), m) < 2.0
+    assert np.degrees(rms(e["tilt"], m)).max() < 3.0
+    assert rms(e_default["tilt"], m).max() < rms(e["tilt"], m).max()
     assert h.resets == 0
 
 
