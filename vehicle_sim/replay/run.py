@@ -277,7 +277,7 @@ class _Recorder:
         else:
             aid = est.aid
             self._pending.append((
-                f.x.copy(), f.pos_variances(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
+                f.x.copy(), est.pos_variances_m2(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
                 aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s,
             ))
             t_s = self._t[i]

@@ -2,7 +2,10 @@
 
 Model p_gps = p(t_pps) + n_p, v_gps = v(t_pps) + n_v; the caller (``delay.py``)
 puts the filter at the fix's PPS time first. Noise is the receiver's
-eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``.
+eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``;
+horizontally only eph's white part, since the filter runs relative to the
+receiver's slow bias (``datum.py``). ``gps_updates_attitude=False`` zeroes the
+attitude rows of the gain (consider update).
 Position and velocity are gated separately (5 sigma): both pass -> one 6-dim
 update; one passes -> that half alone; none -> both rejected (GPS glitch).
 """
@@ -14,7 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from vehicle_sim.nav.aiding.common import AidStatus, finish, skipped, test_ratios, try_fuse
+from vehicle_sim.nav import state as st
 from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.datum import gps_white_std_m
 from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok
 from vehicle_sim.samples import GpsSample
 
@@ -52,7 +57,7 @@ def quality_reason(s: GpsSample, cfg: NavConfig) -> str | None:
 
 def observation(s: GpsSample, pos_ned_m: np.ndarray, cfg: NavConfig) -> GpsObservation:
     """Attach the noise model to a fix already converted to NED."""
-    ph = max(s.eph_m, cfg.gps_pos_noise_min_m)
+    ph = gps_white_std_m(s.eph_m, cfg.gps_pos_bias_std_horiz_m, cfg.gps_pos_noise_min_m)
     pv = max(s.epv_m, cfg.gps_pos_noise_min_m)
     v = max(s.sacc_mps, cfg.gps_vel_noise_min_mps)
     return GpsObservation(
@@ -71,7 +76,8 @@ def fuse_gps(
     """
     y = np.concatenate([obs.pos_ned_m, obs.vel_ned_mps])
     sigma = np.concatenate([obs.pos_std_m, obs.vel_std_mps])
-    c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR)
+    mask = None if cfg.gps_updates_attitude else attitude_consider_mask(filt.mode)
+    c = filt.candidate(SENSOR_GPS_PV, y, sigma, _NO_PAR, mask)
     if not (factor_ok(c.x, c.cov) and np.isfinite(c.nis)):
         return (skipped(prev_p, obs.pos_ned_m, obs.pos_std_m**2, "gps: non-finite update skipped"),
                 skipped(prev_v, obs.vel_ned_mps, obs.vel_std_mps**2, "gps: non-finite update skipped"))
@@ -88,17 +94,24 @@ def fuse_gps(
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
         sp = try_fuse(filt, SENSOR_GPS_P, obs.pos_ned_m, obs.pos_std_m, _NO_PAR, cfg.gps_pos_gate_sigma,
-                      t_s, prev_p, "gps_p")
+                      t_s, prev_p, "gps_p", gain_mask=mask)
         return sp, sv
     sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], False, t_s, prev_p,
                 f"gps_p: rejected, test ratio {np.max(tr[:3]):.2f} > 1 (glitch)")
     if v_ok:
         sv = try_fuse(filt, SENSOR_GPS_V, obs.vel_ned_mps, obs.vel_std_mps, _NO_PAR, cfg.gps_vel_gate_sigma,
-                      t_s, prev_v, "gps_v")
+                      t_s, prev_v, "gps_v", gain_mask=mask)
     else:
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
     return sp, sv
+
+
+def attitude_consider_mask(mode: int) -> np.ndarray:
+    """Gain row scale with zeros on the attitude rows of the error space of ``mode``."""
+    mask = np.ones(st.n_err(mode))
+    mask[st.err_blocks(mode)["att"]] = 0.0
+    return mask
 
 
 def _half(c: UpdateCandidate, start: int) -> UpdateCandidate:
