@@ -33,6 +33,7 @@ from vehicle_sim.nav.ins import (
     SENSOR_MAG,
     UpdateCandidate,
     boxplus,
+    gate,
     ins_step,
     observe,
     quat_to_dcm,
@@ -257,6 +258,15 @@ class InsEkf:
         x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par, gain_mask)
         return UpdateCandidate(nu, ivar, e, x, P)
 
+    def gated_candidate(
+        self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
+        gate_sigma: float, gain_mask: np.ndarray | None = None,
+    ) -> tuple[UpdateCandidate, np.ndarray, int]:
+        """``candidate`` plus its test ratios and ``GATE_*`` verdict, in one compiled call."""
+        x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(self.x, self.P, sensor, y, sigma_y, par, gain_mask,
+                                                           var, gate_sigma)
+        return UpdateCandidate(nu, ivar, e, x, P), tr, verdict
+
     def commit(self, c: UpdateCandidate) -> None:
         """Keep a candidate's posterior."""
         self.x, self.P = c.x, c.cov
@@ -272,3 +282,14 @@ class InsEkf:
     def is_finite(self) -> bool:
         """True when state and covariance are finite with a positive diagonal."""
         return bool(np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.P)) and np.diag(self.P).min() > 0.0)
+
+
+@njit(cache=True, error_model="numpy")
+def ekf_measure_gated(
+    x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
+    gain_mask: np.ndarray | None, var: np.ndarray, gate_sigma: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, int]:
+    """``ekf_measure`` then ``gate`` in one compiled call (every aiding source's path)."""
+    xn, Pn, nu, ivar, e = ekf_measure(x, P, sensor, y, sigma_y, par, gain_mask)
+    tr, verdict = gate(xn, Pn, nu, ivar, e, var, gate_sigma)
+    return xn, Pn, nu, ivar, e, tr, verdict

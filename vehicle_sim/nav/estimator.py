@@ -82,17 +82,17 @@ def solution_validity(fault_flags, age_gps_p_s, age_gps_v_s, age_flow_s, age_bar
     Returns:
         (attitude_valid, velocity_valid, pos_horiz_valid, pos_vert_valid).
     """
-    return (
-        (fault_flags & health.FAULT_NONFINITE_RESET) == 0,
-        np.minimum(age_gps_v_s, age_flow_s) <= valid_timeout_s,
-        np.minimum(age_gps_p_s, age_flow_s) <= valid_timeout_s,
-        np.minimum(age_gps_p_s, age_baro_s) <= valid_timeout_s,
-    )
+    T = valid_timeout_s
+    gps_p, gps_v, flow, baro = age_gps_p_s <= T, age_gps_v_s <= T, age_flow_s <= T, age_baro_s <= T
+    return (fault_flags & health.FAULT_NONFINITE_RESET) == 0, gps_v | flow, gps_p | flow, gps_p | baro
 
 
 def position_accuracy_m(pos_variances):
     """1-sigma horizontal and vertical accuracy from the N, E, D variances (..., 3), m."""
     pv = np.asarray(pos_variances, dtype=float)
+    if pv.ndim == 1:  # one epoch (the live solution): plain floats
+        n, e, d = pv.tolist()
+        return math.sqrt(max(n, e)), math.sqrt(d)
     return np.sqrt(np.maximum(pv[..., 0], pv[..., 1])), np.sqrt(pv[..., 2])
 
 

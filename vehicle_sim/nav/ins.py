@@ -512,6 +512,15 @@ class InsSrcdkf:
                                            gain_mask)
         return UpdateCandidate(nu, ivar, e, x, S)
 
+    def gated_candidate(
+        self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
+        gate_sigma: float, gain_mask: np.ndarray | None = None,
+    ) -> tuple[UpdateCandidate, np.ndarray, int]:
+        """``candidate`` plus its test ratios and ``GATE_*`` verdict, in one compiled call."""
+        x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(
+            self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
+        return UpdateCandidate(nu, ivar, e, x, S), tr, verdict
+
     def commit(self, c: UpdateCandidate) -> None:
         """Keep a candidate's posterior."""
         self.x, self.S = c.x, c.cov
@@ -555,3 +564,48 @@ def factor_ok(x: np.ndarray, S: np.ndarray) -> bool:
         dmax = max(dmax, d)
         dmin = min(dmin, d)
     return dmin > 1e-12 * dmax and dmax > 0.0
+
+
+GATE_FUSE = 0
+GATE_NONFINITE = 1
+GATE_BELOW_NOISE = 2
+GATE_REJECTED = 3
+
+
+@njit(cache=True, error_model="numpy")
+def gate(
+    x: np.ndarray, cov: np.ndarray, nu: np.ndarray, ivar: np.ndarray, nis_value: float, var: np.ndarray,
+    gate_sigma: float,
+) -> tuple[np.ndarray, int]:
+    """Test ratios and verdict (``GATE_*``) of one candidate, in ``aiding.common.try_fuse``'s order of checks.
+
+    The ratios are ``aiding.common.test_ratios``' (zeros for a non-finite update).
+    """
+    ny = nu.shape[0]
+    tr = np.zeros(ny)
+    if not (factor_ok(x, cov) and math.isfinite(nis_value)):
+        return tr, GATE_NONFINITE
+    g2 = gate_sigma**2
+    below = False
+    rejected = False
+    for i in range(ny):
+        v = ivar[i]
+        below = below or v < var[i] * (1.0 - 1e-9)
+        if v < 1e-300:
+            v = 1e-300
+        tr[i] = nu[i] ** 2 / (g2 * v)
+        rejected = rejected or tr[i] > 1.0
+    if below:
+        return tr, GATE_BELOW_NOISE
+    return tr, GATE_REJECTED if rejected else GATE_FUSE
+
+
+@njit(cache=True, error_model="numpy")
+def srcdkf_measure_gated(
+    x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
+    downdate: bool, gain_mask: np.ndarray | None, var: np.ndarray, gate_sigma: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, int]:
+    """``srcdkf_measure`` then ``gate`` in one compiled call (every aiding source's path)."""
+    xn, Sn, nu, ivar, e = srcdkf_measure(x, S, mode, sensor, y, sigma_y, par, downdate, gain_mask)
+    tr, verdict = gate(xn, Sn, nu, ivar, e, var, gate_sigma)
+    return xn, Sn, nu, ivar, e, tr, verdict

@@ -7,13 +7,11 @@ gate -> fuse / reject / reset with a one-line reason, and returns an
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba import njit
 
-from vehicle_sim.nav.ins import UpdateCandidate, factor_ok
+from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_NONFINITE, GATE_REJECTED, UpdateCandidate
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,10 +92,9 @@ def try_fuse(
     Returns:
         The new status; the filter holds the posterior iff ``fused``.
     """
-    c = filt.candidate(sensor, y, sigma, par, gain_mask)
     if var is None:
         var = sigma * sigma
-    tr, verdict = gate(c.x, c.cov, c.innovation, c.innovation_var, c.nis, var, gate_sigma)
+    c, tr, verdict = filt.gated_candidate(sensor, y, sigma, par, var, gate_sigma, gain_mask)
     if verdict == GATE_NONFINITE:
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: non-finite update skipped")
     if verdict == GATE_BELOW_NOISE:
@@ -106,37 +103,3 @@ def try_fuse(
         return finish(c, y, var, tr, False, t_s, prev, f"{name}: rejected, test ratio {np.max(tr):.2f} > 1")
     filt.commit(c)
     return AidStatus(y, var, c.innovation, c.innovation_var, tr, True, False, t_s, name + ": fused", c.nis)
-
-
-GATE_FUSE = 0
-GATE_NONFINITE = 1
-GATE_BELOW_NOISE = 2
-GATE_REJECTED = 3
-
-
-@njit(cache=True, error_model="numpy")
-def gate(
-    x: np.ndarray, cov: np.ndarray, nu: np.ndarray, ivar: np.ndarray, nis_value: float, var: np.ndarray,
-    gate_sigma: float,
-) -> tuple[np.ndarray, int]:
-    """Test ratios and verdict (``GATE_*``) of one candidate, in ``try_fuse``'s order of checks.
-
-    The ratios are ``test_ratios``' (zeros for a non-finite update).
-    """
-    ny = nu.shape[0]
-    tr = np.zeros(ny)
-    if not (factor_ok(x, cov) and math.isfinite(nis_value)):
-        return tr, GATE_NONFINITE
-    g2 = gate_sigma**2
-    below = False
-    rejected = False
-    for i in range(ny):
-        v = ivar[i]
-        below = below or v < var[i] * (1.0 - 1e-9)
-        if v < 1e-300:
-            v = 1e-300
-        tr[i] = nu[i] ** 2 / (g2 * v)
-        rejected = rejected or tr[i] > 1.0
-    if below:
-        return tr, GATE_BELOW_NOISE
-    return tr, GATE_REJECTED if rejected else GATE_FUSE
