@@ -68,3 +68,30 @@ def test_a_later_older_stamped_fix_replays_the_earlier_one():
     buf.fuse_delayed(0.025, f.restore, step, lambda: setattr(f, "ops", f.ops + ("gps2",)))
     assert f.ops.count("gps1") == 1 and f.ops.count("gps2") == 1
     assert f.ops.index("gps2") < f.ops.index("gps1")
+
+
+def _merging_stepper(filt):
+    """A propagate callback that integrates each pair of windows as one, as the replay merge does."""
+
+    def propagate(slots):
+        for k in range(0, len(slots), 2):
+            pair = slots[k : k + 2]
+            filt.ops = filt.ops + ("+".join(f"imu{round(s.t_s / 0.004)}" for s in pair),)
+            for s in pair[:-1]:
+                s.snap = None
+            pair[-1].snap = filt.snapshot()
+
+    return propagate
+
+
+def test_a_fix_inside_a_merged_stretch_restores_the_snapshot_before_it():
+    f = _Counter()
+    buf = _buffer_with_events(f)  # slots 8..36 ms, mag updates at 12, 24, 36 ms
+    step = _merging_stepper(f)
+    buf.fuse_delayed(0.017, f.restore, step, lambda: setattr(f, "ops", f.ops + ("gps1",)))
+    # The 20 ms window was merged with the 24 ms one and lost its snapshot: a fix valid at
+    # 21 ms restores the 16 ms one (gps1 included), replays the 20 ms window, then fuses.
+    assert buf.fuse_delayed(0.021, f.restore, step, lambda: setattr(f, "ops", f.ops + ("gps2",))) == 5
+    gps2 = f.ops.index("gps2")
+    assert f.ops[gps2 - 2 : gps2] == ("gps1", "imu5")
+    assert f.ops[gps2 + 1 :] == ("imu6", "mag6", "imu7+imu8", "imu9", "mag9")

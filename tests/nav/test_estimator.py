@@ -122,6 +122,21 @@ def test_downdate_update_mode_tracks_the_joseph_qr_mode(short_flight):
     assert np.abs(a.cov - b.cov).max() < 1e-6
 
 
+def test_merged_gps_replay_tracks_the_window_by_window_replay(short_flight):
+    """Integrating up to 20 ms of stored IMU windows per replayed time update changes little."""
+    from vehicle_sim.nav.config import NavConfig
+    from vehicle_sim.nav.runner import run
+
+    est_exact, est_merged = Estimator(config=NavConfig(gps_replay_window_s=0.0)), Estimator()
+    exact = run(short_flight.samples, every_n_imu=25, estimator=est_exact)
+    merged = run(short_flight.samples, every_n_imu=25, estimator=est_merged)
+    assert est_merged.replayed_windows >= est_exact.replayed_windows > 0
+    assert np.abs(merged.pos_ned_m - exact.pos_ned_m).max() < 0.01
+    assert np.abs(merged.vel_ned_mps - exact.vel_ned_mps).max() < 0.01
+    assert np.abs(merged.cov - exact.cov).max() < 1e-3
+    assert not np.array_equal(merged.pos_ned_m, exact.pos_ned_m)  # the merge did happen
+
+
 def test_solution_is_reused_until_the_next_sample_and_is_read_only(short_flight):
     est = Estimator()
     _feed_until(est, short_flight, 8.0)

@@ -2,7 +2,8 @@
 
 Two cases, each timed after its start-up (world and filter construction,
 compilation, alignment, takeoff) so only steady flight counts: the hover at 5 m
-and the paper's waypoint loop. ``control_us_per_tick`` is the flight
+and the paper's waypoint loop; ``_cpu`` is the same per thread-CPU second, the
+figure comparable on a loaded machine. ``control_us_per_tick`` is the flight
 computer's own share per 4 ms tick (control, guidance, autopilot) with a
 stub estimator, so the controllers' cost shows apart from the filter's.
 """
@@ -25,14 +26,15 @@ HOVER_TIMED_S = 10.0
 LOOP_TIMED_S = 10.0
 
 
-def _timed(sim: Simulation, seconds: float) -> float:
-    t0 = time.perf_counter()
+def _timed(sim: Simulation, seconds: float) -> tuple[float, float]:
+    """(wall-clock, thread-CPU) real-time factors of `seconds` more simulation."""
+    t0, c0 = time.perf_counter(), time.thread_time()
     sim.run_until(sim.t_s + seconds)
-    return seconds / (time.perf_counter() - t0)
+    return seconds / (time.perf_counter() - t0), seconds / (time.thread_time() - c0)
 
 
-def hover_realtime_factor() -> float:
-    """Real-time factor of a steady hover (after takeoff)."""
+def hover_realtime_factor() -> tuple[float, float]:
+    """Real-time factors (wall, CPU) of a steady hover (after takeoff)."""
     sim = Simulation()
     ap = sim.autopilot
     while not ap.arm().accepted:
@@ -43,8 +45,8 @@ def hover_realtime_factor() -> float:
     return _timed(sim, HOVER_TIMED_S)
 
 
-def loop_realtime_factor() -> float:
-    """Real-time factor on the paper's 30 m square (timed from the first leg)."""
+def loop_realtime_factor() -> tuple[float, float]:
+    """Real-time factors (wall, CPU) on the paper's 30 m square (timed from the first leg)."""
     home = Home()
     sim = Simulation(mission=paper_loop(home.lat_deg, home.lon_deg))
     ap = sim.autopilot
@@ -92,10 +94,10 @@ def control_us_per_tick(n_ticks: int = 5000) -> float:
 
 def measure() -> dict[str, float | dict[str, float]]:
     """One repeat of the closed-loop figures."""
-    hover = hover_realtime_factor()
-    loop = loop_realtime_factor()
+    (hover, hover_cpu), (loop, loop_cpu) = hover_realtime_factor(), loop_realtime_factor()
     return {
         "closed_loop_realtime_factor": min(hover, loop),
         "closed_loop_realtime_factor_by_case": {"hover": hover, "loop": loop},
+        "closed_loop_realtime_factor_cpu": min(hover_cpu, loop_cpu),
         "control_us_per_tick": control_us_per_tick(),
     }
