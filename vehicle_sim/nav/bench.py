@@ -171,7 +171,7 @@ def _time_core(est: Estimator) -> list[float]:
             wrap(est.filt, "predict")
             wrap(est.filt, "predict_run")
             wrap(est.filt, "candidate")
-            wrap(est.filt, "gated_candidate")
+            wrap(est.filt, "gated_update")
 
     est._align_step = align_then_wrap
     return cell

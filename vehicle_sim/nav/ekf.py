@@ -17,12 +17,18 @@ SR-CDKF: gating, buffer and resets are shared (``estimator.py``).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.ins import (
+    GATE_FUSE,
     GRAVITY_MPS2,
+    HEALTH_BIAS_LIMIT,
+    HEALTH_NONFINITE,
+    HEALTH_OK,
     SENSOR_ACCEL,
     SENSOR_BARO,
     SENSOR_FLOW,
@@ -32,9 +38,11 @@ from vehicle_sim.nav.ins import (
     SENSOR_HEADING,
     SENSOR_MAG,
     UpdateCandidate,
+    biases_within,
     boxplus,
     gate,
     ins_step,
+    lowpass_step,
     observe,
     quat_to_dcm,
     wrap_pi,
@@ -258,14 +266,19 @@ class InsEkf:
         x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par, gain_mask)
         return UpdateCandidate(nu, ivar, e, x, P)
 
-    def gated_candidate(
+    def gated_update(
         self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
         gate_sigma: float, gain_mask: np.ndarray | None = None,
-    ) -> tuple[UpdateCandidate, np.ndarray, int]:
-        """``candidate`` plus its test ratios and ``GATE_*`` verdict, in one compiled call."""
-        x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(self.x, self.P, sensor, y, sigma_y, par, gain_mask,
-                                                           var, gate_sigma)
-        return UpdateCandidate(nu, ivar, e, x, P), tr, verdict
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, int]:
+        """Update, gate and keep the posterior iff the verdict is ``GATE_FUSE``, in one compiled call.
+
+        Returns:
+            (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
+        """
+        x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(self.x, self.P, sensor, y, sigma_y, par, gain_mask, var, gate_sigma)
+        if verdict == GATE_FUSE:
+            self.x, self.P = x, P
+        return nu, ivar, e, tr, verdict
 
     def commit(self, c: UpdateCandidate) -> None:
         """Keep a candidate's posterior."""
@@ -281,7 +294,19 @@ class InsEkf:
 
     def is_finite(self) -> bool:
         """True when state and covariance are finite with a positive diagonal."""
-        return bool(np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.P)) and np.diag(self.P).min() > 0.0)
+        return ekf_health(self.x, self.P, math.inf, math.inf) != HEALTH_NONFINITE
+
+    def health(self, accel_limit: float, gyro_limit: float) -> int:
+        """``HEALTH_*`` of the current state (see ``ekf_health``)."""
+        return ekf_health(self.x, self.P, accel_limit, gyro_limit)
+
+    def imu_tick(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray, Sq: np.ndarray,
+                 lowpass: tuple[np.ndarray, np.ndarray, np.ndarray], k_lp: float, accel_limit: float,
+                 gyro_limit: float) -> int:
+        """Low-pass (in place), time update and ``HEALTH_*`` code of one live IMU sample."""
+        self.x, self.P, code = ekf_imu_tick(self.x, self.P, gyro, accel, dt, sigma_noise, Sq, *lowpass, k_lp,
+                                            accel_limit, gyro_limit)
+        return code
 
 
 @njit(cache=True, error_model="numpy")
@@ -293,3 +318,31 @@ def ekf_measure_gated(
     xn, Pn, nu, ivar, e = ekf_measure(x, P, sensor, y, sigma_y, par, gain_mask)
     tr, verdict = gate(xn, Pn, nu, ivar, e, var, gate_sigma)
     return xn, Pn, nu, ivar, e, tr, verdict
+
+
+@njit(cache=True, error_model="numpy")
+def ekf_health(x: np.ndarray, P: np.ndarray, accel_limit: float, gyro_limit: float) -> int:
+    """``HEALTH_*``: non-finite state or covariance or a non-positive variance, then a bias past its limit."""
+    for v in x:
+        if not math.isfinite(v):
+            return HEALTH_NONFINITE
+    n = P.shape[0]
+    for i in range(n):
+        if not P[i, i] > 0.0:
+            return HEALTH_NONFINITE
+        for j in range(n):
+            if not math.isfinite(P[i, j]):
+                return HEALTH_NONFINITE
+    return HEALTH_OK if biases_within(x, accel_limit, gyro_limit) else HEALTH_BIAS_LIMIT
+
+
+@njit(cache=True, error_model="numpy")
+def ekf_imu_tick(
+    x: np.ndarray, P: np.ndarray, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray,
+    Sq: np.ndarray, accel_lp: np.ndarray, gyro_lp: np.ndarray, gyro_rate_lp: np.ndarray, k_lp: float,
+    accel_limit: float, gyro_limit: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """One live IMU sample in one compiled call: low-pass, time update, health code."""
+    lowpass_step(accel_lp, gyro_lp, gyro_rate_lp, gyro, accel, k_lp, dt)
+    xn, Pn = ekf_predict(x, P, gyro, accel, dt, sigma_noise, Sq)
+    return xn, Pn, ekf_health(xn, Pn, accel_limit, gyro_limit)

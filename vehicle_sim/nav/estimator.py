@@ -38,7 +38,7 @@ from vehicle_sim.nav.datum import datum_covariance15, gps_bias_drift_m_rthz, gps
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
 from vehicle_sim.nav.ins import (
-    GRAVITY_MPS2, InsSrcdkf, biases_within, lowpass_step, norm, quat_to_dcm, quat_to_euler,
+    GRAVITY_MPS2, HEALTH_BIAS_LIMIT, HEALTH_NONFINITE, InsSrcdkf, lowpass_step, norm, quat_to_dcm, quat_to_euler,
 )
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.quat import quat_from_euler
@@ -148,6 +148,7 @@ class Estimator:
         self._accel_lp: np.ndarray | None = None
         self._gyro_lp = np.zeros(3)
         self._gyro_rate_lp = np.zeros(3)
+        self._lowpass_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # set by the first IMU sample
         self._next_accel_t = 0.0
         self._sq_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._last_good_x: np.ndarray | None = None
@@ -345,12 +346,16 @@ class Estimator:
         self._sq_cache[dt] = (sigma, Sq, len(Sq_cols))
         return sigma, Sq, len(Sq_cols)
 
-    def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+    def _step_noise(self, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """IMU noise and additive process-noise factor of one window at the current state."""
         sigma, Sq, i_yaw = self._noise(dt)
         if self.mode == st.MODE_ADDITIVE16:
             q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
             Sq[st.QUAT, i_yaw] = 0.5 * _xi(q)[:, 2] * self.cfg.yaw_rw_rad_rthz * math.sqrt(dt)
-        self.filt.predict(gyro, accel, dt, sigma, Sq)
+        return sigma, Sq
+
+    def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
+        self.filt.predict(gyro, accel, dt, *self._step_noise(dt))
 
     def _on_imu(self, s: ImuSample) -> None:
         self._last_imu_t = s.t_s
@@ -358,14 +363,16 @@ class Estimator:
             self._t_first_imu = s.t_s
         gyro = np.asarray(s.gyro_rad_s, dtype=float)
         accel = np.asarray(s.accel_mps2, dtype=float)
-        self._lowpass(gyro, accel, s.dt_s)
         if self.filt is None:
+            self._lowpass(gyro, accel, s.dt_s)
             self._align_step(s)
             return
         self.t_s = s.t_s
-        self._predict(gyro, accel, s.dt_s)
-        self._housekeeping()
-        self._buffer.push(s.t_s, gyro, accel, s.dt_s, self.filt.snapshot())
+        dt = s.dt_s
+        code = self.filt.imu_tick(gyro, accel, dt, *self._step_noise(dt), self._lowpass_state,
+                                  min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
+        self._housekeeping(code)
+        self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot())
         self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
         if s.t_s >= self._next_accel_t:
             self._next_accel_t = s.t_s + self.cfg.accel_period_s
@@ -379,6 +386,7 @@ class Estimator:
         if self._accel_lp is None:
             self._accel_lp = accel.copy()
             self._gyro_lp = gyro.copy()
+            self._lowpass_state = (self._accel_lp, self._gyro_lp, self._gyro_rate_lp)
             return
         lowpass_step(self._accel_lp, self._gyro_lp, self._gyro_rate_lp, gyro, accel, k, dt)
 
@@ -391,18 +399,20 @@ class Estimator:
         self._housekeeping()
         self._buffer.attach(fn)
 
-    def _housekeeping(self) -> None:
-        """Divergence check and bias limits after every step (4.4)."""
+    def _housekeeping(self, code: int | None = None) -> None:
+        """Divergence check and bias limits after every step (4.4); ``code``: the step's ``HEALTH_*``."""
         f = self.filt
-        if not f.is_finite():
+        a_lim, g_lim = self._bias_limits
+        if code is None:
+            code = f.health(a_lim, g_lim)
+        if code == HEALTH_NONFINITE:
             self.resets += 1
             self.fault_flags |= health.FAULT_NONFINITE_RESET
             f.x = self._last_good_x.copy()
             self._set_cov15(self._P0.copy())
             self._buffer.clear()
             return
-        a_lim, g_lim = self._bias_limits
-        if not biases_within(f.x, a_lim, g_lim):
+        if code == HEALTH_BIAS_LIMIT:
             x = f.x.copy()
             x[st.BA] = np.clip(x[st.BA], -a_lim, a_lim)
             x[st.BG] = np.clip(x[st.BG], -g_lim, g_lim)

@@ -512,14 +512,19 @@ class InsSrcdkf:
                                            gain_mask)
         return UpdateCandidate(nu, ivar, e, x, S)
 
-    def gated_candidate(
+    def gated_update(
         self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
         gate_sigma: float, gain_mask: np.ndarray | None = None,
-    ) -> tuple[UpdateCandidate, np.ndarray, int]:
-        """``candidate`` plus its test ratios and ``GATE_*`` verdict, in one compiled call."""
-        x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(
-            self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
-        return UpdateCandidate(nu, ivar, e, x, S), tr, verdict
+    ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, int]:
+        """Update, gate and keep the posterior iff the verdict is ``GATE_FUSE``, in one compiled call.
+
+        Returns:
+            (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
+        """
+        x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
+        if verdict == GATE_FUSE:
+            self.x, self.S = x, S
+        return nu, ivar, e, tr, verdict
 
     def commit(self, c: UpdateCandidate) -> None:
         """Keep a candidate's posterior."""
@@ -536,6 +541,18 @@ class InsSrcdkf:
     def is_finite(self) -> bool:
         """True when state and factor are finite and the factor non-singular."""
         return factor_ok(self.x, self.S)
+
+    def health(self, accel_limit: float, gyro_limit: float) -> int:
+        """``HEALTH_*`` of the current state (see ``srcdkf_health``)."""
+        return srcdkf_health(self.x, self.S, accel_limit, gyro_limit)
+
+    def imu_tick(self, gyro: np.ndarray, accel: np.ndarray, dt: float, sigma_noise: np.ndarray, Sq: np.ndarray,
+                 lowpass: tuple[np.ndarray, np.ndarray, np.ndarray], k_lp: float, accel_limit: float,
+                 gyro_limit: float) -> int:
+        """Low-pass (in place), time update and ``HEALTH_*`` code of one live IMU sample."""
+        self.x, self.S, code = srcdkf_imu_tick(self.x, self.S, self.mode, gyro, accel, dt, sigma_noise, Sq,
+                                               *lowpass, k_lp, accel_limit, gyro_limit)
+        return code
 
 
 @njit(cache=True, error_model="numpy")
@@ -609,3 +626,28 @@ def srcdkf_measure_gated(
     xn, Sn, nu, ivar, e = srcdkf_measure(x, S, mode, sensor, y, sigma_y, par, downdate, gain_mask)
     tr, verdict = gate(xn, Sn, nu, ivar, e, var, gate_sigma)
     return xn, Sn, nu, ivar, e, tr, verdict
+
+
+HEALTH_OK = 0
+HEALTH_NONFINITE = 1
+HEALTH_BIAS_LIMIT = 2
+
+
+@njit(cache=True, error_model="numpy")
+def srcdkf_health(x: np.ndarray, S: np.ndarray, accel_limit: float, gyro_limit: float) -> int:
+    """``HEALTH_*`` after a step: non-finite or singular factor first, then a bias past its limit."""
+    if not factor_ok(x, S):
+        return HEALTH_NONFINITE
+    return HEALTH_OK if biases_within(x, accel_limit, gyro_limit) else HEALTH_BIAS_LIMIT
+
+
+@njit(cache=True, error_model="numpy")
+def srcdkf_imu_tick(
+    x: np.ndarray, S: np.ndarray, mode: int, gyro: np.ndarray, accel: np.ndarray, dt: float,
+    sigma_noise: np.ndarray, Sq: np.ndarray, accel_lp: np.ndarray, gyro_lp: np.ndarray,
+    gyro_rate_lp: np.ndarray, k_lp: float, accel_limit: float, gyro_limit: float,
+) -> tuple[np.ndarray, np.ndarray, int]:
+    """One live IMU sample in one compiled call: low-pass, time update, health code."""
+    lowpass_step(accel_lp, gyro_lp, gyro_rate_lp, gyro, accel, k_lp, dt)
+    xn, Sn = srcdkf_predict(x, S, mode, gyro, accel, dt, sigma_noise, Sq)
+    return xn, Sn, srcdkf_health(xn, Sn, accel_limit, gyro_limit)

@@ -11,7 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_NONFINITE, GATE_REJECTED, UpdateCandidate
+from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_FUSE, GATE_NONFINITE, UpdateCandidate
 
 
 @dataclass(frozen=True, slots=True)
@@ -94,12 +94,13 @@ def try_fuse(
     """
     if var is None:
         var = sigma * sigma
-    c, tr, verdict = filt.gated_candidate(sensor, y, sigma, par, var, gate_sigma, gain_mask)
+    nu, ivar, nis, tr, verdict = filt.gated_update(sensor, y, sigma, par, var, gate_sigma, gain_mask)
+    if verdict == GATE_FUSE:
+        return AidStatus(y, var, nu, ivar, tr, True, False, t_s, name + ": fused", nis)
     if verdict == GATE_NONFINITE:
-        return finish(c, y, var, tr, False, t_s, prev, f"{name}: non-finite update skipped")
-    if verdict == GATE_BELOW_NOISE:
-        return finish(c, y, var, tr, False, t_s, prev, f"{name}: innovation variance below noise, skipped")
-    if verdict == GATE_REJECTED:
-        return finish(c, y, var, tr, False, t_s, prev, f"{name}: rejected, test ratio {np.max(tr):.2f} > 1")
-    filt.commit(c)
-    return AidStatus(y, var, c.innovation, c.innovation_var, tr, True, False, t_s, name + ": fused", c.nis)
+        reason = f"{name}: non-finite update skipped"
+    elif verdict == GATE_BELOW_NOISE:
+        reason = f"{name}: innovation variance below noise, skipped"
+    else:
+        reason = f"{name}: rejected, test ratio {np.max(tr):.2f} > 1"
+    return AidStatus(y, var, nu, ivar, tr, False, True, prev.t_last_fuse_s, reason, nis)
