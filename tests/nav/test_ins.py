@@ -183,3 +183,18 @@ def test_gps_consider_update_leaves_attitude_and_matches_dense_joseph(filt_cls):
     P_joseph = P - K @ Pxy.T - Pxy @ K.T + K @ Pyy @ K.T
     P_new = c.cov @ c.cov.T if filt_cls is InsSrcdkf else c.cov
     assert np.allclose(P_new, P_joseph, atol=1e-12)
+
+
+def test_merge_windows_groups_up_to_the_limit_and_keeps_single_windows_exact():
+    from vehicle_sim.nav.ins import merge_windows
+
+    rng = np.random.default_rng(3)
+    gyro, accel = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
+    dt = np.array([0.004, 0.004, 0.004, 0.004, 0.004, 0.004, 0.03])
+    g, a, d, ends = merge_windows(gyro, accel, dt, 0.012)
+    assert ends.tolist() == [3, 6, 7]
+    assert np.allclose(d, [0.012, 0.012, 0.03])
+    assert np.allclose(g[0], gyro[:3].mean(axis=0)) and np.allclose(a[1], accel[3:6].mean(axis=0))
+    assert np.array_equal(g[2], gyro[6]) and np.array_equal(a[2], accel[6])  # alone: exact
+    g0, _, d0, ends0 = merge_windows(gyro, accel, dt, 0.0)
+    assert ends0.tolist() == list(range(1, 8)) and np.array_equal(g0, gyro) and np.array_equal(d0, dt)

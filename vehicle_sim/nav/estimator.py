@@ -38,7 +38,8 @@ from vehicle_sim.nav.datum import datum_covariance15, gps_bias_drift_m_rthz, gps
 from vehicle_sim.nav.delay import DelayBuffer, Slot
 from vehicle_sim.nav.ekf import InsEkf
 from vehicle_sim.nav.ins import (
-    GRAVITY_MPS2, HEALTH_BIAS_LIMIT, HEALTH_NONFINITE, InsSrcdkf, lowpass_step, norm, quat_to_dcm, quat_to_euler,
+    GRAVITY_MPS2, HEALTH_BIAS_LIMIT, HEALTH_NONFINITE, InsSrcdkf, lowpass_step, merge_windows, norm, quat_to_dcm,
+    quat_to_euler,
 )
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.quat import quat_from_euler
@@ -618,44 +619,27 @@ class Estimator:
         """Re-run the time updates of stored windows (one compiled call), refreshing their snapshots.
 
         Consecutive windows are merged into one time update of at most
-        ``gps_replay_window_s`` (mean rates over the merged window, i.e. summed
-        delta-angles and delta-velocities); the slots inside a merge keep no snapshot.
+        ``gps_replay_window_s`` (``ins.merge_windows``); the slots inside a merge
+        keep no snapshot.
         """
-        chunks = self._chunks(slots)
+        gyro, accel, dt, ends = merge_windows(
+            np.array([s.gyro_rad_s for s in slots]), np.array([s.accel_mps2 for s in slots]),
+            np.array([s.dt_s for s in slots]), self.cfg.gps_replay_window_s)
         if self.mode == st.MODE_ADDITIVE16:  # its yaw noise column follows q step by step
-            for chunk, (gyro, accel, dt) in chunks:
-                self._predict(gyro, accel, dt)
-                self._set_snaps(chunk, self.filt.snapshot())
-            return
-        noise = [self._noise(dt) for _, (_, _, dt) in chunks]
-        snaps = self.filt.predict_run(
-            np.array([c[1][0] for c in chunks]), np.array([c[1][1] for c in chunks]),
-            np.array([c[1][2] for c in chunks]), np.array([n[0] for n in noise]),
-            np.array([n[1] for n in noise]),
-        )
-        for (chunk, _), snap in zip(chunks, snaps):
-            self._set_snaps(chunk, snap)
-
-    def _chunks(self, slots: list[Slot]) -> list[tuple[list[Slot], tuple[np.ndarray, np.ndarray, float]]]:
-        """Group consecutive windows into merges of at most ``gps_replay_window_s``, with their inputs."""
-        limit = self.cfg.gps_replay_window_s + 1e-9
-        out = []
-        chunk: list[Slot] = []
-        span = 0.0
-        for slot in slots:
-            if chunk and span + slot.dt_s > limit:
-                out.append((chunk, _merged(chunk)))
-                chunk, span = [], 0.0
-            chunk.append(slot)
-            span += slot.dt_s
-        out.append((chunk, _merged(chunk)))
-        return out
-
-    @staticmethod
-    def _set_snaps(chunk: list[Slot], snap: tuple) -> None:
-        for slot in chunk[:-1]:
-            slot.snap = None
-        chunk[-1].snap = snap
+            snaps = []
+            for c in range(len(dt)):
+                self._predict(gyro[c], accel[c], float(dt[c]))
+                snaps.append(self.filt.snapshot())
+        else:
+            noise = [self._noise(d) for d in dt.tolist()]
+            snaps = self.filt.predict_run(gyro, accel, dt, np.array([n[0] for n in noise]),
+                                          np.array([n[1] for n in noise]))
+        start = 0
+        for end, snap in zip(ends.tolist(), snaps):
+            for slot in slots[start : end - 1]:
+                slot.snap = None
+            slots[end - 1].snap = snap
+            start = end
 
     def _fuse_gps(self, obs: gps_aid.GpsObservation, t_s: float) -> None:
         self.aid["gps_p"], self.aid["gps_v"] = gps_aid.fuse_gps(
@@ -733,18 +717,6 @@ class Estimator:
         if self.fault_flags & health.FAULT_BIAS_LIMIT:
             fl |= health.FLAG_ACCEL_ERROR
         return fl
-
-
-def _merged(chunk: list[Slot]) -> tuple[np.ndarray, np.ndarray, float]:
-    """(gyro, accel, dt) of consecutive IMU windows as one: dt-weighted mean rates, summed window."""
-    if len(chunk) == 1:
-        s = chunk[0]
-        return s.gyro_rad_s, s.accel_mps2, s.dt_s
-    dt = np.array([s.dt_s for s in chunk])
-    total = float(dt.sum())
-    gyro = dt @ np.array([s.gyro_rad_s for s in chunk]) / total
-    accel = dt @ np.array([s.accel_mps2 for s in chunk]) / total
-    return gyro, accel, total
 
 
 def _map15_to16(q_wxyz: np.ndarray) -> np.ndarray:

@@ -651,3 +651,57 @@ def srcdkf_imu_tick(
     lowpass_step(accel_lp, gyro_lp, gyro_rate_lp, gyro, accel, k_lp, dt)
     xn, Sn = srcdkf_predict(x, S, mode, gyro, accel, dt, sigma_noise, Sq)
     return xn, Sn, srcdkf_health(xn, Sn, accel_limit, gyro_limit)
+
+
+@njit(cache=True, error_model="numpy")
+def merge_windows(
+    gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, max_window_s: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Group consecutive IMU windows into merges of at most ``max_window_s`` (the GPS replay).
+
+    Args:
+        gyro, accel: (k, 3) window means. dt: (k,) windows, s. max_window_s: merge limit
+            (a window longer than it stays alone).
+
+    Returns:
+        (gyro, accel, dt, ends) per merge: dt-weighted mean rates (summed delta-angles and
+        delta-velocities over the summed window) and the index after each merge's last
+        window; a merge of one window keeps its inputs exactly.
+    """
+    k = dt.shape[0]
+    limit = max_window_s + 1e-9
+    ends = np.empty(k, np.int64)
+    c = 0
+    span = 0.0
+    for i in range(k):
+        if i > 0 and span + dt[i] > limit:
+            ends[c] = i
+            c += 1
+            span = 0.0
+        span += dt[i]
+    ends[c] = k
+    c += 1
+    g = np.empty((c, 3))
+    a = np.empty((c, 3))
+    d = np.empty(c)
+    start = 0
+    for m in range(c):
+        end = ends[m]
+        if end - start == 1:
+            g[m], a[m], d[m] = gyro[start], accel[start], dt[start]
+        else:
+            total = 0.0
+            for j in range(3):
+                g[m, j] = 0.0
+                a[m, j] = 0.0
+            for i in range(start, end):
+                total += dt[i]
+                for j in range(3):
+                    g[m, j] += dt[i] * gyro[i, j]
+                    a[m, j] += dt[i] * accel[i, j]
+            for j in range(3):
+                g[m, j] /= total
+                a[m, j] /= total
+            d[m] = total
+        start = end
+    return g, a, d, ends[:c].copy()
