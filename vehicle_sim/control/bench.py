@@ -10,6 +10,7 @@ stub estimator, so the controllers' cost shows apart from the filter's.
 
 from __future__ import annotations
 
+import gc
 import time
 
 import numpy as np
@@ -27,7 +28,12 @@ LOOP_TIMED_S = 10.0
 
 
 def _timed(sim: Simulation, seconds: float) -> tuple[float, float]:
-    """(wall-clock, thread-CPU) real-time factors of `seconds` more simulation."""
+    """(wall-clock, thread-CPU) real-time factors of `seconds` more simulation.
+
+    Starts from a collected heap, so the window does not pay for the garbage
+    of whatever ran before it in the process (other providers' recordings).
+    """
+    gc.collect()
     t0, c0 = time.perf_counter(), time.thread_time()
     sim.run_until(sim.t_s + seconds)
     return seconds / (time.perf_counter() - t0), seconds / (time.thread_time() - c0)

@@ -169,6 +169,7 @@ def _time_core(est: Estimator) -> list[float]:
         if est.filt is not None and not hasattr(est.filt, "_timed"):
             est.filt._timed = True
             wrap(est.filt, "predict")
+            wrap(est.filt, "imu_tick")
             wrap(est.filt, "predict_run")
             wrap(est.filt, "candidate")
             wrap(est.filt, "gated_update")

@@ -16,6 +16,7 @@ time over the whole run: what the world costs, whatever else the machine runs
 
 from __future__ import annotations
 
+import gc
 import time
 
 #: Simulated seconds timed per repeat.
@@ -45,6 +46,7 @@ def measure() -> dict[str, float]:
     t0 = world.t_s
     tick = 0
     walls = []
+    gc.collect()  # a collected heap: no charge for what ran before in the process
     cpu_start = time.thread_time()
     for _ in range(n_windows):
         start = time.perf_counter()
