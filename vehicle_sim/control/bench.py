@@ -30,13 +30,18 @@ LOOP_TIMED_S = 10.0
 def _timed(sim: Simulation, seconds: float) -> tuple[float, float]:
     """(wall-clock, thread-CPU) real-time factors of `seconds` more simulation.
 
-    Starts from a collected heap, so the window does not pay for the garbage
-    of whatever ran before it in the process (other providers' recordings).
+    Starts from a collected heap with everything alive frozen out of the
+    collector, so the window pays only for its own garbage, not for scanning
+    what ran before it in the process (other providers' recordings).
     """
     gc.collect()
-    t0, c0 = time.perf_counter(), time.thread_time()
-    sim.run_until(sim.t_s + seconds)
-    return seconds / (time.perf_counter() - t0), seconds / (time.thread_time() - c0)
+    gc.freeze()
+    try:
+        t0, c0 = time.perf_counter(), time.thread_time()
+        sim.run_until(sim.t_s + seconds)
+        return seconds / (time.perf_counter() - t0), seconds / (time.thread_time() - c0)
+    finally:
+        gc.unfreeze()
 
 
 def hover_realtime_factor() -> tuple[float, float]:

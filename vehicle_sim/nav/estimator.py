@@ -204,10 +204,11 @@ class Estimator:
         pv = self.pos_variances_m2()
         q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
         q.setflags(write=False)
-        age = self._ages()
+        t, aid = self.t_s, self.aid
         h_acc, v_acc = position_accuracy_m(pv)
         att_ok, vel_ok, pos_h_ok, pos_v_ok = solution_validity(
-            self.fault_flags, age["gps_p"], age["gps_v"], age["flow"], age["baro"], self.cfg.valid_timeout_s)
+            self.fault_flags, t - aid["gps_p"].t_last_fuse_s, t - aid["gps_v"].t_last_fuse_s,
+            t - aid["flow"].t_last_fuse_s, t - aid["baro"].t_last_fuse_s, self.cfg.valid_timeout_s)
         self._solution = NavSolution(
             t_s=self.t_s,
             pos_ned_m=x[st.POS],
