@@ -198,3 +198,34 @@ def test_merge_windows_groups_up_to_the_limit_and_keeps_single_windows_exact():
     assert np.array_equal(g[2], gyro[6]) and np.array_equal(a[2], accel[6])  # alone: exact
     g0, _, d0, ends0 = merge_windows(gyro, accel, dt, 0.0)
     assert ends0.tolist() == list(range(1, 8)) and np.array_equal(g0, gyro) and np.array_equal(d0, dt)
+
+
+@pytest.mark.parametrize("mode", [st.MODE_ERROR15, st.MODE_ADDITIVE16])
+def test_sigma_columns_the_sensor_cannot_see_leave_its_observation_unchanged(mode):
+    """The skip in ``srcdkf_measure``: columns after ``last_observed_row`` move no observed row."""
+    from vehicle_sim.nav.ins import SENSOR_ACCEL, SENSOR_BARO, SENSOR_FLOW, SENSOR_GPS_PV, SENSOR_HEADING, SENSOR_MAG
+    from vehicle_sim.nav.ins import boxplus, last_observed_row, observe
+
+    rng = np.random.default_rng(5)
+    x = np.zeros(st.N_STATES)
+    x[st.QUAT] = quat_from_euler(0.1, -0.2, 0.7)
+    x[st.VEL] = [1.0, -0.5, 0.2]
+    x[st.I_POS + 2] = -5.0
+    n = st.n_err(mode)
+    par = {SENSOR_MAG: np.array([0.3, -0.05, 0.4]), SENSOR_BARO: np.array([12.0]), SENSOR_FLOW: np.array([5.0])}
+    for sensor, ny in ((SENSOR_GPS_PV, 6), (SENSOR_BARO, 1), (SENSOR_HEADING, 1), (SENSOR_MAG, 3),
+                       (SENSOR_FLOW, 2), (SENSOR_ACCEL, 3)):
+        p = par.get(sensor, np.zeros(1))
+        y0, y1 = np.empty(ny), np.empty(ny)
+        observe(sensor, x, p, y0)
+        last = last_observed_row(sensor, mode)
+        d = np.zeros(n)
+        d[last + 1 :] = rng.standard_normal(n - last - 1)
+        xs = np.empty(st.N_STATES)
+        boxplus(x, d, mode, xs)
+        observe(sensor, xs, p, y1)
+        assert np.array_equal(y0, y1), sensor
+        d[last] = 0.1  # and the row itself is seen
+        boxplus(x, d, mode, xs)
+        observe(sensor, xs, p, y1)
+        assert not np.array_equal(y0, y1), sensor

@@ -389,6 +389,19 @@ def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> Non
 
 
 @njit(cache=True, error_model="numpy")
+def last_observed_row(sensor: int, mode: int) -> int:
+    """The last error-state row ``observe`` depends on for ``sensor`` (p 0-2, v 3-5, attitude, b_a)."""
+    att_end = st.IE_ATT + 2 if mode == st.MODE_ERROR15 else _IQ + 3
+    if sensor == SENSOR_GPS_P or sensor == SENSOR_BARO:
+        return _IP + 2
+    if sensor == SENSOR_GPS_PV or sensor == SENSOR_GPS_V:
+        return _IV + 2
+    if sensor == SENSOR_ACCEL:
+        return att_end + 3  # the accelerometer bias follows the attitude in both layouts
+    return att_end  # heading, 3-axis mag, flow: attitude (and velocity, range) only
+
+
+@njit(cache=True, error_model="numpy")
 def wrap_pi(a: float) -> float:
     """Wrap an angle to (-pi, pi]."""
     return a - 2.0 * math.pi * math.floor((a + math.pi) / (2.0 * math.pi))
@@ -420,8 +433,14 @@ def srcdkf_measure(
     xs = np.empty(st.N_STATES)
     d = np.zeros(n)
     observe(sensor, x, par, Y[0])
+    last = last_observed_row(sensor, mode)
     for k in range(2 * n):
         col = k % n
+        if col > last:
+            # S is lower triangular: this column moves only rows the sensor does not
+            # see, so its sigma points observe exactly what the central point does.
+            Y[1 + k] = Y[0]
+            continue
         sgn = h if k < n else -h
         for r in range(n):
             d[r] = sgn * S[r, col]
