@@ -318,11 +318,14 @@ def _aid_histories(records: dict[str, list]) -> tuple[AidHistory, ...]:
     for name, rows in records.items():
         ny = max(len(r.innovation) for _, r in rows)
 
+        sizes = np.array([len(r.innovation) for _, r in rows])
+
         def vec(attr: str) -> np.ndarray:
+            values = [getattr(r, attr) for _, r in rows]
             a = np.full((len(rows), ny), np.nan)
-            for i, (_, r) in enumerate(rows):
-                v = getattr(r, attr)
-                a[i, : len(v)] = v
+            for size in np.unique(sizes).tolist():  # stack each width at once
+                idx = np.flatnonzero(sizes == size)
+                a[idx, :size] = np.array([values[i] for i in idx.tolist()], dtype=float).reshape(len(idx), size)
             a.setflags(write=False)
             return a
 
