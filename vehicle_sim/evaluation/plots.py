@@ -8,7 +8,9 @@ One set per run, named ``<scenario>_<estimator>_<figure>.png``:
 - ``track``: flown track against the planned route with acceptance circles (fig. 11);
 - ``track_deviation``: distance from the planned route against time (fig. 12);
 - ``estimation_error``: per-axis error of position, velocity and attitude with
-  the filter's own 3-sigma bounds.
+  the filter's own 3-sigma bounds;
+- ``mc_nees`` (``--seeds`` only, instead of the per-run set): the NEES averaged
+  over the runs against time, whole error and per block, inside its 95 % band.
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from vehicle_sim.autopilot.mission import MavCmd
-from vehicle_sim.evaluation import metrics
+from vehicle_sim.evaluation import metrics, monte_carlo
 from vehicle_sim.evaluation.report import (
     HOVER_SETTLE_S,
     ROUTE_COMMANDS,
@@ -175,6 +177,49 @@ def _estimation(run: EvalRun, stem: str, out: Path) -> list[Path]:
     return [_save(fig, out / f"{stem}_estimation_error.png")]
 
 
+def file_stem(scenario: str, estimator: str, attitude_mode: str) -> str:
+    """The file-name prefix of one estimator's figures: ``<scenario>_<estimator>[_<mode>]``."""
+    return f"{scenario}_{estimator}" + ("" if attitude_mode == "error15" else f"_{attitude_mode}")
+
+
+def write_mc_nees(avg: monte_carlo.NeesSeries, runs: int, name: str, out_dir: str | Path) -> Path | None:
+    """Write ``<name>_mc_nees.png``: the averaged NEES against time with its M-run 95 % band.
+
+    Args:
+        avg: the NEES averaged over the runs (`monte_carlo.average`).
+        runs: M, the number of runs averaged (sets the band).
+        name: the file-name prefix (`file_stem`), also the title.
+        out_dir: where to write.
+
+    Returns:
+        The file written, None with fewer than two epochs.
+
+    Raises:
+        RuntimeError: matplotlib is not installed (the message says how to install it).
+    """
+    require_matplotlib()
+    if len(avg.t_s) < 2:
+        return None
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    panels = [(f"{monte_carlo.FULL_DOF} states", avg.full, monte_carlo.FULL_DOF)]
+    panels += [(block, avg.blocks[block], monte_carlo.BLOCK_DOF) for block in monte_carlo.BLOCKS]
+    fig, axes = _figure(len(panels), 1, (9, 9))
+    for ax, (label, nees, dof) in zip(axes[:, 0], panels):
+        lo, hi = monte_carlo.mc_band(runs, dof)
+        inside = monte_carlo.band_fraction(nees, (lo, hi))
+        ax.axhspan(lo, hi, color="grey", alpha=0.25, lw=0, label=f"95 % band [{lo:.2f}, {hi:.2f}]")
+        ax.axhline(dof, color="k", lw=0.8, ls="--", label=f"{dof} (consistent)")
+        ax.plot(avg.t_s, nees, lw=0.8, label=f"averaged NEES ({inside:.0%} of epochs inside)")
+        ax.set_yscale("log")
+        ax.set_ylabel(f"NEES, {label}")
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=7, loc="best")
+    axes[-1, 0].set_xlabel("time (s)")
+    fig.suptitle(f"{name}: NEES averaged over {runs} runs")
+    return _save(fig, out / f"{name}_mc_nees.png")
+
+
 def write_plots(runs: list[EvalRun], out_dir: str | Path) -> list[Path]:
     """Write every figure that applies to each run.
 
@@ -189,9 +234,8 @@ def write_plots(runs: list[EvalRun], out_dir: str | Path) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     paths: list[Path] = []
     for run in runs:
-        mode = run.report["attitude_mode"]
-        stem = f"{run.scenario.name}_{run.report['estimator']}" + ("" if mode == "error15" else f"_{mode}")
-        paths += _hover(run, stem, out) if run.report["hover"] is not None else []
-        paths += _track(run, stem, out)
-        paths += _estimation(run, stem, out)
+        name = file_stem(run.scenario.name, run.report["estimator"], run.report["attitude_mode"])
+        paths += _hover(run, name, out) if run.report["hover"] is not None else []
+        paths += _track(run, name, out)
+        paths += _estimation(run, name, out)
     return paths
