@@ -114,6 +114,19 @@ def test_imu_at_rest_reads_minus_g_plus_its_bias():
     assert imus[0].dt_s == pytest.approx(0.004)
 
 
+def test_accelerometer_sees_the_touchdown_that_stops_a_falling_vehicle():
+    """Dropped 2 mm with the rotors off: the IMU's integrated acceleration returns to rest too."""
+    no_scale = ImuConfig(gyro_scale_std=0.0, gyro_misalignment_std=0.0, accel_scale_std=0.0, accel_misalignment_std=0.0)
+    w = World(WorldConfig(imu=no_scale), seed=2, initial=InitialState(pos_ned_m=(0.0, 0.0, -0.002)))
+    imus = [s for s in w.advance(0.2, [0.0] * 4) if isinstance(s, ImuSample)]
+    bias = w.truth.accel_bias_mps2
+    dv_down = sum((s.accel_mps2[2] - bias[2] + 9.80665) * s.dt_s for s in imus)
+    fall_speed = (2.0 * 9.80665 * 0.002) ** 0.5  # 0.2 m/s, what the stop takes away
+    assert w.truth.on_ground and np.allclose(w.truth.vel_ned_mps, 0.0)
+    assert min(s.accel_mps2[2] for s in imus) < -9.80665 - 0.5 * fall_speed / 0.004  # the spike
+    assert abs(dv_down) < 0.2 * fall_speed  # no velocity left over in the integral
+
+
 def test_truth_reports_battery_drain_and_wind():
     w = World(seed=1, scenario=BREEZE)
     v0 = w.truth.battery_voltage_v

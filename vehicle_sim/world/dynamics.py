@@ -205,7 +205,8 @@ def step(
 
     A landed vehicle stays put (v = 0), levels itself on its legs and only lifts off
     once the thrust's vertical part exceeds its weight; an airborne vehicle that
-    reaches the ground stops there (never falls through).
+    reaches the ground stops there (never falls through), and the specific force of
+    that step carries the stop (-v / dt), so the accelerometer sees the touchdown.
 
     Args:
         x: state, advanced in place.
@@ -220,6 +221,7 @@ def step(
         derivative(x, cmd, wind_ned, p, work[0])
         if work[0][5] < 0.0:
             on_ground = False
+    stop_n = stop_e = stop_d = 0.0  # the touchdown's deceleration this step, NED, m/s^2
     if on_ground:
         p_n, p_e = x[0], x[1]
         _levelling_rate(x)
@@ -233,13 +235,14 @@ def step(
     else:
         rk4_step(x, cmd, wind_ned, dt_s, p, work)
         if x[2] >= 0.0 and x[5] >= 0.0:
+            stop_n, stop_e, stop_d = -x[3] / dt_s, -x[4] / dt_s, -x[5] / dt_s
             x[2] = 0.0
             for i in range(3, 6):
                 x[i] = 0.0
             on_ground = True
             _levelling_rate(x)
     if on_ground:
-        f0, f1, f2 = ned_to_body(x[6:10], 0.0, 0.0, -p[P_G])
+        f0, f1, f2 = ned_to_body(x[6:10], stop_n, stop_e, stop_d - p[P_G])
     else:
         f0, f1, f2 = specific_force_body(x, wind_ned, p)
     f_body[0], f_body[1], f_body[2] = f0, f1, f2
