@@ -137,6 +137,28 @@ def test_merged_gps_replay_tracks_the_window_by_window_replay(short_flight):
     assert not np.array_equal(merged.pos_ned_m, exact.pos_ned_m)  # the merge did happen
 
 
+def test_an_impact_sample_neither_tilts_the_attitude_nor_vanishes_from_the_covariance(short_flight):
+    """A 6 g knock on one IMU sample: propagated on the last ordinary one, its noise inflated."""
+    import dataclasses
+
+    plain, knocked = Estimator(), Estimator()
+    imus = [i for i, s in enumerate(short_flight.samples) if isinstance(s, ImuSample) and s.t_s > 10.0]
+    k = imus[0]
+    spike = dataclasses.replace(short_flight.samples[k],
+                                accel_mps2=short_flight.samples[k].accel_mps2 + np.array([30.0, 0.0, -50.0]))
+    for i, s in enumerate(short_flight.samples[: imus[150]]):
+        plain.handle(s)
+        knocked.handle(spike if i == k else s)
+        if i == k:
+            vel_var = (plain.covariance()[3:6, 3:6].trace(), knocked.covariance()[3:6, 3:6].trace())
+    att = np.degrees(np.linalg.norm(attitude_error_rad(plain.solution().q_wxyz, knocked.solution().q_wxyz)))
+    assert att < 0.05
+    assert np.linalg.norm(plain.solution().vel_ned_mps - knocked.solution().vel_ned_mps) < 0.05
+    assert vel_var[1] > 2.0 * vel_var[0]  # the unknown impulse is in the covariance
+    assert knocked.aid["accel"].reason == "accel: held after an impact"  # 0.6 s later, still held
+    assert plain.aid["accel"].reason != knocked.aid["accel"].reason
+
+
 def test_solution_is_reused_until_the_next_sample_and_is_read_only(short_flight):
     est = Estimator()
     _feed_until(est, short_flight, 8.0)

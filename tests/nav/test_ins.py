@@ -191,13 +191,17 @@ def test_merge_windows_groups_up_to_the_limit_and_keeps_single_windows_exact():
     rng = np.random.default_rng(3)
     gyro, accel = rng.standard_normal((7, 3)), rng.standard_normal((7, 3))
     dt = np.array([0.004, 0.004, 0.004, 0.004, 0.004, 0.004, 0.03])
-    g, a, d, ends = merge_windows(gyro, accel, dt, 0.012)
+    g, a, d, ends = merge_windows(gyro, accel, dt, 0.012, np.zeros(7, bool))
     assert ends.tolist() == [3, 6, 7]
     assert np.allclose(d, [0.012, 0.012, 0.03])
     assert np.allclose(g[0], gyro[:3].mean(axis=0)) and np.allclose(a[1], accel[3:6].mean(axis=0))
     assert np.array_equal(g[2], gyro[6]) and np.array_equal(a[2], accel[6])  # alone: exact
-    g0, _, d0, ends0 = merge_windows(gyro, accel, dt, 0.0)
+    g0, _, d0, ends0 = merge_windows(gyro, accel, dt, 0.0, np.zeros(7, bool))
     assert ends0.tolist() == list(range(1, 8)) and np.array_equal(g0, gyro) and np.array_equal(d0, dt)
+    alone = np.zeros(7, bool)
+    alone[1] = True  # an impact window is replayed on its own, with its own noise
+    _, a1, _, ends1 = merge_windows(gyro, accel, dt, 0.012, alone)
+    assert ends1.tolist() == [1, 2, 5, 6, 7] and np.array_equal(a1[1], accel[1])
 
 
 @pytest.mark.parametrize("mode", [st.MODE_ERROR15, st.MODE_ADDITIVE16])

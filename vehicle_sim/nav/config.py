@@ -70,6 +70,11 @@ class NavConfig:
     accel_sigma_w_rad_s2: float = 1.5
     accel_lowpass_tau_s: float = 0.2
     accel_period_s: float = 0.1
+    # An IMU sample this far from 1 g is an impact (a touchdown, a knock, likely clipped):
+    # it is propagated on the last ordinary specific force with the accelerometer noise
+    # covering the difference, and the gravity update waits until the low-pass forgot it.
+    accel_impact_mps2: float = 19.6
+    accel_impact_hold_s: float = 1.0
     # Magnetometer (3.2): "auto" (3-axis at rest, heading in flight), "heading", "3axis".
     mag_mode: str = "auto"
     mag_noise_gauss: float = 0.015

@@ -29,6 +29,7 @@ class Slot:
     accel_mps2: np.ndarray
     dt_s: float
     snap: tuple | None
+    accel_noise: np.ndarray | None = None  # an impact window's inflated accel noise (replayed alone)
     events: list[Callable[[], None]] = field(default_factory=list)
 
 
@@ -49,9 +50,10 @@ class DelayBuffer:
         """Forget everything (after a reset)."""
         self._slots.clear()
 
-    def push(self, t_s: float, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray, dt_s: float, snap: tuple) -> None:
-        """Record the state right after the time update of one IMU window."""
-        self._slots.append(Slot(t_s, gyro_rad_s, accel_mps2, dt_s, snap))
+    def push(self, t_s: float, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray, dt_s: float, snap: tuple,
+             accel_noise: np.ndarray | None = None) -> None:
+        """Record the state right after the time update of one IMU window (its inputs as used)."""
+        self._slots.append(Slot(t_s, gyro_rad_s, accel_mps2, dt_s, snap, accel_noise))
 
     def attach(self, event: Callable[[], None]) -> None:
         """Remember a measurement update just applied at the newest slot, for replays."""

@@ -150,6 +150,8 @@ class Estimator:
         self._gyro_lp = np.zeros(3)
         self._gyro_rate_lp = np.zeros(3)
         self._lowpass_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # set by the first IMU sample
+        self._impact_until_s = -math.inf
+        self._last_ordinary_accel = np.array([0.0, 0.0, -GRAVITY_MPS2])
         self._next_accel_t = 0.0
         self._sq_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
         self._last_good_x: np.ndarray | None = None
@@ -371,15 +373,28 @@ class Estimator:
             return
         self.t_s = s.t_s
         dt = s.dt_s
-        code = self.filt.imu_tick(gyro, accel, dt, *self._step_noise(dt), self._lowpass_state,
+        sigma, Sq = self._step_noise(dt)
+        accel_noise = None
+        if abs(math.sqrt(accel.dot(accel)) - GRAVITY_MPS2) > self.cfg.accel_impact_mps2:
+            # An impact: integrating it (clipped, most likely) through the attitude sigma
+            # points would tie a wrong velocity to the attitude. Propagate on the last
+            # ordinary sample instead and let the noise cover what the impulse may be.
+            self._impact_until_s = s.t_s + self.cfg.accel_impact_hold_s
+            accel_noise = np.maximum(sigma[st.NOISE_ACCEL], np.abs(accel - self._last_ordinary_accel))
+            sigma = np.concatenate([accel_noise, sigma[st.NOISE_GYRO]])
+            accel = self._last_ordinary_accel
+        else:
+            self._last_ordinary_accel = accel
+        code = self.filt.imu_tick(gyro, accel, dt, sigma, Sq, self._lowpass_state,
                                   min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
         self._housekeeping(code)
-        self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot())
+        self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot(), accel_noise)
         self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
         if s.t_s >= self._next_accel_t:
             self._next_accel_t = s.t_s + self.cfg.accel_period_s
             prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)),
-                                 float(norm(self._gyro_rate_lp)), self._horizontally_aided(), self.cfg)
+                                 float(norm(self._gyro_rate_lp)), self._horizontally_aided(),
+                                 s.t_s < self._impact_until_s, self.cfg)
             t_s = s.t_s
             self._event(lambda: self._fuse_accel(prep, t_s))
 
@@ -623,24 +638,34 @@ class Estimator:
         ``gps_replay_window_s`` (``ins.merge_windows``); the slots inside a merge
         keep no snapshot.
         """
+        impact = np.array([s.accel_noise is not None for s in slots])
         gyro, accel, dt, ends = merge_windows(
             np.array([s.gyro_rad_s for s in slots]), np.array([s.accel_mps2 for s in slots]),
-            np.array([s.dt_s for s in slots]), self.cfg.gps_replay_window_s)
+            np.array([s.dt_s for s in slots]), self.cfg.gps_replay_window_s, impact)
+        starts = [0, *ends.tolist()[:-1]]
         if self.mode == st.MODE_ADDITIVE16:  # its yaw noise column follows q step by step
             snaps = []
             for c in range(len(dt)):
-                self._predict(gyro[c], accel[c], float(dt[c]))
+                sigma, Sq = self._step_noise(float(dt[c]))
+                self.filt.predict(gyro[c], accel[c], float(dt[c]), self._with_impact(sigma, slots[starts[c]]), Sq)
                 snaps.append(self.filt.snapshot())
         else:
             noise = [self._noise(d) for d in dt.tolist()]
-            snaps = self.filt.predict_run(gyro, accel, dt, np.array([n[0] for n in noise]),
-                                          np.array([n[1] for n in noise]))
+            sigmas = [self._with_impact(n[0], slots[i]) for n, i in zip(noise, starts)]
+            snaps = self.filt.predict_run(gyro, accel, dt, np.array(sigmas), np.array([n[1] for n in noise]))
         start = 0
         for end, snap in zip(ends.tolist(), snaps):
             for slot in slots[start : end - 1]:
                 slot.snap = None
             slots[end - 1].snap = snap
             start = end
+
+    @staticmethod
+    def _with_impact(sigma: np.ndarray, slot: Slot) -> np.ndarray:
+        """The IMU noise of a replayed window: its own inflated accel noise if it was an impact."""
+        if slot.accel_noise is None:
+            return sigma
+        return np.concatenate([slot.accel_noise, sigma[st.NOISE_GYRO]])
 
     def _fuse_gps(self, obs: gps_aid.GpsObservation, t_s: float) -> None:
         self.aid["gps_p"], self.aid["gps_v"] = gps_aid.fuse_gps(

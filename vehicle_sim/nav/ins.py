@@ -674,13 +674,13 @@ def srcdkf_imu_tick(
 
 @njit(cache=True, error_model="numpy")
 def merge_windows(
-    gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, max_window_s: float,
+    gyro: np.ndarray, accel: np.ndarray, dt: np.ndarray, max_window_s: float, alone: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Group consecutive IMU windows into merges of at most ``max_window_s`` (the GPS replay).
 
     Args:
         gyro, accel: (k, 3) window means. dt: (k,) windows, s. max_window_s: merge limit
-            (a window longer than it stays alone).
+            (a window longer than it stays alone). alone: (k,) windows never merged.
 
     Returns:
         (gyro, accel, dt, ends) per merge: dt-weighted mean rates (summed delta-angles and
@@ -693,7 +693,7 @@ def merge_windows(
     c = 0
     span = 0.0
     for i in range(k):
-        if i > 0 and span + dt[i] > limit:
+        if i > 0 and (span + dt[i] > limit or alone[i] or alone[i - 1]):
             ends[c] = i
             c += 1
             span = 0.0
