@@ -275,7 +275,8 @@ class InsEkf:
         Returns:
             (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
         """
-        x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(self.x, self.P, sensor, y, sigma_y, par, gain_mask, var, gate_sigma)
+        x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(
+            self.x, self.P, sensor, y, sigma_y, par, gain_mask, var, gate_sigma)
         if verdict == GATE_FUSE:
             self.x, self.P = x, P
         return nu, ivar, e, tr, verdict
@@ -291,10 +292,6 @@ class InsEkf:
     def restore(self, snap: tuple[np.ndarray, np.ndarray]) -> None:
         """Return to a snapshot."""
         self.x, self.P = snap
-
-    def is_finite(self) -> bool:
-        """True when state and covariance are finite with a positive diagonal."""
-        return ekf_health(self.x, self.P, math.inf, math.inf) != HEALTH_NONFINITE
 
     def health(self, accel_limit: float, gyro_limit: float) -> int:
         """``HEALTH_*`` of the current state (see ``ekf_health``)."""

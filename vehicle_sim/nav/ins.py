@@ -540,7 +540,8 @@ class InsSrcdkf:
         Returns:
             (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
         """
-        x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
+        x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(
+            self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
         if verdict == GATE_FUSE:
             self.x, self.S = x, S
         return nu, ivar, e, tr, verdict
@@ -556,10 +557,6 @@ class InsSrcdkf:
     def restore(self, snap: tuple[np.ndarray, np.ndarray]) -> None:
         """Return to a snapshot."""
         self.x, self.S = snap
-
-    def is_finite(self) -> bool:
-        """True when state and factor are finite and the factor non-singular."""
-        return factor_ok(self.x, self.S)
 
     def health(self, accel_limit: float, gyro_limit: float) -> int:
         """``HEALTH_*`` of the current state (see ``srcdkf_health``)."""
