@@ -145,12 +145,14 @@ class Estimator:
         self._baro_offset_m = float("nan")
         self._ground_down_m = float("nan")
         self._range: RangeSample | None = None
-        self._gyro_hist: deque[tuple[float, np.ndarray]] = deque(maxlen=64)
+        self._gyro_hist: deque[tuple[float, np.ndarray]] = deque(maxlen=64)  # raw rates, for a flow sensor without gyro
         self._accel_lp: np.ndarray | None = None
         self._gyro_lp = np.zeros(3)
         self._gyro_rate_lp = np.zeros(3)
         self._lowpass_state: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None  # set by the first IMU sample
         self._impact_until_s = -math.inf
+        lo, hi = GRAVITY_MPS2 - self.cfg.accel_impact_mps2, GRAVITY_MPS2 + self.cfg.accel_impact_mps2
+        self._impact_band_m2s4 = (max(lo, 0.0) ** 2, hi * hi)  # |f|^2 outside it: an impact
         self._last_ordinary_accel = np.array([0.0, 0.0, -GRAVITY_MPS2])
         self._next_accel_t = 0.0
         self._sq_cache: dict[float, tuple[np.ndarray, np.ndarray]] = {}
@@ -375,7 +377,8 @@ class Estimator:
         dt = s.dt_s
         sigma, Sq = self._step_noise(dt)
         accel_noise = None
-        if abs(math.sqrt(accel.dot(accel)) - GRAVITY_MPS2) > self.cfg.accel_impact_mps2:
+        a2 = accel.dot(accel)
+        if a2 > self._impact_band_m2s4[1] or a2 < self._impact_band_m2s4[0]:
             # An impact: integrating it (clipped, most likely) through the attitude sigma
             # points would tie a wrong velocity to the attitude. Propagate on the last
             # ordinary sample instead and let the noise cover what the impulse may be.
@@ -389,7 +392,7 @@ class Estimator:
                                   min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
         self._housekeeping(code)
         self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot(), accel_noise)
-        self._gyro_hist.append((s.t_s, gyro - self.filt.x[st.BG]))
+        self._gyro_hist.append((s.t_s, gyro))
         if s.t_s >= self._next_accel_t:
             self._next_accel_t = s.t_s + self.cfg.accel_period_s
             prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)),
@@ -577,7 +580,7 @@ class Estimator:
             body = np.asarray(s.integrated_gyro_rad, dtype=float)[:2] / T
         else:
             ws = [g for t, g in self._gyro_hist if s.t_s - T - 1e-9 <= t <= s.t_s + 1e-9]
-            body = np.mean(ws, axis=0)[:2] if ws else np.zeros(2)
+            body = (np.mean(ws, axis=0) - self.filt.x[st.BG])[:2] if ws else np.zeros(2)
         rng = s.distance_m
         if rng < 0.0:
             r = self._range
@@ -651,7 +654,9 @@ class Estimator:
                 snaps.append(self.filt.snapshot())
         else:
             noise = [self._noise(d) for d in dt.tolist()]
-            sigmas = [self._with_impact(n[0], slots[i]) for n, i in zip(noise, starts)]
+            sigmas = [n[0] for n in noise]
+            if impact.any():
+                sigmas = [self._with_impact(sig, slots[i]) for sig, i in zip(sigmas, starts)]
             snaps = self.filt.predict_run(gyro, accel, dt, np.array(sigmas), np.array([n[1] for n in noise]))
         start = 0
         for end, snap in zip(ends.tolist(), snaps):
