@@ -341,7 +341,7 @@ class Estimator:
             Sq[row, j] = s
         # Yaw random walk: the body-frame vector whose rotation is about NED down.
         yaw_col = np.zeros(n)
-        yaw_col[blocks["att"].start + 2] = 1.0  # additive16: replaced per step in _predict
+        yaw_col[blocks["att"].start + 2] = 1.0  # additive16: replaced per step in _step_noise
         Sq[:, -1] = c.yaw_rw_rad_rthz * rt * yaw_col
         if self.mode == st.MODE_ADDITIVE16:
             extra = np.zeros((n, 4))
@@ -359,9 +359,6 @@ class Estimator:
             q = self.filt.x[st.QUAT] / norm(self.filt.x[st.QUAT])
             Sq[st.QUAT, i_yaw] = 0.5 * _xi(q)[:, 2] * self.cfg.yaw_rw_rad_rthz * math.sqrt(dt)
         return sigma, Sq
-
-    def _predict(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
-        self.filt.predict(gyro, accel, dt, *self._step_noise(dt))
 
     def _on_imu(self, s: ImuSample) -> None:
         self._last_imu_t = s.t_s
