@@ -27,7 +27,7 @@ import numpy as np
 from vehicle_sim.autopilot.commander import Autopilot, AutopilotInputs
 from vehicle_sim.autopilot.params import NAV_CONFIG_FIELDS, ParamStore
 from vehicle_sim.autopilot.status import BatteryState
-from vehicle_sim.control.attitude import MOTORS_FLY, MOTORS_IDLE, MOTORS_OFF, propagate_attitude
+from vehicle_sim.control.attitude import MOTORS_FLY, MOTORS_IDLE, MOTORS_OFF
 from vehicle_sim.control.controller import Controller
 from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.guidance import GoalKind, Guidance
@@ -200,14 +200,14 @@ class FlightComputer:
         self.last_imu = imu
         t = imu.t_s
         k = self._tick
-        self._tick += 1
-        if k % POSITION_DIVIDER == 0:
+        self._tick = k + 1
+        position_tick = k % POSITION_DIVIDER == 0
+        if position_tick:
             nav = self.estimator.solution()
             self.nav = nav
             self._q_wxyz[:] = nav.q_wxyz
         else:
-            nav = self.nav
-            propagate_attitude(self._q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, imu.dt_s)
+            nav = self.nav  # the attitude update propagates _q_wxyz
         ap = self.autopilot
         if k % AUTOPILOT_DIVIDER == 0:
             ap.update(
@@ -221,18 +221,21 @@ class FlightComputer:
                     battery=self._battery,
                 )
             )
+        armed = ap.armed
         goal = ap.goal
-        flying = ap.armed and goal.kind != GoalKind.IDLE
+        flying = armed and goal.kind != GoalKind.IDLE
+        controller = self.controller
         if flying and not self._flying:
             # Lift-off (or re-engaging after a landing): start from rest where we are.
-            self.controller.reset()
+            controller.reset()
             self.guidance.reset(nav.pos_ned_m, _yaw_of(nav.q_wxyz))
             self._t_last_pos_s = None
         self._flying = flying
-        if k % POSITION_DIVIDER == 0:
+        in_air = ap.in_air
+        if position_tick:
             if self.params.version != self._params_version:
                 self._params_version = self.params.version
-                self.controller.set_gains(gains_from_params(self.params))
+                controller.set_gains(gains_from_params(self.params))
             dt = POSITION_DIVIDER * imu.dt_s if self._t_last_pos_s is None else t - self._t_last_pos_s
             self._t_last_pos_s = t
             if flying:
@@ -240,15 +243,8 @@ class FlightComputer:
                 self.guidance.update(
                     goal, nav.pos_ned_m, dt, p["MPC_ACC_HOR"], p["MPC_ACC_VERT"], p["NAV_LOOKAHEAD"]
                 )
-                self.controller.position_update(
-                    self.guidance, nav.pos_ned_m, nav.vel_ned_mps, ap.in_air, dt
-                )
-        if not ap.armed:
-            mode = MOTORS_OFF
-        elif not flying:
-            mode = MOTORS_IDLE
-        else:
-            mode = MOTORS_FLY
-        self.motor_cmd_rad_s = self.controller.attitude_update(
-            mode, self._q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, ap.in_air, imu.dt_s
+                controller.position_update(self.guidance, nav.pos_ned_m, nav.vel_ned_mps, in_air, dt)
+        mode = MOTORS_FLY if flying else MOTORS_IDLE if armed else MOTORS_OFF
+        self.motor_cmd_rad_s = controller.attitude_update(
+            mode, self._q_wxyz, imu.gyro_rad_s, nav.gyro_bias_rad_s, in_air, imu.dt_s, not position_tick
         )

@@ -32,9 +32,20 @@ from vehicle_sim.control.gains import (
     G_THR_MAX,
     G_THR_MIN,
     G_YAW_WEIGHT,
+    N_GAINS,
 )
 from vehicle_sim.control.mixer import mix
-from vehicle_sim.control.vehicle import V_HOVER_OMEGA, V_JX, V_JY, V_JZ, V_KT, V_TIDLE, V_TMAX
+from vehicle_sim.control.position import N_POS_OUT
+from vehicle_sim.control.vehicle import (
+    N_VEHICLE,
+    V_HOVER_OMEGA,
+    V_JX,
+    V_JY,
+    V_JZ,
+    V_KT,
+    V_TIDLE,
+    V_TMAX,
+)
 from vehicle_sim.quat import qmul_wxyz
 
 # Motor modes for `attitude_step`.
@@ -53,6 +64,17 @@ L_TORQUE = slice(3, 6)
 L_THRUST = 6
 L_YAW_KEPT = 7
 N_ATT_LOG = 8
+
+# Layout of `attitude_tick`'s buffer: every array `attitude_step` reads or writes
+# but the inputs, packed in one (each array argument of a compiled call costs
+# dispatch time, and the call runs at 250 Hz).
+B_POS_OUT = 0
+B_STATE = B_POS_OUT + N_POS_OUT
+B_GAINS = B_STATE + N_ATT_STATE
+B_VEHICLE = B_GAINS + N_GAINS
+B_OMEGA = B_VEHICLE + N_VEHICLE
+B_LOG = B_OMEGA + 4
+N_BUF = B_LOG + N_ATT_LOG
 
 
 @njit(cache=True, error_model="numpy")
@@ -242,3 +264,21 @@ def propagate_attitude(q, gyro_raw_rad_s, gyro_bias_rad_s, dt_s):
     q[1] = r1
     q[2] = r2
     q[3] = r3
+
+
+@njit(cache=True, error_model="numpy")
+def attitude_tick(propagate, motor_mode, q, gyro_raw_rad_s, gyro_bias_rad_s, integrate, dt_s, buf):
+    """`propagate_attitude` (if propagate) then `attitude_step`, in one compiled call.
+
+    Args:
+        propagate: first advance q in place by this IMU window (between navigation refreshes).
+        motor_mode, q, gyro_raw_rad_s, gyro_bias_rad_s, integrate, dt_s: as for `attitude_step`.
+        buf: (N_BUF,) pos_out, state, gains, vehicle, omega_out and log_out of
+            `attitude_step` at the B_* offsets.
+    """
+    if propagate:
+        propagate_attitude(q, gyro_raw_rad_s, gyro_bias_rad_s, dt_s)
+    attitude_step(
+        motor_mode, buf[B_POS_OUT:B_STATE], q, gyro_raw_rad_s, gyro_bias_rad_s, integrate, buf[B_STATE:B_GAINS],
+        buf[B_GAINS:B_VEHICLE], buf[B_VEHICLE:B_OMEGA], dt_s, buf[B_OMEGA:B_LOG], buf[B_LOG:N_BUF],
+    )

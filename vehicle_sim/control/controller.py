@@ -9,10 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from vehicle_sim.control.attitude import N_ATT_LOG, N_ATT_STATE, attitude_step
+from vehicle_sim.control.attitude import (
+    B_GAINS,
+    B_LOG,
+    B_OMEGA,
+    B_POS_OUT,
+    B_STATE,
+    B_VEHICLE,
+    N_BUF,
+    attitude_tick,
+)
 from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.guidance import Guidance
-from vehicle_sim.control.position import N_POS_OUT, N_POS_STATE, position_step
+from vehicle_sim.control.position import N_POS_STATE, position_step
 from vehicle_sim.control.vehicle import GRAVITY_MPS2, VehicleModel
 
 
@@ -31,21 +40,26 @@ class Controller:
 
     def __init__(self, vehicle: VehicleModel, gains: ControlGains) -> None:
         self.vehicle = vehicle
-        self._vehicle_arr = vehicle.as_array()
-        self._gains_arr = gains.as_array()
+        # The attitude loop's arrays are views of one buffer (`attitude.attitude_tick`).
+        self._att_buf = np.zeros(N_BUF)
+        buf = self._att_buf
+        self.pos_out = buf[B_POS_OUT:B_STATE]
+        self._att_state = buf[B_STATE:B_GAINS]
+        self._gains_arr = buf[B_GAINS:B_VEHICLE]
+        self._vehicle_arr = buf[B_VEHICLE:B_OMEGA]
+        self.omega_cmd_rad_s = buf[B_OMEGA:B_LOG]
+        self.att_log = buf[B_LOG:N_BUF]
+        self._vehicle_arr[:] = vehicle.as_array()
+        self._gains_arr[:] = gains.as_array()
         self.gains = gains
         self._pos_state = np.zeros(N_POS_STATE)
-        self._att_state = np.zeros(N_ATT_STATE)
-        self.pos_out = np.zeros(N_POS_OUT)
         self.pos_out[2] = -vehicle.hover_thrust_n
         self.pos_out[3] = 1.0
-        self.att_log = np.zeros(N_ATT_LOG)
-        self.omega_cmd_rad_s = np.zeros(4)
 
     def set_gains(self, gains: ControlGains) -> None:
         """Swap in new gains (parameter change); the loop states carry on."""
         self.gains = gains
-        self._gains_arr = gains.as_array()
+        self._gains_arr[:] = gains.as_array()
 
     def reset(self) -> None:
         """Clear integrators and filters (on the ground, before a takeoff)."""
@@ -96,6 +110,7 @@ class Controller:
         gyro_bias_rad_s: np.ndarray,
         integrate: bool,
         dt_s: float,
+        propagate: bool = False,
     ) -> np.ndarray:
         """Run the attitude and rate loops and the mixer.
 
@@ -106,24 +121,13 @@ class Controller:
             gyro_bias_rad_s: its estimated bias.
             integrate: False holds the angle integrator.
             dt_s: tick length, s.
+            propagate: first advance q_wxyz in place by this tick's bias-corrected
+                gyro (`attitude.propagate_attitude`), in the same compiled call.
 
         Returns:
             The motor speed commands (the `omega_cmd_rad_s` buffer).
         """
-        attitude_step(
-            motor_mode,
-            self.pos_out,
-            q_wxyz,
-            gyro_raw_rad_s,
-            gyro_bias_rad_s,
-            integrate,
-            self._att_state,
-            self._gains_arr,
-            self._vehicle_arr,
-            dt_s,
-            self.omega_cmd_rad_s,
-            self.att_log,
-        )
+        attitude_tick(propagate, motor_mode, q_wxyz, gyro_raw_rad_s, gyro_bias_rad_s, integrate, dt_s, self._att_buf)
         return self.omega_cmd_rad_s
 
     @property
