@@ -122,9 +122,10 @@ TAB_WIND_A, TAB_WIND_L, TAB_WIND_C, TAB_GUSTS, TAB_MAG_EVENTS, TAB_BARO_EVENTS, 
 N_TABLES = 7
 
 # Integer state: counters, the sensor periods (steps), the noise cursors, then
-# (first row, rows, columns) of each table.
-I_STEP, I_ON_GROUND, I_STEPS_DONE, I_ROWS, I_N_WIND, I_BAD_CMD = 0, 1, 2, 3, 4, 5
-I_PERIODS = 6
+# (first row, rows, columns) of each table. I_ROW0 is the row of ``out`` the
+# next sample goes to.
+I_STEP, I_ON_GROUND, I_STEPS_DONE, I_ROWS, I_N_WIND, I_BAD_CMD, I_ROW0 = 0, 1, 2, 3, 4, 5, 6
+I_PERIODS = 7
 I_CURSORS = I_PERIODS + N_SENSORS
 I_TABLES = I_CURSORS + N_STREAMS
 N_ISTATE = I_TABLES + 3 * N_TABLES
@@ -184,11 +185,13 @@ def _run(
         st: float state (`STATE_LAYOUT`), advanced in place.
         par: constants (`PARAM_LAYOUT`).
         ist: int state (I_*), advanced in place; sets I_STEPS_DONE (fewer than
-            n_steps when a noise stream ran low), I_ROWS and I_BAD_CMD.
+            n_steps when a noise stream ran low), I_ROWS (rows written, from
+            I_ROW0 on; I_ROW0 moves past them) and I_BAD_CMD.
         tables: `pack_tables` of the wind model (`wind.TurbulenceFilter`,
             `wind.gust_table`) and the scheduled faults (t_start, t_end, values...).
         noise: (N_STREAMS, block) standard normals.
-        out: sample rows (kind, t, payload).
+        out: sample rows (kind, t, payload); needs room for every sample of n_steps
+            after row I_ROW0.
     """
     ist[I_STEPS_DONE] = 0
     ist[I_ROWS] = 0
@@ -244,7 +247,8 @@ def _run(
     tmp3 = np.empty(3)
     tmp3b = np.empty(3)
     body = np.empty(3)
-    rows = 0
+    row0 = ist[I_ROW0]
+    rows = row0
     done = 0
     for _ in range(n_steps):
         low = False
@@ -362,7 +366,8 @@ def _run(
             rows += 1
         done += 1
     ist[I_STEPS_DONE] = done
-    ist[I_ROWS] = rows
+    ist[I_ROWS] = rows - row0
+    ist[I_ROW0] = rows
 
 
 # Derived truth (`truth_extras`).

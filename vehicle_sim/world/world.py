@@ -66,8 +66,10 @@ from vehicle_sim.world.sensors.rangefinder import RangeFinderConfig
 
 #: Length of each noise block, normals per stream.
 NOISE_BLOCK = 1 << 15
-#: Physics steps per kernel call at most (bounds the row buffer).
+#: Physics steps per kernel call at most (bounds the rows a call writes).
 MAX_STEPS_PER_CALL = 1000
+#: Sample-row arenas hold this many calls' rows at most (see `World._new_arena`).
+ARENA_CALLS = 2
 #: Reported accuracy (m, m/s) and satellites while the receiver has no fix.
 NO_FIX_ACCURACY = 99.99
 NO_FIX_SATELLITES = 3
@@ -310,18 +312,18 @@ class World:
         self._cursors = self._ist[engine.I_CURSORS : engine.I_CURSORS + engine.N_STREAMS]
         for s in range(engine.N_STREAMS):
             self._refill(s)
-        max_rows = engine.N_SENSORS * (MAX_STEPS_PER_CALL // int(self._periods.min()) + 1)
-        self._out = np.zeros((max_rows, engine.N_COLS))
+        # The most rows one kernel call can write.
+        self._max_rows = engine.N_SENSORS * (MAX_STEPS_PER_CALL // int(self._periods.min()) + 1)
         self._imu_dt_s = float(self._periods[engine.KIND_IMU] * self._dt_s)
         self._rate_hz = float(cfg.physics_rate_hz)
         self._cg_height_m = af.cg_height_m
         self._flow_has_gyro = cfg.flow.has_gyro
         self._range_limits = (cfg.range_finder.min_distance_m, cfg.range_finder.max_distance_m)
         self._baro_temp_c = cfg.baro.temperature_c
-        tables = engine.pack_tables(
+        self._tables = engine.pack_tables(
             [turb.a, turb.l, turb.c, wind.gust_table(wcfg), mag_events, baro_events, flow_events], self._ist
         )
-        self._args = (self._cmd, self._st, self._par, self._ist, tables, self._noise, self._out)
+        self._new_arena()
 
     # -- public API ---------------------------------------------------------
 
@@ -351,7 +353,8 @@ class World:
         """
         self._cmd[:] = motor_cmd_rad_s
         ist = self._ist
-        n_steps = int(round(t_end_s * self._rate_hz)) - int(ist[engine.I_STEP])
+        step = int(ist[engine.I_STEP])
+        n_steps = int(round(t_end_s * self._rate_hz)) - step
         if n_steps < 0:
             raise ValueError(f"t_end_s={t_end_s} is before the world time {self.t_s}")
         samples: list[Sample] = []
@@ -361,8 +364,12 @@ class World:
                 raise ValueError(f"motor command must be finite, got {motor_cmd_rad_s!r}")
             rows = int(ist[engine.I_ROWS])
             if rows:
-                self._rows_to_samples(rows, samples)
+                self._rows_to_samples(self._row0, rows, samples)
+                self._row0 += rows
+                if self._row0 + self._max_rows > len(self._out):
+                    self._new_arena()
             done = int(ist[engine.I_STEPS_DONE])
+            step += done
             n_steps -= done
             if n_steps and done < MAX_STEPS_PER_CALL:
                 # The kernel stopped at a step where some stream could not cover one more
@@ -370,8 +377,9 @@ class World:
                 for s in range(engine.N_STREAMS):
                     if self._cursors[s] + engine.MAX_NOISE_PER_STEP > NOISE_BLOCK:
                         self._refill(s)
-        if self._gps_pending and self._gps_pending[0].arrival_s <= int(ist[engine.I_STEP]) * self._dt_s:
-            self._deliver_gps(int(ist[engine.I_STEP]) * self._dt_s, samples)
+        pending = self._gps_pending
+        if pending and pending[0].arrival_s <= step * self._dt_s:
+            self._deliver_gps(step * self._dt_s, samples)
         return samples
 
     @property
@@ -413,31 +421,42 @@ class World:
         self._noise[stream] = self._stream_rngs[stream].standard_normal(NOISE_BLOCK)
         self._cursors[stream] = 0
 
-    def _rows_to_samples(self, rows: int, samples: list[Sample]) -> None:
-        """Build sample objects from the first ``rows`` rows the kernel wrote."""
-        block = self._out[:rows].copy()
-        block.setflags(write=False)
-        imu_dt = self._imu_dt_s
-        flow_gyro = self._flow_has_gyro
-        rmin, rmax = self._range_limits
-        baro_temp = self._baro_temp_c
+    def _new_arena(self) -> None:
+        """Give the kernel fresh rows to write samples to.
+
+        Samples are read-only views of the rows, with no copy, so rows are never
+        written twice: when the arena has no room for one more call's rows, the
+        kernel moves on to a new one (the old one lives while samples view it).
+        """
+        self._out = np.zeros((ARENA_CALLS * self._max_rows, engine.N_COLS))
+        self._rows_ro = self._out.view()
+        self._rows_ro.setflags(write=False)
+        self._row0 = 0
+        self._ist[engine.I_ROW0] = 0
+        self._args = (self._cmd, self._st, self._par, self._ist, self._tables, self._noise, self._out)
+
+    def _rows_to_samples(self, row0: int, rows: int, samples: list[Sample]) -> None:
+        """Build sample objects from the ``rows`` rows the kernel wrote from ``row0`` on."""
+        ro = self._rows_ro
         append = samples.append
-        for i, row in enumerate(block.tolist()):
+        for i, row in enumerate(ro[row0 : row0 + rows].tolist(), row0):
             kind = row[0]
             if kind == 0.0:  # engine.KIND_IMU, the common case first
-                append(ImuSample(row[1], imu_dt, block[i, 2:5], block[i, 5:8], row[8]))
+                append(ImuSample(row[1], self._imu_dt_s, ro[i, 2:5], ro[i, 5:8], row[8]))
             elif kind == engine.KIND_MAG:
-                append(MagSample(row[1], block[i, 2:5]))
+                append(MagSample(row[1], ro[i, 2:5]))
             elif kind == engine.KIND_BARO:
-                append(BaroSample(row[1], row[2], row[3], baro_temp))
+                append(BaroSample(row[1], row[2], row[3], self._baro_temp_c))
             elif kind == engine.KIND_FLOW:
-                append(FlowSample(row[1], row[2], block[i, 3:5], block[i, 5:8] if flow_gyro else None, int(row[8])))
+                gyro = ro[i, 5:8] if self._flow_has_gyro else None
+                append(FlowSample(row[1], row[2], ro[i, 3:5], gyro, int(row[8])))
             elif kind == engine.KIND_RANGE:
+                rmin, rmax = self._range_limits
                 append(RangeSample(row[1], row[2], rmin, rmax, row[3] != 0.0))
             elif kind == engine.KIND_POWER:
                 append(BatterySample(row[1], row[2], row[3], row[4]))
             else:
-                self._gps_epoch(row[1], block[i, 2:5], block[i, 5:8])
+                self._gps_epoch(row[1], ro[i, 2:5], ro[i, 5:8])
 
     def _gps_epoch(self, t_pps: float, pos_ned: np.ndarray, vel_ned: np.ndarray) -> None:
         """Queue one measured epoch for delivery, applying the scenario's faults."""
