@@ -121,9 +121,16 @@ class Simulation:
             fc.handle(sample)
 
     def run_until(self, t_end_s: float) -> None:
-        """Step until the simulated time reaches `t_end_s`."""
-        while self.world.t_s < t_end_s - 1e-9:
-            self.step()
+        """Step until the simulated time reaches `t_end_s`.
+
+        `step`'s body inline: at 250 Hz a call and a second `World.t_s` per tick show.
+        """
+        world = self.world
+        fc = self.fc
+        t_stop = t_end_s - 1e-9
+        while (t := world.t_s) < t_stop:
+            for sample in world.advance(t + TICK_S, fc.motor_cmd_rad_s):
+                fc.handle(sample)
 
 
 class Action(Enum):

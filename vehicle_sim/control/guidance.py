@@ -171,9 +171,9 @@ class Guidance:
             u = min(u_old + self._a_max_mps2 * dt_s, u_target)
         else:
             u = u_target
-        s_proj = (
-            (pos_ned_m[0] - a[0]) * d[0] + (pos_ned_m[1] - a[1]) * d[1] + (pos_ned_m[2] - a[2]) * d[2]
-        )
+        # Python floats: numpy scalar arithmetic costs several times more (same IEEE results).
+        x0, x1, x2 = float(pos_ned_m[0]), float(pos_ned_m[1]), float(pos_ned_m[2])
+        s_proj = (x0 - a[0]) * d[0] + (x1 - a[1]) * d[1] + (x2 - a[2]) * d[2]
         s = min(self._s_m + u * dt_s, self._length_m, max(s_proj + lookahead_m, self._s_m))
         if s >= self._length_m:
             u = 0.0
