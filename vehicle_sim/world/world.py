@@ -330,7 +330,7 @@ class World:
     @property
     def t_s(self) -> float:
         """Simulated time, s."""
-        return int(self._ist[engine.I_STEP]) * self._dt_s
+        return self._ist.item(engine.I_STEP) * self._dt_s
 
     @property
     def airframe(self) -> Airframe:
@@ -353,7 +353,7 @@ class World:
         """
         self._cmd[:] = motor_cmd_rad_s
         ist = self._ist
-        step = int(ist[engine.I_STEP])
+        step = ist.item(engine.I_STEP)  # item(): a Python int, at half the cost of int(ist[i])
         n_steps = int(round(t_end_s * self._rate_hz)) - step
         if n_steps < 0:
             raise ValueError(f"t_end_s={t_end_s} is before the world time {self.t_s}")
@@ -362,13 +362,13 @@ class World:
             engine.run(min(n_steps, MAX_STEPS_PER_CALL), *self._args)
             if ist[engine.I_BAD_CMD]:
                 raise ValueError(f"motor command must be finite, got {motor_cmd_rad_s!r}")
-            rows = int(ist[engine.I_ROWS])
+            rows = ist.item(engine.I_ROWS)
             if rows:
                 self._rows_to_samples(self._row0, rows, samples)
                 self._row0 += rows
-                if self._row0 + self._max_rows > len(self._out):
+                if self._row0 > self._last_row0:
                     self._new_arena()
-            done = int(ist[engine.I_STEPS_DONE])
+            done = ist.item(engine.I_STEPS_DONE)
             step += done
             n_steps -= done
             if n_steps and done < MAX_STEPS_PER_CALL:
@@ -429,6 +429,7 @@ class World:
         kernel moves on to a new one (the old one lives while samples view it).
         """
         self._out = np.zeros((ARENA_CALLS * self._max_rows, engine.N_COLS))
+        self._last_row0 = len(self._out) - self._max_rows  # the last row a call may start at
         self._rows_ro = self._out.view()
         self._rows_ro.setflags(write=False)
         self._row0 = 0
