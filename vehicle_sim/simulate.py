@@ -32,6 +32,7 @@ from vehicle_sim.autopilot.status import AutopilotStatus, CommandResult, Event
 from vehicle_sim.control.vehicle import VehicleModel
 from vehicle_sim import geodesy
 from vehicle_sim.geodesy import Home
+from vehicle_sim.nav.aiding.common import AidStatus
 from vehicle_sim.scenario import Scenario
 from vehicle_sim.world.airframe import Airframe
 from vehicle_sim.world.world import World, WorldConfig
@@ -318,43 +319,62 @@ class _Recorder:
         return a
 
 
-def _aid_histories(records: dict[str, list]) -> tuple[AidHistory, ...]:
-    """Stack each source's records; vectors of varying size (3-axis vs heading-only
-    magnetometer) are NaN-padded to the widest."""
-    out = []
-    for name, rows in records.items():
-        ny = max(len(r.innovation) for _, r in rows)
+class _AidLog:
+    """Each aiding source's status records, kept as columns.
 
-        sizes = np.array([len(r.innovation) for _, r in rows])
+    Columns of arrays, floats and bools rather than the `AidStatus` objects:
+    a 9-minute flight makes ~150,000 records, and as objects every full
+    garbage collection would walk them all (about 8 % of the run).
+    """
 
-        def vec(attr: str) -> np.ndarray:
-            values = [getattr(r, attr) for _, r in rows]
-            a = np.full((len(rows), ny), np.nan)
-            for size in np.unique(sizes).tolist():  # stack each width at once
-                idx = np.flatnonzero(sizes == size)
-                a[idx, :size] = np.array([values[i] for i in idx.tolist()], dtype=float).reshape(len(idx), size)
-            a.setflags(write=False)
-            return a
+    def __init__(self) -> None:
+        self._seen: dict[str, object] = {}
+        self._cols: dict[str, tuple[list, ...]] = {}
 
-        def flag(attr: str) -> np.ndarray:
-            a = np.array([getattr(r, attr) for _, r in rows], dtype=bool)
-            a.setflags(write=False)
-            return a
+    def update(self, t_s: float, aid: Mapping[str, AidStatus]) -> None:
+        """Record every source whose status changed since the last call (skipping never-tried ones)."""
+        seen = self._seen
+        for name, status in aid.items():
+            if seen.get(name) is status:
+                continue
+            seen[name] = status
+            if status.t_last_fuse_s > -math.inf or status.rejected:
+                cols = self._cols.get(name)
+                if cols is None:
+                    cols = self._cols[name] = ([], [], [], [], [], [])
+                t, inn, ivar, tr, fused, rejected = cols
+                t.append(t_s)
+                inn.append(status.innovation)
+                ivar.append(status.innovation_var)
+                tr.append(status.test_ratio)
+                fused.append(status.fused)
+                rejected.append(status.rejected)
 
-        t = np.array([t for t, _ in rows])
-        t.setflags(write=False)
-        out.append(
-            AidHistory(
-                source=name,
-                t_s=t,
-                innovation=vec("innovation"),
-                innovation_var=vec("innovation_var"),
-                test_ratio=vec("test_ratio"),
-                fused=flag("fused"),
-                rejected=flag("rejected"),
-            )
+    def histories(self) -> tuple[AidHistory, ...]:
+        """Stack each source's records; vectors of varying size (3-axis vs heading-only
+        magnetometer) are NaN-padded to the widest."""
+        return tuple(
+            AidHistory(name, _frozen(t), _padded(inn), _padded(ivar), _padded(tr), _frozen(fused, bool),
+                       _frozen(rejected, bool))
+            for name, (t, inn, ivar, tr, fused, rejected) in self._cols.items()
         )
-    return tuple(out)
+
+
+def _frozen(values: list, dtype=float) -> np.ndarray:
+    a = np.array(values, dtype=dtype)
+    a.setflags(write=False)
+    return a
+
+
+def _padded(vectors: list[np.ndarray]) -> np.ndarray:
+    """(M, widest) from M vectors, NaN where a vector is shorter; each width stacked at once."""
+    sizes = np.array([len(v) for v in vectors])
+    a = np.full((len(vectors), int(sizes.max(initial=0))), np.nan)
+    for size in np.unique(sizes).tolist():
+        idx = np.flatnonzero(sizes == size)
+        a[idx, :size] = np.array([vectors[i] for i in idx.tolist()], dtype=float).reshape(len(idx), size)
+    a.setflags(write=False)
+    return a
 
 
 def simulate(
@@ -405,8 +425,7 @@ def simulate(
     ap = sim.autopilot
     fc = sim.fc
     rec = _Recorder()
-    aid_records: dict[str, list] = {}
-    aid_seen: dict[str, object] = {}
+    aid_log = _AidLog()
     estimator_aid = getattr(fc.estimator, "aid", None)
     log_every = max(1, round(1.0 / (log_rate_hz * TICK_S)))
     n_ticks = int(round(duration_s / TICK_S))
@@ -426,11 +445,7 @@ def simulate(
             t_next_hb += 1.0
         sim.step()
         if estimator_aid is not None:
-            for name, status in fc.estimator.aid.items():
-                if aid_seen.get(name) is not status:
-                    aid_seen[name] = status
-                    if status.t_last_fuse_s > -math.inf or status.rejected:
-                        aid_records.setdefault(name, []).append((sim.t_s, status))
+            aid_log.update(sim.t_s, fc.estimator.aid)
         if k % log_every == 0:
             _log(rec, sim)
         flew = flew or ap.in_air
@@ -472,7 +487,7 @@ def simulate(
             landed_state=rec.array("landed", int),
             mission_seq=rec.array("seq", int),
         ),
-        aid=_aid_histories(aid_records),
+        aid=aid_log.histories(),
         events=ap.events_since(0),
         final_status=ap.status(),
         mission=ap.mission.items,

@@ -91,14 +91,16 @@ def control_us_per_tick(n_ticks: int = 5000) -> float:
     ap = fc.autopilot
     imus = [
         ImuSample(0.004 * (i + 1), 0.004, np.zeros(3), np.array([0.0, 0.0, -9.8]))
-        for i in range(n_ticks + 250)
+        for i in range(n_ticks + 500)
     ]
     for s in imus[:250]:
         fc.handle(s)
     ap.arm(force=True)  # the stub has no GPS: skip the checks
     ap.takeoff()  # climbs for ever: the stub never moves, so every loop keeps running
+    for s in imus[250:500]:  # untimed: the flying loops compile on their first tick
+        fc.handle(s)
     t0 = time.perf_counter()
-    for s in imus[250:]:
+    for s in imus[500:]:
         fc.handle(s)
     return (time.perf_counter() - t0) / n_ticks * 1e6
 
