@@ -432,8 +432,9 @@ def simulate(
     t_next_hb = 0.0
     flew = False
     exit_reason = "duration"
+    world = sim.world
     for k in range(n_ticks):
-        t = sim.t_s
+        t = world.t_s
         while pending and pending[0].t_s <= t + 1e-9:
             cmd = pending.pop(0)
             if not _send(ap, cmd).accepted and cmd.retry_until_accepted:
@@ -445,7 +446,7 @@ def simulate(
             t_next_hb += 1.0
         sim.step()
         if estimator_aid is not None:
-            aid_log.update(sim.t_s, fc.estimator.aid)
+            aid_log.update(world.t_s, estimator_aid)
         if k % log_every == 0:
             _log(rec, sim)
         flew = flew or ap.in_air
