@@ -234,12 +234,19 @@ def grade_estimator(
     for name, value in named_values.items():
         if name.endswith(NAMED_RATIO_SUFFIX) and math.isfinite(value):
             ratios[name] = value
+    # One finding per source: ESTIMATOR_STATUS and NAMED_VALUE_FLOAT can both carry one
+    # (hagl_ratio and hagl_tr, mag_ratio and mag_tr); the worse of the two speaks.
+    worst: dict[str, tuple[float, str]] = {}
     for name, value in ratios.items():
+        label = ratio_label(name)
+        if label not in worst or value > worst[label][0]:
+            worst[label] = (value, name)
+    for label, (value, name) in worst.items():
         grade = ratio_grade(value, config)
         if grade is Grade.RED:
-            findings.append(Finding(grade, name, f"{ratio_label(name)} rejected: test ratio {value:.1f}"))
+            findings.append(Finding(grade, name, f"{label} rejected: test ratio {value:.1f}"))
         elif grade is Grade.AMBER:
-            findings.append(Finding(grade, name, f"{ratio_label(name)} innovation high: test ratio {value:.2f}"))
+            findings.append(Finding(grade, name, f"{label} innovation high: test ratio {value:.2f}"))
     return _report(ratios, findings)
 
 

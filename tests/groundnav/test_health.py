@@ -49,6 +49,14 @@ def test_amber_ratio_finding_names_the_source():
     assert report.findings[0].text == "Vertical position innovation high: test ratio 0.70"
 
 
+def test_a_source_reported_twice_gives_one_finding_from_the_worse_ratio():
+    report = grade(est(hagl_ratio=0.6), {"hagl_tr": 0.8, "mag_tr": 0.55})
+    texts = [f.text for f in report.findings]
+    assert texts.count("Height above ground innovation high: test ratio 0.80") == 1
+    assert not any("test ratio 0.60" in t for t in texts)
+    assert "Magnetometer innovation high: test ratio 0.55" in texts  # mag_ratio 0.1 is the better one
+
+
 @pytest.mark.parametrize(("flags", "text"), [
     (GOOD_FLAGS & ~h.ATTITUDE, "Attitude estimate not valid"),
     (GOOD_FLAGS & ~h.VELOCITY_HORIZ, "Horizontal velocity estimate not valid"),

@@ -118,10 +118,14 @@ class NavConfig:
     flow_max_range_m: float = 30.0
     flow_max_tilt_rad: float = math.radians(45.0)
     range_max_age_s: float = 0.2
-    # Range finder, monitored against height for hagl_ratio (not fused).
+    # Range finder, monitored against height for hagl_ratio (not fused). The ground's
+    # height in the navigation frame is tracked as a random walk (PX4's terrain
+    # estimate): the frame's vertical datum drifts with the GPS bias, through the baro
+    # offset, by ~0.4 m/sqrt(s) (2 m, 60 s Gauss-Markov), and real ground is not flat.
     range_noise_m: float = 0.02
     range_noise_frac: float = 0.01
     hagl_gate_sigma: float = 5.0
+    hagl_ground_rw_m_rthz: float = 0.3
     # Health (4.5).
     no_aid_timeout_s: float = 1.0
     valid_timeout_s: float = 5.0

@@ -143,7 +143,9 @@ class Estimator:
         self._field_ref_ned: np.ndarray | None = None
         self._declination_rad = self.cfg.declination_default_rad
         self._baro_offset_m = float("nan")
-        self._ground_down_m = float("nan")
+        self._ground_down_m = float("nan")  # the ground under the range finder, nav-frame down, m
+        self._ground_var_m2 = 0.0
+        self._t_ground_s = 0.0
         self._range: RangeSample | None = None
         self._gyro_hist: deque[tuple[float, np.ndarray]] = deque(maxlen=64)  # raw rates, for a flow sensor without gyro
         self._accel_lp: np.ndarray | None = None
@@ -490,8 +492,6 @@ class Estimator:
         self.t_s = s.t_s
         if self._align_baro:
             self._baro_offset_m = float(np.mean(self._align_baro[-50:]))
-        if self._range is not None and self._range.valid:
-            self._ground_down_m = self._range.distance_m * math.cos(roll) * math.cos(pitch)
         self._last_good_x = self.filt.x
         self._align_imu.clear()
         self._align_mag.clear()
@@ -552,20 +552,37 @@ class Estimator:
                                               self.aid["baro"])
 
     def _on_range(self, s: RangeSample) -> None:
+        """Check the range against the height above the tracked ground (monitor only: hagl).
+
+        The ground's down position is a one-state random walk (``hagl_ground_rw_m_rthz``)
+        updated by every range that passes the gate, so a slow drift of the frame's
+        vertical datum is absorbed and a range glitch or a step in the ground stands out.
+        A step that stays is accepted once the ground's variance has grown to cover it.
+        """
         self._range = s
         if self.filt is None or not s.valid:
             return
         roll, pitch, _ = quat_to_euler(self.filt.x[st.QUAT])
         cos_tilt = max(math.cos(roll) * math.cos(pitch), 0.3)
+        down = float(self.filt.x[st.I_POS + 2])
+        c = self.cfg
+        sig = c.range_noise_m + c.range_noise_frac * s.distance_m
         if not math.isfinite(self._ground_down_m):
-            self._ground_down_m = float(self.filt.x[st.I_POS + 2]) + s.distance_m * cos_tilt
-        pred = (self._ground_down_m - float(self.filt.x[st.I_POS + 2])) / cos_tilt
-        sig = self.cfg.range_noise_m + self.cfg.range_noise_frac * s.distance_m
-        ivar = float(self.filt.pos_variances()[2]) / cos_tilt**2 + sig**2
+            self._ground_down_m, self._ground_var_m2 = down + s.distance_m * cos_tilt, sig**2
+        else:
+            self._ground_var_m2 += c.hagl_ground_rw_m_rthz**2 * max(s.t_s - self._t_ground_s, 0.0)
+        self._t_ground_s = s.t_s
+        pred = (self._ground_down_m - down) / cos_tilt
+        ivar = (float(self.filt.pos_variances()[2]) + self._ground_var_m2) / cos_tilt**2 + sig**2
         nu = s.distance_m - pred
-        tr = np.array([nu * nu / (self.cfg.hagl_gate_sigma**2 * ivar)])
+        tr = np.array([nu * nu / (c.hagl_gate_sigma**2 * ivar)])
+        rejected = bool(tr[0] > 1.0)
+        if not rejected:  # scalar Kalman update of the ground, measured through H = 1/cos_tilt
+            k = self._ground_var_m2 / cos_tilt / ivar
+            self._ground_down_m += k * nu
+            self._ground_var_m2 *= 1.0 - k / cos_tilt
         self.aid["hagl"] = AidStatus(np.array([s.distance_m]), np.array([sig**2]), np.array([nu]),
-                                     np.array([ivar]), tr, False, bool(tr[0] > 1.0), s.t_s,
+                                     np.array([ivar]), tr, False, rejected, s.t_s,
                                      "hagl: range checked against height (monitor only)")
 
     def _on_flow(self, s: FlowSample) -> None:
