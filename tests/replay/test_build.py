@@ -11,7 +11,7 @@ from vehicle_sim.replay import build
 def test_imu_window_length_falls_back_to_the_time_step_when_missing_or_bad():
     t = np.array([1.0, 1.004, 1.008, 1.012])
     dt = np.array([np.nan, 0.0, 0.004, 5.0])
-    built = build.imu(t, dt, np.zeros((4, 3)), np.zeros((4, 3)))
+    built = build.imu(t, dt, np.zeros((4, 3)), np.tile([0.0, 0.0, -9.81], (4, 1)))
     assert [s.dt_s for s in built.samples] == pytest.approx([0.004, 0.004, 0.004, 0.004])
     assert built.dropped == 0
 

@@ -138,17 +138,18 @@ def test_window_without_imu_data_is_a_clear_error(tmp_path, capsys):
     assert "Traceback" not in err
 
 
-@pytest.mark.parametrize("content, message", [
-    (b"", "the file is empty"),
-    (b"hello world, this is not a log", "not a PX4 ULog"),
-    (b"ULog\x01\x12\x35\x01" + bytes(8) + b"\x10\x00F", "truncated ULog"),
+@pytest.mark.parametrize("content, code, message", [
+    (b"", 2, "error: bad.ulg: the file is empty"),
+    (b"hello world, this is not a log", 2, "error: bad.ulg: not a PX4 ULog"),
+    # a ULog, but cut before any data: nothing at all can be estimated
+    (b"ULog\x01\x12\x35\x01" + bytes(8) + b"\x10\x00F", 1, "nothing to estimate: bad.ulg: truncated ULog"),
 ])
-def test_unreadable_logs_exit_with_a_clear_message_and_no_traceback(tmp_path, capsys, content, message):
+def test_unreadable_logs_exit_with_a_clear_message_and_no_traceback(tmp_path, capsys, content, code, message):
     path = tmp_path / "bad.ulg"
     path.write_bytes(content)
-    assert run_cli(path) == 2
+    assert run_cli(path) == code
     err = capsys.readouterr().err
-    assert message in err and err.startswith("vehicle-sim replay: error:")
+    assert err.startswith(f"vehicle-sim replay: {message}")
     assert "Traceback" not in err
 
 
@@ -190,8 +191,12 @@ def test_a_log_the_filter_cannot_align_on_says_so(tmp_path, capsys):
 
     path = tmp_path / "imu_only.bin"
     path.write_bytes(dataflash_bytes())  # 50 ms of IMU, no magnetometer
-    assert run_cli(path, "--json", tmp_path / "m.json") == 0
-    assert "never aligned" in capsys.readouterr().out
+    assert run_cli(path, "--json", tmp_path / "m.json") == 1
+    out, err = capsys.readouterr()
+    assert "absent: mag (not in the log)" in out
+    assert "srcdkf: the filter never aligned (no magnetometer data: not in the log)" in out
+    assert err.endswith("vehicle-sim replay: nothing to estimate: imu_only.bin: no filter aligned"
+                        " (no magnetometer data: not in the log)\n")
     assert json.loads((tmp_path / "m.json").read_text())["tilt_rmse_deg"] is None
 
 

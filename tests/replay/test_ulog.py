@@ -405,4 +405,5 @@ def test_non_finite_and_backward_imu_rows_are_dropped_and_reported(tmp_path):
                                     "accelerometer_m_s2": (0, 0, -9.8), "accelerometer_integral_dt": 4000})
     log = read_ulog(save(tmp_path, w))
     assert [s.t_s for s in log.samples] == pytest.approx([10.0, 10.004, 10.008, 10.016])
-    assert any("imu: dropped 2" in x for x in log.warnings)
+    assert "imu: dropped 1 rows with a duplicated or backwards timestamp" in log.warnings
+    assert "imu: dropped 1 rows with a missing or invalid value" in log.warnings

@@ -30,19 +30,47 @@ _SIGN_MIN_SAMPLES = 50
 
 @dataclass(frozen=True, slots=True)
 class Built:
-    """Samples of one sensor, with the count of rows that were unusable."""
+    """Samples of one sensor, with the count of rows that were unusable.
+
+    Attributes:
+        samples: the usable samples, in time order.
+        dropped: rows left out, whatever the reason.
+        backwards: of those, rows whose time repeats or goes back (the rest
+            had a missing or non-finite value).
+        absent: why a sensor the log names holds nothing usable (every row
+            invalid, or every reading zero), or None when it has samples.
+    """
 
     samples: list
     dropped: int
+    backwards: int = 0
+    absent: str | None = None
+
+
+def _finite_rows(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
+    """Rows whose time and every value are finite (an empty stream has none)."""
+    keep = np.isfinite(t_s)
+    if t_s.size == 0:
+        return keep
+    for col in columns:
+        keep &= np.all(np.isfinite(np.asarray(col, dtype=float).reshape(t_s.size, -1)), axis=1)
+    return keep
 
 
 def _keep(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
-    keep = np.isfinite(t_s)
-    for col in columns:
-        col = np.asarray(col, dtype=float)
-        keep &= np.all(np.isfinite(col.reshape(len(t_s), -1)), axis=1)
-    masked_t = np.where(keep, t_s, np.nan)
-    return keep & increasing_mask(masked_t)
+    keep = _finite_rows(t_s, *columns)
+    return keep & increasing_mask(np.where(keep, t_s, np.nan))
+
+
+def _built(samples: list, t_s: np.ndarray, finite: np.ndarray, what: str, zero: bool = False) -> Built:
+    """Package samples with their drop counts; no samples, or only zero readings, is an absent sensor."""
+    dropped = int(t_s.size - len(samples))
+    backwards = int(finite.sum() - len(samples))
+    if t_s.size and not samples:
+        return Built([], dropped, backwards, f"all {t_s.size} {what} rows invalid")
+    if samples and zero:
+        return Built([], int(t_s.size), backwards, f"every one of its {len(samples)} {what} readings is zero")
+    return Built(samples, dropped, backwards, None if samples else f"no {what} rows")
 
 
 def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray) -> Built:
@@ -65,7 +93,8 @@ def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: n
     gyro = readonly(np.asarray(gyro_rad_s)[keep])
     accel = readonly(np.asarray(accel_mps2)[keep])
     samples = [ImuSample(*row) for row in zip(t.tolist(), dt.tolist(), gyro, accel)]
-    return Built(samples, int(t_s.size - t.size))
+    zero = not np.any(gyro) and not np.any(accel)
+    return _built(samples, t_s, _finite_rows(t_s, gyro_rad_s, accel_mps2), "IMU", zero)
 
 
 def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
@@ -75,7 +104,7 @@ def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
     fields = readonly(np.asarray(field_body_gauss)[keep])
     t = t_s[keep]
     samples = [MagSample(*row) for row in zip(t.tolist(), fields)]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, _finite_rows(t_s, field_body_gauss), "magnetometer", not np.any(fields))
 
 
 def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperature_c: np.ndarray) -> Built:
@@ -90,7 +119,8 @@ def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperatur
     samples = [
         BaroSample(*row) for row in zip(t.tolist(), alt.tolist(), press.tolist(), temp.tolist())
     ]
-    return Built(samples, int(t_s.size - t.size))
+    zero = not np.any(press) or (not np.any(alt) and np.ptp(press, initial=0.0) == 0.0)
+    return _built(samples, t_s, _finite_rows(t_s, alt_m, pressure_pa), "barometer", zero)
 
 
 def gps(
@@ -130,8 +160,8 @@ def gps(
     # a fix without a velocity keeps its position, flagged by an unusable speed accuracy
     no_vel = ~np.all(np.isfinite(vel), axis=1)
     vel = np.where(has_position[:, None] & ~no_vel[:, None], vel, 0.0)
-    keep = _keep(t_s, lat, lon, alt)
-    keep &= (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
+    valid = _finite_rows(t_s, lat, lon, alt) & (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
+    keep = valid & increasing_mask(np.where(valid, t_s, np.nan))
     epoch = t_s - delay_s
     vel = readonly(vel[keep])
     sats = np.nan_to_num(np.asarray(satellites, dtype=float), nan=0.0).astype(int)
@@ -151,7 +181,8 @@ def gps(
             sats.tolist(), eph.tolist(), epv.tolist(), sacc.tolist(),
         )
     ]
-    return Built(samples, int(t_s.size - t.size))
+    zero = not np.any(lat) and not np.any(lon)  # never a position: a receiver that never had a fix
+    return _built(samples, t_s, valid, "GPS", zero and not np.any(fix >= 2))
 
 
 def flow(
@@ -175,8 +206,8 @@ def flow(
     """
     t_s = np.asarray(t_s, dtype=float)
     dt = np.asarray(integration_time_s, dtype=float)
-    keep = _keep(t_s, integrated_flow_rad, dt) & (dt > 0.0) & (dt < 1.0)
-    keep &= increasing_mask(np.where(keep, t_s, np.nan))
+    valid = _finite_rows(t_s, integrated_flow_rad, dt) & (dt > 0.0) & (dt < 1.0)
+    keep = valid & increasing_mask(np.where(valid, t_s, np.nan))
     flows = readonly(np.asarray(integrated_flow_rad)[keep])
     gyros = np.asarray(integrated_gyro_rad, dtype=float)[keep]
     has_gyro = np.all(np.isfinite(gyros), axis=1)
@@ -191,7 +222,7 @@ def flow(
             t.tolist(), dt.tolist(), flows, gyros, has_gyro.tolist(), qual.tolist(), dist.tolist()
         )
     ]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, valid, "optical-flow")
 
 
 def range_finder(
@@ -216,7 +247,7 @@ def range_finder(
         RangeSample(*row)
         for row in zip(t.tolist(), d.tolist(), lo.tolist(), hi.tolist(), valid.tolist())
     ]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, _finite_rows(t_s), "range-finder")
 
 
 def flow_sign_vs_imu(

@@ -40,13 +40,18 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _error(message: str) -> int:
+    """A usage error (bad arguments, not a log, cannot write): exit 2."""
     print(f"vehicle-sim replay: error: {message}", file=sys.stderr)
     return 2
 
 
+def _nothing(message: str) -> int:
+    """A readable log from which nothing at all can be estimated: exit 1, with the reason."""
+    print(f"vehicle-sim replay: nothing to estimate: {message}", file=sys.stderr)
+    return 1
+
+
 def _runs(estimator: str, attitude: str) -> list[tuple[str, str]]:
-    if estimator == "ekf" and attitude != "error15":
-        raise ValueError("the EKF baseline has the error15 attitude only; use --attitude error15")
     if estimator == "both":
         return [("srcdkf", attitude), ("ekf", "error15")]
     return [(estimator, attitude)]
@@ -66,15 +71,19 @@ def main(args: argparse.Namespace) -> int:
 
     from vehicle_sim.replay import report
     from vehicle_sim.replay.formats import read_log
-    from vehicle_sim.replay.logdata import LogReadError
+    from vehicle_sim.replay.logdata import LogReadError, NothingToEstimate
     from vehicle_sim.replay.metrics import compare
     from vehicle_sim.replay.plots import PlotsUnavailable, write_plots
     from vehicle_sim.replay.run import replay
 
+    if args.estimator == "ekf" and args.attitude != "error15":
+        return _error("the EKF baseline has the error15 attitude only; use --attitude error15")
+    runs = _runs(args.estimator, args.attitude)
     try:
-        runs = _runs(args.estimator, args.attitude)
         log = read_log(args.log, args.gps_delay_ms)
-    except (LogReadError, ValueError) as exc:
+    except NothingToEstimate as exc:
+        return _nothing(str(exc))
+    except LogReadError as exc:
         return _error(str(exc))
     print(report.describe_log(log))
     if args.attitude == "additive16" and args.estimator == "both":
@@ -90,8 +99,7 @@ def main(args: argparse.Namespace) -> int:
         results.append(result)
         summaries.append(report.summary(log, result, compare(result, log.onboard)))
         if not np.isfinite(result.q_wxyz).any():
-            print(f"{kind}: the filter never aligned (it needs 1 s at rest and magnetometer data):"
-                  " no estimate")
+            print(f"{kind}: the filter never aligned ({_why_not_aligned(log)}): no estimate")
         elif not result.position_aided:
             print(f"{kind}: no position aiding in the log: attitude only (position and velocity nan)")
     print()
@@ -112,4 +120,13 @@ def main(args: argparse.Namespace) -> int:
         return _error(str(exc))
     except OSError as exc:
         return _error(f"cannot write {exc.filename or 'output'}: {exc.strerror or exc}")
+    if not any(np.isfinite(r.q_wxyz).any() for r in results):
+        return _nothing(f"{Path(args.log).name}: no filter aligned ({_why_not_aligned(log)})")
     return 0
+
+
+def _why_not_aligned(log) -> str:
+    """The likeliest reason a replay never aligned, from what the log lacks."""
+    if "mag" in log.absent:
+        return f"no magnetometer data: {log.absent['mag']}"
+    return "it needs 1 s at rest and magnetometer data"

@@ -29,6 +29,7 @@ from vehicle_sim.replay import build
 from vehicle_sim.replay.logdata import (
     LogData,
     LogReadError,
+    NothingToEstimate,
     OnboardEstimate,
     alt_to_pressure_pa,
     assemble,
@@ -41,6 +42,8 @@ from vehicle_sim.replay.logdata import (
 )
 
 _MAG_MILLIGAUSS_PER_GAUSS = 1000.0
+#: Older logs put a second / third sensor in messages of their own.
+_SECOND_SENSORS = ("IMU2", "IMU3", "MAG2", "MAG3", "BARO2", "GPS2")
 _ROTATION_PITCH_270 = 25  # ArduPilot's "down" orientation
 _RANGEFINDER_GOOD = 4  # RangeFinder::Status::Good
 #: numpy layout and multiplier of each DataFlash format character (DFReader's table).
@@ -87,10 +90,18 @@ def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogDa
     imu_built = _imu(log, sources)
     if imu_built is None or not imu_built.samples:
         cut = " (the file is truncated)" if log.truncated else ""
-        raise LogReadError(
-            f"{path.name}: no IMU data{cut}: no usable IMU messages"
+        why = imu_built.absent if imu_built is not None else "no usable IMU messages"
+        raise NothingToEstimate(
+            f"{path.name}: no IMU data{cut}: {why}"
             f" (found: {', '.join(log.names) or 'no messages'})"
         )
+    for extra in _SECOND_SENSORS:
+        if extra in log.names:
+            warnings.append(f"{extra} (a second {extra.rstrip('23')}) is in the log; the replay uses the first")
+    for name in ("IMU", "MAG", "BARO", "GPS"):
+        cols = log.table(name)
+        if cols is not None and "I" in cols and np.unique(cols["I"]).size > 1:
+            warnings.append(f"{name}: {np.unique(cols['I']).size} instances; the replay uses the first")
     built = {
         "imu": imu_built,
         "mag": _mag(log, sources),

@@ -30,6 +30,10 @@ class LogReadError(Exception):
     """A log that cannot be replayed; the message says what is wrong or missing."""
 
 
+class NothingToEstimate(LogReadError):
+    """A readable log from which nothing at all can be estimated (no usable IMU data)."""
+
+
 @dataclass(frozen=True, slots=True)
 class OnboardEstimate:
     """The autopilot's own estimate as logged, on the attitude topic's time base.
@@ -81,6 +85,10 @@ class LogData:
         first_fix: the first GPS sample with a 3D fix, or None.
         sources: sensor kind (``"imu"``, ``"mag"``, ``"baro"``, ``"gps"``,
             ``"flow"``, ``"range"``) -> the topic or message it was read from.
+        absent: sensor kind -> why the replay has none of it (``"not in the
+            log"``, or the stream and why none of its rows is usable); only
+            the expected sensors (`EXPECTED_SENSORS`) and streams the log
+            names but leaves empty are listed.
         warnings: things the reader worked around (truncated tail, dropped
             out-of-order samples, sign conventions fixed), one line each.
         utc_date: the flight's UTC date from GPS time, or None.
@@ -95,6 +103,7 @@ class LogData:
     gps_delay_source: str
     first_fix: GpsSample | None
     sources: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    absent: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
     warnings: tuple[str, ...] = ()
     utc_date: dt.date | None = None
 
@@ -300,6 +309,8 @@ def onboard_estimate(
 
 #: Order of the sensor kinds in `LogData.sources` and in tie-breaking.
 SENSOR_KINDS = ("imu", "mag", "baro", "gps", "flow", "range")
+#: Sensors a flight log normally has: their absence is worth a line (flow and range are extras).
+EXPECTED_SENSORS = ("imu", "mag", "baro", "gps")
 
 
 def assemble(
@@ -320,15 +331,24 @@ def assemble(
         warnings: the reader's notes; dropped-row counts are appended here.
         utc_date: the flight's UTC date, or None.
     """
-    streams = []
+    streams, absent = [], {}
+    sources = dict(sources)
     for kind in SENSOR_KINDS:
         b = built.get(kind)
         if b is None:
+            if kind in EXPECTED_SENSORS:
+                absent[kind] = "not in the log"
             continue
-        if b.dropped:
-            warnings.append(f"{kind}: dropped {b.dropped} unusable or out-of-order rows")
+        if b.absent is not None:
+            absent[kind] = f"{sources.pop(kind, kind)}: {b.absent}"
+            continue
+        invalid = b.dropped - b.backwards
+        if b.backwards:
+            warnings.append(f"{kind}: dropped {b.backwards} rows with a duplicated or backwards timestamp")
+        if invalid:
+            warnings.append(f"{kind}: dropped {invalid} rows with a missing or invalid value")
         streams.append(b.samples)
-    gps = built.get("gps")
+    gps = built.get("gps") if "gps" not in absent else None
     first_fix = next((g for g in gps.samples if g.fix_type >= 3), None) if gps else None
     return LogData(
         path=str(path),
@@ -340,6 +360,7 @@ def assemble(
         gps_delay_source=gps_delay_source,
         first_fix=first_fix,
         sources=MappingProxyType({k: sources[k] for k in SENSOR_KINDS if k in sources}),
+        absent=MappingProxyType(absent),
         warnings=tuple(warnings),
         utc_date=utc_date,
     )

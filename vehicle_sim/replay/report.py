@@ -73,7 +73,8 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
     Keys: log, duration_s, estimator, tilt_rmse_deg, yaw_rmse_deg, hpos_rmse_m,
     vpos_rmse_m, vel_rmse_mps, rejected, origin, plus attitude, fused,
     yaw_offset_deg, onboard, gps_delay_ms, gps_delay_source, realtime_factor,
-    refused and resets. Unknown metrics are null.
+    refused, resets and aligned_at_s (when the filter aligned, s from the
+    log's first IMU sample; null if it never did). Unknown metrics are null.
     """
     origin = None
     if result.origin is not None:
@@ -99,7 +100,14 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
         "realtime_factor": _number(result.duration_s / result.wall_s) if result.wall_s > 0 else None,
         "refused": dict(result.refused),
         "resets": result.resets,
+        "aligned_at_s": _number(aligned_at_s(log, result)),
     }
+
+
+def aligned_at_s(log: LogData, result: ReplayResult) -> float | None:
+    """When the filter first had an attitude, s from the log's first IMU sample; None if never."""
+    rows = np.flatnonzero(np.all(np.isfinite(result.q_wxyz), axis=1))
+    return float(result.t_s[rows[0]] - log.imu_span_s[0]) if rows.size else None
 
 
 def write_json(path: str | Path, summaries: Sequence[dict], as_list: bool) -> None:
@@ -156,6 +164,8 @@ def describe_log(log: LogData) -> str:
         lines.append(f"first 3D fix: {f.lat_deg:.7f}, {f.lon_deg:.7f}, {f.alt_amsl_m:.1f} m at {f.t_s:.3f} s")
     else:
         lines.append("no 3D GPS fix: declination 0")
+    if log.absent:
+        lines.append("absent: " + "; ".join(f"{kind} ({why})" for kind, why in log.absent.items()))
     lines.append(f"onboard estimate: {log.onboard.source or 'none in the log (no comparison)'}")
     lines.extend(f"warning: {w}" for w in log.warnings)
     return "\n".join(lines)

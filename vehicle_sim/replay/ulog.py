@@ -34,6 +34,7 @@ from vehicle_sim.replay import build
 from vehicle_sim.replay.logdata import (
     LogData,
     LogReadError,
+    NothingToEstimate,
     OnboardEstimate,
     alt_to_pressure_pa,
     assemble,
@@ -87,7 +88,7 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     ulog = _parse(path.name, blob)
     cut_at = _cut_offset(blob)
     if not ulog.data_list and cut_at is not None:
-        raise LogReadError(
+        raise NothingToEstimate(
             f"{path.name}: truncated ULog: the file ends at byte {len(blob)}, before any"
             " logged data"
         )
@@ -106,9 +107,9 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     imu_t, imu_gyro, imu_built = _imu(topics, sources)
     if not imu_built.samples:
         damage = "; the file is corrupt" if ulog.file_corruption else ""
-        raise LogReadError(
-            f"{path.name}: no IMU data (no usable sensor_combined or vehicle_imu rows;"
-            f" topics read: {', '.join(topics.names) or 'none'}){damage}"
+        why = f"{sources['imu']}: {imu_built.absent}" if "imu" in sources else "no usable sensor_combined or vehicle_imu rows"
+        raise NothingToEstimate(
+            f"{path.name}: no IMU data ({why}; topics read: {', '.join(topics.names) or 'none'}){damage}"
         )
     qnh_pa = 100.0 * float(params.get("SENS_BARO_QNH", 1013.25))
     built = {
@@ -119,6 +120,10 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
         "flow": _flow(topics, imu_t, imu_gyro, sources, warnings),
         "range": _range(topics, sources),
     }
+    for kind, source in sources.items():
+        topic = source.split(".")[0]
+        if len(topics.instances(topic)) > 1:
+            warnings.append(f"{kind}: {len(topics.instances(topic))} {topic} instances; the first is used")
     gps_cols = topics.get(sources.get("gps", ""))
     utc_date = None
     if gps_cols is not None and "time_utc_usec" in gps_cols:
@@ -250,6 +255,12 @@ def _relative_stream(sc: Columns, rel_name: str) -> tuple[np.ndarray, np.ndarray
     return t[rows], rows
 
 
+def _never_valid(sc: Columns, rel_name: str) -> build.Built:
+    """A sensor embedded in sensor_combined whose relative timestamp is never set: absent."""
+    n = len(sc["timestamp"])
+    return build.Built([], n, 0, f"every one of its {n} {rel_name} is invalid (INT32_MAX)")
+
+
 def _mag(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
     vm = topics.get("vehicle_magnetometer")
     if vm is not None and (field := _vec(vm, "magnetometer_ga")) is not None:
@@ -265,7 +276,7 @@ def _mag(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
         sources["mag"] = "sensor_combined.magnetometer_ga"
         if "magnetometer_timestamp_relative" in sc:
             t, rows = _relative_stream(sc, "magnetometer_timestamp_relative")
-            return build.mag(t, field[rows])
+            return build.mag(t, field[rows]) if rows.size else _never_valid(sc, "magnetometer_timestamp_relative")
         return build.mag(_sample_time_s(sc), field)
     return None
 
@@ -293,6 +304,8 @@ def _baro(topics: _Topics, qnh_pa: float, sources: dict[str, str]) -> build.Buil
         sources["baro"] = "sensor_combined.baro_alt_meter"
         if "baro_timestamp_relative" in sc:
             t, rows = _relative_stream(sc, "baro_timestamp_relative")
+            if not rows.size:
+                return _never_valid(sc, "baro_timestamp_relative")
         else:
             t, rows = _sample_time_s(sc), np.arange(len(sc["timestamp"]))
         alt = _col(sc, "baro_alt_meter")[rows]
