@@ -117,8 +117,10 @@ def test_active_ekf_chooses_the_gps_delay_and_the_onboard_position(tmp_path, ekf
 
 
 def test_att_euler_degrees_become_the_body_to_ned_quaternion(tmp_path):
-    onboard = read_dataflash(save(tmp_path, new_layout())).onboard
-    assert onboard.source == "ATT+XKF1"
+    log = read_dataflash(save(tmp_path, new_layout()))
+    onboard = log.onboard
+    assert (onboard.source, onboard.reference) == ("XKF1", "XKF1 (EKF)")
+    assert (log.second_opinion.source, log.second_opinion.reference) == ("ATT", "ATT (DCM)")
     roll, pitch, yaw = np.radians([10.0, -5.0, 270.0])
     q = onboard.q_wxyz[0]
     # rebuild the rotation and compare with Rz(yaw) Ry(pitch) Rx(roll)
@@ -159,9 +161,9 @@ def test_old_layout_uses_timems_and_the_old_gps_boot_time_t(tmp_path):
     gps = of(log, GpsSample)
     assert [g.t_s for g in gps[:3]] == pytest.approx([2.0, 2.2, 2.4])
     assert gps[0].t_s - gps[0].t_pps_s == pytest.approx(0.2)
-    assert gps[0].eph_m == pytest.approx(1.2)  # HDop stands in without GPA
+    assert gps[0].eph_m == pytest.approx(0.5)  # no GPA: ArduPilot's default EKF_POSNE_NOISE, not HDop
     np.testing.assert_allclose(gps[0].vel_ned_mps, [1.0, 0.0, 0.0], atol=1e-9)
-    assert log.onboard.source == "ATT+EKF1"
+    assert log.onboard.source == "EKF1"
     assert log.onboard.pos_ned_m[2, 0] == pytest.approx(10.0)
     # old GPS: Week 1800, TimeMS 345600000 ms (4 days) into it
     assert log.utc_date == dt.date(1980, 1, 6) + dt.timedelta(days=1800 * 7 + 4)
@@ -249,3 +251,72 @@ def test_rfnd_gives_the_downward_range_finder_with_its_status(tmp_path):
     assert len(rng) == 100 and log.sources["range"] == "RFND"
     assert all(r.distance_m == pytest.approx(1.25) for r in rng)
     assert [r.valid for r in rng] == [True] * 50 + [False] * 50
+
+
+def legacy_ekf_log(n_imu: int = 200, nsats: tuple[int, ...] = (9,), ekf1: bool = True) -> DataFlashWriter:
+    """An ArduCopter 3.2 log: TimeMS, EKF_* parameters, GPS with HDop only (no GPA), EKF1 and ATT."""
+    w = DataFlashWriter()
+    w.define("PARM", "Nf", "Name,Value")
+    w.define("IMU", "Iffffff", "TimeMS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
+    w.define("GPS", "BIHBcLLeeEefI", "Status,TimeMS,Week,NSats,HDop,Lat,Lng,RelAlt,Alt,Spd,GCrs,VZ,T")
+    w.define("ATT", "IccccCCCC", "TimeMS,DesRoll,Roll,DesPitch,Pitch,DesYaw,Yaw,ErrRP,ErrYaw")
+    w.define("EKF1", "IccCffffffccc", "TimeMS,Roll,Pitch,Yaw,VN,VE,VD,PN,PE,PD,GX,GY,GZ")
+    for name, value in (("EKF_POS_DELAY", 220.0), ("EKF_VEL_DELAY", 220.0), ("EKF_POSNE_NOISE", 0.6),
+                        ("EKF_VELNE_NOISE", 0.45), ("EKF_ACC_PNOISE", 0.25)):
+        w.write("PARM", Name=name, Value=value)
+    for i in range(n_imu):
+        t_ms = 1000 + 20 * i
+        w.write("IMU", TimeMS=t_ms, AccZ=-9.8)
+        if i % 10 == 0:
+            k = i // 10
+            w.write("GPS", Status=3, TimeMS=100_000 + 200 * k, Week=1818, NSats=nsats[k % len(nsats)], HDop=1.6,
+                    Lat=42.8458, Lng=-2.6885, Alt=521.4, Spd=0.0, GCrs=0.0, VZ=0.0, T=t_ms)
+            # DCM and the EKF disagree by 3 degrees of roll: the EKF is the reference
+            w.write("ATT", TimeMS=t_ms, Roll=4.0, Pitch=-2.0, Yaw=90.0)
+            if ekf1:
+                w.write("EKF1", TimeMS=t_ms, Roll=1.0, Pitch=-2.0, Yaw=90.0, PN=1.0, PE=2.0, PD=-3.0)
+    return w
+
+
+def test_legacy_ekf_delay_parameter_sets_the_gps_delay(tmp_path):
+    log = read_dataflash(save(tmp_path, legacy_ekf_log()))
+    assert (log.gps_delay_s, log.gps_delay_source) == (pytest.approx(0.220), "EKF_POS_DELAY")
+    g = of(log, GpsSample)[0]
+    assert g.t_s - g.t_pps_s == pytest.approx(0.220)
+
+
+def test_without_receiver_accuracy_the_gps_noise_is_ardupilots_rule_not_hdop(tmp_path):
+    log = read_dataflash(save(tmp_path, legacy_ekf_log(nsats=(9, 5, 4))))
+    gps = of(log, GpsSample)
+    # EKF_POSNE_NOISE 0.6 m and EKF_VELNE_NOISE 0.45 m/s, x1.4 at 5 satellites, x2 below; HDop 1.6 unused
+    assert [(g.satellites, g.eph_m, g.epv_m, g.sacc_mps) for g in gps[:3]] == [
+        (9, pytest.approx(0.6), pytest.approx(0.9), pytest.approx(0.45)),
+        (5, pytest.approx(0.84), pytest.approx(1.26), pytest.approx(0.63)),
+        (4, pytest.approx(1.2), pytest.approx(1.8), pytest.approx(0.9)),
+    ]
+    assert "EKF_POSNE_NOISE 0.6 m, EKF_VELNE_NOISE 0.45 m/s" in log.gps_accuracy
+    assert "no accuracy check" in log.gps_accuracy
+
+
+def test_the_replay_makes_no_accuracy_check_where_the_receiver_reports_none(tmp_path):
+    from vehicle_sim.replay.run import nav_config
+
+    log = read_dataflash(save(tmp_path, legacy_ekf_log(nsats=(9, 4))))
+    cfg = nav_config(log)
+    # the sAcc the rule gives a 4-satellite fix (0.9 m/s) passes; 0.5 m/s was the default limit
+    assert cfg.gps_max_sacc_mps == pytest.approx(0.9) and cfg.gps_max_eph_m == 3.0
+    with_gpa = read_dataflash(save(tmp_path, new_layout(), "gpa.BIN"))
+    assert with_gpa.gps_accuracy == "" and nav_config(with_gpa).gps_max_sacc_mps == 0.5
+
+
+def test_the_ekf_is_the_attitude_reference_and_dcm_the_second_opinion(tmp_path):
+    from vehicle_sim.replay.metrics import tilt_error_rad
+
+    log = read_dataflash(save(tmp_path, legacy_ekf_log()))
+    assert (log.onboard.reference, log.second_opinion.reference) == ("EKF1 (EKF)", "ATT (DCM)")
+    gap = np.degrees(tilt_error_rad(log.onboard.q_wxyz[:1], log.second_opinion.q_wxyz[:1]))
+    assert gap == pytest.approx([3.0], abs=0.01)
+    np.testing.assert_allclose(log.onboard.pos_ned_m[0], [1.0, 2.0, -3.0], rtol=1e-6)
+    # without an EKF message, DCM is the reference and there is no second opinion
+    dcm_only = read_dataflash(save(tmp_path, legacy_ekf_log(ekf1=False), "dcm.BIN"))
+    assert (dcm_only.onboard.reference, dcm_only.second_opinion) == ("ATT (DCM)", None)

@@ -35,7 +35,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--to", dest="t_to_s", type=float, metavar="S",
                    help="stop at this time, s on the log's own clock")
     p.add_argument("--gps-delay-ms", type=float, metavar="MS",
-                   help="GPS latency (default: the log's EKF2_GPS_DELAY / EK3_GPS_DELAY / EK2_GPS_DELAY, else 110)")
+                   help="GPS latency (default: the log's EKF2_GPS_DELAY / EK3_GPS_DELAY / EK2_GPS_DELAY /"
+                        " EKF_POS_DELAY / GPS_DELAY_MS, else 110)")
+    p.add_argument("--profile", default="auto", metavar="sim|real|auto|FILE",
+                   help="the filter's noise profile: sim (the simulator's figures), real (PX4 EKF2's"
+                        " defaults), a TOML file of NavConfig figures, or auto (default: from the log's"
+                        " vibration; on a real airframe with the autopilot's own noise parameters)")
     p.set_defaults(func=main)
 
 
@@ -74,7 +79,9 @@ def main(args: argparse.Namespace) -> int:
     from vehicle_sim.replay.logdata import LogReadError, NothingToEstimate
     from vehicle_sim.replay.metrics import compare
     from vehicle_sim.replay.plots import PlotsUnavailable, write_plots
+    from vehicle_sim.nav.profile import ProfileError
     from vehicle_sim.replay.run import replay
+    from vehicle_sim.replay.tuning import tune
 
     if args.estimator == "ekf" and args.attitude != "error15":
         return _error("the EKF baseline has the error15 attitude only; use --attitude error15")
@@ -85,7 +92,12 @@ def main(args: argparse.Namespace) -> int:
         return _nothing(str(exc))
     except LogReadError as exc:
         return _error(str(exc))
+    try:
+        tuning = tune(log, args.profile)
+    except ProfileError as exc:
+        return _error(str(exc))
     print(report.describe_log(log))
+    print("\n".join(tuning.describe()))
     if args.attitude == "additive16" and args.estimator == "both":
         print("note: the EKF baseline runs error15 (its only attitude mode)")
 
@@ -93,11 +105,12 @@ def main(args: argparse.Namespace) -> int:
     for kind, attitude in runs:
         print(f"replaying with {kind} ({attitude}) ...", file=sys.stderr, flush=True)
         try:
-            result = replay(log, kind, attitude, args.t_from_s, args.t_to_s)
+            result = replay(log, kind, attitude, args.t_from_s, args.t_to_s, tuning.config)
         except LogReadError as exc:
             return _error(str(exc))
         results.append(result)
-        summaries.append(report.summary(log, result, compare(result, log.onboard)))
+        second = compare(result, log.second_opinion) if log.second_opinion is not None else None
+        summaries.append(report.summary(log, result, compare(result, log.onboard), second, tuning))
         if not np.isfinite(result.q_wxyz).any():
             print(f"{kind}: the filter never aligned ({_why_not_aligned(log)}): no estimate")
         elif not result.position_aided:

@@ -42,6 +42,8 @@ from vehicle_sim.replay.logdata import (
 )
 
 _MAG_MILLIGAUSS_PER_GAUSS = 1000.0
+#: ArduCopter's legacy EKF default for EKF_POSNE_NOISE and EKF_VELNE_NOISE.
+_AP_GPS_NOISE_DEFAULT = 0.5
 #: Older logs put a second / third sensor in messages of their own.
 _SECOND_SENSORS = ("IMU2", "IMU3", "MAG2", "MAG3", "BARO2", "GPS2")
 _ROTATION_PITCH_270 = 25  # ArduPilot's "down" orientation
@@ -81,10 +83,15 @@ def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogDa
     params = _params(log)
     ekf3_first = params.get("AHRS_EKF_TYPE", 3.0) != 2.0
     names = ["EK3_GPS_DELAY", "EK2_GPS_DELAY"] if ekf3_first else ["EK2_GPS_DELAY", "EK3_GPS_DELAY"]
+    names.append("EKF_POS_DELAY")  # the legacy EKF (EKF1, ArduPilot <= 3.3)
     delay_params = {k: v for k, v in params.items() if k in names}
     if params.get("GPS_DELAY_MS", 0.0) > 0.0:  # 0 means "the driver's per-receiver default"
         delay_params["GPS_DELAY_MS"] = params["GPS_DELAY_MS"]
     delay_s, delay_source = gps_delay_from_params(delay_params, names + ["GPS_DELAY_MS"], gps_delay_ms)
+    vel_delay_ms = params.get("EKF_VEL_DELAY")
+    if delay_source == "EKF_POS_DELAY" and vel_delay_ms is not None and vel_delay_ms != delay_s * 1000.0:
+        warnings.append(f"EKF_VEL_DELAY {vel_delay_ms:.0f} ms differs from EKF_POS_DELAY; the replay"
+                        f" applies {delay_s * 1000.0:.0f} ms to both")
 
     sources: dict[str, str] = {}
     imu_built = _imu(log, sources)
@@ -106,11 +113,14 @@ def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogDa
         "imu": imu_built,
         "mag": _mag(log, sources),
         "baro": _baro(log, sources),
-        "gps": _gps(log, delay_s, sources, warnings),
+        "gps": _gps(log, delay_s, params, sources, warnings),
         "flow": _flow(log, imu_built, sources, warnings),
         "range": _range(log, sources),
     }
-    onboard = _onboard(log, ekf3_first)
+    onboard, second_opinion = _onboard(log, ekf3_first)
+    gps_accuracy = ""
+    if "gps" in sources and sources["gps"] == "GPS":
+        gps_accuracy = _noise_rule(params)[2]
     gps = log.table("GPS")
     utc_date = None
     if gps is not None and "GWk" in gps and "GMS" in gps:
@@ -119,7 +129,7 @@ def read_dataflash(path: str | Path, gps_delay_ms: float | None = None) -> LogDa
         utc_date = date_from_gps_week(gps["Week"], gps["TimeMS"])
     return assemble(
         path, "dataflash", built, onboard, params, delay_s, delay_source, sources, warnings,
-        utc_date,
+        utc_date, second_opinion, gps_accuracy,
     )
 
 
@@ -304,7 +314,30 @@ def _baro(log: _Messages, sources: dict[str, str]) -> build.Built | None:
     return build.baro(t, alt, press, cols.get("Temp", np.full(t.size, np.nan)))
 
 
-def _gps(log: _Messages, delay_s: float, sources: dict[str, str], warnings: list[str]) -> build.Built | None:
+def _noise_rule(params: dict[str, float]) -> tuple[float, float, str]:
+    """ArduPilot's GPS noise when the receiver reports no accuracy: (pos m, vel m/s, description).
+
+    Its EKFs then take the position and velocity noise from their parameters
+    (``EKF_POSNE_NOISE`` / ``EKF_VELNE_NOISE``, EK2/EK3 alike), scaled by 1.4
+    at 5 satellites and 2 below, and make no accuracy check; HDOP is not a noise.
+    """
+    def first(names: tuple[str, ...]) -> tuple[float, str]:
+        for name in names:
+            value = params.get(name)
+            if value is not None and np.isfinite(value) and value > 0.0:
+                return float(value), name
+        return _AP_GPS_NOISE_DEFAULT, "default"
+
+    pos, pos_name = first(("EK3_POSNE_M_NSE", "EK2_POSNE_M_NSE", "EKF_POSNE_NOISE"))
+    vel, vel_name = first(("EK3_VELNE_M_NSE", "EK2_VELNE_M_NSE", "EKF_VELNE_NOISE"))
+    return pos, vel, (
+        f"the receiver reports none; ArduPilot's rule: {pos_name} {pos:g} m, {vel_name} {vel:g} m/s"
+        " (x1.4 at 5 satellites, x2 below), no accuracy check"
+    )
+
+
+def _gps(log: _Messages, delay_s: float, params: dict[str, float], sources: dict[str, str],
+         warnings: list[str]) -> build.Built | None:
     cols = log.table("GPS")
     if cols is None:
         return None
@@ -319,8 +352,11 @@ def _gps(log: _Messages, delay_s: float, sources: dict[str, str], warnings: list
     sources["gps"] = "GPS"
     course = np.radians(cols["GCrs"])
     vel = np.column_stack([cols["Spd"] * np.cos(course), cols["Spd"] * np.sin(course), cols["VZ"]])
-    hdop = cols.get("HDop", np.full(t.size, np.nan))
-    eph, epv, sacc = hdop, 1.5 * hdop, np.full(t.size, 0.5)
+    sats = cols.get("NSats", np.zeros(t.size))
+    pos_noise, vel_noise, _ = _noise_rule(params)
+    scaler = np.where(sats >= 6, 1.0, np.where(sats == 5, 1.4, 2.0))
+    # EKF3 floors its GPS height accuracy at 1.5 x the horizontal position noise
+    eph, epv, sacc = pos_noise * scaler, 1.5 * pos_noise * scaler, vel_noise * scaler
     gpa = log.table("GPA")
     if gpa is not None and (t_gpa := _time_s(_first_instance(gpa))) is not None:
         gpa = _first_instance(gpa)
@@ -334,7 +370,7 @@ def _gps(log: _Messages, delay_s: float, sources: dict[str, str], warnings: list
     return build.gps(
         t_s=t, delay_s=delay_s,
         lat_deg=cols["Lat"], lon_deg=cols["Lng"], alt_amsl_m=cols["Alt"], vel_ned_mps=vel,
-        fix_type=cols["Status"], satellites=cols.get("NSats", np.zeros(t.size)),
+        fix_type=cols["Status"], satellites=sats,
         eph_m=eph, epv_m=epv, sacc_mps=sacc,
     )
 
@@ -399,16 +435,26 @@ def _nearest(t: np.ndarray, tp: np.ndarray, values: np.ndarray, max_dt_s: float)
     return out
 
 
-def _onboard(log: _Messages, ekf3_first: bool) -> OnboardEstimate:
-    parts: list[str] = []
-    t_att = q = None
+def _euler_q(cols: Columns) -> np.ndarray | None:
+    if not {"Roll", "Pitch", "Yaw"} <= cols.keys():
+        return None
+    return euler_to_q_wxyz(*(np.radians(cols[k]) for k in ("Roll", "Pitch", "Yaw")))
+
+
+def _onboard(log: _Messages, ekf3_first: bool) -> tuple[OnboardEstimate, OnboardEstimate | None]:
+    """The reference estimate and the second opinion.
+
+    The active EKF (``XKF1`` / ``NKF1`` / ``EKF1``) is the reference for
+    attitude, position and velocity when the log has one; DCM's ``ATT`` is then
+    the second opinion (it is the attitude the vehicle flew on when
+    ``AHRS_EKF_USE`` is 0, but a complementary filter, less accurate in
+    manoeuvres). Without an EKF, ``ATT`` with ``POS`` is the reference.
+    """
+    t_att = q_att = None
     att = log.table("ATT")
-    if att is not None and (t := _time_s(att)) is not None and {"Roll", "Pitch", "Yaw"} <= att.keys():
-        t_att = t
-        q = euler_to_q_wxyz(*(np.radians(att[k]) for k in ("Roll", "Pitch", "Yaw")))
-        parts.append("ATT")
+    if att is not None and (t := _time_s(att)) is not None and (q := _euler_q(att)) is not None:
+        t_att, q_att = t, q
     order = ["XKF1", "NKF1", "EKF1"] if ekf3_first else ["NKF1", "XKF1", "EKF1"]
-    t_pos = pos = vel = None
     for name in order:
         cols = log.table(name)
         if cols is None or not {"PN", "PE", "PD", "VN", "VE", "VD"} <= cols.keys():
@@ -416,25 +462,26 @@ def _onboard(log: _Messages, ekf3_first: bool) -> OnboardEstimate:
         cols = _first_instance(cols, "C")
         if (t := _time_s(cols)) is None:
             continue
-        t_pos = t
         pos = np.column_stack([cols[k] for k in ("PN", "PE", "PD")])
         vel = np.column_stack([cols[k] for k in ("VN", "VE", "VD")])
-        if q is None and {"Roll", "Pitch", "Yaw"} <= cols.keys():
-            t_att = t
-            q = euler_to_q_wxyz(*(np.radians(cols[k]) for k in ("Roll", "Pitch", "Yaw")))
-        parts.append(name)
-        break
-    if pos is None:
-        cols = log.table("POS")
-        if cols is not None and (t := _time_s(cols)) is not None and {"Lat", "Lng", "Alt"} <= cols.keys():
-            ok = np.flatnonzero(np.isfinite(cols["Lat"]) & (cols["Lat"] != 0.0))
-            if ok.size:
-                i0 = ok[0]
-                t_pos = t
-                pos = geodetic_to_ned_m(
-                    cols["Lat"], cols["Lng"], cols["Alt"],
-                    cols["Lat"][i0], cols["Lng"][i0], cols["Alt"][i0],
-                )
-                vel = np.full_like(pos, np.nan)
-                parts.append("POS")
-    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts))
+        q_ekf = _euler_q(cols)
+        if q_ekf is None:  # an EKF message without attitude: DCM's attitude, the EKF's position
+            parts = "ATT+" + name if q_att is not None else name
+            return onboard_estimate(t_att, q_att, t, pos, vel, parts, f"{name} position, ATT attitude"), None
+        second = None
+        if q_att is not None:
+            second = onboard_estimate(t_att, q_att, None, None, None, "ATT", "ATT (DCM)")
+        return onboard_estimate(t, q_ekf, t, pos, vel, name, f"{name} (EKF)"), second
+    t_pos = pos = vel = None
+    cols = log.table("POS")
+    if cols is not None and (t := _time_s(cols)) is not None and {"Lat", "Lng", "Alt"} <= cols.keys():
+        ok = np.flatnonzero(np.isfinite(cols["Lat"]) & (cols["Lat"] != 0.0))
+        if ok.size:
+            i0 = ok[0]
+            t_pos = t
+            pos = geodetic_to_ned_m(
+                cols["Lat"], cols["Lng"], cols["Alt"], cols["Lat"][i0], cols["Lng"][i0], cols["Alt"][i0],
+            )
+            vel = np.full_like(pos, np.nan)
+    parts = "+".join(n for n, v in (("ATT", q_att), ("POS", pos)) if v is not None)
+    return onboard_estimate(t_att, q_att, t_pos, pos, vel, parts, "ATT (DCM)" if q_att is not None else parts), None

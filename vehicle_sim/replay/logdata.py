@@ -47,6 +47,8 @@ class OnboardEstimate:
         vel_ned_mps: velocity NED, m/s, shape (N, 3); NaN likewise.
         source: the topics / messages these came from, e.g.
             ``"vehicle_attitude+vehicle_local_position"``; empty when absent.
+        reference: which onboard estimator that is, e.g. ``"EKF2"``,
+            ``"EKF1 (EKF)"``, ``"ATT (DCM)"``; empty when absent.
     """
 
     t_s: np.ndarray
@@ -54,6 +56,7 @@ class OnboardEstimate:
     pos_ned_m: np.ndarray
     vel_ned_mps: np.ndarray
     source: str = ""
+    reference: str = ""
 
     @property
     def empty(self) -> bool:
@@ -92,6 +95,11 @@ class LogData:
         warnings: things the reader worked around (truncated tail, dropped
             out-of-order samples, sign conventions fixed), one line each.
         utc_date: the flight's UTC date from GPS time, or None.
+        second_opinion: another onboard attitude to compare with (ArduPilot's
+            DCM ``ATT`` when the EKF is the reference), or None.
+        gps_accuracy: how the GPS samples' eph / epv / sAcc were made when the
+            receiver reports none (empty when it does); the replay then makes
+            no accuracy check on them, as the autopilot does not.
     """
 
     path: str
@@ -106,6 +114,8 @@ class LogData:
     absent: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
     warnings: tuple[str, ...] = ()
     utc_date: dt.date | None = None
+    second_opinion: OnboardEstimate | None = None
+    gps_accuracy: str = ""
 
     @property
     def imu_span_s(self) -> tuple[float, float]:
@@ -280,6 +290,7 @@ def onboard_estimate(
     t_att_s: np.ndarray | None, q_wxyz: np.ndarray | None,
     t_pos_s: np.ndarray | None, pos_ned_m: np.ndarray | None, vel_ned_mps: np.ndarray | None,
     source: str,
+    reference: str = "",
 ) -> OnboardEstimate:
     """Put a log's attitude and position streams on one time base (the attitude's).
 
@@ -288,6 +299,7 @@ def onboard_estimate(
         t_pos_s, pos_ned_m, vel_ned_mps: position/velocity times (s) and
             values (M, 3), or None.
         source: the topics / messages they came from.
+        reference: which onboard estimator that is (`OnboardEstimate.reference`).
 
     Returns:
         The estimate; position and velocity interpolated at the attitude times
@@ -300,11 +312,12 @@ def onboard_estimate(
     keep = increasing_mask(t_att_s)
     t, q = t_att_s[keep], q_wxyz[keep]
     if pos_ned_m is None:
-        return OnboardEstimate(t, q, np.full((t.size, 3), np.nan), np.full((t.size, 3), np.nan), source)
+        nan = np.full((t.size, 3), np.nan)
+        return OnboardEstimate(t, q, nan, nan.copy(), source, reference)
     keep_p = increasing_mask(t_pos_s)
     pos = interp_columns(t, t_pos_s[keep_p], pos_ned_m[keep_p])
     vel = interp_columns(t, t_pos_s[keep_p], vel_ned_mps[keep_p])
-    return OnboardEstimate(t, q, pos, vel, source)
+    return OnboardEstimate(t, q, pos, vel, source, reference)
 
 
 #: Order of the sensor kinds in `LogData.sources` and in tie-breaking.
@@ -317,6 +330,8 @@ def assemble(
     path, log_format: str, built: Mapping, onboard: OnboardEstimate, params: Mapping[str, float],
     gps_delay_s: float, gps_delay_source: str, sources: Mapping[str, str], warnings: list[str],
     utc_date: dt.date | None = None,
+    second_opinion: OnboardEstimate | None = None,
+    gps_accuracy: str = "",
 ) -> LogData:
     """Build the `LogData` both readers return from their per-sensor samples.
 
@@ -330,6 +345,7 @@ def assemble(
         sources: sensor kind -> topic / message read.
         warnings: the reader's notes; dropped-row counts are appended here.
         utc_date: the flight's UTC date, or None.
+        second_opinion, gps_accuracy: as in `LogData`.
     """
     streams, absent = [], {}
     sources = dict(sources)
@@ -363,6 +379,8 @@ def assemble(
         absent=MappingProxyType(absent),
         warnings=tuple(warnings),
         utc_date=utc_date,
+        second_opinion=second_opinion,
+        gps_accuracy=gps_accuracy if gps is not None else "",
     )
 
 

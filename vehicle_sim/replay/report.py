@@ -67,14 +67,18 @@ def _number(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else round(float(x), 6)
 
 
-def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
+def summary(log: LogData, result: ReplayResult, comparison: Comparison,
+            second: Comparison | None = None, tuning=None) -> dict:
     """The JSON summary of one estimator's replay.
 
     Keys: log, duration_s, estimator, tilt_rmse_deg, yaw_rmse_deg, hpos_rmse_m,
     vpos_rmse_m, vel_rmse_mps, rejected, origin, plus attitude, fused,
     yaw_offset_deg, onboard, gps_delay_ms, gps_delay_source, realtime_factor,
-    refused, resets and aligned_at_s (when the filter aligned, s from the
-    log's first IMU sample; null if it never did). Unknown metrics are null.
+    refused, resets, aligned_at_s (when the filter aligned, s from the
+    log's first IMU sample; null if it never did), reference (the onboard
+    estimator compared with), second_opinion (attitude against another onboard
+    estimate, ArduPilot's DCM, or null) and profile (the noise profile run, why,
+    and the autopilot's figures applied; null when not given). Unknown metrics are null.
     """
     origin = None
     if result.origin is not None:
@@ -101,6 +105,17 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
         "refused": dict(result.refused),
         "resets": result.resets,
         "aligned_at_s": _number(aligned_at_s(log, result)),
+        "reference": log.onboard.reference or None,
+        "second_opinion": None if second is None or log.second_opinion is None else {
+            "reference": log.second_opinion.reference,
+            "tilt_rmse_deg": _number(second.tilt_rmse_deg),
+            "yaw_rmse_deg": _number(second.yaw_rmse_deg),
+        },
+        "profile": None if tuning is None else {
+            "name": tuning.profile, "requested": tuning.requested, "reason": tuning.reason,
+            "vibration_mps2_rthz": _number(tuning.vibration_mps2_rthz),
+            "from_autopilot": {k: {"value": _number(v), "parameter": n} for k, (v, n) in tuning.from_autopilot.items()},
+        },
     }
 
 
@@ -166,6 +181,11 @@ def describe_log(log: LogData) -> str:
         lines.append("no 3D GPS fix: declination 0")
     if log.absent:
         lines.append("absent: " + "; ".join(f"{kind} ({why})" for kind, why in log.absent.items()))
-    lines.append(f"onboard estimate: {log.onboard.source or 'none in the log (no comparison)'}")
+    onboard = f"{log.onboard.reference} from {log.onboard.source}" if log.onboard.source else ""
+    if log.second_opinion is not None:
+        onboard += f"; second opinion {log.second_opinion.reference}"
+    lines.append(f"onboard estimate: {onboard or 'none in the log (no comparison)'}")
+    if log.gps_accuracy:
+        lines.append(f"gps accuracy: {log.gps_accuracy}")
     lines.extend(f"warning: {w}" for w in log.warnings)
     return "\n".join(lines)

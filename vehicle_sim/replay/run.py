@@ -123,19 +123,30 @@ def window(log: LogData, t_from_s: float | None, t_to_s: float | None) -> tuple:
     return samples
 
 
-def nav_config(log: LogData):
-    """The estimator tuning for this log: declination at its first fix, on its date."""
+def nav_config(log: LogData, base=None):
+    """The estimator configuration for this log: `base` (a noise profile's; default
+    `NavConfig()`) with the declination at its first fix, on its date, and, when
+    the receiver reports no accuracy, no accuracy check on the figures the reader
+    gave its fixes (the autopilot makes none either; see `LogData.gps_accuracy`)."""
     from vehicle_sim import geodesy
     from vehicle_sim.nav.config import NavConfig
 
-    cfg = NavConfig()
+    cfg = base if base is not None else NavConfig()
     date = log.utc_date or cfg.field_date
     declination_rad = 0.0
     fix = log.first_fix
     if fix is not None:
         field = geodesy.magnetic_field(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m, date)
         declination_rad = math.radians(field.declination_deg)
-    return dataclasses.replace(cfg, declination_default_rad=declination_rad, field_date=date)
+    cfg = dataclasses.replace(cfg, declination_default_rad=declination_rad, field_date=date)
+    if log.gps_accuracy:
+        fixes = [s for s in log.samples if isinstance(s, GpsSample)]
+        cfg = dataclasses.replace(
+            cfg,
+            gps_max_eph_m=max([cfg.gps_max_eph_m, *(g.eph_m for g in fixes)]),
+            gps_max_sacc_mps=max([cfg.gps_max_sacc_mps, *(g.sacc_mps for g in fixes)]),
+        )
+    return cfg
 
 
 def replay(
@@ -144,6 +155,7 @@ def replay(
     attitude: str = "error15",
     t_from_s: float | None = None,
     t_to_s: float | None = None,
+    config=None,
 ) -> ReplayResult:
     """Run one estimator over the log and record a row per IMU sample.
 
@@ -152,6 +164,7 @@ def replay(
         estimator: "srcdkf" or "ekf".
         attitude: "error15" or "additive16" (the EKF has error15 only).
         t_from_s, t_to_s: window on the log's clock, s (None: whole log).
+        config: the `NavConfig` to run (`tuning.tune`); None: `nav_config(log)`.
 
     Returns:
         The estimate history and per-source aiding statistics.
@@ -163,7 +176,7 @@ def replay(
     from vehicle_sim.nav.estimator import Estimator
 
     samples = window(log, t_from_s, t_to_s)
-    est = Estimator(kind=estimator, attitude=attitude, config=nav_config(log))
+    est = Estimator(kind=estimator, attitude=attitude, config=config if config is not None else nav_config(log))
     rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), est.cfg.valid_timeout_s)
     events = _EventLog()
     handle, clock, record = est.handle, time.perf_counter, rec.row

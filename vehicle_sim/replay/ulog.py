@@ -128,8 +128,9 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     utc_date = None
     if gps_cols is not None and "time_utc_usec" in gps_cols:
         utc_date = date_from_unix_us(gps_cols["time_utc_usec"])
+    estimator = "EKF2" if any(k.startswith("EKF2_") for k in params) else "onboard"
     return assemble(
-        path, "ulog", built, _onboard(topics), params, delay_s, delay_source, sources, warnings,
+        path, "ulog", built, _onboard(topics, estimator), params, delay_s, delay_source, sources, warnings,
         utc_date,
     )
 
@@ -417,7 +418,8 @@ def _range(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
     return None
 
 
-def _onboard(topics: _Topics) -> OnboardEstimate:
+def _onboard(topics: _Topics, estimator: str) -> OnboardEstimate:
+    """The onboard estimate; `estimator` names its filter (EKF2 when the log has its parameters)."""
     att = topics.get("vehicle_attitude")
     lp = topics.get("vehicle_local_position")
     gp = topics.get("vehicle_global_position")
@@ -446,4 +448,4 @@ def _onboard(topics: _Topics) -> OnboardEstimate:
             pos = geodetic_to_ned_m(lat, lon, alt, lat[ok[0]], lon[ok[0]], alt[ok[0]])
         vel = np.full_like(pos, np.nan)
         parts.append("vehicle_global_position")
-    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts))
+    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts), f"{estimator} ({'+'.join(parts)})" if parts else "")
