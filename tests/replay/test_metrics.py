@@ -21,7 +21,7 @@ def result(q, pos, vel) -> ReplayResult:
     return ReplayResult(
         "srcdkf", "error15", T, q, pos, vel, np.zeros(n, int), np.ones((n, len(VALID_FLAGS)), bool),
         np.zeros((n, 2)), np.full((n, len(AID_SOURCES)), np.nan), np.full((n, len(AID_SOURCES)), np.nan),
-        MappingProxyType({k: empty for k in AID_SOURCES}), None, zeros, zeros, MappingProxyType({}), 0,
+        MappingProxyType({k: empty for k in AID_SOURCES}), None, zeros, zeros, MappingProxyType({}), 0, 0,
         True, 1.0,
     )
 

@@ -138,15 +138,15 @@ def test_a_log_without_imu_data_cannot_be_estimated_and_says_why(tmp_path, capsy
     assert err.startswith("vehicle-sim replay: nothing to estimate: bench.ulg: no IMU data")
 
 
-def _dataflash(zero_mag: bool, second_imu: bool) -> bytes:
-    n = 1500
+def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int = 0) -> bytes:
+    """A DataFlash log at rest: IMU (+ IMU2), MAG; `hole_after` > 0: the IMU stops for 3 s after that row."""
     accel, gyro, mag = _still(n)
     w = DataFlashWriter()
     w.define("IMU", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
     w.define("IMU2", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
     w.define("MAG", "Qhhh", "TimeUS,MagX,MagY,MagZ")
     for i in range(n):
-        t = T0_US + PERIOD_US * i
+        t = T0_US + PERIOD_US * i + (3_000_000 if hole_after and i > hole_after else 0)
         values = dict(GyrX=gyro[i, 0], GyrY=gyro[i, 1], GyrZ=gyro[i, 2],
                       AccX=accel[i, 0], AccY=accel[i, 1], AccZ=accel[i, 2])
         w.write("IMU", TimeUS=t, **values)
@@ -173,3 +173,20 @@ def test_a_second_imu_is_named_and_the_first_one_used(tmp_path, capsys):
     assert "warning: IMU2 (a second IMU) is in the log; the replay uses the first" in out
     assert "absent: baro (not in the log); gps (not in the log)" in out
     assert aligned(tmp_path) == [True, True]
+
+
+def test_a_hole_in_the_imu_data_is_named_and_the_filter_starts_again_after_it(tmp_path, capsys):
+    # real ArduCopter logs stop logging IMU for 10-50 s in flight; the filter cannot coast that long
+    from vehicle_sim.replay.formats import read_log
+    from vehicle_sim.samples import ImuSample
+
+    content = _dataflash(zero_mag=False, second_imu=False, n=3000, hole_after=1000)
+    code, out, _ = replay(tmp_path, capsys, content, "hole.bin")
+    assert code == 0
+    assert "warning: imu: 1 holes in the data, longest 3.0 s after 24.0 s; the replay restarts the filter" \
+           " after any longer than 1 s" in out
+    summaries = json.loads((tmp_path / "m.json").read_text())
+    assert [s["restarts"] for s in summaries] == [1, 1]
+    # the sample after the hole stands for one period, not for the 3 s the log skipped
+    imu = [s for s in read_log(tmp_path / "hole.bin").samples if isinstance(s, ImuSample)]
+    assert max(s.dt_s for s in imu) == pytest.approx(0.004)

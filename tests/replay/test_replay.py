@@ -214,3 +214,22 @@ def test_csv_text_is_numpys_savetxt_of_the_history_across_write_blocks(tmp_path)
     expected = io.StringIO()
     np.savetxt(expected, table, fmt=report._FORMATS, delimiter=",", header=",".join(header), comments="")
     assert (tmp_path / "est.csv").read_text() == expected.getvalue()
+
+
+def test_madgwick_baseline_recovers_the_synthetic_attitude_and_stands_beside_the_filter(tmp_path, capsys):
+    pytest.importorskip("ahrs")
+    from tests.replay.synthetic import attitude
+    from vehicle_sim.replay.baseline import madgwick
+    from vehicle_sim.replay.metrics import tilt_error_rad
+
+    path = tmp_path / "still.ulg"
+    path.write_bytes(stationary_ulog(duration_s=6.0))
+    log = read_log(path)
+    base = madgwick(log)
+    q, _ = attitude()
+    assert np.degrees(tilt_error_rad(base.q_wxyz[-1:], q[None])) < 0.05
+    assert run_cli(path, "--json", tmp_path / "m.json") == 0
+    assert "  madgwick  marg" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "m.json").read_text())
+    assert summary["baseline"]["filter"] == "madgwick" and summary["baseline"]["tilt_rmse_deg"] < 0.1
+    assert 0.7 < summary["aligned_fraction"] < 1.0  # the first second is the filter's alignment

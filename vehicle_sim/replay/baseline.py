@@ -9,7 +9,8 @@ Madgwick's frames: the Earth frame has z along the specific force at rest
 and x to magnetic north (NWU), the sensor frame z up (FLU); FRD/NED data go in
 as (x, -y, -z) and the quaternion comes back the same way, ``[w, x, -y, -z]``.
 It starts at the attitude the first second of accelerometer and magnetometer
-data give (TRIAD), so it needs no convergence time.
+data give (TRIAD), so it needs no convergence time, and starts again so after
+every hole in the IMU data the replay restarts its own filter at.
 """
 
 from __future__ import annotations
@@ -18,13 +19,14 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from vehicle_sim.replay.logdata import LogData
+from vehicle_sim.replay.logdata import RESTART_AFTER_GAP_S, LogData
 from vehicle_sim.samples import ImuSample, MagSample
 
 #: Madgwick's MARG gain (the ahrs default, from his report: 0.041).
 MADGWICK_GAIN = 0.041
 _INIT_WINDOW_S = 1.0
 _FLIP = np.array([1.0, -1.0, -1.0])
+_FLIP_Q = np.array([1.0, 1.0, -1.0, -1.0])
 
 
 @dataclass(frozen=True, slots=True)
@@ -72,22 +74,25 @@ def madgwick(log: LogData) -> Baseline | None:
     t = np.array([s.t_s for s in imu])
     dt = np.array([s.dt_s for s in imu])
     gyro = np.array([s.gyro_rad_s for s in imu]) * _FLIP
-    accel = np.array([s.accel_mps2 for s in imu])
+    accel = np.array([s.accel_mps2 for s in imu]) * _FLIP
     t_mag = np.array([s.t_s for s in mags])
-    field = np.array([s.field_body_gauss for s in mags])
+    field = np.array([s.field_body_gauss for s in mags]) * _FLIP
     # the latest magnetometer reading at each IMU sample (-1: none yet)
     last_mag = np.searchsorted(t_mag, t, side="right") - 1
-    start = int(np.argmax(last_mag >= 0))
-    first = (t >= t[start]) & (t < t[start] + _INIT_WINDOW_S)
-    in_window = (t_mag >= t[start]) & (t_mag < t[start] + _INIT_WINDOW_S)
-    m0 = field[in_window].mean(axis=0) if in_window.any() else field[last_mag[start]]
-    q = _triad_q_wxyz(accel[first].mean(axis=0), m0) * np.array([1.0, 1.0, -1.0, -1.0])
-    filt = Madgwick(gain=MADGWICK_GAIN)
     out = np.full((t.size, 4), np.nan)
-    acc_flu = accel * _FLIP
-    field_flu = field * _FLIP
-    for i in range(start, t.size):
-        q = filt.updateMARG(q, gyr=gyro[i], acc=acc_flu[i], mag=field_flu[last_mag[i]], dt=dt[i])
-        out[i] = q
-    out *= np.array([1.0, 1.0, -1.0, -1.0])
+    # a fresh start after each hole in the IMU data, as the replay's own filter
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(t) > RESTART_AFTER_GAP_S) + 1, [t.size]])
+    filt = Madgwick(gain=MADGWICK_GAIN)
+    for lo, hi in zip(starts[:-1], starts[1:]):
+        first = lo + int(np.argmax(last_mag[lo:hi] >= 0))
+        if last_mag[first] < 0:
+            continue
+        init = (t[lo:hi] >= t[first]) & (t[lo:hi] < t[first] + _INIT_WINDOW_S)
+        in_window = (t_mag >= t[first]) & (t_mag < t[first] + _INIT_WINDOW_S)
+        m0 = field[in_window].mean(axis=0) if in_window.any() else field[last_mag[first]]
+        q = _triad_q_wxyz(accel[lo:hi][init].mean(axis=0) * _FLIP, m0 * _FLIP) * _FLIP_Q
+        for i in range(first, hi):
+            q = filt.updateMARG(q, gyr=gyro[i], acc=accel[i], mag=field[last_mag[i]], dt=dt[i])
+            out[i] = q
+    out *= _FLIP_Q
     return Baseline("madgwick", t, np.where(out[:, :1] < 0.0, -out, out))

@@ -28,6 +28,11 @@ _SIGN_EVIDENCE = 0.5
 _SIGN_MIN_SAMPLES = 50
 
 
+#: Longest step between IMU samples that is still one window (the estimator
+#: accepts windows up to 0.1 s); a longer one is a hole in the log.
+IMU_GAP_S = 0.1
+
+
 @dataclass(frozen=True, slots=True)
 class Built:
     """Samples of one sensor, with the count of rows that were unusable.
@@ -39,12 +44,15 @@ class Built:
             had a missing or non-finite value).
         absent: why a sensor the log names holds nothing usable (every row
             invalid, or every reading zero), or None when it has samples.
+        gaps: (last time before, length) of each hole in the stream longer
+            than `IMU_GAP_S`, s (IMU only).
     """
 
     samples: list
     dropped: int
     backwards: int = 0
     absent: str | None = None
+    gaps: tuple[tuple[float, float], ...] = ()
 
 
 def _finite_rows(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
@@ -89,12 +97,17 @@ def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: n
     steps = np.diff(t)
     nominal = float(np.median(steps)) if steps.size else 0.004
     gap = np.concatenate([[nominal], steps])
-    dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, gap)
+    # a step longer than IMU_GAP_S is a hole in the log, not a window: the sample
+    # after it stands for one ordinary period
+    dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, np.where(gap <= IMU_GAP_S, gap, nominal))
     gyro = readonly(np.asarray(gyro_rad_s)[keep])
     accel = readonly(np.asarray(accel_mps2)[keep])
     samples = [ImuSample(*row) for row in zip(t.tolist(), dt.tolist(), gyro, accel)]
     zero = not np.any(gyro) and not np.any(accel)
-    return _built(samples, t_s, _finite_rows(t_s, gyro_rad_s, accel_mps2), "IMU", zero)
+    built = _built(samples, t_s, _finite_rows(t_s, gyro_rad_s, accel_mps2), "IMU", zero)
+    holes = np.flatnonzero(steps > IMU_GAP_S)
+    gaps = tuple((float(t[i]), float(steps[i])) for i in holes)
+    return Built(built.samples, built.dropped, built.backwards, built.absent, gaps)
 
 
 def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:

@@ -101,6 +101,12 @@ def main(args: argparse.Namespace) -> int:
     if args.attitude == "additive16" and args.estimator == "both":
         print("note: the EKF baseline runs error15 (its only attitude mode)")
 
+    from vehicle_sim.replay.baseline import madgwick
+
+    baseline = madgwick(log)
+    if baseline is None:
+        print("baseline: none (a Madgwick filter needs the ahrs package, pip install 'groundnav[dev]',"
+              " and magnetometer data)")
     results, summaries = [], []
     for kind, attitude in runs:
         print(f"replaying with {kind} ({attitude}) ...", file=sys.stderr, flush=True)
@@ -110,7 +116,7 @@ def main(args: argparse.Namespace) -> int:
             return _error(str(exc))
         results.append(result)
         second = compare(result, log.second_opinion) if log.second_opinion is not None else None
-        summaries.append(report.summary(log, result, compare(result, log.onboard), second, tuning))
+        summaries.append(report.summary(log, result, compare(result, log.onboard), second, tuning, baseline))
         if not np.isfinite(result.q_wxyz).any():
             print(f"{kind}: the filter never aligned ({_why_not_aligned(log)}): no estimate")
         elif not result.position_aided:

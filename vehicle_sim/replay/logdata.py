@@ -322,6 +322,9 @@ def onboard_estimate(
 
 #: Order of the sensor kinds in `LogData.sources` and in tie-breaking.
 SENSOR_KINDS = ("imu", "mag", "baro", "gps", "flow", "range")
+#: An IMU hole longer than this and the filter's state is no longer the vehicle's: the
+#: replay starts a fresh estimator (and baseline) after it, s.
+RESTART_AFTER_GAP_S = 1.0
 #: Sensors a flight log normally has: their absence is worth a line (flow and range are extras).
 EXPECTED_SENSORS = ("imu", "mag", "baro", "gps")
 
@@ -363,6 +366,13 @@ def assemble(
             warnings.append(f"{kind}: dropped {b.backwards} rows with a duplicated or backwards timestamp")
         if invalid:
             warnings.append(f"{kind}: dropped {invalid} rows with a missing or invalid value")
+        if b.gaps:
+            longest = sorted(b.gaps, key=lambda g: -g[1])[:3]
+            warnings.append(
+                f"{kind}: {len(b.gaps)} holes in the data, longest "
+                + ", ".join(f"{length:.1f} s after {t:.1f} s" for t, length in longest)
+                + f"; the replay restarts the filter after any longer than {RESTART_AFTER_GAP_S:g} s"
+            )
         streams.append(b.samples)
     gps = built.get("gps") if "gps" not in absent else None
     first_fix = next((g for g in gps.samples if g.fix_type >= 3), None) if gps else None

@@ -106,6 +106,26 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x))) if x.size else float("nan")
 
 
+def attitude_rmse(t_s: np.ndarray, q_wxyz: np.ndarray, onboard: OnboardEstimate) -> tuple[float, float, float, int]:
+    """Tilt and yaw (constant offset removed) RMSE of an attitude history against the onboard one.
+
+    Args:
+        t_s: row times, s, (N,). q_wxyz: attitudes, (N, 4); NaN rows are skipped.
+        onboard: the reference.
+
+    Returns:
+        (tilt_deg, yaw_deg, yaw_offset_deg, rows compared); NaN when none overlap.
+    """
+    q_ref = interp_quaternions(t_s, onboard.t_s, onboard.q_wxyz)
+    att = np.all(np.isfinite(q_wxyz), axis=1) & np.all(np.isfinite(q_ref), axis=1)
+    tilt = tilt_error_rad(q_wxyz[att], q_ref[att])
+    dyaw = _wrap(yaw_rad(q_wxyz[att]) - yaw_rad(q_ref[att]))
+    offset = float(np.arctan2(np.mean(np.sin(dyaw)), np.mean(np.cos(dyaw)))) if dyaw.size else np.nan
+    yaw_resid = _wrap(dyaw - offset)
+    return (float(np.degrees(_rms(tilt**2))), float(np.degrees(_rms(yaw_resid**2))),
+            float(np.degrees(offset)), int(att.sum()))
+
+
 def compare(result: ReplayResult, onboard: OnboardEstimate) -> Comparison:
     """RMSE of the replay against the onboard estimate (see the module docstring).
 
@@ -117,15 +137,9 @@ def compare(result: ReplayResult, onboard: OnboardEstimate) -> Comparison:
         The metrics; NaN (and count 0) for any part the two do not share.
     """
     t = result.t_s
-    q_ref = interp_quaternions(t, onboard.t_s, onboard.q_wxyz)
+    tilt_deg, yaw_deg, offset_deg, n_att = attitude_rmse(t, result.q_wxyz, onboard)
     p_ref = interp_columns(t, onboard.t_s, onboard.pos_ned_m, _MAX_GAP_S)
     v_ref = interp_columns(t, onboard.t_s, onboard.vel_ned_mps, _MAX_GAP_S)
-
-    att = np.all(np.isfinite(result.q_wxyz), axis=1) & np.all(np.isfinite(q_ref), axis=1)
-    tilt = tilt_error_rad(result.q_wxyz[att], q_ref[att])
-    dyaw = _wrap(yaw_rad(result.q_wxyz[att]) - yaw_rad(q_ref[att]))
-    offset = float(np.arctan2(np.mean(np.sin(dyaw)), np.mean(np.cos(dyaw)))) if dyaw.size else np.nan
-    yaw_resid = _wrap(dyaw - offset)
 
     h = np.all(np.isfinite(result.pos_ned_m[:, :2]), axis=1) & np.all(np.isfinite(p_ref[:, :2]), axis=1)
     eh = result.pos_ned_m[h, :2] - p_ref[h, :2]
@@ -137,13 +151,13 @@ def compare(result: ReplayResult, onboard: OnboardEstimate) -> Comparison:
     evel = result.vel_ned_mps[vel] - v_ref[vel]
 
     return Comparison(
-        tilt_rmse_deg=float(np.degrees(_rms(tilt**2))),
-        yaw_rmse_deg=float(np.degrees(_rms(yaw_resid**2))),
-        yaw_offset_deg=float(np.degrees(offset)),
+        tilt_rmse_deg=tilt_deg,
+        yaw_rmse_deg=yaw_deg,
+        yaw_offset_deg=offset_deg,
         hpos_rmse_m=_rms(np.sum(eh**2, axis=1)),
         vpos_rmse_m=_rms(ev**2),
         vel_rmse_mps=_rms(np.sum(evel**2, axis=1)),
-        n_attitude=int(att.sum()),
+        n_attitude=n_att,
         n_position=int(h.sum()),
         n_velocity=int(vel.sum()),
     )

@@ -68,17 +68,22 @@ def _number(x: float) -> float | None:
 
 
 def summary(log: LogData, result: ReplayResult, comparison: Comparison,
-            second: Comparison | None = None, tuning=None) -> dict:
+            second: Comparison | None = None, tuning=None, baseline=None) -> dict:
     """The JSON summary of one estimator's replay.
 
     Keys: log, duration_s, estimator, tilt_rmse_deg, yaw_rmse_deg, hpos_rmse_m,
     vpos_rmse_m, vel_rmse_mps, rejected, origin, plus attitude, fused,
     yaw_offset_deg, onboard, gps_delay_ms, gps_delay_source, realtime_factor,
-    refused, resets, aligned_at_s (when the filter aligned, s from the
-    log's first IMU sample; null if it never did), reference (the onboard
+    refused, resets, restarts (fresh filters after holes in the IMU data),
+    aligned_at_s (when the filter aligned, s from the
+    log's first IMU sample; null if it never did), aligned_fraction (of the
+    rows, those with an attitude: the figures are over these), reference (the onboard
     estimator compared with), second_opinion (attitude against another onboard
-    estimate, ArduPilot's DCM, or null) and profile (the noise profile run, why,
-    and the autopilot's figures applied; null when not given). Unknown metrics are null.
+    estimate, ArduPilot's DCM, or null), profile (the noise profile run, why,
+    and the autopilot's figures applied; null when not given) and baseline (a
+    Madgwick MARG filter's tilt and yaw on the same samples, over the rows
+    where this filter had an attitude; null without the ahrs package).
+    Unknown metrics are null.
     """
     origin = None
     if result.origin is not None:
@@ -104,19 +109,36 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison,
         "realtime_factor": _number(result.duration_s / result.wall_s) if result.wall_s > 0 else None,
         "refused": dict(result.refused),
         "resets": result.resets,
+        "restarts": result.restarts,
         "aligned_at_s": _number(aligned_at_s(log, result)),
+        "aligned_fraction": _number(float(np.mean(np.all(np.isfinite(result.q_wxyz), axis=1)))
+                                    if result.t_s.size else 0.0),
         "reference": log.onboard.reference or None,
         "second_opinion": None if second is None or log.second_opinion is None else {
             "reference": log.second_opinion.reference,
             "tilt_rmse_deg": _number(second.tilt_rmse_deg),
             "yaw_rmse_deg": _number(second.yaw_rmse_deg),
         },
+        "baseline": _baseline(log, result, baseline),
         "profile": None if tuning is None else {
             "name": tuning.profile, "requested": tuning.requested, "reason": tuning.reason,
             "vibration_mps2_rthz": _number(tuning.vibration_mps2_rthz),
             "from_autopilot": {k: {"value": _number(v), "parameter": n} for k, (v, n) in tuning.from_autopilot.items()},
         },
     }
+
+
+def _baseline(log: LogData, result: ReplayResult, baseline) -> dict | None:
+    if baseline is None:
+        return None
+    from vehicle_sim.replay.metrics import attitude_rmse
+
+    q = baseline.q_wxyz
+    aligned = np.all(np.isfinite(result.q_wxyz), axis=1)
+    if aligned.any() and result.t_s.size == baseline.t_s.size:
+        q = np.where(aligned[:, None], q, np.nan)  # the same rows as the filter's figures
+    tilt, yaw, _, _ = attitude_rmse(baseline.t_s, q, log.onboard)
+    return {"filter": baseline.name, "tilt_rmse_deg": _number(tilt), "yaw_rmse_deg": _number(yaw)}
 
 
 def aligned_at_s(log: LogData, result: ReplayResult) -> float | None:
@@ -152,10 +174,16 @@ def format_table(summaries: Sequence[dict]) -> str:
             _cell(s["hpos_rmse_m"], 3), _cell(s["vpos_rmse_m"], 3), _cell(s["vel_rmse_mps"], 3),
             str(sum(s["rejected"].values())), _cell(s["realtime_factor"], 1),
         ))
+        if s.get("baseline"):
+            b = s["baseline"]
+            rows.append((f"  {b['filter']}", "marg", _cell(b["tilt_rmse_deg"], 2), _cell(b["yaw_rmse_deg"], 2),
+                         "-", "-", "-", "-", "-"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines) + "\n(RMSE against the onboard estimate; yaw and position after removing a constant offset)"
+    return "\n".join(lines) + (
+        "\n(RMSE against the onboard estimate; yaw and position after removing a constant offset;"
+        " madgwick: the baseline on the same samples and rows)")
 
 
 def describe_log(log: LogData) -> str:

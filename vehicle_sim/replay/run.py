@@ -20,7 +20,7 @@ import numpy as np
 
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.estimator import position_accuracy_m, solution_validity
-from vehicle_sim.replay.logdata import LogData, LogReadError
+from vehicle_sim.replay.logdata import RESTART_AFTER_GAP_S, LogData, LogReadError
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 #: Aiding sources reported, in column order; each is driven by one sample type.
@@ -73,6 +73,8 @@ class ReplayResult:
         fused, rejected: per-source counts of fused / rejected measurements.
         refused: samples the estimator refused at the door, by reason.
         resets: divergence resets.
+        restarts: fresh estimators started after holes in the IMU data
+            (`logdata.RESTART_AFTER_GAP_S`); positions stay about the first origin.
         position_aided: False when nothing could aid position (attitude-only run).
         wall_s: wall-clock time spent in the estimator, s.
     """
@@ -94,6 +96,7 @@ class ReplayResult:
     rejected: Mapping[str, int]
     refused: Mapping[str, int]
     resets: int
+    restarts: int
     position_aided: bool
     wall_s: float
 
@@ -176,26 +179,47 @@ def replay(
     from vehicle_sim.nav.estimator import Estimator
 
     samples = window(log, t_from_s, t_to_s)
-    est = Estimator(kind=estimator, attitude=attitude, config=config if config is not None else nav_config(log))
-    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), est.cfg.valid_timeout_s)
+    cfg = config if config is not None else nav_config(log)
+    est = Estimator(kind=estimator, attitude=attitude, config=cfg)
+    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), cfg.valid_timeout_s)
     events = _EventLog()
-    handle, clock, record = est.handle, time.perf_counter, rec.row
+    clock, record = time.perf_counter, rec.row
     imu_sources = _OWN_SOURCES[ImuSample]
     wall = 0.0
+    retired: list = []  # estimators a hole in the IMU data ended
+    first_origin = None
+    offset = _NO_OFFSET  # the current estimator's origin in the first one's NED frame
+    last_imu_t = None
     for s in samples:
+        is_imu = type(s) is ImuSample
+        if last_imu_t is not None and s.t_s - last_imu_t > RESTART_AFTER_GAP_S:
+            # the IMU stopped for longer than the filter can coast: start again, as after a reboot
+            retired.append(est)
+            first_origin = first_origin or est.origin
+            est = Estimator(kind=estimator, attitude=attitude, config=cfg)
+            offset, last_imu_t = None, None
         sources = _OWN_SOURCES[type(s)]
-        before = [est.aid[name] for name in sources]
+        aid = est.aid
+        before = [aid[name] for name in sources]
         t0 = clock()
-        handle(s)
+        est.handle(s)
         wall += clock() - t0
         for name, old in zip(sources, before):
-            status = est.aid[name]
+            status = aid[name]
             if status is not old and (status.fused or status.rejected):
                 events.add(name, s.t_s, status.max_ratio, status.fused, rec.i)
-        if sources is imu_sources:
-            record(est)
+        if is_imu:
+            last_imu_t = s.t_s
+            if offset is None and est.origin is not None:
+                offset = _origin_offset_m(est.origin, first_origin)
+            record(est, _NO_OFFSET if offset is None else offset)
     position_aided = bool(events.rows["gps_p"] or events.rows["flow"])
     ratio, fused = events.held(rec.n)
+    origin = first_origin or est.origin
+    refused: dict[str, int] = {}
+    for e in (*retired, est):
+        for reason, n in e.refused.items():
+            refused[reason] = refused.get(reason, 0) + n
     return ReplayResult(
         estimator=estimator,
         attitude=attitude,
@@ -203,14 +227,28 @@ def replay(
         aid_ratio=ratio,
         aid_fused=fused,
         events=MappingProxyType({k: _events(v) for k, v in events.rows.items()}),
-        origin=(est.origin.lat_deg, est.origin.lon_deg, est.origin.alt_amsl_m) if est.origin else None,
+        origin=(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m) if origin else None,
         fused=MappingProxyType({k: sum(1 for e in v if e[2]) for k, v in events.rows.items()}),
         rejected=MappingProxyType({k: sum(1 for e in v if not e[2]) for k, v in events.rows.items()}),
-        refused=MappingProxyType(dict(est.refused)),
-        resets=est.resets,
+        refused=MappingProxyType(refused),
+        resets=sum(e.resets for e in (*retired, est)),
+        restarts=len(retired),
         position_aided=position_aided,
         wall_s=wall,
     )
+
+
+_NO_OFFSET = np.zeros(3)
+
+
+def _origin_offset_m(origin, first_origin) -> np.ndarray:
+    """Where a restarted estimator's origin lies in the first estimator's NED frame, m."""
+    from vehicle_sim import geodesy
+
+    if first_origin is None:
+        return _NO_OFFSET
+    return np.asarray(geodesy.geodetic_to_ned(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m, first_origin),
+                      dtype=float).reshape(3)
 
 
 def _events(rows: list[tuple[float, float, bool, int]]) -> AidEvents:
@@ -280,8 +318,8 @@ class _Recorder:
         self.acc = np.full((n, 2), np.nan)
         self.aligned = np.zeros(n, dtype=bool)
 
-    def row(self, est) -> None:
-        """Record the estimate after the IMU sample of row `i`."""
+    def row(self, est, pos_offset_m: np.ndarray) -> None:
+        """Record the estimate after the IMU sample of row `i`; its origin is `pos_offset_m` from the first."""
         i = self.i
         self.i += 1
         f = est.filt
@@ -291,7 +329,7 @@ class _Recorder:
             aid = est.aid
             self._pending.append((
                 f.x.copy(), est.pos_variances_m2(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
-                aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s,
+                aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s, pos_offset_m,
             ))
             t_s = self._t[i]
             if t_s >= self._next_flags_t:
@@ -308,7 +346,7 @@ class _Recorder:
         self._pending = []
         if not raw:
             return
-        xs, pvs, t_s, faults, t_gps_p, t_gps_v, t_flow, t_baro = zip(*raw)
+        xs, pvs, t_s, faults, t_gps_p, t_gps_v, t_flow, t_baro, offsets = zip(*raw)
         x = np.array(xs)
         pv = np.array(pvs)
         t = np.array(t_s)
@@ -319,7 +357,7 @@ class _Recorder:
         self.aligned[rows] = True
         self.q[rows] = x[:, st.QUAT] / norms[:, None]
         self.valid[rows] = valid
-        pos, vel = x[:, st.POS], x[:, st.VEL]
+        pos, vel = x[:, st.POS] + np.array(offsets), x[:, st.VEL]
         self.pos[rows, :2] = np.where(valid[:, 2:3], pos[:, :2], np.nan)
         self.pos[rows, 2] = np.where(valid[:, 3], pos[:, 2], np.nan)
         self.vel[rows] = np.where(valid[:, 1:2], vel, np.nan)
