@@ -65,7 +65,8 @@ def bench_ulog(duration_s: float = 6.0, baro: str = "ok", gps: str = "ok", backw
         w.write("sensor_combined", {
             "timestamp": t, "gyro_rad": gyro[i], "gyro_integral_dt": PERIOD_US, "accelerometer_m_s2": accel[i],
             "magnetometer_timestamp_relative": 0, "magnetometer_ga": mag[i],
-            "baro_timestamp_relative": baro_rel, "baro_alt_meter": float("nan") if baro == "nan" else ALT_M})
+            "baro_timestamp_relative": baro_rel,
+            "baro_alt_meter": float("nan") if baro == "nan" else ALT_M + 0.1 * np.sin(i)})
         if gps == "ok" and i % 50 == 0:
             w.write("vehicle_gps_position", {
                 "timestamp": t, "latitude_deg": LAT_DEG, "longitude_deg": LON_DEG, "altitude_msl_m": ALT_M,
@@ -138,7 +139,7 @@ def test_a_log_without_imu_data_cannot_be_estimated_and_says_why(tmp_path, capsy
     assert err.startswith("vehicle-sim replay: nothing to estimate: bench.ulg: no IMU data")
 
 
-def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int = 0) -> bytes:
+def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int = 0, stuck_mag: bool = False) -> bytes:
     """A DataFlash log at rest: IMU (+ IMU2), MAG; `hole_after` > 0: the IMU stops for 3 s after that row."""
     accel, gyro, mag = _still(n)
     w = DataFlashWriter()
@@ -153,7 +154,7 @@ def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int 
         if second_imu:
             w.write("IMU2", TimeUS=t, **values)
         if i % 5 == 0:
-            m = np.zeros(3) if zero_mag else mag[i] * 1000.0
+            m = np.zeros(3) if zero_mag else np.array([-36.0, 1.0, -56.0]) if stuck_mag else mag[i] * 1000.0
             w.write("MAG", TimeUS=t, MagX=m[0], MagY=m[1], MagZ=m[2])
     return w.to_bytes()
 
@@ -165,6 +166,14 @@ def test_an_all_zero_magnetometer_is_absent_and_the_exit_says_nothing_could_be_e
     assert code == 1
     assert err.endswith("nothing to estimate: zero_mag.bin: no filter aligned (no magnetometer data: MAG: every"
                         " one of its 300 magnetometer readings is zero)\n")
+
+
+def test_a_stuck_magnetometer_is_absent(tmp_path, capsys):
+    # the real 20150331_83 flight logs the same field (its compass offsets) 786 times
+    content = _dataflash(zero_mag=False, second_imu=False, stuck_mag=True)
+    code, out, _ = replay(tmp_path, capsys, content, "stuck.bin")
+    assert "absent: mag (MAG: every one of its 300 magnetometer readings is the same)" in out
+    assert code == 1
 
 
 def test_a_second_imu_is_named_and_the_first_one_used(tmp_path, capsys):

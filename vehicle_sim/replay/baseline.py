@@ -56,8 +56,12 @@ def _triad_q_wxyz(accel_mps2: np.ndarray, field_gauss: np.ndarray) -> np.ndarray
     return np.array([w, x, y, z])
 
 
-def madgwick(log: LogData) -> Baseline | None:
+def madgwick(log: LogData, t_from_s: float | None = None, t_to_s: float | None = None) -> Baseline | None:
     """Run Madgwick's MARG filter over the log's IMU and magnetometer samples.
+
+    Args:
+        log: the log.
+        t_from_s, t_to_s: the replay's window on the log's clock, s (None: unbounded).
 
     Returns:
         The attitude history, or None without the `ahrs` package or without
@@ -67,8 +71,11 @@ def madgwick(log: LogData) -> Baseline | None:
         from ahrs.filters import Madgwick
     except ImportError:
         return None
-    imu = [s for s in log.samples if isinstance(s, ImuSample)]
-    mags = [s for s in log.samples if isinstance(s, MagSample)]
+    lo = -np.inf if t_from_s is None else t_from_s
+    hi = np.inf if t_to_s is None else t_to_s
+    inside = [s for s in log.samples if lo <= s.t_s <= hi]
+    imu = [s for s in inside if isinstance(s, ImuSample)]
+    mags = [s for s in inside if isinstance(s, MagSample)]
     if not imu or not mags:
         return None
     t = np.array([s.t_s for s in imu])

@@ -28,6 +28,9 @@ _SIGN_EVIDENCE = 0.5
 _SIGN_MIN_SAMPLES = 50
 
 
+#: A stream this long whose every reading is identical is a stuck sensor (a real one
+#: always shows noise; the real 20150331_83 flight logs its compass offsets, nothing else).
+_STUCK_MIN_READINGS = 200
 #: Longest step between IMU samples that is still one window (the estimator
 #: accepts windows up to 0.1 s); a longer one is a hole in the log.
 IMU_GAP_S = 0.1
@@ -70,14 +73,25 @@ def _keep(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
     return keep & increasing_mask(np.where(keep, t_s, np.nan))
 
 
-def _built(samples: list, t_s: np.ndarray, finite: np.ndarray, what: str, zero: bool = False) -> Built:
-    """Package samples with their drop counts; no samples, or only zero readings, is an absent sensor."""
+def _dead(*readings: np.ndarray) -> str | None:
+    """"zero" or "the same" when a stream's readings never change (a dead or stuck sensor), else None."""
+    if not readings[0].size:
+        return None
+    if not any(np.any(r) for r in readings):
+        return "zero"
+    if len(readings[0]) >= _STUCK_MIN_READINGS and all(np.ptp(r, axis=0).max(initial=0.0) == 0.0 for r in readings):
+        return "the same"
+    return None
+
+
+def _built(samples: list, t_s: np.ndarray, finite: np.ndarray, what: str, dead: str | None = None) -> Built:
+    """Package samples with their drop counts; no samples, or readings that never change, is an absent sensor."""
     dropped = int(t_s.size - len(samples))
     backwards = int(finite.sum() - len(samples))
     if t_s.size and not samples:
         return Built([], dropped, backwards, f"all {t_s.size} {what} rows invalid")
-    if samples and zero:
-        return Built([], int(t_s.size), backwards, f"every one of its {len(samples)} {what} readings is zero")
+    if samples and dead:
+        return Built([], int(t_s.size), backwards, f"every one of its {len(samples)} {what} readings is {dead}")
     return Built(samples, dropped, backwards, None if samples else f"no {what} rows")
 
 
@@ -103,7 +117,7 @@ def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: n
     gyro = readonly(np.asarray(gyro_rad_s)[keep])
     accel = readonly(np.asarray(accel_mps2)[keep])
     samples = [ImuSample(*row) for row in zip(t.tolist(), dt.tolist(), gyro, accel)]
-    zero = not np.any(gyro) and not np.any(accel)
+    zero = "zero" if gyro.size and not np.any(gyro) and not np.any(accel) else None
     built = _built(samples, t_s, _finite_rows(t_s, gyro_rad_s, accel_mps2), "IMU", zero)
     holes = np.flatnonzero(steps > IMU_GAP_S)
     gaps = tuple((float(t[i]), float(steps[i])) for i in holes)
@@ -117,7 +131,7 @@ def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
     fields = readonly(np.asarray(field_body_gauss)[keep])
     t = t_s[keep]
     samples = [MagSample(*row) for row in zip(t.tolist(), fields)]
-    return _built(samples, t_s, _finite_rows(t_s, field_body_gauss), "magnetometer", not np.any(fields))
+    return _built(samples, t_s, _finite_rows(t_s, field_body_gauss), "magnetometer", _dead(fields))
 
 
 def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperature_c: np.ndarray) -> Built:
@@ -132,8 +146,8 @@ def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperatur
     samples = [
         BaroSample(*row) for row in zip(t.tolist(), alt.tolist(), press.tolist(), temp.tolist())
     ]
-    zero = not np.any(press) or (not np.any(alt) and np.ptp(press, initial=0.0) == 0.0)
-    return _built(samples, t_s, _finite_rows(t_s, alt_m, pressure_pa), "barometer", zero)
+    dead = "zero" if press.size and not np.any(press) else _dead(alt, press)
+    return _built(samples, t_s, _finite_rows(t_s, alt_m, pressure_pa), "barometer", dead)
 
 
 def gps(
@@ -195,7 +209,7 @@ def gps(
         )
     ]
     zero = not np.any(lat) and not np.any(lon)  # never a position: a receiver that never had a fix
-    return _built(samples, t_s, valid, "GPS", zero and not np.any(fix >= 2))
+    return _built(samples, t_s, valid, "GPS", "zero" if zero and not np.any(fix >= 2) else None)
 
 
 def flow(

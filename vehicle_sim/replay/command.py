@@ -103,7 +103,7 @@ def main(args: argparse.Namespace) -> int:
 
     from vehicle_sim.replay.baseline import madgwick
 
-    baseline = madgwick(log)
+    baseline = madgwick(log, args.t_from_s, args.t_to_s)
     if baseline is None:
         print("baseline: none (a Madgwick filter needs the ahrs package, pip install 'groundnav[dev]',"
               " and magnetometer data)")
