@@ -19,6 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
             "Replay a real flight log through the SR-CDKF (or the EKF baseline) and compare"
             " the result with the autopilot's own onboard estimate. The format is detected"
             " from the file's first bytes (ULog or DataFlash .bin), whatever its extension."
+            " Exit status: 0 when something was estimated (whatever the log lacks is said in"
+            " its description), 1 when nothing at all could be (no usable IMU data, or no"
+            " filter aligned), 2 for bad arguments or a file that is not a log."
         ),
     )
     p.add_argument("log", metavar="LOG", help="the log file (.ulg, .bin, .BIN, ...)")

@@ -174,6 +174,10 @@ def format_table(summaries: Sequence[dict]) -> str:
             _cell(s["hpos_rmse_m"], 3), _cell(s["vpos_rmse_m"], 3), _cell(s["vel_rmse_mps"], 3),
             str(sum(s["rejected"].values())), _cell(s["realtime_factor"], 1),
         ))
+        if s.get("second_opinion"):
+            o = s["second_opinion"]
+            rows.append((f"  vs {o['reference']}", "", _cell(o["tilt_rmse_deg"], 2), _cell(o["yaw_rmse_deg"], 2),
+                         "-", "-", "-", "-", "-"))
         if s.get("baseline"):
             b = s["baseline"]
             rows.append((f"  {b['filter']}", "marg", _cell(b["tilt_rmse_deg"], 2), _cell(b["yaw_rmse_deg"], 2),
@@ -183,7 +187,7 @@ def format_table(summaries: Sequence[dict]) -> str:
     lines.insert(1, "  ".join("-" * w for w in widths))
     return "\n".join(lines) + (
         "\n(RMSE against the onboard estimate; yaw and position after removing a constant offset;"
-        " madgwick: the baseline on the same samples and rows)")
+        " 'vs': the same filter against the second opinion; madgwick: the baseline on the same samples and rows)")
 
 
 def describe_log(log: LogData) -> str:
