@@ -53,3 +53,12 @@ def test_flow_sign_check_does_not_overrule_on_weak_evidence():
     assert list(build.flow_sign_vs_imu(t_flow, dt, -rot + translation, t_imu, gyro)) == [0.0, 0.0]
     few = slice(0, 20)
     assert list(build.flow_sign_vs_imu(t_flow[few], dt[few], -rot[few], t_imu, gyro)) == [0.0, 0.0]
+
+
+def test_one_corrupt_timestamp_far_ahead_does_not_take_the_rest_of_the_stream_with_it():
+    from vehicle_sim.replay.logdata import increasing_mask
+
+    t = np.array([1.0, 1.1, 9999.0, 1.2, 1.3, 1.3, 1.25, 1.4])
+    # the spike goes; the repeated 1.3 and the backwards 1.25 go as before
+    assert increasing_mask(t).tolist() == [True, True, False, True, True, False, False, True]
+    assert increasing_mask(np.array([50.0, 1.0, 2.0, 3.0])).tolist() == [False, True, True, True]

@@ -204,7 +204,8 @@ class _Messages:
             if char in "nNZ":
                 cols[col] = rows[col]
             elif char != "a":
-                cols[col] = rows[col].astype(float) * (mult if mult is not None else 1.0)
+                with np.errstate(invalid="ignore", over="ignore"):  # corrupt bytes: NaN/inf, dropped later
+                    cols[col] = rows[col].astype(float) * (mult if mult is not None else 1.0)
         return cols
 
 

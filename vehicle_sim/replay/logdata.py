@@ -218,10 +218,24 @@ def readonly(array: np.ndarray) -> np.ndarray:
     return out
 
 
+_SPIKE_S = 1.0
+
+
 def increasing_mask(t_s: np.ndarray) -> np.ndarray:
-    """Mask keeping the samples whose time is finite and later than every earlier one."""
+    """Mask keeping the samples whose time is finite and later than every earlier one.
+
+    A single stamp more than `_SPIKE_S` ahead of its successor while its
+    neighbours are in order (a corrupt timestamp) is dropped first, so it does
+    not take every later sample with it.
+    """
     t = np.asarray(t_s, dtype=float)
     finite = np.isfinite(t)
+    ft = t[finite]
+    if ft.size >= 3:
+        spike = np.zeros(ft.size, dtype=bool)
+        spike[1:-1] = (ft[1:-1] > ft[2:] + _SPIKE_S) & (ft[:-2] <= ft[2:])
+        spike[0] = ft[0] > ft[1] + _SPIKE_S and ft[1] <= ft[2]
+        finite[np.flatnonzero(finite)[spike]] = False
     running_max = np.maximum.accumulate(np.where(finite, t, -np.inf))
     keep = finite.copy()
     keep[1:] &= t[1:] > running_max[:-1]
