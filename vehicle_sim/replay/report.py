@@ -9,9 +9,11 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_sim.replay.baseline import Baseline
 from vehicle_sim.replay.logdata import LogData
 from vehicle_sim.replay.metrics import Comparison
 from vehicle_sim.replay.run import AID_SOURCES, VALID_FLAGS, ReplayResult
+from vehicle_sim.replay.tuning import Tuning
 
 #: The fixed leading columns of the CSV, in order.
 STATE_COLUMNS = ("t_s", "q_w", "q_x", "q_y", "q_z", "n_m", "e_m", "d_m", "vn_mps", "ve_mps", "vd_mps")
@@ -68,7 +70,8 @@ def _number(x: float) -> float | None:
 
 
 def summary(log: LogData, result: ReplayResult, comparison: Comparison,
-            second: Comparison | None = None, tuning=None, baseline=None) -> dict:
+            second: Comparison | None = None, tuning: Tuning | None = None,
+            baseline: Baseline | None = None) -> dict:
     """The JSON summary of one estimator's replay.
 
     Keys: log, duration_s, estimator, tilt_rmse_deg, yaw_rmse_deg, hpos_rmse_m,
@@ -128,7 +131,7 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison,
     }
 
 
-def _baseline(log: LogData, result: ReplayResult, baseline) -> dict | None:
+def _baseline(log: LogData, result: ReplayResult, baseline: Baseline | None) -> dict | None:
     if baseline is None:
         return None
     from vehicle_sim.replay.metrics import attitude_rmse

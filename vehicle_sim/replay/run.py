@@ -19,6 +19,7 @@ from types import MappingProxyType
 import numpy as np
 
 from vehicle_sim.nav import state as st
+from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.estimator import position_accuracy_m, solution_validity
 from vehicle_sim.replay.logdata import RESTART_AFTER_GAP_S, LogData, LogReadError
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
@@ -126,13 +127,12 @@ def window(log: LogData, t_from_s: float | None, t_to_s: float | None) -> tuple:
     return samples
 
 
-def nav_config(log: LogData, base=None):
+def nav_config(log: LogData, base: NavConfig | None = None) -> NavConfig:
     """The estimator configuration for this log: `base` (a noise profile's; default
     `NavConfig()`) with the declination at its first fix, on its date, and, when
     the receiver reports no accuracy, no accuracy check on the figures the reader
     gave its fixes (the autopilot makes none either; see `LogData.gps_accuracy`)."""
     from vehicle_sim import geodesy
-    from vehicle_sim.nav.config import NavConfig
 
     cfg = base if base is not None else NavConfig()
     date = log.utc_date or cfg.field_date
@@ -158,7 +158,7 @@ def replay(
     attitude: str = "error15",
     t_from_s: float | None = None,
     t_to_s: float | None = None,
-    config=None,
+    config: NavConfig | None = None,
 ) -> ReplayResult:
     """Run one estimator over the log and record a row per IMU sample.
 

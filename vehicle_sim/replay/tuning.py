@@ -22,8 +22,6 @@ from vehicle_sim.replay.logdata import LogData
 from vehicle_sim.replay.run import nav_config
 from vehicle_sim.samples import ImuSample
 
-PROFILE_CHOICES = ("sim", "real", "auto")
-
 
 @dataclass(frozen=True, slots=True)
 class Tuning:
