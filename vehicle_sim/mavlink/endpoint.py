@@ -15,8 +15,10 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from vehicle_sim.mavlink.commands import CommandService
+from vehicle_sim.mavlink.ftp import FtpService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
+from vehicle_sim.mavlink.metadata import ftp_files
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -90,6 +92,7 @@ class Endpoint:
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
         self._params = ParamService(vehicle.params, self._text)
+        self._ftp = FtpService(ftp_files())
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
@@ -173,6 +176,8 @@ class Endpoint:
             self._queue(self._mission.on_message(msg, sender, now_s), link)
         elif kind in _PARAM_TYPES:
             self._queue(self._params.on_message(msg, sender, now_s), link)
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            self._queue(self._ftp.on_message(msg, sender, now_s), link)
         elif kind == "TIMESYNC":
             self._queue(on_timesync(msg, self.vehicle.snapshot().t_boot_s), link)
         elif kind == "PING":

@@ -2,7 +2,8 @@
 
 MAVSDK checks one capability bit, MISSION_INT: without it every mission
 transfer fails locally. Fence and rally bits are left out because those
-mission types are refused (QGC then skips downloading them); no FTP.
+mission types are refused (QGC then skips downloading them); FTP is read-only
+(`ftp.py`: the parameter metadata).
 """
 
 from __future__ import annotations
@@ -17,6 +18,7 @@ CAPABILITIES = (
     | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
+    | mav.MAV_PROTOCOL_CAPABILITY_FTP
 )
 #: Shown by MAVSDK Info as the vendor (0x26AC = 3D Robotics, as PX4 SITL reports).
 VENDOR_ID = 0x26AC

@@ -1,0 +1,67 @@
+"""The vehicle's parameter metadata in PX4's JSON schema, and the files FTP serves.
+
+PX4 publishes `parameters.json` (name, type, default, min, max, units, short
+description, group) compressed with xz under `/etc/extras/`, listed by a
+`component_general.json` that names each metadata file by an `mftp://` URI;
+QGroundControl and groundnav read ranges, units and descriptions from it. Both
+are derived from the one parameter table (`vehicle_sim/autopilot/params.py`),
+so the table stays the single source of truth.
+"""
+
+from __future__ import annotations
+
+import json
+import lzma
+from collections.abc import Iterable
+
+from vehicle_sim.autopilot.params import PARAMS, Param, ParamType
+from vehicle_sim import __version__
+
+EXTRAS_DIR = "/etc/extras"
+PARAMETERS_PATH = f"{EXTRAS_DIR}/parameters.json.xz"
+GENERAL_PATH = f"{EXTRAS_DIR}/component_general.json.xz"
+#: COMP_METADATA_TYPE_PARAMETER (MAVLink's COMP_METADATA_TYPE enum).
+METADATA_TYPE_PARAMETER = 1
+
+
+def parameter_entry(p: Param) -> dict[str, object]:
+    """One parameter in PX4's parameter-metadata schema."""
+    is_int = p.type == ParamType.INT32
+    cast = int if is_int else float
+    entry: dict[str, object] = {
+        "name": p.name,
+        "type": "Int32" if is_int else "Float",
+        "default": cast(p.default),
+        "min": cast(p.min),
+        "max": cast(p.max),
+        "shortDesc": p.description,
+        "group": p.name.split("_", 1)[0],
+    }
+    if p.unit:
+        entry["units"] = p.unit
+    return entry
+
+
+def parameters_json(params: Iterable[Param] = PARAMS) -> dict[str, object]:
+    """The whole parameter-metadata document."""
+    return {"version": 1, "scope": "Firmware", "parameters": [parameter_entry(p) for p in params]}
+
+
+def component_general_json() -> dict[str, object]:
+    """The general metadata document that points at the parameter metadata."""
+    return {
+        "version": 1,
+        "vendorName": "groundnav",
+        "modelName": "vehicle-sim",
+        "firmwareVersion": __version__,
+        "metadataTypes": [{"type": METADATA_TYPE_PARAMETER, "uri": f"mftp:/{PARAMETERS_PATH}"}],
+    }
+
+
+def _xz(doc: dict[str, object]) -> bytes:
+    return lzma.compress(json.dumps(doc, separators=(",", ":")).encode(), format=lzma.FORMAT_XZ)
+
+
+def ftp_files() -> dict[str, bytes]:
+    """The tree the vehicle's FTP server serves: path -> contents."""
+    return {GENERAL_PATH: _xz(component_general_json()), PARAMETERS_PATH: _xz(parameters_json())}
