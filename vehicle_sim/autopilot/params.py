@@ -186,6 +186,17 @@ class SetResult:
     reason: str = ""
 
 
+def _in_range(p: Param, v: float) -> bool:
+    """``min <= v <= max`` in the parameter's own precision.
+
+    A REAL32 value is float32, so its documented limits are too: 0.1 as float32
+    (0.10000000149...) must pass ``max = 0.1``, as PARAM_SET of 0.1 carries it.
+    """
+    if p.type == ParamType.REAL32:
+        return bool(np.float32(p.min) <= np.float32(v) <= np.float32(p.max))
+    return p.min <= v <= p.max
+
+
 def _canonical(p: Param, value: float) -> float | int | None:
     """The value as stored for the parameter's type, or None if it cannot be."""
     v = float(value)
@@ -257,8 +268,9 @@ class ParamStore:
         v = _canonical(p, value)
         if v is None:
             return SetResult(False, old, f"{name}: {value!r} is not a valid {p.type.name}")
-        if not p.min <= v <= p.max:
-            return SetResult(False, old, f"{name}: {v} outside [{p.min}, {p.max}] {p.unit}")
+        if not _in_range(p, v):
+            shown = f"{np.float32(v)}" if p.type == ParamType.REAL32 else f"{v}"
+            return SetResult(False, old, f"{name}: {shown} outside [{p.min}, {p.max}] {p.unit}")
         if v != old:
             self._values[name] = v
             self.version += 1

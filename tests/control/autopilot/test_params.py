@@ -100,3 +100,28 @@ def test_param_file_with_a_bad_line_names_the_line():
 def test_bad_override_raises_with_the_reason():
     with pytest.raises(ValueError, match="MIS_TAKEOFF_ALT"):
         ParamStore({"MIS_TAKEOFF_ALT": 1000.0})
+
+
+@pytest.mark.parametrize("param", PARAMS, ids=lambda p: p.name)
+def test_every_documented_limit_is_accepted_also_as_float32_from_the_wire(param):
+    store = ParamStore()
+    for limit in (param.min, param.max):
+        assert store.set(param.name, limit).ok, (param.name, limit)
+        # PARAM_SET carries a float32: the limit as it arrives must pass too.
+        assert store.set(param.name, float(np.float32(limit))).ok, (param.name, limit)
+
+
+def test_a_value_just_beyond_a_limit_in_float32_is_still_refused():
+    store = ParamStore()
+    above = float(np.nextafter(np.float32(0.1), np.float32(1.0)))
+    result = store.set("BAT_EMERGEN_THR", above)
+    assert not result.ok and "outside" in result.reason
+    assert store["BAT_EMERGEN_THR"] == pytest.approx(0.05)
+
+
+def test_a_params_file_may_set_a_documented_limit(tmp_path):
+    path = tmp_path / "limits.params"
+    path.write_text("BAT_EMERGEN_THR 0.1\nMPC_TKO_SPEED,0.2\n")
+    store = ParamStore()
+    assert store.load_file(path) == []
+    assert store["BAT_EMERGEN_THR"] == pytest.approx(0.1)
