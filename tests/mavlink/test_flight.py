@@ -151,3 +151,26 @@ def _fly_without_gcs(heard_gcs: bool) -> Px4Mode:
 def test_link_loss_failsafe_counts_from_the_last_gcs_heartbeat_and_only_after_one():
     assert _fly_without_gcs(heard_gcs=True) in (Px4Mode.AUTO_RTL, Px4Mode.AUTO_LAND)
     assert _fly_without_gcs(heard_gcs=False) is Px4Mode.AUTO_LOITER
+
+
+def test_at_speed_4_a_mode_change_3_wall_seconds_after_arming_still_flies():
+    """COM_DISARM_PRFLT (10 s) is a pilot's time to act: wall seconds, not 4x-fast simulated ones."""
+    loop = Loop(seed=3)
+    loop.run(3.0)
+    start_sim, start_wall = loop.vehicle.t_s, loop.wall.t
+    speed = 4.0
+
+    def run_at_speed(seconds_sim: float) -> None:
+        end = loop.vehicle.t_s + seconds_sim
+        while loop.vehicle.t_s < end:
+            loop.vehicle.step()
+            loop.wall.t = start_wall + (loop.vehicle.t_s - start_sim) / speed
+
+    assert loop.vehicle.arm(False).accepted
+    run_at_speed(3.0 * speed)  # 12 simulated s, 3 wall s: past 10 s of simulated time
+    snap = loop.vehicle.snapshot()
+    assert snap.armed, "auto-disarmed on simulated time"
+    assert loop.vehicle.set_mode(Px4Mode.AUTO_TAKEOFF).accepted
+    run_at_speed(10.0)
+    snap = loop.vehicle.snapshot()
+    assert snap.armed and snap.alt_rel_m > 3.0

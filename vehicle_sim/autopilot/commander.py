@@ -11,7 +11,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -106,8 +106,8 @@ class Autopilot:
         self._t_rtl_phase_s = 0.0
         self._t_maybe_landed_s: float | None = None
         self._land_heights: deque[tuple[float, float]] = deque()
-        self._t_landed_s = 0.0
-        self._t_armed_s = 0.0
+        self._t_landed_person_s = 0.0
+        self._t_armed_person_s = 0.0
         self._took_off = False
         self._gps_lost_since: float | None = None
         self._est_bad_since: float | None = None
@@ -118,6 +118,21 @@ class Autopilot:
         self._battery: BatteryState | None = None
         self._takeoff_alt_rel_m: float | None = None
         self._rtl_alt_d = 0.0
+        self._wall_clock: Callable[[], float] | None = None
+
+    def set_wall_clock(self, clock: Callable[[], float]) -> None:
+        """Time what a person reacts to on ``clock`` (wall seconds), not on simulated time.
+
+        The auto-disarm timers (COM_DISARM_PRFLT after arming, COM_DISARM_LAND
+        after landing) give the pilot time to act, so under ``--speed 4`` they
+        must not run out four times sooner. The MAVLink layer sets this; a
+        bare simulation keeps simulated time.
+        """
+        self._wall_clock = clock
+
+    def _person_s(self) -> float:
+        """Now on the clock of the timers a person reacts to, s."""
+        return self._t_s if self._wall_clock is None else self._wall_clock()
 
     # ------------------------------------------------------------------ events
     def _emit(self, kind: EventKind, severity: Severity, text: str, seq: int = -1) -> None:
@@ -235,7 +250,7 @@ class Autopilot:
         if self._inp is None:
             return self._refuse("Arming denied: estimator not started")
         self.armed = True
-        self._t_armed_s = self._t_s
+        self._t_armed_person_s = self._person_s()
         self._took_off = False
         self._set_home()
         self._emit(EventKind.ARMED, Severity.INFO, "Armed")
@@ -453,7 +468,7 @@ class Autopilot:
                 self.goal = self._land_goal((n, e, 0.0))
             else:
                 self.goal = Goal(GoalKind.IDLE)
-                self._t_landed_s = self._t_s
+                self._t_landed_person_s = self._person_s()
 
     def _land_goal(self, point: Vec3) -> Goal:
         self.landed_state = LandedState.LANDING if self._in_air else self.landed_state
@@ -606,7 +621,7 @@ class Autopilot:
         self._in_air = False
         self._t_maybe_landed_s = None
         self._land_heights.clear()
-        self._t_landed_s = self._t_s
+        self._t_landed_person_s = self._person_s()
         self.landed_state = LandedState.ON_GROUND
         self.goal = Goal(GoalKind.IDLE)
         self._emit(EventKind.LANDED, Severity.INFO, "Landing detected")
@@ -620,9 +635,10 @@ class Autopilot:
             return
         delay_land = float(self.params["COM_DISARM_LAND"])
         delay_pre = float(self.params["COM_DISARM_PRFLT"])
-        if self._took_off and delay_land >= 0 and self._t_s - self._t_landed_s >= delay_land:
+        now = self._person_s()
+        if self._took_off and delay_land >= 0 and now - self._t_landed_person_s >= delay_land:
             self._disarm("Disarmed by landing")
-        elif not self._took_off and delay_pre >= 0 and self._t_s - self._t_armed_s >= delay_pre:
+        elif not self._took_off and delay_pre >= 0 and now - self._t_armed_person_s >= delay_pre:
             self._disarm("Disarmed: no takeoff")
 
     # -------------------------------------------------------------- failsafes

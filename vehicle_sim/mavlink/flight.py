@@ -71,7 +71,8 @@ class FlightVehicle:
 
     Args:
         sim: the closed loop, already built.
-        wall_clock: monotonic clock for the snapshot cache, s.
+        wall_clock: monotonic clock for the snapshot cache and the autopilot's
+            auto-disarm timers (a pilot's reaction time does not scale with ``--speed``), s.
     """
 
     step_s = TICK_S
@@ -79,6 +80,7 @@ class FlightVehicle:
     def __init__(self, sim: Simulation, wall_clock: Callable[[], float] = time.monotonic) -> None:
         self.sim = sim
         self._clock = wall_clock
+        sim.autopilot.set_wall_clock(wall_clock)
         self._last: dict[type, object] = {}
         fc = sim.fc
         handle = fc.handle
