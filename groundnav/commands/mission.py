@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 _LIMIT_PER_ITEM_S = 6.0
 _HOME_POSITION_ID = 242
 _HOME_WAIT_S = 2.0
+#: PX4's multicopter cruise speed: the `.plan` speed when the mission has no DO_CHANGE_SPEED (as QGC).
+_CRUISE_PARAM = "MPC_XY_CRUISE"
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -110,7 +112,7 @@ def _upload(args: argparse.Namespace) -> int:
 
 def _download(args: argparse.Namespace) -> int:
     from groundnav.formats.mission_file import MISSION_EXTENSIONS, save_mission
-    from groundnav.model.mission import Mission
+    from groundnav.model.mission import Mission, downloaded_plan_meta
     from groundnav.protocol.mission import MissionDownload
 
     if args.file.suffix.lower() not in MISSION_EXTENSIONS:
@@ -123,17 +125,33 @@ def _download(args: argparse.Namespace) -> int:
             own_system=station.config.link.source_system,
         )
         result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
-        home = _vehicle_home(station, sysid) if result.ok else None
-    if not result.ok:
-        return _report(result)
+        if not result.ok:
+            return _report(result)
+        home = _vehicle_home(station, sysid)
+        meta = downloaded_plan_meta(download.items, _vehicle_cruise_mps(station, sysid, download.items))
     if home is None:
         progress("no HOME_POSITION from the vehicle: the file gets no planned home")
     try:
-        save_mission(Mission(items=download.items, planned_home=home), args.file)
+        save_mission(Mission(items=download.items, planned_home=home, meta=meta), args.file)
     except (OSError, ValueError) as exc:
         raise CommandFailed(f"cannot save {args.file}: {exc}") from None
     print(f"{result}; {len(download.items)} items saved to {args.file}")
     return EXIT_OK
+
+
+def _vehicle_cruise_mps(station: Station, sysid: int, items: tuple[MissionItem, ...]) -> float | None:
+    """The vehicle's MPC_XY_CRUISE, read only when the mission sets no speed itself (None if unread)."""
+    from groundnav.model.mission import MavCmd
+    from groundnav.protocol.params import ParamRead
+
+    if any(item.command == MavCmd.DO_CHANGE_SPEED for item in items):
+        return None
+    read = ParamRead(_CRUISE_PARAM, target_system=sysid)
+    result = station.run(read, timeout_s=read.timeout_s + 1.0)
+    if result is None or not result.ok:
+        progress(f"{_CRUISE_PARAM} not read from the vehicle: the file gets the default plan speeds")
+        return None
+    return result.echoed
 
 
 def _vehicle_home(station: Station, sysid: int) -> MissionItem | None:

@@ -249,6 +249,30 @@ class PlanMeta:
     global_plan_altitude_mode: int = 1
 
 
+def downloaded_plan_meta(items: Sequence[MissionItem], vehicle_cruise_mps: float | None) -> PlanMeta:
+    """The `.plan` speeds of a mission read from a vehicle, which the mission protocol does not carry.
+
+    As QGC does: the speed of the mission's first DO_CHANGE_SPEED, else the vehicle's
+    cruise-speed parameter (PX4 MPC_XY_CRUISE), else `PlanMeta`'s defaults. A
+    multicopter flies one speed, so cruise and hover speed are both set to it.
+
+    Args:
+        items: The downloaded items.
+        vehicle_cruise_mps: The vehicle's cruise speed, m/s, or None if it was not read.
+    """
+    speed_mps = next(
+        (
+            item.param2
+            for item in items
+            if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(item.param2) and item.param2 > 0
+        ),
+        vehicle_cruise_mps,
+    )
+    if speed_mps is None or not (math.isfinite(speed_mps) and speed_mps > 0):
+        return PlanMeta()
+    return PlanMeta(cruise_speed_mps=float(speed_mps), hover_speed_mps=float(speed_mps))
+
+
 @dataclass(frozen=True)
 class Mission:
     """A mission plan: the uploadable items plus what travels with them in files.

@@ -1,4 +1,4 @@
-"""Parameter set with echo confirmation, sans-IO (the `Station.run` machine shape).
+"""Parameter set with echo confirmation and read by name, sans-IO (the `Station.run` machine shape).
 
 Integers travel bytewise (the int32 bit pattern in the float field), as PX4 and the
 simulator do. PARAM_SET is resent until a PARAM_VALUE with the same name comes back or the deadline
@@ -61,7 +61,59 @@ class ParamSetResult:
     text: str
 
 
-class ParamSet:
+class _AwaitParamValue:
+    """Send a request until the named PARAM_VALUE comes back or the deadline passes."""
+
+    def __init__(self, name: str, target_system: int, target_component: int, resend_s: float, timeout_s: float) -> None:
+        self.name = name
+        self.target_system = target_system
+        self.target_component = target_component
+        self.resend_s = resend_s
+        self.timeout_s = timeout_s
+        self.result: ParamSetResult | None = None
+        self._next_send_s = math.inf
+        self._deadline_s = math.inf
+
+    @property
+    def done(self) -> bool:
+        """True once answered or timed out."""
+        return self.result is not None
+
+    def _message(self) -> Any:
+        raise NotImplementedError
+
+    def _answered(self, value: float) -> ParamSetResult:
+        raise NotImplementedError
+
+    def start(self, now_s: float) -> list[Any]:
+        """Send the first request."""
+        self._deadline_s = now_s + self.timeout_s
+        self._next_send_s = now_s + self.resend_s
+        return [self._message()]
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Look for the PARAM_VALUE."""
+        if self.done or msg.get_type() != "PARAM_VALUE" or param_name(msg) != self.name:
+            return []
+        if msg.get_srcSystem() != self.target_system:
+            return []
+        self.result = self._answered(decode_value(msg)[0])
+        return []
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Resend, or give up at the deadline."""
+        if self.done:
+            return []
+        if now_s >= self._deadline_s:
+            self.result = ParamSetResult(False, math.nan, f"no PARAM_VALUE for {self.name} within {self.timeout_s:g} s")
+            return []
+        if now_s >= self._next_send_s:
+            self._next_send_s = now_s + self.resend_s
+            return [self._message()]
+        return []
+
+
+class ParamSet(_AwaitParamValue):
     """Set one parameter and wait for its PARAM_VALUE echo.
 
     Args:
@@ -84,21 +136,9 @@ class ParamSet:
         resend_s: float = 0.5,
         timeout_s: float = 3.0,
     ) -> None:
-        self.name = name
+        super().__init__(name, target_system, target_component, resend_s, timeout_s)
         self.value = value
         self.is_int = is_int
-        self.target_system = target_system
-        self.target_component = target_component
-        self.resend_s = resend_s
-        self.timeout_s = timeout_s
-        self.result: ParamSetResult | None = None
-        self._next_send_s = math.inf
-        self._deadline_s = math.inf
-
-    @property
-    def done(self) -> bool:
-        """True once echoed or timed out."""
-        return self.result is not None
 
     def _message(self) -> Any:
         return mav.make(
@@ -110,33 +150,36 @@ class ParamSet:
             param_type=PARAM_TYPE_INT32 if self.is_int else PARAM_TYPE_REAL32,
         )
 
-    def start(self, now_s: float) -> list[Any]:
-        """Send the first PARAM_SET."""
-        self._deadline_s = now_s + self.timeout_s
-        self._next_send_s = now_s + self.resend_s
-        return [self._message()]
-
-    def on_message(self, msg: Any, now_s: float) -> list[Any]:
-        """Look for the echo."""
-        if self.done or msg.get_type() != "PARAM_VALUE" or param_name(msg) != self.name:
-            return []
-        if msg.get_srcSystem() != self.target_system:
-            return []
-        echoed, _ = decode_value(msg)
+    def _answered(self, echoed: float) -> ParamSetResult:
         if math.isclose(echoed, self.value, rel_tol=1e-6, abs_tol=1e-9):
-            self.result = ParamSetResult(True, echoed, f"confirmed: vehicle echoed {echoed:g}")
-        else:
-            self.result = ParamSetResult(False, echoed, f"refused: vehicle kept {echoed:g} (asked {self.value:g})")
-        return []
+            return ParamSetResult(True, echoed, f"confirmed: vehicle echoed {echoed:g}")
+        return ParamSetResult(False, echoed, f"refused: vehicle kept {echoed:g} (asked {self.value:g})")
 
-    def on_tick(self, now_s: float) -> list[Any]:
-        """Resend, or give up at the deadline."""
-        if self.done:
-            return []
-        if now_s >= self._deadline_s:
-            self.result = ParamSetResult(False, math.nan, f"no PARAM_VALUE echo within {self.timeout_s:g} s")
-            return []
-        if now_s >= self._next_send_s:
-            self._next_send_s = now_s + self.resend_s
-            return [self._message()]
-        return []
+
+class ParamRead(_AwaitParamValue):
+    """Read one parameter (PARAM_REQUEST_READ by name); ``result.echoed`` is its value.
+
+    Args:
+        name: Parameter name (at most 16 characters).
+        target_system: Vehicle system id.
+        target_component: Vehicle component id.
+        resend_s: Resend period, s.
+        timeout_s: Give up after this long without an answer, s.
+    """
+
+    def __init__(
+        self, name: str, target_system: int, target_component: int = 1, resend_s: float = 0.5, timeout_s: float = 3.0
+    ) -> None:
+        super().__init__(name, target_system, target_component, resend_s, timeout_s)
+
+    def _message(self) -> Any:
+        return mav.make(
+            "PARAM_REQUEST_READ",
+            target_system=self.target_system,
+            target_component=self.target_component,
+            param_id=self.name,
+            param_index=-1,
+        )
+
+    def _answered(self, value: float) -> ParamSetResult:
+        return ParamSetResult(True, value, f"{self.name} = {value:g}")

@@ -35,6 +35,7 @@ class FakeVehicle:
         estimator_flags: int = 831,
         gps_test_ratio: float = 0.2,
         stream_home: bool = True,
+        params: dict[str, float] | None = None,
     ) -> None:
         self.sysid = sysid
         self.heartbeat_hz = heartbeat_hz
@@ -45,6 +46,7 @@ class FakeVehicle:
         self.estimator_flags = estimator_flags
         self.gps_test_ratio = gps_test_ratio
         self.stream_home = stream_home
+        self.params = params or {}
         self.heartbeats_enabled = threading.Event()
         self.heartbeats_enabled.set()
         self.received: list[Any] = []
@@ -155,6 +157,11 @@ class FakeVehicle:
                 self._apply(msg)
             self.send(mav.make("COMMAND_ACK", command=msg.command, result=result, progress=0, result_param2=0,
                                target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent()))
+        elif kind == "PARAM_REQUEST_READ" and msg.target_system == self.sysid:
+            name = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
+            if name in self.params:
+                self.send(mav.make("PARAM_VALUE", param_id=name, param_value=self.params[name], param_type=9,
+                                   param_count=len(self.params), param_index=list(self.params).index(name)))
         elif kind.startswith("MISSION_") and self.mission_server is not None:
             for out in self.mission_server.on_message(msg, now):
                 self.send(out)

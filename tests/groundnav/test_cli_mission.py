@@ -1,10 +1,12 @@
 """`groundnav mission ...` end to end against a scripted vehicle running the vehicle-side mission server."""
 
+import math
+
 import pytest
 
 from groundnav import cli
 from groundnav.formats.mission_file import load_mission, save_mission
-from groundnav.model.mission import Mission, planned_home, waypoint
+from groundnav.model.mission import MavCmd, MavFrame, Mission, MissionItem, PlanMeta, planned_home, waypoint
 from groundnav.protocol.mission_server import MissionServer
 
 from .link_fake_vehicle import FakeVehicle
@@ -40,6 +42,41 @@ def test_upload_then_download_round_trips(capsys, tmp_path, plan):
     for a, b in zip(items, back.items):
         assert (a.lat_deg, a.lon_deg, a.alt_m) == pytest.approx((b.lat_deg, b.lon_deg, b.alt_m), abs=1e-6)
     assert back.planned_home is not None and back.planned_home.alt_m == pytest.approx(488.0)
+
+
+def _round_trip(capsys, tmp_path, mission, **vehicle):
+    path = tmp_path / "sent.plan"
+    save_mission(mission, path)
+    with FakeVehicle(mission_server=MissionServer(), **vehicle) as fake:
+        assert run(capsys, "mission", "upload", str(path), "--connect", fake.url)[0] == 0
+        back = tmp_path / "back.plan"
+        code, out, err = run(capsys, "mission", "download", str(back), "--connect", fake.url)
+    assert code == 0, err
+    return load_mission(path), load_mission(back)
+
+
+def test_a_downloaded_plan_equals_the_uploaded_one_in_commands_frames_params_and_speeds(capsys, tmp_path):
+    items = (
+        MissionItem(command=MavCmd.NAV_TAKEOFF, frame=MavFrame.GLOBAL_RELATIVE_ALT, param4=math.nan,
+                    lat_deg=47.3977, lon_deg=8.5456, alt_m=5.0),
+        MissionItem(command=MavCmd.DO_CHANGE_SPEED, frame=MavFrame.MISSION, param1=1, param2=2.5, param3=-1,
+                    alt_m=math.nan),
+        waypoint(47.3980, 8.5456, 5.0, acceptance_radius_m=3.0),
+        MissionItem(command=MavCmd.NAV_LAND, frame=MavFrame.GLOBAL, lat_deg=47.3977, lon_deg=8.5456, alt_m=488.0),
+    )
+    sent, got = _round_trip(capsys, tmp_path, Mission(items=items, meta=PlanMeta(cruise_speed_mps=2.5,
+                                                                                  hover_speed_mps=2.5)),
+                            params={"MPC_XY_CRUISE": 7.0})
+    assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in sent.items]
+    for a, b in zip(sent.items, got.items):
+        assert b.params == pytest.approx(a.params, abs=1e-6, nan_ok=True)
+    assert (got.meta.cruise_speed_mps, got.meta.hover_speed_mps) == (2.5, 2.5)  # the DO_CHANGE_SPEED, not 15/5
+
+
+def test_without_a_speed_item_the_plan_speed_is_the_vehicle_cruise_speed(capsys, tmp_path):
+    items = (waypoint(47.3977, 8.5456, 5.0), waypoint(47.3980, 8.5456, 5.0))
+    _, got = _round_trip(capsys, tmp_path, Mission(items=items), params={"MPC_XY_CRUISE": 4.5})
+    assert (got.meta.cruise_speed_mps, got.meta.hover_speed_mps) == (4.5, 4.5)
 
 
 def test_download_asks_for_home_when_the_vehicle_does_not_stream_it(capsys, tmp_path, plan):

@@ -68,10 +68,10 @@ def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tm
     code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
     assert code == 0, err
     got = load_mission(back)
-    assert [i.command for i in got.items] == [i.command for i in sent.items]
+    assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in sent.items]  # 3 stays 3
     for a, b in zip(sent.items, got.items):
-        if a.lat_deg == a.lat_deg and a.lat_deg != 0:
-            assert abs(a.lat_deg - b.lat_deg) < 1e-7 and abs(a.lon_deg - b.lon_deg) < 1e-7
+        assert b.params == pytest.approx(a.params, abs=1e-6, nan_ok=True)
+    assert (got.meta.cruise_speed_mps, got.meta.hover_speed_mps) == (2.0, 2.0)  # loop.plan's 2/2, not 15/5
     assert got.planned_home is not None
     assert run(capsys, "mission", "clear", "--connect", sim_url)[0] == 0
     code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "2")

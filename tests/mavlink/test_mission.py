@@ -173,10 +173,10 @@ def test_count_zero_clears_and_clear_all_reports_no_mission():
     assert cur.total == 65535 and cur.mission_state == 1
 
 
-def test_download_round_trips_with_int_frames_and_current_flag():
+def test_download_round_trips_frames_as_sent_and_the_current_flag():
     h = Harness()
     items = _square()
-    items[1] = waypoint(1, 30, 0, frame=3)  # stored as sent, downloaded as frame 6 like PX4
+    items[1] = waypoint(1, 30, 0, frame=3)  # QGC's frame: stored and downloaded as 3, not PX4's 6
     _upload(h, items)
     (count,) = of_type(h.send(mav.MAVLink_mission_request_list_message(1, 1, 0)), "MISSION_COUNT")
     assert count.count == 4
@@ -185,7 +185,7 @@ def test_download_round_trips_with_int_frames_and_current_flag():
         (item,) = of_type(h.send(mav.MAVLink_mission_request_int_message(1, 1, seq, 0)), "MISSION_ITEM_INT")
         got.append(item)
     h.send(mav.MAVLink_mission_ack_message(1, 1, 0, 0))
-    assert [i.frame for i in got] == [6, 6, 6, 6]
+    assert [i.frame for i in got] == [6, 3, 6, 6]
     assert [i.current for i in got] == [1, 0, 0, 0]
     assert [(i.x, i.y, i.z) for i in got] == [(i.x, i.y, i.z) for i in items]
     (ack,) = of_type(h.send(mav.MAVLink_mission_request_int_message(1, 1, 9, 0)), "MISSION_ACK")

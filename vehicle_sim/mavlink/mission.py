@@ -38,10 +38,8 @@ NO_MISSION_TOTAL = 65535
 
 _MISSION = mav.MAV_MISSION_TYPE_MISSION
 _ALL = mav.MAV_MISSION_TYPE_ALL
-#: Frames that carry a position in float messages (x/y degrees), by their INT twin.
-_FLOAT_POSITION_FRAMES = {0: 5, 3: 6, 10: 11}
-#: PX4 stores "absolute or relative" and re-emits INT frames on download.
-_DOWNLOAD_FRAME = {0: 5, 3: 6}
+#: Frames whose x/y are degrees in a float MISSION_ITEM (stored as degE7).
+_FLOAT_POSITION_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 
 
 @dataclass
@@ -76,17 +74,21 @@ def _int_or(value: float, default: int) -> int:
 
 
 def item_from_message(msg: Message) -> MissionItem:
-    """A stored item from MISSION_ITEM_INT, or from legacy MISSION_ITEM (degrees)."""
+    """A stored item from MISSION_ITEM_INT, or from legacy MISSION_ITEM (degrees).
+
+    The frame is kept as sent, so a download gives back what was uploaded (a QGC
+    plan's frame 3 stays 3; PX4 answers with the ``_INT`` synonym 6, which made a
+    downloaded `.plan` differ from the uploaded one).
+    """
     if msg.get_type() == "MISSION_ITEM":
-        frame = msg.frame
-        if frame in _FLOAT_POSITION_FRAMES:
+        if msg.frame in _FLOAT_POSITION_FRAMES:
             x, y = _int_or(msg.x * 1e7, 2**31 - 1), _int_or(msg.y * 1e7, 2**31 - 1)
         else:
             x, y = _int_or(msg.x, 0), _int_or(msg.y, 0)
     else:
-        frame, x, y = msg.frame, msg.x, msg.y
+        x, y = msg.x, msg.y
     return MissionItem(
-        seq=msg.seq, frame=frame, command=msg.command, current=msg.current,
+        seq=msg.seq, frame=msg.frame, command=msg.command, current=msg.current,
         autocontinue=msg.autocontinue, param1=msg.param1, param2=msg.param2,
         param3=msg.param3, param4=msg.param4, x=x, y=y, z=msg.z,
         mission_type=msg.mission_type,
@@ -97,7 +99,7 @@ def item_to_message(item: MissionItem, partner: Sender, current_seq: int) -> Mes
     """MISSION_ITEM_INT for a download, ``current`` set only on ``current_seq``."""
     return mav.MAVLink_mission_item_int_message(
         partner.system_id, partner.component_id, item.seq,
-        _DOWNLOAD_FRAME.get(item.frame, item.frame), item.command,
+        item.frame, item.command,
         int(item.seq == current_seq), item.autocontinue,
         item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, _MISSION,
     )  # fmt: skip
