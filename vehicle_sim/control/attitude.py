@@ -35,7 +35,7 @@ from vehicle_sim.control.gains import (
     N_GAINS,
 )
 from vehicle_sim.control.mixer import mix
-from vehicle_sim.control.position import N_POS_OUT
+from vehicle_sim.control.position import N_POS_OUT, O_Q_DES, O_THRUST_NED
 from vehicle_sim.control.vehicle import (
     N_VEHICLE,
     V_HOVER_OMEGA,
@@ -52,15 +52,15 @@ from vehicle_sim.quat import qmul_wxyz
 MOTORS_OFF, MOTORS_IDLE, MOTORS_FLY = 0, 1, 2
 
 # Layout of the attitude controller's state vector.
-S_ATT_I = slice(0, 3)
-S_GYRO_PREV = slice(3, 6)
-S_GYRO_DOT = slice(6, 9)
-S_PRIMED = 9
+S_ATT_I = 0  # angle integrators, rad s (3)
+S_GYRO_PREV = 3  # last bias-corrected rate, rad/s (3)
+S_GYRO_DOT = 6  # low-passed rate derivative, rad/s^2 (3)
+S_PRIMED = 9  # 1 once S_GYRO_PREV holds a rate
 N_ATT_STATE = 10
 
 # Layout of the attitude controller's log output.
-L_RATE_SP = slice(0, 3)
-L_TORQUE = slice(3, 6)
+L_RATE_SP = 0  # rate setpoint, rad/s (3)
+L_TORQUE = 3  # torque, N m (3)
 L_THRUST = 6
 L_YAW_KEPT = 7
 N_ATT_LOG = 8
@@ -174,48 +174,49 @@ def attitude_step(
         for i in range(4):
             omega_out[i] = w
         return
-    ex, ey, ez = attitude_error(q, pos_out[3:7], gains[G_YAW_WEIGHT])
+    ex, ey, ez = attitude_error(q, pos_out[O_Q_DES : O_Q_DES + 4], gains[G_YAW_WEIGHT])
     ki = gains[G_ATT_I]
     lim_i = gains[G_ATT_I_LIM]
     if integrate and ki > 0.0:
         imax = lim_i / ki
-        state[0] = min(max(state[0] + ex * dt_s, -imax), imax)
-        state[1] = min(max(state[1] + ey * dt_s, -imax), imax)
-        state[2] = min(max(state[2] + ez * dt_s, -imax), imax)
+        state[S_ATT_I] = min(max(state[S_ATT_I] + ex * dt_s, -imax), imax)
+        state[S_ATT_I + 1] = min(max(state[S_ATT_I + 1] + ey * dt_s, -imax), imax)
+        state[S_ATT_I + 2] = min(max(state[S_ATT_I + 2] + ez * dt_s, -imax), imax)
     rmax_x = gains[G_RATE_MAX_ROLL]
     rmax_y = gains[G_RATE_MAX_PITCH]
     rmax_z = gains[G_RATE_MAX_YAW]
-    wx = min(max(gains[G_ATT_P_ROLL] * ex + ki * state[0], -rmax_x), rmax_x)
-    wy = min(max(gains[G_ATT_P_PITCH] * ey + ki * state[1], -rmax_y), rmax_y)
-    wz = min(max(gains[G_ATT_P_YAW] * ez + ki * state[2], -rmax_z), rmax_z)
+    wx = min(max(gains[G_ATT_P_ROLL] * ex + ki * state[S_ATT_I], -rmax_x), rmax_x)
+    wy = min(max(gains[G_ATT_P_PITCH] * ey + ki * state[S_ATT_I + 1], -rmax_y), rmax_y)
+    wz = min(max(gains[G_ATT_P_YAW] * ez + ki * state[S_ATT_I + 2], -rmax_z), rmax_z)
     gx = gyro_raw_rad_s[0] - gyro_bias_rad_s[0]
     gy = gyro_raw_rad_s[1] - gyro_bias_rad_s[1]
     gz = gyro_raw_rad_s[2] - gyro_bias_rad_s[2]
     if state[S_PRIMED] == 0.0:
-        state[3] = gx
-        state[4] = gy
-        state[5] = gz
+        state[S_GYRO_PREV] = gx
+        state[S_GYRO_PREV + 1] = gy
+        state[S_GYRO_PREV + 2] = gz
         state[S_PRIMED] = 1.0
     # First-order low-pass on the gyro derivative (the D term's noise filter).
     alpha = 1.0 - math.exp(-2.0 * math.pi * gains[G_RATE_D_LPF] * dt_s)
-    state[6] += alpha * ((gx - state[3]) / dt_s - state[6])
-    state[7] += alpha * ((gy - state[4]) / dt_s - state[7])
-    state[8] += alpha * ((gz - state[5]) / dt_s - state[8])
-    state[3] = gx
-    state[4] = gy
-    state[5] = gz
+    state[S_GYRO_DOT] += alpha * ((gx - state[S_GYRO_PREV]) / dt_s - state[S_GYRO_DOT])
+    state[S_GYRO_DOT + 1] += alpha * ((gy - state[S_GYRO_PREV + 1]) / dt_s - state[S_GYRO_DOT + 1])
+    state[S_GYRO_DOT + 2] += alpha * ((gz - state[S_GYRO_PREV + 2]) / dt_s - state[S_GYRO_DOT + 2])
+    state[S_GYRO_PREV] = gx
+    state[S_GYRO_PREV + 1] = gy
+    state[S_GYRO_PREV + 2] = gz
     jx = vehicle[V_JX]
     jy = vehicle[V_JY]
     jz = vehicle[V_JZ]
-    ax = gains[G_RATE_P_RP] * (wx - gx) - gains[G_RATE_D_RP] * state[6]
-    ay = gains[G_RATE_P_RP] * (wy - gy) - gains[G_RATE_D_RP] * state[7]
-    az = gains[G_RATE_P_YAW] * (wz - gz) - gains[G_RATE_D_YAW] * state[8]
+    ax = gains[G_RATE_P_RP] * (wx - gx) - gains[G_RATE_D_RP] * state[S_GYRO_DOT]
+    ay = gains[G_RATE_P_RP] * (wy - gy) - gains[G_RATE_D_RP] * state[S_GYRO_DOT + 1]
+    az = gains[G_RATE_P_YAW] * (wz - gz) - gains[G_RATE_D_YAW] * state[S_GYRO_DOT + 2]
     # tau = J alpha + omega x J omega
     tx = jx * ax + (gy * jz * gz - gz * jy * gy)
     ty = jy * ay + (gz * jx * gx - gx * jz * gz)
     tz = jz * az + (gx * jy * gy - gy * jx * gx)
     bz0, bz1, bz2 = quat_dcm_z(q[0], q[1], q[2], q[3])
-    thrust = -(pos_out[0] * bz0 + pos_out[1] * bz1 + pos_out[2] * bz2)
+    f = O_THRUST_NED
+    thrust = -(pos_out[f] * bz0 + pos_out[f + 1] * bz1 + pos_out[f + 2] * bz2)
     t_all = 4.0 * vehicle[V_TMAX]
     thrust = min(max(thrust, gains[G_THR_MIN] * t_all), gains[G_THR_MAX] * t_all)
     kept = mix(thrust, tx, ty, tz, vehicle, omega_out)
@@ -232,14 +233,14 @@ def attitude_step(
             state[i] = 0.0
         tx = ty = tz = 0.0
         kept = 0.0
-    log_out[0] = wx
-    log_out[1] = wy
-    log_out[2] = wz
-    log_out[3] = tx
-    log_out[4] = ty
-    log_out[5] = tz
-    log_out[6] = thrust
-    log_out[7] = kept
+    log_out[L_RATE_SP] = wx
+    log_out[L_RATE_SP + 1] = wy
+    log_out[L_RATE_SP + 2] = wz
+    log_out[L_TORQUE] = tx
+    log_out[L_TORQUE + 1] = ty
+    log_out[L_TORQUE + 2] = tz
+    log_out[L_THRUST] = thrust
+    log_out[L_YAW_KEPT] = kept
 
 
 @njit(cache=True, error_model="numpy")

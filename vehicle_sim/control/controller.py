@@ -16,12 +16,13 @@ from vehicle_sim.control.attitude import (
     B_POS_OUT,
     B_STATE,
     B_VEHICLE,
+    L_THRUST,
     N_BUF,
     attitude_tick,
 )
 from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.guidance import Guidance
-from vehicle_sim.control.position import N_POS_STATE, position_step
+from vehicle_sim.control.position import N_POS_STATE, O_Q_DES, O_THRUST_NED, position_step
 from vehicle_sim.control.vehicle import GRAVITY_MPS2, VehicleModel
 
 
@@ -53,8 +54,8 @@ class Controller:
         self._gains_arr[:] = gains.as_array()
         self.gains = gains
         self._pos_state = np.zeros(N_POS_STATE)
-        self.pos_out[2] = -vehicle.hover_thrust_n
-        self.pos_out[3] = 1.0
+        self.pos_out[O_THRUST_NED + 2] = -vehicle.hover_thrust_n
+        self.pos_out[O_Q_DES] = 1.0
 
     def set_gains(self, gains: ControlGains) -> None:
         """Swap in new gains (parameter change); the loop states carry on."""
@@ -66,8 +67,8 @@ class Controller:
         self._pos_state[:] = 0.0
         self._att_state[:] = 0.0
         self.pos_out[:] = 0.0
-        self.pos_out[2] = -self.vehicle.hover_thrust_n
-        self.pos_out[3] = 1.0
+        self.pos_out[O_THRUST_NED + 2] = -self.vehicle.hover_thrust_n
+        self.pos_out[O_Q_DES] = 1.0
 
     def position_update(
         self,
@@ -133,6 +134,6 @@ class Controller:
     @property
     def thrust_fraction_of_hover(self) -> float:
         """Last collective over the hover thrust (about 1 in steady flight)."""
-        if self.att_log[6] == 0.0:
+        if self.att_log[L_THRUST] == 0.0:
             return 0.0
-        return float(self.att_log[6]) / (self.vehicle.mass_kg * GRAVITY_MPS2)
+        return float(self.att_log[L_THRUST]) / (self.vehicle.mass_kg * GRAVITY_MPS2)

@@ -40,19 +40,19 @@ from vehicle_sim.control.gains import (
 )
 from vehicle_sim.control.vehicle import GRAVITY_MPS2, V_MASS, V_TMAX
 
-# Layout of the position controller's state vector.
-S_POS_I = slice(0, 3)
-S_VEL_I = slice(3, 6)
-S_VEL_PREV = slice(6, 9)
-S_VEL_DOT = slice(9, 12)
-S_PRIMED = 12
+# Layout of the position controller's state vector (first index of each 3-vector).
+S_POS_I = 0  # position integrators, m s
+S_VEL_I = 3  # velocity integrators, m
+S_VEL_PREV = 6  # last velocity, m/s (for the derivative)
+S_VEL_DOT = 9  # low-passed velocity derivative, m/s^2
+S_PRIMED = 12  # 1 once S_VEL_PREV holds a velocity
 N_POS_STATE = 13
 
 # Layout of the position controller's output vector.
-O_THRUST_NED = slice(0, 3)
-O_Q_DES = slice(3, 7)
-O_VEL_DES = slice(7, 10)
-O_ACC_DES = slice(10, 13)
+O_THRUST_NED = 0  # thrust force NED, N (3)
+O_Q_DES = 3  # attitude setpoint, q_wxyz (4)
+O_VEL_DES = 7  # velocity setpoint NED, m/s (3)
+O_ACC_DES = 10  # acceleration setpoint NED, m/s^2 (3)
 N_POS_OUT = 13
 
 
@@ -143,9 +143,9 @@ def position_step(
     """
     m = vehicle[V_MASS]
     if state[S_PRIMED] == 0.0:
-        state[6] = vel[0]
-        state[7] = vel[1]
-        state[8] = vel[2]
+        state[S_VEL_PREV] = vel[0]
+        state[S_VEL_PREV + 1] = vel[1]
+        state[S_VEL_PREV + 2] = vel[2]
         state[S_PRIMED] = 1.0
     ex = p_sp[0] - pos[0]
     ey = p_sp[1] - pos[1]
@@ -154,10 +154,10 @@ def position_step(
     vy = v_ff[1]
     vz = v_ff[2]
     if xy_pos_mode:
-        vx += gains[G_POS_P_XY] * ex + gains[G_POS_I_XY] * state[0]
-        vy += gains[G_POS_P_XY] * ey + gains[G_POS_I_XY] * state[1]
+        vx += gains[G_POS_P_XY] * ex + gains[G_POS_I_XY] * state[S_POS_I]
+        vy += gains[G_POS_P_XY] * ey + gains[G_POS_I_XY] * state[S_POS_I + 1]
     if z_pos_mode:
-        vz += gains[G_POS_P_Z] * ez + gains[G_POS_I_Z] * state[2]
+        vz += gains[G_POS_P_Z] * ez + gains[G_POS_I_Z] * state[S_POS_I + 2]
     vh = math.sqrt(vx * vx + vy * vy)
     vmax = gains[G_VEL_MAX_XY]
     xy_limited = vh > vmax
@@ -170,22 +170,22 @@ def position_step(
     lim_p = gains[G_POS_I_LIM]
     if integrate and xy_pos_mode and not xy_limited and gains[G_POS_I_XY] > 0.0:
         imax = lim_p / gains[G_POS_I_XY]
-        state[0] = _clamp(state[0] + ex * dt_s, -imax, imax)
-        state[1] = _clamp(state[1] + ey * dt_s, -imax, imax)
+        state[S_POS_I] = _clamp(state[S_POS_I] + ex * dt_s, -imax, imax)
+        state[S_POS_I + 1] = _clamp(state[S_POS_I + 1] + ey * dt_s, -imax, imax)
     if integrate and z_pos_mode and not z_limited and gains[G_POS_I_Z] > 0.0:
         imax = lim_p / gains[G_POS_I_Z]
-        state[2] = _clamp(state[2] + ez * dt_s, -imax, imax)
+        state[S_POS_I + 2] = _clamp(state[S_POS_I + 2] + ez * dt_s, -imax, imax)
     # Low-passed velocity derivative for the D term.
     alpha = 1.0 - math.exp(-2.0 * math.pi * gains[G_VEL_D_LPF] * dt_s)
     for i in range(3):
-        state[9 + i] += alpha * ((vel[i] - state[6 + i]) / dt_s - state[9 + i])
-        state[6 + i] = vel[i]
+        state[S_VEL_DOT + i] += alpha * ((vel[i] - state[S_VEL_PREV + i]) / dt_s - state[S_VEL_DOT + i])
+        state[S_VEL_PREV + i] = vel[i]
     evx = vx - vel[0]
     evy = vy - vel[1]
     evz = vz - vel[2]
-    ax = gains[G_VEL_P_XY] * evx + gains[G_VEL_I_XY] * state[3] - gains[G_VEL_D_XY] * state[9]
-    ay = gains[G_VEL_P_XY] * evy + gains[G_VEL_I_XY] * state[4] - gains[G_VEL_D_XY] * state[10]
-    az = gains[G_VEL_P_Z] * evz + gains[G_VEL_I_Z] * state[5] - gains[G_VEL_D_Z] * state[11]
+    ax = gains[G_VEL_P_XY] * evx + gains[G_VEL_I_XY] * state[S_VEL_I] - gains[G_VEL_D_XY] * state[S_VEL_DOT]
+    ay = gains[G_VEL_P_XY] * evy + gains[G_VEL_I_XY] * state[S_VEL_I + 1] - gains[G_VEL_D_XY] * state[S_VEL_DOT + 1]
+    az = gains[G_VEL_P_Z] * evz + gains[G_VEL_I_Z] * state[S_VEL_I + 2] - gains[G_VEL_D_Z] * state[S_VEL_DOT + 2]
     ax += a_ff[0]
     ay += a_ff[1]
     az += a_ff[2]
@@ -209,12 +209,12 @@ def position_step(
         # Integrate only errors that do not push further into a saturation.
         if gains[G_VEL_I_XY] > 0.0 and (not xy_sat or evx * fx + evy * fy < 0.0):
             imax = gains[G_VEL_I_LIM_XY] / gains[G_VEL_I_XY]
-            state[3] = _clamp(state[3] + evx * dt_s, -imax, imax)
-            state[4] = _clamp(state[4] + evy * dt_s, -imax, imax)
+            state[S_VEL_I] = _clamp(state[S_VEL_I] + evx * dt_s, -imax, imax)
+            state[S_VEL_I + 1] = _clamp(state[S_VEL_I + 1] + evy * dt_s, -imax, imax)
         z_pushing = (fz <= -t_max and evz < 0.0) or (fz >= -t_min and evz > 0.0)
         if gains[G_VEL_I_Z] > 0.0 and not (z_sat and z_pushing):
             imax = gains[G_VEL_I_LIM_Z] / gains[G_VEL_I_Z]
-            state[5] = _clamp(state[5] + evz * dt_s, -imax, imax)
+            state[S_VEL_I + 2] = _clamp(state[S_VEL_I + 2] + evz * dt_s, -imax, imax)
     fn = math.sqrt(fx * fx + fy * fy + fz * fz)
     if not math.isfinite(fn) or not math.isfinite(yaw_sp_rad):
         # A non-finite input: ask for level hover thrust and forget the loop memory.
@@ -224,20 +224,13 @@ def position_step(
         fn = -fz
         vx = vy = vz = 0.0
         yaw_sp_rad = 0.0
-    body_z_to_quat(-fx / fn, -fy / fn, -fz / fn, yaw_sp_rad, out, 3)
-    out[0] = fx
-    out[1] = fy
-    out[2] = fz
-    out[7] = vx
-    out[8] = vy
-    out[9] = vz
-    out[10] = fx / m
-    out[11] = fy / m
-    out[12] = fz / m + GRAVITY_MPS2
-
-
-@njit(cache=True, error_model="numpy")
-def reset_state(state):
-    """Zero a controller state vector (integrators, filters) in place."""
-    for i in range(state.shape[0]):
-        state[i] = 0.0
+    body_z_to_quat(-fx / fn, -fy / fn, -fz / fn, yaw_sp_rad, out, O_Q_DES)
+    out[O_THRUST_NED] = fx
+    out[O_THRUST_NED + 1] = fy
+    out[O_THRUST_NED + 2] = fz
+    out[O_VEL_DES] = vx
+    out[O_VEL_DES + 1] = vy
+    out[O_VEL_DES + 2] = vz
+    out[O_ACC_DES] = fx / m
+    out[O_ACC_DES + 1] = fy / m
+    out[O_ACC_DES + 2] = fz / m + GRAVITY_MPS2

@@ -37,6 +37,8 @@ QUAT = slice(6, 10)
 OMEGA = slice(10, 13)
 ROTOR = slice(13, 17)
 N_STATES = 17
+# The same blocks' first indices: compiled kernels index with integers, not slices.
+I_POS, I_VEL, I_QUAT, I_OMEGA, I_ROTOR = 0, 3, 6, 10, 13
 
 # Parameter indices (see `airframe_params`).
 P_MASS, P_IXX, P_IYY, P_IZZ, P_KT, P_KAPPA, P_A, P_OMEGA_MAX = 0, 1, 2, 3, 4, 5, 6, 7
@@ -67,6 +69,12 @@ def airframe_params(airframe: Airframe) -> np.ndarray:
 
 
 @numba.njit(cache=True, error_model="numpy")
+def sum_sq4(x: np.ndarray, i: int) -> float:
+    """x[i]^2 + ... + x[i+3]^2, summed in index order (the rotor thrusts, the quaternion norm)."""
+    return x[i] * x[i] + x[i + 1] * x[i + 1] + x[i + 2] * x[i + 2] + x[i + 3] * x[i + 3]
+
+
+@numba.njit(cache=True, error_model="numpy")
 def body_to_ned(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, float, float]:
     """R(q) v for a w-first quaternion q (array with q[0..3]) and a body vector v."""
     w, x, y, z = q[0], q[1], q[2], q[3]
@@ -92,9 +100,11 @@ def ned_to_body(q: np.ndarray, v0: float, v1: float, v2: float) -> tuple[float, 
 def specific_force_body(x: np.ndarray, wind_ned: np.ndarray, p: np.ndarray) -> tuple[float, float, float]:
     """Airborne specific force f^b = (-T e3 + F_aero^b) / m, FRD, m/s^2 (accelerometer truth)."""
     kt = p[P_KT]
-    thrust = kt * (x[13] * x[13] + x[14] * x[14] + x[15] * x[15] + x[16] * x[16])
-    vr0, vr1, vr2 = ned_to_body(x[6:10], x[3] - wind_ned[0], x[4] - wind_ned[1], x[5] - wind_ned[2])
-    mu_eff = p[P_MU] * 0.25 * (abs(x[13]) + abs(x[14]) + abs(x[15]) + abs(x[16])) / p[P_OMEGA_HOVER]
+    thrust = kt * sum_sq4(x, I_ROTOR)
+    q = x[I_QUAT : I_QUAT + 4]
+    vr0, vr1, vr2 = ned_to_body(q, x[I_VEL] - wind_ned[0], x[I_VEL + 1] - wind_ned[1], x[I_VEL + 2] - wind_ned[2])
+    mean_rotor = 0.25 * (abs(x[I_ROTOR]) + abs(x[I_ROTOR + 1]) + abs(x[I_ROTOR + 2]) + abs(x[I_ROTOR + 3]))
+    mu_eff = p[P_MU] * mean_rotor / p[P_OMEGA_HOVER]
     body = 0.5 * p[P_RHO] * p[P_CDA] * math.sqrt(vr0 * vr0 + vr1 * vr1 + vr2 * vr2) / p[P_MASS]
     return (-mu_eff * vr0 - body * vr0, -mu_eff * vr1 - body * vr1, -thrust / p[P_MASS] - body * vr2)
 
@@ -111,47 +121,47 @@ def derivative(x: np.ndarray, cmd: np.ndarray, wind_ned: np.ndarray, p: np.ndarr
         xdot: output (17,).
     """
     f0, f1, f2 = specific_force_body(x, wind_ned, p)
-    a0, a1, a2 = body_to_ned(x[6:10], f0, f1, f2)
-    xdot[0] = x[3]
-    xdot[1] = x[4]
-    xdot[2] = x[5]
-    xdot[3] = a0
-    xdot[4] = a1
-    xdot[5] = a2 + p[P_G]
-    qw, qx, qy, qz = x[6], x[7], x[8], x[9]
-    wx, wy, wz = x[10], x[11], x[12]
-    xdot[6] = 0.5 * (-qx * wx - qy * wy - qz * wz)
-    xdot[7] = 0.5 * (qw * wx + qy * wz - qz * wy)
-    xdot[8] = 0.5 * (qw * wy - qx * wz + qz * wx)
-    xdot[9] = 0.5 * (qw * wz + qx * wy - qy * wx)
+    a0, a1, a2 = body_to_ned(x[I_QUAT : I_QUAT + 4], f0, f1, f2)
+    xdot[I_POS] = x[I_VEL]
+    xdot[I_POS + 1] = x[I_VEL + 1]
+    xdot[I_POS + 2] = x[I_VEL + 2]
+    xdot[I_VEL] = a0
+    xdot[I_VEL + 1] = a1
+    xdot[I_VEL + 2] = a2 + p[P_G]
+    qw, qx, qy, qz = x[I_QUAT], x[I_QUAT + 1], x[I_QUAT + 2], x[I_QUAT + 3]
+    wx, wy, wz = x[I_OMEGA], x[I_OMEGA + 1], x[I_OMEGA + 2]
+    xdot[I_QUAT] = 0.5 * (-qx * wx - qy * wy - qz * wz)
+    xdot[I_QUAT + 1] = 0.5 * (qw * wx + qy * wz - qz * wy)
+    xdot[I_QUAT + 2] = 0.5 * (qw * wy - qx * wz + qz * wx)
+    xdot[I_QUAT + 3] = 0.5 * (qw * wz + qx * wy - qy * wx)
     kt = p[P_KT]
-    t1 = kt * x[13] * x[13]
-    t2 = kt * x[14] * x[14]
-    t3 = kt * x[15] * x[15]
-    t4 = kt * x[16] * x[16]
+    t1 = kt * x[I_ROTOR] * x[I_ROTOR]
+    t2 = kt * x[I_ROTOR + 1] * x[I_ROTOR + 1]
+    t3 = kt * x[I_ROTOR + 2] * x[I_ROTOR + 2]
+    t4 = kt * x[I_ROTOR + 3] * x[I_ROTOR + 3]
     a = p[P_A]
     tau_x = a * (-t1 + t2 + t3 - t4)
     tau_y = a * (t1 - t2 + t3 - t4)
     tau_z = p[P_KAPPA] * (t1 + t2 - t3 - t4)
     # Rotor angular momentum along +z (FRD) is -J_r sum s_i Omega_i; gyroscopic torque -w x h_r.
-    h_r = p[P_JR] * (x[13] + x[14] - x[15] - x[16])
+    h_r = p[P_JR] * (x[I_ROTOR] + x[I_ROTOR + 1] - x[I_ROTOR + 2] - x[I_ROTOR + 3])
     tau_x += wy * h_r
     tau_y -= wx * h_r
     ixx, iyy, izz = p[P_IXX], p[P_IYY], p[P_IZZ]
-    xdot[10] = (tau_x - (izz - iyy) * wy * wz) / ixx
-    xdot[11] = (tau_y - (ixx - izz) * wz * wx) / iyy
-    xdot[12] = (tau_z - (iyy - ixx) * wx * wy) / izz
+    xdot[I_OMEGA] = (tau_x - (izz - iyy) * wy * wz) / ixx
+    xdot[I_OMEGA + 1] = (tau_y - (ixx - izz) * wz * wx) / iyy
+    xdot[I_OMEGA + 2] = (tau_z - (iyy - ixx) * wx * wy) / izz
     omax = p[P_OMEGA_MAX]
     for i in range(4):
         c = min(max(cmd[i], 0.0), omax)
-        xdot[13 + i] = (c - x[13 + i]) / p[P_TAU_M]
+        xdot[I_ROTOR + i] = (c - x[I_ROTOR + i]) / p[P_TAU_M]
 
 
 @numba.njit(cache=True, error_model="numpy")
 def normalize_quaternion(x: np.ndarray) -> None:
-    """Renormalise x[6:10] in place."""
-    n = math.sqrt(x[6] * x[6] + x[7] * x[7] + x[8] * x[8] + x[9] * x[9])
-    for i in range(6, 10):
+    """Renormalise x[I_QUAT : I_QUAT + 4] in place."""
+    n = math.sqrt(sum_sq4(x, I_QUAT))
+    for i in range(I_QUAT, I_QUAT + 4):
         x[i] /= n
 
 
@@ -183,11 +193,11 @@ def rk4_step(
 @numba.njit(cache=True, error_model="numpy")
 def _levelling_rate(x: np.ndarray) -> None:
     """Set the body rate of a landed vehicle: roll/pitch back to level on its legs, no yaw."""
-    d0, d1, _ = ned_to_body(x[6:10], 0.0, 0.0, 1.0)
+    d0, d1, _ = ned_to_body(x[I_QUAT : I_QUAT + 4], 0.0, 0.0, 1.0)
     k = 1.0 / GROUND_LEVELLING_TAU_S
-    x[10] = -k * d1
-    x[11] = k * d0
-    x[12] = 0.0
+    x[I_OMEGA] = -k * d1
+    x[I_OMEGA + 1] = k * d0
+    x[I_OMEGA + 2] = 0.0
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -219,30 +229,30 @@ def step(
     if on_ground:
         # Lift off only when the thrust's vertical component beats gravity.
         derivative(x, cmd, wind_ned, p, work[0])
-        if work[0][5] < 0.0:
+        if work[0][I_VEL + 2] < 0.0:
             on_ground = False
     stop_n = stop_e = stop_d = 0.0  # the touchdown's deceleration this step, NED, m/s^2
     if on_ground:
-        p_n, p_e = x[0], x[1]
+        p_n, p_e = x[I_POS], x[I_POS + 1]
         _levelling_rate(x)
-        for i in range(3, 6):
+        for i in range(I_VEL, I_VEL + 3):
             x[i] = 0.0
         rk4_step(x, cmd, wind_ned, dt_s, p, work)
-        x[0], x[1], x[2] = p_n, p_e, 0.0
-        for i in range(3, 6):
+        x[I_POS], x[I_POS + 1], x[I_POS + 2] = p_n, p_e, 0.0
+        for i in range(I_VEL, I_VEL + 3):
             x[i] = 0.0
         _levelling_rate(x)
     else:
         rk4_step(x, cmd, wind_ned, dt_s, p, work)
-        if x[2] >= 0.0 and x[5] >= 0.0:
-            stop_n, stop_e, stop_d = -x[3] / dt_s, -x[4] / dt_s, -x[5] / dt_s
-            x[2] = 0.0
-            for i in range(3, 6):
+        if x[I_POS + 2] >= 0.0 and x[I_VEL + 2] >= 0.0:
+            stop_n, stop_e, stop_d = -x[I_VEL] / dt_s, -x[I_VEL + 1] / dt_s, -x[I_VEL + 2] / dt_s
+            x[I_POS + 2] = 0.0
+            for i in range(I_VEL, I_VEL + 3):
                 x[i] = 0.0
             on_ground = True
             _levelling_rate(x)
     if on_ground:
-        f0, f1, f2 = ned_to_body(x[6:10], stop_n, stop_e, stop_d - p[P_G])
+        f0, f1, f2 = ned_to_body(x[I_QUAT : I_QUAT + 4], stop_n, stop_e, stop_d - p[P_G])
     else:
         f0, f1, f2 = specific_force_body(x, wind_ned, p)
     f_body[0], f_body[1], f_body[2] = f0, f1, f2

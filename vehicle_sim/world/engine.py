@@ -95,6 +95,10 @@ PPOW0, PPOW1 = PARAM_LAYOUT["power"]
 PWM0, PWM1 = PARAM_LAYOUT["wind_mean"]
 PFN0, PFN1 = PARAM_LAYOUT["field_ned"]
 P_CG_HEIGHT, P_HOME_ALT, P_DT = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["scalars"][1])
+# Blocks of the rigid-body state x (`dynamics`), as plain ints for slicing in kernels.
+P0, P1 = dynamics.I_POS, dynamics.I_POS + 3
+V0, V1 = dynamics.I_VEL, dynamics.I_VEL + 3
+Q0, Q1 = dynamics.I_QUAT, dynamics.I_QUAT + 4
 
 # Output row layout: [kind, t_s, payload...].
 ROW_KIND, ROW_T = 0, 1
@@ -264,12 +268,12 @@ def _run(
         )
         og = dynamics.step(x, cmd, wind_now, dt_s, dyn_p, work, ist[I_ON_GROUND] != 0, force)
         ist[I_ON_GROUND] = 1 if og else 0
-        battery.battery_step(x[13:17], dt_s, bat_s, bat_p)
+        battery.battery_step(x[dynamics.I_ROTOR : dynamics.I_ROTOR + 4], dt_s, bat_s, bat_p)
         k += 1
         ist[I_STEP] = k
         t = k * dt_s
         for i in range(3):
-            st[IO0 + i] += x[10 + i]
+            st[IO0 + i] += x[dynamics.I_OMEGA + i]
             st[IF0 + i] += force[i]
         flow.flow_accumulate(x, cg_h, dt_s, flow_acc)
 
@@ -289,7 +293,7 @@ def _run(
             row[8] = temp
             rows += 1
         if k % p_mag == 0:
-            b0, b1, b2 = dynamics.ned_to_body(x[6:10], field_ned[0], field_ned[1], field_ned[2])
+            b0, b1, b2 = dynamics.ned_to_body(x[Q0:Q1], field_ned[0], field_ned[1], field_ned[2])
             body[0], body[1], body[2] = b0, b1, b2
             _window_offset(mag_events, t, 3, tmp3)
             row = out[rows]
@@ -307,10 +311,10 @@ def _run(
             rows += 1
         if k % p_baro == 0:
             _window_offset(baro_events, t, 1, tmp3)
-            thrust = dyn_p[dynamics.P_KT] * (x[13] * x[13] + x[14] * x[14] + x[15] * x[15] + x[16] * x[16])
+            thrust = dyn_p[dynamics.P_KT] * dynamics.sum_sq4(x, dynamics.I_ROTOR)
             alt = baro.baro_measure(
-                home_alt_m - x[2],
-                cg_h - x[2],
+                home_alt_m - x[dynamics.I_POS + 2],
+                cg_h - x[dynamics.I_POS + 2],
                 thrust / weight_n,
                 tmp3[0],
                 baro_s,
@@ -361,7 +365,7 @@ def _run(
             row[ROW_KIND] = KIND_GPS
             row[ROW_T] = t
             gps.gps_measure(
-                x[0:3], x[3:6], gps_s, gps_p, _take(noise, ist, STREAM_GPS, gps.N_NOISE), row[2:5], row[5:8]
+                x[P0:P1], x[V0:V1], gps_s, gps_p, _take(noise, ist, STREAM_GPS, gps.N_NOISE), row[2:5], row[5:8]
             )
             rows += 1
         done += 1
@@ -388,7 +392,7 @@ def truth_extras(st: np.ndarray, par: np.ndarray, ist: np.ndarray, out: np.ndarr
     if ist[I_ON_GROUND]:
         out[0:3] = 0.0
     else:
-        a0, a1, a2 = dynamics.body_to_ned(x[6:10], st[F0], st[F0 + 1], st[F0 + 2])
+        a0, a1, a2 = dynamics.body_to_ned(x[Q0:Q1], st[F0], st[F0 + 1], st[F0 + 2])
         out[0], out[1], out[2] = a0, a1, a2 + dyn_p[dynamics.P_G]
     imu_p = par[PI0:PI1]
     temp = imu.imu_temperature_c(ist[I_STEP] * par[P_DT], imu_p)

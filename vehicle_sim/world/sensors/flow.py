@@ -25,6 +25,7 @@ import numba
 import numpy as np
 
 from vehicle_sim.world.config import check
+from vehicle_sim.world.dynamics import I_OMEGA, I_POS, I_QUAT, I_VEL
 
 # Accumulator layout (reset every window).
 A_FLOW = slice(0, 2)
@@ -104,8 +105,8 @@ def flow_reset(acc: np.ndarray) -> None:
 @numba.njit(cache=True, error_model="numpy")
 def boresight_range_m(x: np.ndarray, cg_height_m: float) -> float:
     """Range from the CG to flat ground along body +z, m; inf when looking at the sky."""
-    cos_tilt = 1.0 - 2.0 * (x[7] * x[7] + x[8] * x[8])
-    height = cg_height_m - x[2]
+    cos_tilt = 1.0 - 2.0 * (x[I_QUAT + 1] * x[I_QUAT + 1] + x[I_QUAT + 2] * x[I_QUAT + 2])
+    height = cg_height_m - x[I_POS + 2]
     if cos_tilt <= 1e-3:
         return math.inf
     return max(height, 0.0) / cos_tilt
@@ -115,11 +116,11 @@ def boresight_range_m(x: np.ndarray, cg_height_m: float) -> float:
 def los_rate(x: np.ndarray, cg_height_m: float) -> tuple[float, float]:
     """True flow rates (F_x, F_y), rad/s, from the state x (see module docstring)."""
     r = max(boresight_range_m(x, cg_height_m), 1e-3)
-    w, qx, qy, qz = x[6], x[7], x[8], x[9]
-    v0, v1, v2 = x[3], x[4], x[5]
+    w, qx, qy, qz = x[I_QUAT], x[I_QUAT + 1], x[I_QUAT + 2], x[I_QUAT + 3]
+    v0, v1, v2 = x[I_VEL], x[I_VEL + 1], x[I_VEL + 2]
     vbx = (1 - 2 * (qy * qy + qz * qz)) * v0 + 2 * (qx * qy + w * qz) * v1 + 2 * (qx * qz - w * qy) * v2
     vby = 2 * (qx * qy - w * qz) * v0 + (1 - 2 * (qx * qx + qz * qz)) * v1 + 2 * (qy * qz + w * qx) * v2
-    return x[10] - vby / r, x[11] + vbx / r
+    return x[I_OMEGA] - vby / r, x[I_OMEGA + 1] + vbx / r
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -129,7 +130,7 @@ def flow_accumulate(x: np.ndarray, cg_height_m: float, dt_s: float, acc: np.ndar
     acc[0] += fx * dt_s
     acc[1] += fy * dt_s
     for i in range(3):
-        acc[2 + i] += x[10 + i] * dt_s
+        acc[2 + i] += x[I_OMEGA + i] * dt_s
     acc[A_TIME] += dt_s
     acc[A_MAX_RATE] = max(acc[A_MAX_RATE], math.sqrt(fx * fx + fy * fy))
     r = boresight_range_m(x, cg_height_m)
