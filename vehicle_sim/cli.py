@@ -17,6 +17,7 @@ COMMAND_MODULES: list[str] = [
     "vehicle_sim.bench",
     "vehicle_sim.replay.command",
     "vehicle_sim.evaluation.command",
+    "vehicle_sim.campaign.command",
 ]
 
 

@@ -160,14 +160,24 @@ def summarise(series: Sequence[NeesSeries], reports: Sequence[dict]) -> dict:
     """
     if not series or len(series) != len(reports):
         raise ValueError(f"a Monte-Carlo summary needs one NEES series per report, got {len(series)} and {len(reports)}")
+    return {
+        "estimator": reports[0]["estimator"],
+        "attitude_mode": reports[0]["attitude_mode"],
+        "seeds": [int(r["seed"]) for r in reports],
+    } | nees_summary(series) | {"across_seeds": across_seeds(reports)}
+
+
+def nees_summary(series: Sequence[NeesSeries]) -> dict:
+    """The averaged NEES of M runs against its chi-square band, whole error and per block.
+
+    Raises:
+        ValueError: no series given.
+    """
     m = len(series)
     avg = average(series)
     band = mc_band(m, FULL_DOF)
     block_band = mc_band(m, BLOCK_DOF)
     return {
-        "estimator": reports[0]["estimator"],
-        "attitude_mode": reports[0]["attitude_mode"],
-        "seeds": [int(r["seed"]) for r in reports],
         "runs": m,
         "epochs": len(avg.t_s),
         "epoch_time_spread_s": epoch_time_spread_s(series),
@@ -179,7 +189,6 @@ def summarise(series: Sequence[NeesSeries], reports: Sequence[dict]) -> dict:
         "nees_mc_block_mean": {name: _mean_or_none(v) for name, v in avg.blocks.items()},
         "nees_mc_block_band": list(block_band),
         "nees_mc_block_band_fraction": {name: band_fraction(v, block_band) for name, v in avg.blocks.items()},
-        "across_seeds": across_seeds(reports),
     }
 
 

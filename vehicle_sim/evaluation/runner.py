@@ -20,7 +20,7 @@ from vehicle_sim.evaluation.report import score
 from vehicle_sim.evaluation.scenarios import EvalScenario
 from vehicle_sim.nav.estimator import Estimator
 from vehicle_sim.simulate import SimResult, simulate
-from vehicle_sim.world.world import World
+from vehicle_sim.world.world import World, WorldConfig
 
 ESTIMATORS = ("srcdkf", "ekf")
 ATTITUDE_MODES = ("error15", "additive16")
@@ -58,7 +58,8 @@ def check_choice(estimator: str, attitude_mode: str) -> None:
 _warm: set[str] = set()
 
 
-def _warm_up(scenario: EvalScenario, estimator: str, attitude_mode: str) -> None:
+def warm_kernels(scenario: EvalScenario, estimator: str, attitude_mode: str) -> None:
+    """Fly the short untimed warm-up once per estimator kind and process (numba compiles or loads its kernels)."""
     key = f"{estimator}/{attitude_mode}"
     if key in _warm:
         return
@@ -77,6 +78,7 @@ def run(
     seed: int = 0,
     progress: Callable[[float], None] | None = None,
     warm_up: bool = True,
+    world_config: WorldConfig | None = None,
 ) -> EvalRun:
     """Fly `scenario` and score it.
 
@@ -87,13 +89,14 @@ def run(
         seed: the world seed (same seed, same sensor streams for both estimators).
         progress: called with the simulated time every 30 s of it.
         warm_up: fly a short untimed flight first (once per estimator kind and process).
+        world_config: vehicle and sensor models (default `WorldConfig()`; campaigns scale sensor errors).
 
     Raises:
         ValueError: a bad estimator/attitude choice, or a mission or parameter the vehicle refuses.
     """
     check_choice(estimator, attitude_mode)
     if warm_up:
-        _warm_up(scenario, estimator, attitude_mode)
+        warm_kernels(scenario, estimator, attitude_mode)
     params = ParamStore(scenario.params)
     proxies: list[RecordingEstimator] = []
 
@@ -112,6 +115,7 @@ def run(
         seed=seed,
         commands=scenario.commands,
         home=scenario.home,
+        world_config=world_config,
         estimator_factory=factory,
     )
     wall_s = time.perf_counter() - t0
