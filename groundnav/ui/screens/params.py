@@ -16,6 +16,7 @@ from groundnav.formats.params import ParamFileError, read_params, write_params
 from groundnav.ui.screens.param_diff import ParamChange, ParamDiffScreen
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import ParamView
+from groundnav.ui.widgets.edit_field import EditField
 from groundnav.ui.widgets.file_picker import FilePicker
 
 PARAM_SUFFIXES = (".params", ".param", ".parm", ".txt")
@@ -82,9 +83,9 @@ class ParamsPane(Vertical):
 
     def compose(self) -> ComposeResult:
         """Search field, table, edit field, status."""
-        yield Input(placeholder="/ search parameters (substring)", id="params-search")
+        yield EditField(placeholder="/ search parameters (substring)", id="params-search")
         yield DataTable(cursor_type="row", zebra_stripes=True, id="params-table")
-        yield Input(id="params-edit", classes="hidden")
+        yield EditField(id="params-edit", classes="hidden")
         yield Label(self._message, id="params-status")
 
     def on_mount(self) -> None:

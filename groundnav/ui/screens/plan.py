@@ -26,6 +26,7 @@ from groundnav.model.mission import (
 from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
+from groundnav.ui.widgets.edit_field import EditField
 from groundnav.ui.widgets.file_picker import FilePicker
 from groundnav.ui.widgets.local_map import LocalMap
 from groundnav.ui.widgets.mission_table import MissionTable
@@ -100,7 +101,7 @@ class PlanPane(Vertical):
             yield MissionTable(id="plan-table")
             yield LocalMap(id="plan-map")
         yield Static(id="plan-error")
-        yield Input(id="plan-edit", classes="hidden")
+        yield EditField(id="plan-edit", classes="hidden")
         with Horizontal(id="plan-transfer"):
             yield ProgressBar(total=1.0, show_eta=False, id="plan-progress")
             yield Label("no transfer yet", id="plan-result")

@@ -12,19 +12,19 @@ from collections.abc import Callable
 
 from textual.binding import Binding
 from textual.markup import escape
-from textual.widgets import Input
 
 from groundnav.ui.completion import Completion, candidates_text
+from groundnav.ui.widgets.edit_field import EditField
 
 Completer = Callable[[str], Completion]
 
 
-class CommandLine(Input):
+class CommandLine(EditField):
     """The command-line field.
 
     Args:
         completer: Line -> `Completion`, called on Tab.
-        **kwargs: Passed to `Input`.
+        **kwargs: Passed to `EditField`.
     """
 
     BINDINGS = [

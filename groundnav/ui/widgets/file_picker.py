@@ -11,6 +11,8 @@ from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import DirectoryTree, Input, Label
 
+from groundnav.ui.widgets.edit_field import EditField
+
 
 class _FilteredTree(DirectoryTree):
     """A directory tree showing folders and files with the wanted suffixes."""
@@ -54,7 +56,7 @@ class FilePicker(ModalScreen[Path | None]):
         with Vertical():
             yield Label(f"{self.title_text}  ({', '.join(self.suffixes)}; Enter in the field to accept, Esc to cancel)")
             yield _FilteredTree(self.start_dir, self.suffixes)
-            yield Input(value=str(self.start_dir / self.initial_name) if self.initial_name else "", placeholder="path", id="picker-path")
+            yield EditField(value=str(self.start_dir / self.initial_name) if self.initial_name else "", placeholder="path", id="picker-path")
 
     def on_mount(self) -> None:
         """Focus the name field when saving, the tree when opening."""

@@ -85,3 +85,34 @@ async def test_save_writes_every_parameter(tmp_path: Path):
         await pilot.pause()
         saved = {e.name: e.value for e in read_params(tmp_path / "out.params")}
         assert saved["SYS_AUTOSTART"] == 4001.0 and saved["MPC_XY_CRUISE"] == 2.0 and len(saved) == 5
+
+
+async def send_burst(pilot, app, *keys: str) -> None:
+    """Post keys all at once, as a terminal delivers a fast burst (tmux send-keys), then let them settle.
+
+    A one-character key is typed as that character (its key name as Textual spells it: "." is
+    "."); longer ones are key names ("backspace", "enter").
+    """
+    import unicodedata
+
+    from textual import events
+
+    for key in keys:
+        if len(key) == 1:
+            name = key if key.isalnum() else unicodedata.name(key).lower().replace(" ", "_")
+            app.post_message(events.Key(name, key))
+        else:
+            app.post_message(events.Key(key, None))
+    await pilot.pause(0.3)
+
+
+async def test_a_fast_burst_of_keys_edits_the_value_as_typed():
+    """Backspace and Enter are bindings; they must not overtake the digits typed around them."""
+    app, session = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("e")  # MIS_TAKEOFF_ALT, "5" selected
+        await send_burst(pilot, app, "backspace", "7", ".", "5", "enter")
+        assert session.param_sets == [("MIS_TAKEOFF_ALT", 7.5)]
+        await pilot.press("e")
+        await send_burst(pilot, app, "end", "backspace", "backspace", "backspace", "6", ".", "5", "left", "left", "backspace", "1", "enter")
+        assert session.param_sets[-1] == ("MIS_TAKEOFF_ALT", 1.5)
