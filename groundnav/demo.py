@@ -162,7 +162,7 @@ def demo_app(
         except OSError as exc:
             raise CommandFailed(f"cannot listen on UDP {port}: {exc} (try --port 0)") from None
         app = GroundnavApp(session=LiveSession(station), mission=mission, mission_path=mission_path,
-                           start_screen="fly", notes=DEMO_NOTES)
+                           start_screen="fly", notes=DEMO_NOTES, quit_stops_vehicle=True)
         try:
             yield app, proc
         finally:

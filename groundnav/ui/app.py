@@ -67,6 +67,8 @@ class GroundnavApp(App[None]):
         start_screen: "fly", "plan", "health" or "params".
         refresh_period_s: Poll period, s.
         notes: Lines shown in the messages log at start (hints).
+        quit_stops_vehicle: True when quitting also ends the vehicle (the demo's simulator):
+            the quit dialog says so instead of "the vehicle keeps flying".
     """
 
     CSS_PATH = "groundnav.tcss"
@@ -105,6 +107,7 @@ class GroundnavApp(App[None]):
         start_screen: str = "fly",
         refresh_period_s: float = REFRESH_PERIOD_S,
         notes: tuple[str, ...] = (),
+        quit_stops_vehicle: bool = False,
     ) -> None:
         super().__init__()
         self.session: Session = session if session is not None else OfflineSession()
@@ -113,6 +116,7 @@ class GroundnavApp(App[None]):
         self._start_screen = start_screen
         self.refresh_period_s = refresh_period_s
         self._notes = notes
+        self.quit_stops_vehicle = quit_stops_vehicle
         self.snapshot = Snapshot()
         self.polls = 0
         self._messages_seen = 0
@@ -357,12 +361,30 @@ class GroundnavApp(App[None]):
         self.log_note(f"{message.command.text}: {outcome.text}", SEV_INFO if outcome.ok else SEV_ERROR)
         self.notify(f"{message.command.text}: {outcome.text}", severity="information" if outcome.ok else "error")
 
+    def quit_warning(self) -> str:
+        """What quitting now would do beyond closing the window ("" when nothing)."""
+        status = self.snapshot.status
+        lines = []
+        if status.armed:
+            where = f" at {self.snapshot.flight.alt_rel_m:.1f} m" if math.isfinite(self.snapshot.flight.alt_rel_m) else ""
+            if self.quit_stops_vehicle:
+                lines.append(f"The vehicle is ARMED{where} in {status.mode}. Quitting stops the simulator: the "
+                             "flight ends where it is, nothing lands it. Land first (l on the fly screen) to end it on the ground.")
+            else:
+                lines.append(f"The vehicle is ARMED{where} in {status.mode}: it keeps flying that mode without a "
+                             "ground station, until its data-link-loss failsafe (NAV_DLL_ACT) acts.")
+        if self.plan.transfer_busy:
+            lines.append("A mission transfer is running: the vehicle keeps its old mission or a partial one.")
+        unsaved = self.plan.discard_question()
+        if unsaved:
+            lines.append(f"Quitting discards {unsaved} (ctrl+s saves them).")
+        return " ".join(lines)
+
     async def action_quit(self) -> None:
-        """Quit (ctrl+q); asks first while the vehicle is armed or a transfer is running."""
-        if self.snapshot.status.armed or self.plan.transfer_busy:
-            why = "The vehicle is ARMED." if self.snapshot.status.armed else "A mission transfer is running."
-            self.push_screen(ConfirmDialog("Quit the ground station", f"{why} The vehicle keeps flying on its own."),
-                             lambda yes: self.exit() if yes else None)
+        """Quit (ctrl+q); asks first, saying what happens, while armed, transferring or with unsaved edits."""
+        warning = self.quit_warning()
+        if warning:
+            self.push_screen(ConfirmDialog("Quit the ground station", warning), lambda yes: self.exit() if yes else None)
         else:
             self.exit()
 

@@ -178,9 +178,12 @@ class MissionEditor:
         mission: The initial mission (an empty one when None).
     """
 
-    def __init__(self, mission: Mission | None = None) -> None:
+    def __init__(self, mission: Mission | None = None, source: object = None) -> None:
         self.mission = mission or Mission()
-        self._undo: list[Mission] = []
+        #: Where the mission came from (the planner keeps its file path here): undo restores
+        #: it with the mission, so undoing a file open never shows old items under the new name.
+        self.source = source
+        self._undo: list[tuple[Mission, object]] = []
 
     @property
     def items(self) -> tuple[MissionItem, ...]:
@@ -192,21 +195,33 @@ class MissionEditor:
         """True when there is an edit to undo."""
         return bool(self._undo)
 
-    def _set_items(self, items: tuple[MissionItem, ...] | list[MissionItem]) -> None:
-        self._undo.append(self.mission)
+    def _push(self) -> None:
+        self._undo.append((self.mission, self.source))
         del self._undo[:-UNDO_LIMIT]
+
+    def _set_items(self, items: tuple[MissionItem, ...] | list[MissionItem]) -> None:
+        self._push()
         self.mission = replace(self.mission, items=tuple(items))
 
-    def load(self, mission: Mission) -> None:
-        """Replace the whole mission (a file open or a download); undoable."""
-        self._undo.append(self.mission)
-        self.mission = mission
+    def load(self, mission: Mission, source: object = None) -> None:
+        """Replace the whole mission and its source (a file open or a download); undoable."""
+        self._push()
+        self.mission, self.source = mission, source
+
+    def rename(self, source: object) -> None:
+        """The mission was saved as `source`: it and the edits made since it was loaded now belong there."""
+        for i in range(len(self._undo) - 1, -1, -1):
+            mission, old = self._undo[i]
+            if old != self.source:
+                break
+            self._undo[i] = (mission, source)
+        self.source = source
 
     def undo(self) -> bool:
-        """Revert the last edit; returns False when there was none."""
+        """Revert the last edit (a load reverts to the previous mission and source); False when there was none."""
         if not self._undo:
             return False
-        self.mission = self._undo.pop()
+        self.mission, self.source = self._undo.pop()
         return True
 
     def _new_waypoint_after(self, index: int) -> MissionItem:
@@ -298,7 +313,7 @@ class MissionEditor:
 
     def set_home(self, home: MissionItem | None) -> None:
         """Replace the planned home; undoable."""
-        self._undo.append(self.mission)
+        self._push()
         self.mission = replace(self.mission, planned_home=home)
 
     def problems(self) -> list[MissionValidationError]:

@@ -26,6 +26,7 @@ from groundnav.model.mission import (
 from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
+from groundnav.ui.widgets.confirm import ConfirmDialog
 from groundnav.ui.widgets.edit_field import EditField
 from groundnav.ui.widgets.file_picker import FilePicker
 from groundnav.ui.widgets.local_map import LocalMap
@@ -75,9 +76,12 @@ class PlanPane(Vertical):
     def __init__(self, start_dir: Path | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         self.editor = MissionEditor()
-        self.path: Path | None = None
         self.start_dir = start_dir or Path.cwd()
-        self.dirty = False
+        #: The mission as each file (None: the unsaved plan) was last read or written: the plan
+        #: is dirty when it differs from its file's.
+        self._on_disk: dict[Path | None, Mission] = {None: self.editor.mission}
+        #: Where this session last saved, the save dialog's default; None until a save.
+        self.saved_to: Path | None = None
         #: (row, field) -> (text the user typed that is not a value, why).
         self.rejected: dict[tuple[int, str], tuple[str, str]] = {}
         self.range_anchor: int | None = None
@@ -109,6 +113,16 @@ class PlanPane(Vertical):
     def on_mount(self) -> None:
         """Draw the empty plan."""
         self.refresh_view()
+
+    @property
+    def path(self) -> Path | None:
+        """The file the plan belongs to (None: not saved yet); undo restores it with the items."""
+        return self.editor.source
+
+    @property
+    def dirty(self) -> bool:
+        """True when the plan differs from what its file holds (always, for an unsaved non-empty plan)."""
+        return self._on_disk.get(self.path) != self.editor.mission
 
     # ----- drawing -------------------------------------------------------------
 
@@ -191,7 +205,6 @@ class PlanPane(Vertical):
         return out
 
     def _after_edit(self, cursor_row: int | None = None) -> None:
-        self.dirty = True
         self.refresh_view()
         if cursor_row is not None and self.editor.items:
             self.table.move_cursor(row=cursor_row)
@@ -199,10 +212,10 @@ class PlanPane(Vertical):
     # ----- mission replacement (files, downloads) -------------------------------
 
     def set_mission(self, mission: Mission, path: Path | None, dirty: bool = False) -> None:
-        """Show a mission from a file or the vehicle (undoable)."""
-        self.editor.load(mission)
-        self.path = path
-        self.dirty = dirty
+        """Show a mission from a file or the vehicle (undoable: undo brings back the previous file too)."""
+        self.editor.load(mission, path)
+        if not dirty:
+            self._on_disk[path] = mission
         self.rejected.clear()
         self.range_anchor = None
         self.refresh_view()
@@ -225,8 +238,9 @@ class PlanPane(Vertical):
         except (OSError, ValueError) as exc:
             self._error(f"cannot save {path}: {exc}")
             return False
-        self.path = path
-        self.dirty = False
+        self.editor.rename(path)
+        self._on_disk[path] = self.editor.mission
+        self.saved_to = path
         self.refresh_view()
         self.app.notify(f"saved {path}")
         return True
@@ -371,8 +385,23 @@ class PlanPane(Vertical):
             self.editor.set_home(planned_home(lat, lon, alt))
             self._after_edit()
 
+    def discard_question(self) -> str:
+        """What unsaved edits an action would throw away ("" when none)."""
+        if not self.dirty or not (self.editor.items or self.path):
+            return ""
+        return f"the unsaved edits to {self.path.name if self.path else 'the plan'}"
+
     def action_open(self) -> None:
-        """Pick a mission file to open."""
+        """Pick a mission file to open (asking first when that would discard unsaved edits)."""
+        unsaved = self.discard_question()
+        if unsaved:
+            self.app.push_screen(
+                ConfirmDialog(f"Open another mission and discard {unsaved}", "ctrl+s saves them first."),
+                lambda yes: self._pick_to_open() if yes else None)
+        else:
+            self._pick_to_open()
+
+    def _pick_to_open(self) -> None:
         start = self.path.parent if self.path else self.start_dir
         self.app.push_screen(FilePicker("Open mission", start, MISSION_SUFFIXES), self._opened)
 
@@ -380,14 +409,33 @@ class PlanPane(Vertical):
         if path is not None:
             self.open_path(path)
 
+    def default_save_path(self) -> Path:
+        """The save dialog's proposal: where this session last saved this plan, else a new file.
+
+        Never an existing file the user did not save to: an opened file (a shipped example,
+        another mission) is only overwritten by typing its name.
+        """
+        if self.saved_to is not None and self.saved_to == self.path:
+            return self.saved_to
+        folder = self.saved_to.parent if self.saved_to is not None else self.start_dir
+        stem, suffix = (self.path.stem, self.path.suffix) if self.path else ("mission", ".plan")
+        candidate, n = folder / f"{stem}{suffix}", 2
+        while candidate.exists():
+            candidate, n = folder / f"{stem}-{n}{suffix}", n + 1
+        return candidate
+
     def action_save(self) -> None:
         """Pick a file name to save to (.plan or .waypoints)."""
-        start = self.path.parent if self.path else self.start_dir
-        name = self.path.name if self.path else "mission.plan"
-        self.app.push_screen(FilePicker("Save mission as", start, MISSION_SUFFIXES, name), self._saved)
+        proposal = self.default_save_path()
+        self.app.push_screen(FilePicker("Save mission as", proposal.parent, MISSION_SUFFIXES, proposal.name), self._saved)
 
     def _saved(self, path: Path | None) -> None:
-        if path is not None:
+        if path is None:
+            return
+        if path.exists() and path != self.saved_to:
+            self.app.push_screen(ConfirmDialog(f"Overwrite {path}", "The file exists; Esc keeps it."),
+                                 lambda yes: self.save_path(path) if yes else None)
+        else:
             self.save_path(path)
 
     # ----- transfers ---------------------------------------------------------------

@@ -1,10 +1,15 @@
-"""A file picker for mission and parameter files: a directory tree plus a name field."""
+"""A file picker for mission and parameter files: a directory tree plus a path field.
+
+Typing always goes to the path field, even while the tree has focus, and Enter opens
+what was typed: a highlighted tree node is only taken when it is chosen (Enter on it).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
 
+from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical
@@ -71,11 +76,25 @@ class FilePicker(ModalScreen[Path | None]):
         field.value = str(event.path)
         field.focus()
 
+    def on_key(self, event: events.Key) -> None:
+        """A character typed in the tree (the field consumes its own) goes to the path field.
+
+        Keys of a fast burst already on their way to the tree arrive here in order too;
+        focus moves at once, so Enter submits the field rather than the highlighted node.
+        """
+        if not event.is_printable or event.key == "space":  # space opens a folder in the tree
+            return
+        event.stop()
+        event.prevent_default()
+        field = self.query_one("#picker-path", Input)
+        self.set_focus(field)
+        field.insert_text_at_cursor(event.character or "")
+
     def on_input_submitted(self, event: Input.Submitted) -> None:
-        """Accept the typed path."""
+        """Accept the typed path (relative to the folder shown)."""
         text = event.value.strip()
         if text:
-            self.dismiss(Path(text).expanduser())
+            self.dismiss(self.start_dir / Path(text).expanduser())
 
     def action_cancel(self) -> None:
         """Close without a path."""

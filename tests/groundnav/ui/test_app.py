@@ -190,3 +190,19 @@ async def test_a_failing_snapshot_is_reported_once_and_the_app_keeps_running():
         assert app.messages_log.lines_added == 1
         await pilot.press("2")
         assert app.switcher.current == "plan"
+
+
+async def test_the_demo_quit_dialog_says_the_simulator_stops_with_the_vehicle_in_the_air():
+    from dataclasses import replace
+
+    from tests.groundnav.ui.frozen import flying_snapshot
+
+    for stops, says, never in ((True, "Quitting stops the simulator", "keeps flying"), (False, "keeps flying", "simulator")):
+        app = GroundnavApp(session=ScriptedSession(flying_snapshot()), quit_stops_vehicle=stops)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause(0.15)
+            await pilot.press("ctrl+q")
+            detail = app.screen.detail
+            assert isinstance(app.screen, ConfirmDialog) and "ARMED at 5.0 m in MISSION" in detail
+            assert says in detail and never not in detail
+            await pilot.press("n")

@@ -100,7 +100,7 @@ async def test_save_and_open_through_the_file_picker(tmp_path: Path):
         await pilot.press("enter")
         await pilot.pause()
         assert (tmp_path / "picked.waypoints").exists()
-        await pilot.press("x", "x", "ctrl+o")
+        await pilot.press("x", "x", "ctrl+o", "y")  # y: discard the unsaved deletions
         await pilot.pause()
         field = app.screen.query_one("#picker-path")
         field.value = str(tmp_path / "picked.waypoints")
@@ -281,3 +281,117 @@ async def test_empty_plan_with_nothing_known_shows_no_marker():
         await pilot.pause()
         assert app.query_one(PlanPane).upload_note == ""
         assert "●" not in summary(app) and "✓" not in summary(app)
+
+
+def write_plan(path: Path, n_items: int) -> Path:
+    """A .plan with `n_items` waypoints, saved through the formats layer."""
+    from groundnav.formats.mission_file import save_mission
+    from groundnav.model.mission import waypoint
+
+    save_mission(Mission(items=tuple(waypoint(47.398 + i * 1e-4, 8.546, 10.0) for i in range(n_items)), planned_home=HOME), path)
+    return path
+
+
+async def test_ctrl_o_asks_before_discarding_unsaved_edits(tmp_path: Path):
+    from groundnav.ui.widgets.confirm import ConfirmDialog
+    from groundnav.ui.widgets.file_picker import FilePicker
+
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        plan.start_dir = tmp_path
+        await pilot.press("a", "ctrl+o")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and "unsaved edits" in app.screen.question
+        await pilot.press("n")
+        await pilot.pause()
+        assert not isinstance(app.screen, (ConfirmDialog, FilePicker)) and len(plan.editor.items) == 1
+        await pilot.press("ctrl+o", "y")
+        await pilot.pause()
+        assert isinstance(app.screen, FilePicker)
+
+
+async def test_ctrl_q_asks_before_discarding_unsaved_edits():
+    from groundnav.ui.widgets.confirm import ConfirmDialog
+
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("a", "ctrl+q")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and "unsaved edits" in app.screen.detail
+        await pilot.press("n")
+        assert app.is_running
+
+
+async def test_undo_after_opening_a_file_brings_back_the_previous_file_and_its_name(tmp_path: Path):
+    loop, hover = write_plan(tmp_path / "loop.plan", 4), write_plan(tmp_path / "hover.plan", 2)
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        app.run_command_line(f"wp load {loop}")
+        await pilot.press("a")  # an unsaved edit to loop.plan
+        app.run_command_line(f"wp load {hover}")
+        await pilot.pause()
+        assert plan.path == hover and len(plan.editor.items) == 2 and not plan.dirty
+        await pilot.press("u")
+        assert plan.path == loop and len(plan.editor.items) == 5
+        assert "loop.plan*" in summary(app) and "hover.plan" not in summary(app)
+        await pilot.press("u")
+        assert plan.path == loop and len(plan.editor.items) == 4 and not plan.dirty
+
+
+async def test_the_save_dialog_never_proposes_an_opened_file(tmp_path: Path):
+    shipped = write_plan(tmp_path / "loop.plan", 4)
+    work = tmp_path / "work"
+    work.mkdir()
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        plan.start_dir = work
+        app.run_command_line(f"wp load {shipped}")
+        await pilot.press("a", "ctrl+s")
+        await pilot.pause()
+        assert app.screen.query_one("#picker-path").value == str(work / "loop.plan")
+        await pilot.press("enter")
+        await pilot.pause()
+        assert len(load_mission(work / "loop.plan").items) == 5 and len(load_mission(shipped).items) == 4
+        await pilot.press("a", "ctrl+s")  # now the plan is the one saved: ctrl+s saves there again
+        await pilot.pause()
+        assert app.screen.query_one("#picker-path").value == str(work / "loop.plan")
+        await pilot.press("enter")
+        await pilot.pause()
+        assert len(load_mission(work / "loop.plan").items) == 6
+
+
+async def test_saving_over_another_existing_file_asks_first(tmp_path: Path):
+    from groundnav.ui.widgets.confirm import ConfirmDialog
+
+    other = write_plan(tmp_path / "other.plan", 3)
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        plan.start_dir = tmp_path
+        await pilot.press("a", "ctrl+s")
+        await pilot.pause()
+        app.screen.query_one("#picker-path").value = str(other)
+        await pilot.press("enter")
+        await pilot.pause()
+        assert isinstance(app.screen, ConfirmDialog) and "Overwrite" in app.screen.question
+        await pilot.press("n")
+        await pilot.pause()
+        assert len(load_mission(other).items) == 3
+
+
+async def test_a_path_typed_while_the_tree_has_focus_is_the_one_opened(tmp_path: Path):
+    from tests.groundnav.ui.test_params_screen import send_burst
+
+    write_plan(tmp_path / "aaa.plan", 4)  # the tree highlights this one first
+    write_plan(tmp_path / "typed.plan", 2)
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        plan.start_dir = tmp_path
+        await pilot.press("ctrl+o")
+        await pilot.pause(0.3)
+        await send_burst(pilot, app, *"typed.plan", "enter")
+        assert plan.path == tmp_path / "typed.plan" and len(plan.editor.items) == 2
