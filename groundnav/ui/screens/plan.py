@@ -21,6 +21,7 @@ from groundnav.model.mission import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     Mission,
     MissionItem,
+    MissionValidationError,
     planned_home,
 )
 from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
@@ -168,13 +169,25 @@ class PlanPane(Vertical):
         self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii)
         self.query_one("#plan-summary", Static).update(self.summary_text())
         error = self.query_one("#plan-error", Static)
-        lines = [f"item {row}, {COLUMN_BY_FIELD[field].label}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
-        lines += [str(p) for p in problems]
+        lines = self.problem_lines(problems)
         if lines:
             more = f" (+{len(lines) - 3} more)" if len(lines) > 3 else ""
             error.update(Text(f"{len(lines)} problem(s): " + "; ".join(lines[:3]) + more, "bold red"))
         else:
             error.update(Text("mission valid", "green"))
+
+    def problem_lines(self, problems: list[MissionValidationError] | None = None) -> list[str]:
+        """Every reason the plan cannot be saved or uploaded: cells holding text that is not a
+        value (the mission still has the old value there), then the mission's validation problems."""
+        lines = [f"item {row}, {COLUMN_BY_FIELD[field].label}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
+        return lines + [str(p) for p in (self.editor.problems() if problems is None else problems)]
+
+    def _refuse_if_invalid(self, what: str) -> bool:
+        """Report and return True when the plan has problems: an invalid plan is never saved or sent."""
+        lines = self.problem_lines()
+        if lines:
+            self._error(f"not {what}: fix {len(lines)} problem(s) first - {lines[0]}")
+        return bool(lines)
 
     def show_vehicle_item(self, seq: int) -> None:
         """Mark the item the vehicle is flying to (from the poll); redraws only on change."""
@@ -232,7 +245,9 @@ class PlanPane(Vertical):
         return True
 
     def save_path(self, path: Path) -> bool:
-        """Save the planner's mission to a file (.plan or .waypoints by suffix)."""
+        """Save the planner's mission to a file (.plan or .waypoints by suffix); refused while it has problems."""
+        if self._refuse_if_invalid("saved"):
+            return False
         try:
             save_mission(self.editor.mission, path)
         except (OSError, ValueError) as exc:
@@ -442,9 +457,7 @@ class PlanPane(Vertical):
 
     def action_upload(self) -> None:
         """Send the mission to the vehicle (refused while the plan has problems)."""
-        problems = self.editor.problems()
-        if problems:
-            self._error(f"not uploaded: fix {len(problems)} problem(s) first - {problems[0]}")
+        if self._refuse_if_invalid("uploaded"):
             return
         if not self.editor.items:
             self._error("not uploaded: the plan is empty (use wp clear to clear the vehicle)")

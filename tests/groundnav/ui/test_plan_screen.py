@@ -395,3 +395,31 @@ async def test_a_path_typed_while_the_tree_has_focus_is_the_one_opened(tmp_path:
         await pilot.pause(0.3)
         await send_burst(pilot, app, *"typed.plan", "enter")
         assert plan.path == tmp_path / "typed.plan" and len(plan.editor.items) == 2
+
+
+async def test_invalid_values_are_never_saved_or_uploaded(tmp_path: Path):
+    session = ScriptedSession()
+    app = planner_app(session=session)
+    async with app.run_test(size=(80, 24)) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "right", "right", "right", "e")
+        await enter_text(pilot, app, "abc")  # refused: the item still holds 10.0, which must not be saved in its place
+        for attempt in ("wp save {}", "wp upload"):
+            app.run_command_line(attempt.format(tmp_path / "mine.plan"))
+            await pilot.pause()
+            assert "is not a number" in str(app.query_one("#plan-error").render())
+        assert not (tmp_path / "mine.plan").exists() and session.uploads == []
+        await pilot.press("e")
+        await enter_text(pilot, app, "12")
+        await pilot.press("right", "e")  # acceptance radius
+        await enter_text(pilot, app, "-2")
+        app.run_command_line(f"wp save {tmp_path / 'mine.plan'}")
+        await pilot.pause()
+        assert "not saved" in str(app.query_one("#plan-error").render()) and "acceptance radius -2" in str(app.query_one("#plan-error").render())
+        assert not (tmp_path / "mine.plan").exists()
+        await pilot.press("e")
+        await enter_text(pilot, app, "2")
+        app.run_command_line(f"wp save {tmp_path / 'mine.plan'}")
+        await pilot.pause()
+        assert [(it.alt_m, it.param2) for it in load_mission(tmp_path / "mine.plan").items] == [(12.0, 2.0)]
+        assert not plan.dirty
