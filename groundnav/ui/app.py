@@ -17,6 +17,7 @@ from pathlib import Path
 
 from textual.app import App, ComposeResult
 from textual.binding import Binding
+from textual.keys import format_key
 from textual.message import Message
 from textual.suggester import SuggestFromList
 from textual.widgets import ContentSwitcher, Input
@@ -400,4 +401,10 @@ class GroundnavApp(App[None]):
 
 
 def _describe(bindings: list[Binding]) -> list[tuple[str, str]]:
-    return [(b.key.replace(",", " / "), b.description) for b in bindings if b.description]
+    """(keys as the user presses them, description): "?" and ":", not "question_mark" and "colon"."""
+    return [(" / ".join(_key_name(k) for k in b.key.split(",")), b.description) for b in bindings if b.description]
+
+
+def _key_name(key: str) -> str:
+    *modifiers, base = key.split("+")
+    return "+".join([*modifiers, format_key(base)])

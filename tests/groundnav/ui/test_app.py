@@ -138,6 +138,9 @@ async def test_help_lists_every_binding_and_the_command_vocabulary():
         del text  # the tables render lazily; check the data the screen was built from
         keys = {desc for _, group in app.screen.key_groups for _, desc in group}
         assert {"Arm", "Add", "Undo", "Upload", "Search", "Quit", "Command"} <= keys
+        names = {key: desc for _, group in app.screen.key_groups for key, desc in group}
+        assert names[":"] == "Command" and names["? / f10"] == "Help" and names["/"] == "Search"
+        assert not [k for k in names if any(word in k for word in ("question_mark", "colon", "slash"))]
         await pilot.press("escape")
         assert not isinstance(app.screen, HelpScreen)
 
