@@ -1,15 +1,22 @@
-"""A file picker for mission and parameter files: a directory tree plus a name field."""
+"""A file picker for mission and parameter files: a directory tree plus a path field.
+
+Typing always goes to the path field, even while the tree has focus, and Enter opens
+what was typed: a highlighted tree node is only taken when it is chosen (Enter on it).
+"""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from pathlib import Path
 
+from textual import events
 from textual.app import ComposeResult
 from textual.binding import Binding
 from textual.containers import Vertical
 from textual.screen import ModalScreen
 from textual.widgets import DirectoryTree, Input, Label
+
+from groundnav.ui.widgets.edit_field import EditField
 
 
 class _FilteredTree(DirectoryTree):
@@ -54,7 +61,7 @@ class FilePicker(ModalScreen[Path | None]):
         with Vertical():
             yield Label(f"{self.title_text}  ({', '.join(self.suffixes)}; Enter in the field to accept, Esc to cancel)")
             yield _FilteredTree(self.start_dir, self.suffixes)
-            yield Input(value=str(self.start_dir / self.initial_name) if self.initial_name else "", placeholder="path", id="picker-path")
+            yield EditField(value=str(self.start_dir / self.initial_name) if self.initial_name else "", placeholder="path", id="picker-path")
 
     def on_mount(self) -> None:
         """Focus the name field when saving, the tree when opening."""
@@ -69,11 +76,25 @@ class FilePicker(ModalScreen[Path | None]):
         field.value = str(event.path)
         field.focus()
 
+    def on_key(self, event: events.Key) -> None:
+        """A character typed in the tree (the field consumes its own) goes to the path field.
+
+        Keys of a fast burst already on their way to the tree arrive here in order too;
+        focus moves at once, so Enter submits the field rather than the highlighted node.
+        """
+        if not event.is_printable or event.key == "space":  # space opens a folder in the tree
+            return
+        event.stop()
+        event.prevent_default()
+        field = self.query_one("#picker-path", Input)
+        self.set_focus(field)
+        field.insert_text_at_cursor(event.character or "")
+
     def on_input_submitted(self, event: Input.Submitted) -> None:
-        """Accept the typed path."""
+        """Accept the typed path (relative to the folder shown)."""
         text = event.value.strip()
         if text:
-            self.dismiss(Path(text).expanduser())
+            self.dismiss(self.start_dir / Path(text).expanduser())
 
     def action_cancel(self) -> None:
         """Close without a path."""
