@@ -27,6 +27,8 @@ _ACTIONS = {
     "mode": "switch flight mode by PX4 name (HOLD, MISSION, RTL, LAND, POSCTL, ...)",
 }
 _POSITION_WAIT_S = 3.0
+#: How long a refusal's STATUSTEXT may trail its COMMAND_ACK, s.
+_REASON_WAIT_S = 0.5
 
 
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
@@ -85,11 +87,15 @@ def send_command(station: Station, sysid: int, request: CommandRequest) -> int:
     )
     progress(f"sending {request.description}...")
     limit_s = cfg.ack_timeout_s * (cfg.retries + 2) + cfg.in_progress_timeout_s * 10
+    sent_s = station.link.now_s()
     result = station.run(sender, timeout_s=limit_s)
     print(result.describe())
     if not result.ok:
-        for text in station.snapshot(sysid).statustexts[-3:]:
-            progress(f"vehicle says [{text.severity_name}] {text.text}")
+        # The reason follows the ACK as a STATUSTEXT; show that one, not older ones.
+        snap = station.wait_for(sysid, lambda s: any(t.t_s >= sent_s for t in s.statustexts), _REASON_WAIT_S)
+        for text in snap.statustexts if snap is not None else ():
+            if text.t_s >= sent_s:
+                progress(f"vehicle says [{text.severity_name}] {text.text}")
     return EXIT_OK if result.ok else EXIT_FAILED
 
 

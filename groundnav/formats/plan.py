@@ -95,7 +95,12 @@ def parse_plan(text: str, source: str = "<text>") -> Mission:
     try:
         doc = json.loads(text.removeprefix("\ufeff"))
     except json.JSONDecodeError as exc:
-        raise FileFormatError(source, f"invalid JSON: {exc.msg}", line=exc.lineno) from None
+        reason = exc.msg.removesuffix(" at").lower()  # "Unterminated string starting at" + position
+        raise FileFormatError(
+            source,
+            f"invalid JSON: {reason} at column {exc.colno} (a .plan file is QGroundControl's JSON plan)",
+            line=exc.lineno,
+        ) from None
     r = _Reader(source)
     top = r.obj(doc, "$")
     if r.key(top, "fileType", "") != "Plan":

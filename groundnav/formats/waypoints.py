@@ -63,11 +63,11 @@ def parse_waypoints(text: str, source: str = "<text>") -> Mission:
         if raw.strip() and not raw.lstrip().startswith("#"):
             break
     else:
-        raise FileFormatError(source, "empty file: expected a 'QGC WPL 110' header", line=1)
+        raise FileFormatError(source, "empty file: expected a 'QGC WPL 110' or 'QGC WPL 120' header", line=1)
     header = " ".join(lines[header_line - 1].split())
     if header not in (HEADER_110, HEADER_120):
         raise FileFormatError(
-            source, f"expected header 'QGC WPL 110', found {header[:40]!r}", line=header_line
+            source, f"expected header 'QGC WPL 110' or 'QGC WPL 120', found {header[:40]!r}", line=header_line
         )
     has_home_row = header == HEADER_110
 

@@ -37,6 +37,10 @@ _SELECT_TIMEOUT_S = 0.05
 _MAX_READS_PER_TICK = 64
 _UDP_RCVBUF_BYTES = 1 << 20
 _NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+_ACCEPTED_URLS = (
+    "expected udpin:HOST:PORT, udpout:HOST:PORT, tcp:HOST:PORT, tcpin:HOST:PORT "
+    "or a serial DEVICE[,BAUD], e.g. udpin:0.0.0.0:14550"
+)
 
 
 class LinkError(OSError):
@@ -71,11 +75,9 @@ def _open_transport(config: LinkConfig) -> Any:
     from pymavlink import mavutil  # deferred: mavutil's import has side effects of its own
 
     url = config.url.strip()
-    if url.startswith(_NETWORK_PREFIXES):
-        host_port = url.split(":", 1)[1]
-        host, _, port = host_port.rpartition(":")
-        if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
-            raise LinkError(f"bad connection URL {url!r}: expected PREFIX:HOST:PORT, e.g. udpin:0.0.0.0:14550")
+    problem = url_problem(url)
+    if problem:
+        raise LinkError(f"bad connection URL {url!r}: {problem}; {_ACCEPTED_URLS}")
     if url.startswith("udpin:"):
         _check_udp_port_free(url)
     try:
@@ -101,6 +103,27 @@ def _open_transport(config: LinkConfig) -> Any:
     conn.handle_eof = _ignore
     conn.handle_disconnect = _ignore
     return conn
+
+
+def url_problem(url: str) -> str:
+    """What is wrong with a connection URL, or "" when it has a form mavutil opens.
+
+    Checked here so a typo gets a plain answer instead of mavutil's own exception
+    (``bogus:xyz`` was opened as a serial device at baud "xyz").
+    """
+    prefix, colon, rest = url.partition(":")
+    if url.startswith(_NETWORK_PREFIXES):
+        host, _, port = rest.rpartition(":")
+        if not host:
+            return f"{prefix}: needs HOST:PORT"
+        if not port.isdigit():
+            return f"port {port!r} is not a number"
+        if not 0 <= int(port) <= 65535:
+            return f"port {port} is outside 0..65535"
+        return ""
+    if colon and not (prefix.startswith("/") or len(prefix) == 1):  # "/dev/ttyUSB0" or a Windows "C:" path
+        return f"unknown connection type {prefix + colon!r}"
+    return ""
 
 
 def _check_udp_port_free(url: str) -> None:

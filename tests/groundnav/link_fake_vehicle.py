@@ -36,6 +36,8 @@ class FakeVehicle:
         gps_test_ratio: float = 0.2,
         stream_home: bool = True,
         params: dict[str, float] | None = None,
+        refusal_texts: dict[int, str] | None = None,
+        greeting_text: str | None = None,
     ) -> None:
         self.sysid = sysid
         self.heartbeat_hz = heartbeat_hz
@@ -47,6 +49,8 @@ class FakeVehicle:
         self.gps_test_ratio = gps_test_ratio
         self.stream_home = stream_home
         self.params = params or {}
+        self.refusal_texts = refusal_texts or {}
+        self.greeting_text = greeting_text  # a STATUSTEXT sent when the ground station is first heard
         self.heartbeats_enabled = threading.Event()
         self.heartbeats_enabled.set()
         self.received: list[Any] = []
@@ -148,6 +152,9 @@ class FakeVehicle:
 
     def _handle(self, msg: Any, now: float) -> None:
         kind = msg.get_type()
+        if kind == "HEARTBEAT" and self.greeting_text is not None:
+            self.send(mav.make("STATUSTEXT", severity=6, text=self.greeting_text))
+            self.greeting_text = None
         if kind == "COMMAND_LONG" and msg.target_system == self.sysid:
             self.commands_seen.append(msg)
             if len(self.commands_seen) <= self.drop_first_commands:
@@ -157,6 +164,8 @@ class FakeVehicle:
                 self._apply(msg)
             self.send(mav.make("COMMAND_ACK", command=msg.command, result=result, progress=0, result_param2=0,
                                target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent()))
+            if result != 0 and msg.command in self.refusal_texts:
+                self.send(mav.make("STATUSTEXT", severity=4, text=self.refusal_texts[msg.command]))
         elif kind == "PARAM_REQUEST_READ" and msg.target_system == self.sysid:
             name = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
             if name in self.params:

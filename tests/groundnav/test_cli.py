@@ -96,6 +96,14 @@ def test_rejected_command_exits_nonzero(capsys):
     assert code == 1 and "TEMPORARILY_REJECTED" in out
 
 
+def test_a_refusal_reason_is_printed_once_and_older_texts_are_not(capsys):
+    with FakeVehicle(command_results={400: 1}, refusal_texts={400: "Disarming denied: not landed"},
+                     greeting_text="Takeoff to 5.0 m") as vehicle:
+        code, out, err = run(capsys, "disarm", "--connect", vehicle.url, "--no-log")
+    assert code == 1 and "TEMPORARILY_REJECTED" in out
+    assert err.count("Disarming denied") == 1 and "Takeoff to" not in err
+
+
 def test_lost_command_is_resent(capsys):
     with FakeVehicle(drop_first_commands=1) as vehicle:
         code, out, err = run(capsys, "land", "--connect", vehicle.url, "--no-log")
@@ -124,6 +132,18 @@ def test_bad_arguments_fail_cleanly(capsys):
     assert code == 1 and "unknown flight mode" in err
     code, _, err = run(capsys, "status", "--connect", "udpin:nonsense", "--no-log")
     assert code == 1 and "bad connection URL" in err
+
+
+@pytest.mark.parametrize(("url", "problem"), [
+    ("bogus:xyz", "unknown connection type 'bogus:'"),
+    ("udpin:127.0.0.1:99999", "port 99999 is outside 0..65535"),
+    ("udpout:127.0.0.1:abc", "port 'abc' is not a number"),
+])
+def test_a_bad_connect_url_says_what_is_wrong_and_what_is_accepted(capsys, url, problem):
+    code, _, err = run(capsys, "status", "--connect", url, "--no-log", "--wait", "0.1")
+    assert code == 1 and problem in err
+    assert "expected udpin:HOST:PORT" in err and "serial DEVICE" in err
+    assert "invalid literal" not in err and err.count("0..65535") <= 1
 
 
 @pytest.mark.parametrize("argv", [

@@ -294,6 +294,16 @@ def test_invalid_json_names_the_line():
     assert "invalid JSON" in info.value.reason
 
 
+def test_an_unterminated_string_is_reported_whole_with_its_column():
+    with pytest.raises(FileFormatError) as info:
+        parse_plan('{"fileType": "Plan', source="cut.plan")
+    assert str(info.value) == (
+        "cut.plan:1: invalid JSON: unterminated string starting at column 14 "
+        "(a .plan file is QGroundControl's JSON plan)"
+    )
+    assert str(info.value).count("cut.plan") == 1
+
+
 def test_nan_inside_fence_is_refused():
     text = QGC_PLAN.replace('"radius": 25.5', '"radius": NaN')
     with pytest.raises(FileFormatError) as info:

@@ -181,9 +181,9 @@ def test_writing_a_mission_with_a_fence_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("text", "line", "fragment"),
     [
-        ("", 1, "empty file"),
+        ("", 1, "empty file: expected a 'QGC WPL 110' or 'QGC WPL 120' header"),
         ("# just a comment\n\n", 1, "empty file"),
-        ("QGC WPL 100\n0 1 0 16 0 0 0 0 0 0 0 1\n", 1, "expected header"),
+        ("QGC WPL 100\n0 1 0 16 0 0 0 0 0 0 0 1\n", 1, "expected header 'QGC WPL 110' or 'QGC WPL 120'"),
         ("\n\nwaypoints\n", 3, "expected header"),
         ("QGC WPL 110\n0 1 0 16 0 0 0 0 1 2 3\n", 2, "expected 12 fields, found 11"),
         ("QGC WPL 110\n0 1 0 16 0 0 0 0 1 2 3 1 9\n", 2, "expected 12 fields, found 13"),

@@ -119,19 +119,19 @@ class ScriptedVehicle:
 
     def arm(self, force: bool) -> CommandResult:
         if not (self.prearm_ok or force):
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, "preflight checks failing")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, "Arming denied: preflight checks failing")
         self.armed = True
         return ACCEPTED
 
     def disarm(self, force: bool) -> CommandResult:
         if self.pos[2] < -0.05 and not force:
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, "not landed")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, "Disarming denied: not landed")
         self.armed = False
         return ACCEPTED
 
     def takeoff(self, alt_rel_m: float | None) -> CommandResult:
         if not self.armed:
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, "not armed")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, "Takeoff denied: not armed")
         alt = self.params["MIS_TAKEOFF_ALT"] if alt_rel_m is None else alt_rel_m
         self._set_mode(Px4Mode.AUTO_TAKEOFF)
         self.target = (self.pos[0], self.pos[1], -alt)
@@ -139,10 +139,10 @@ class ScriptedVehicle:
 
     def set_mode(self, mode: Px4Mode) -> CommandResult:
         if mode not in _FLOWN_MODES:
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"{mode.name} not available")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"{mode.name} denied: mode not available")
         if mode is Px4Mode.AUTO_MISSION:
             if not self.items:
-                return CommandResult(MavResult.TEMPORARILY_REJECTED, "no mission")
+                return CommandResult(MavResult.TEMPORARILY_REJECTED, "Mission mode denied: no mission")
             self.mission_state = MissionState.ACTIVE
         elif self.mission_state is MissionState.ACTIVE:
             self.mission_state = MissionState.PAUSED

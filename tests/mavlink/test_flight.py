@@ -64,6 +64,7 @@ def flying():
     run(12.0)
     record["air"] = vehicle.snapshot()
     record["vehicle"] = vehicle
+    record["loop"] = loop
     return record
 
 
@@ -101,6 +102,21 @@ def test_arm_and_takeoff_reach_mis_takeoff_alt_and_hold(flying):
     assert any("Armed" in t for t in texts)
     beats = of_type(flying["msgs"], "HEARTBEAT")
     assert beats[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_a_refused_disarm_is_said_once_in_the_autopilots_words(flying):
+    loop = flying["loop"]
+    client = Encoder(255, 190)
+    disarm = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0)
+    loop.endpoint.receive(0, client.pack(disarm), loop.wall.t)
+    start = len(loop.msgs)
+    for _, data in loop.endpoint.drain():
+        loop.msgs.extend(Decoder().decode_datagram(data))
+    loop.run(0.5)
+    (ack,) = of_type(loop.msgs[start:], "COMMAND_ACK")
+    assert ack.result == mav.MAV_RESULT_TEMPORARILY_REJECTED
+    texts = [m.text for m in of_type(loop.msgs[start:], "STATUSTEXT") if "isarm" in m.text]
+    assert texts == ["Disarming denied: not landed"]
 
 
 def test_modes_the_autopilot_does_not_fly_are_rejected(flying):

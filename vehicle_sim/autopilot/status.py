@@ -146,7 +146,8 @@ class CommandResult:
 
     Attributes:
         result: the MAV_RESULT for the COMMAND_ACK.
-        reason: empty when accepted; else one line for STATUSTEXT.
+        reason: empty when accepted; else the whole STATUSTEXT line, naming the
+            action ("Disarming denied: not landed").
     """
 
     result: MavResult

@@ -127,12 +127,12 @@ class CommandService:
         return [Out(m, broadcast=True) for m in self._text.build(severity, text)]
 
     def _result(self, outcome: CommandResult, what: str) -> tuple[int, list[Out]]:
-        """The vehicle's MAV_RESULT; a refusal's reason also goes out as STATUSTEXT."""
+        """The vehicle's MAV_RESULT; a refusal's reason (already a whole line) goes out as STATUSTEXT."""
         if outcome.accepted:
             return _ACCEPTED, []
         severity = mav.MAV_SEVERITY_CRITICAL if what == "Arming" else mav.MAV_SEVERITY_WARNING
-        reason = outcome.reason or outcome.result.name.lower()
-        return int(outcome.result), self._text_out(severity, f"{what} denied: {reason}")
+        text = outcome.reason or f"{what} denied: {outcome.result.name.lower()}"
+        return int(outcome.result), self._text_out(severity, text)
 
     def _mode(self, mode: Px4Mode) -> tuple[int, list[Out]]:
         return self._result(self._vehicle.set_mode(mode), mode.name)

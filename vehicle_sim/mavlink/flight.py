@@ -294,7 +294,8 @@ class FlightVehicle:
         for ev in events:
             if ev.kind is EventKind.ITEM_REACHED and ev.seq >= 0:
                 out.append(ItemReached(ev.seq))
-            out.append(StatusMessage(int(ev.severity), ev.text))
+            if ev.kind is not EventKind.COMMAND_REFUSED:  # the command's answer says it, once
+                out.append(StatusMessage(int(ev.severity), ev.text))
         if events:
             self._invalidate()
         return out
@@ -321,7 +322,7 @@ class FlightVehicle:
         """Switch to a PX4 mode the autopilot flies (HOLD, TAKEOFF, MISSION, RTL, LAND)."""
         flight_mode = FlightMode.from_px4(mode.main, mode.sub)
         if flight_mode is None:
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"mode {mode.name} not available")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"{mode.name} denied: mode not available")
         return self._do(self.sim.autopilot.set_mode(flight_mode))
 
     def start_mission(self, first_seq: int | None) -> CommandResult:

@@ -290,7 +290,7 @@ class MissionService:
             return self._statustext(mav.MAV_SEVERITY_WARNING, "WP CURR CMD: Not in list")
         outcome = self._vehicle.set_mission_current(seq)
         if not outcome.accepted:
-            return self._statustext(mav.MAV_SEVERITY_WARNING, f"WP CURR CMD: {outcome.reason}")
+            return self._statustext(mav.MAV_SEVERITY_WARNING, outcome.reason or "WP CURR CMD: refused")
         return [self._current(self._vehicle.snapshot(), now_s)]
 
     # ----- periodic -------------------------------------------------------
