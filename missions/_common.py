@@ -13,6 +13,7 @@ from collections.abc import AsyncIterator, Callable
 from typing import Any
 
 from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.exceptions import MavsdkError
 
 #: How long to wait for an autopilot's first heartbeat, s.
 CONNECT_TIMEOUT_S = 30.0
@@ -66,3 +67,20 @@ async def wait_until(stream, predicate: Callable[[Any], bool], timeout_s: float,
         return await asyncio.wait_for(scan(), timeout_s)
     except TimeoutError:
         sys.exit(f"{prog}: timed out after {timeout_s:.0f} s waiting for {what}")
+
+
+async def step(what: str, request, prog: str, hint: str = ""):
+    """Await one MAVSDK request; when the vehicle refuses it, exit naming the step and the result.
+
+    Args:
+        what: the step in words ("upload of loop.plan"), for the exit message.
+        request: the awaitable MAVSDK call.
+        prog: the script's name, for the exit message.
+        hint: what the user can do about it, appended to the message.
+    """
+    try:
+        return await request
+    except MavsdkError as exc:
+        result = getattr(exc, "result", None)
+        name = getattr(result, "name", None) or str(exc)
+        sys.exit(f"{prog}: {what} refused ({name})" + (f"; {hint}" if hint else ""))

@@ -11,7 +11,8 @@ A ``QGC WPL 110`` file's row 0 is the planned home (as QGroundControl reads
 it), so it is not uploaded. When the mission is finished the script commands
 RTL unless the last item lands (NAV_LAND) or returns (NAV_RETURN_TO_LAUNCH)
 by itself, then waits until the vehicle has landed and disarmed (exit status
-0); any failure exits with a message naming what did not happen.
+0); any failure (a refused upload, arming or start included) exits non-zero
+with a message naming what did not happen, never a traceback.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.mission_raw import MissionItem, MissionRawAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from _common import connected, wait_until
+from _common import connected, step, wait_until
 
 PROG = "fly_mission"
 NAV_RETURN_TO_LAUNCH, NAV_LAND = 20, 21
@@ -62,11 +63,16 @@ async def _fly(
         "global position and home",
         PROG,
     )
-    items = await load_items(mission_raw, path)
+    items = await step(f"reading {path}", load_items(mission_raw, path), PROG, "is it a QGC .plan or .waypoints file?")
     print(f"uploading {len(items)} items from {path.name}")
-    await mission_raw.upload_mission(items)
-    await action.arm()
-    await mission_raw.start_mission()
+    await step(
+        f"upload of {path.name}",
+        mission_raw.upload_mission(items),
+        PROG,
+        f"the vehicle kept its old mission; `groundnav mission upload {path}` names the bad item",
+    )
+    await step("arming", action.arm(), PROG, "the vehicle's reason is in its STATUSTEXT (`groundnav status`)")
+    await step("mission start", mission_raw.start_mission(), PROG)
     print("mission started")
 
     async def progress() -> None:

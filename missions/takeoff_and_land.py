@@ -13,7 +13,7 @@ import sys
 from mavsdk.asyncio.plugins.action import ActionAsync
 from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 
-from _common import connected, wait_until
+from _common import connected, step, wait_until
 
 PROG = "takeoff_and_land"
 
@@ -28,15 +28,15 @@ async def _fly(telemetry: TelemetryAsync, action: ActionAsync, altitude_m: float
     """The flight itself, once connected."""
     await wait_until(telemetry.subscribe_health(),
                      lambda h: h.is_global_position_ok and h.is_home_position_ok, 60.0, "health", PROG)  # fmt: skip
-    await action.set_takeoff_altitude(altitude_m)
-    await action.arm()
-    await action.takeoff()
+    await step(f"takeoff altitude {altitude_m:g} m", action.set_takeoff_altitude(altitude_m), PROG)
+    await step("arming", action.arm(), PROG, "the vehicle's reason is in its STATUSTEXT (`groundnav status`)")
+    await step("takeoff", action.takeoff(), PROG)
     print(f"taking off to {altitude_m:.1f} m")
     await wait_until(telemetry.subscribe_position(),
                      lambda p: p.relative_altitude_m > altitude_m - 0.5, 120.0, "takeoff altitude", PROG)  # fmt: skip
     print(f"hovering {hover_s:.0f} s")
     await asyncio.sleep(hover_s)
-    await action.land()
+    await step("land", action.land(), PROG)
     print("landing")
     await wait_until(telemetry.subscribe_in_air(), lambda air: not air, 120.0, "touchdown", PROG)
     await wait_until(telemetry.subscribe_armed(), lambda armed: not armed, 60.0, "disarm", PROG)

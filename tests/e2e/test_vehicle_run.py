@@ -3,6 +3,7 @@ the MAVSDK mission script flying the paper's loop."""
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import signal
@@ -117,6 +118,31 @@ def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
         except subprocess.TimeoutExpired:
             proc.kill()
         gcs.close()
+
+
+def test_mavsdk_mission_script_reports_a_refused_upload_without_a_traceback(tmp_path):
+    plan = json.loads((ROOT / "missions" / "loop.plan").read_text())
+    plan["mission"]["items"][2]["params"][4] = 200.0  # latitude 200
+    bad = tmp_path / "lat200.plan"
+    bad.write_text(json.dumps(plan))
+    api_port = _free_udp_port()
+    proc = _start(f"udpout:127.0.0.1:{api_port}", f"udpout:127.0.0.1:{_free_udp_port()}")
+    try:
+        script = subprocess.run(
+            [sys.executable, str(ROOT / "missions" / "fly_mission.py"), str(bad),
+             "--connect", f"udpin://127.0.0.1:{api_port}", "--timeout", "60"],
+            cwd=ROOT, capture_output=True, text=True, timeout=120,
+        )  # fmt: skip
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        try:
+            proc.communicate(timeout=10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+    assert script.returncode != 0
+    assert "Traceback" not in script.stderr, script.stderr[-2000:]
+    assert "fly_mission: upload of lat200.plan refused (INVALID_ARGUMENT)" in script.stderr
+    assert "old mission" in script.stderr
 
 
 def test_run_boots_in_2_s_serves_the_example_scripts_and_stops_on_sigterm():
