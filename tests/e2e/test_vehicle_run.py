@@ -82,6 +82,14 @@ def _wait_for_line(proc: subprocess.Popen, text: str, timeout_s: float) -> list[
     raise AssertionError(f"no {text!r} within {timeout_s} s; output: {lines}")
 
 
+def _stop(proc: subprocess.Popen) -> None:
+    proc.send_signal(signal.SIGTERM)
+    try:
+        proc.communicate(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+
+
 def test_run_refuses_a_bad_link_url_with_a_clear_message():
     proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "serial:/dev/null"], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)  # fmt: skip
@@ -112,11 +120,7 @@ def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
         east_m = (last.lon - home.longitude) * 1e-7 * 111_320.0 * math.cos(math.radians(32.06))
         assert math.hypot(north_m, east_m) < 3.0  # RTL landed at home
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
         gcs.close()
 
 
@@ -134,11 +138,7 @@ def test_mavsdk_mission_script_reports_a_refused_upload_without_a_traceback(tmp_
             cwd=ROOT, capture_output=True, text=True, timeout=120,
         )  # fmt: skip
     finally:
-        proc.send_signal(signal.SIGTERM)
-        try:
-            proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
+        _stop(proc)
     assert script.returncode != 0
     assert "Traceback" not in script.stderr, script.stderr[-2000:]
     assert "fly_mission: upload of lat200.plan refused (INVALID_ARGUMENT)" in script.stderr
