@@ -3,7 +3,9 @@
 With ``--json`` stdout carries only one JSON object whose fixed keys are
 ``sysid mode armed landed_state lat_deg lon_deg alt_rel_m battery{voltage_v,
 remaining_pct} gps{fix_type, satellites} estimator{grade, ratios, findings}``
-(more keys are added; unknown values are null).
+(more keys are added; unknown values are null). ``estimator.flags`` comes with its
+decoded ``flag_names``; ``sensors`` and ``vibration`` carry the SYS_STATUS and
+VIBRATION figures beside their findings. A failure prints ``{"error": "..."}`` and exits 1.
 """
 
 from __future__ import annotations
@@ -14,12 +16,12 @@ import math
 
 from typing import TYPE_CHECKING, Any
 
-from groundnav.commands.common import EXIT_OK, add_link_options, connect, progress
+from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
 
 if TYPE_CHECKING:
     from groundnav.link.monitor import LinkStats
     from groundnav.model.health import VehicleHealth
-    from groundnav.model.telemetry import VehicleSnapshot
+    from groundnav.model.telemetry import SensorStatus, VehicleSnapshot, VibrationState
 
 #: Messages a complete snapshot wants; status waits up to --settle for them.
 _WANTED = ("GLOBAL_POSITION_INT", "GPS_RAW_INT", "SYS_STATUS", "ESTIMATOR_STATUS", "EXTENDED_SYS_STATE",
@@ -42,7 +44,18 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Handler of ``groundnav status``."""
+    """Handler of ``groundnav status``; with ``--json`` a failure is ``{"error": ...}`` on stdout (exit 1)."""
+    try:
+        return _status(args)
+    except (CommandFailed, TimeoutError) as exc:
+        if not args.json:
+            raise
+        print(json.dumps({"error": str(exc)}))
+        progress(f"groundnav status: {exc}")
+        return EXIT_FAILED
+
+
+def _status(args: argparse.Namespace) -> int:
     from groundnav.model.health import grade_vehicle
 
     with connect(args, log_name="status") as (station, sysid):
@@ -90,9 +103,11 @@ def status_dict(snap: VehicleSnapshot, health: VehicleHealth, stats: LinkStats |
         "estimator": {
             **estimator,
             "flags": None if snap.estimator is None else snap.estimator.flags,
+            "flag_names": None if snap.estimator is None else _bit_names(
+                "ESTIMATOR_STATUS_FLAGS", snap.estimator.flags, "ESTIMATOR_"),
         },
-        "sensors": health.sensors.to_dict(),
-        "vibration": health.vibration.to_dict(),
+        "sensors": {**health.sensors.to_dict(), **_sensors(snap.sensors)},
+        "vibration": {**health.vibration.to_dict(), **_vibration(snap.vibration)},
         "health_grade": health.grade.value,
         "mission": {
             "current_seq": snap.mission.current_seq,
@@ -112,6 +127,35 @@ def status_dict(snap: VehicleSnapshot, health: VehicleHealth, stats: LinkStats |
             {"severity": t.severity_name, "text": t.text} for t in snap.statustexts[-10:]
         ],
     }
+
+
+def _bit_names(enum: str, mask: int, prefix: str) -> list[str]:
+    """The MAVLink names of the bits set in ``mask``, without ``prefix`` (ESTIMATOR_ATTITUDE -> ATTITUDE)."""
+    from groundnav.link.messages import enum_name
+
+    return [enum_name(enum, 1 << i).removeprefix(prefix) for i in range(32) if mask >> i & 1]
+
+
+def _sensors(sensors: SensorStatus | None) -> dict[str, Any]:
+    """SYS_STATUS: each present sensor by MAVLink name (ok / unhealthy / disabled), and the masks."""
+    if sensors is None:
+        return {"health": None, "present": None, "enabled": None, "healthy": None}
+    prefix = "MAV_SYS_STATUS_"
+    states = {}
+    for i in range(32):
+        bit = 1 << i
+        if sensors.present & bit:
+            state = "disabled" if not sensors.enabled & bit else "ok" if sensors.health & bit else "unhealthy"
+            states[_bit_names("MAV_SYS_STATUS_SENSOR", bit, prefix)[0].removeprefix("SENSOR_")] = state
+    return {"health": states, "present": sensors.present, "enabled": sensors.enabled, "healthy": sensors.health}
+
+
+def _vibration(vibration: VibrationState | None) -> dict[str, Any]:
+    """VIBRATION: levels per axis, m/s^2, and the accelerometers' clip counts."""
+    if vibration is None:
+        return {"vibration_mps2": None, "clipping": None}
+    x, y, z = vibration.vibration_mps2
+    return {"vibration_mps2": {"x": x, "y": y, "z": z}, "clipping": list(vibration.clipping)}
 
 
 def _finite_or_none(value: float) -> float | None:
@@ -146,7 +190,13 @@ def format_status(data: dict[str, Any]) -> str:
         f"estimator {est['grade'].upper()}  "
         + "  ".join(f"{k} {v:.2f}" for k, v in sorted(est["ratios"].items())),
     ]
+    if est["flag_names"] is not None:
+        lines.append(f"  flags {est['flags']}: {' '.join(est['flag_names'])}")
     lines += [f"  - {f}" for f in est["findings"]]
+    vib = data["vibration"]["vibration_mps2"]
+    if vib is not None:
+        lines.append(f"vibration x {vib['x']:.1f}  y {vib['y']:.1f}  z {vib['z']:.1f} m/s²  "
+                     f"clipping {' '.join(map(str, data['vibration']['clipping']))}")
     for key in ("sensors", "vibration"):
         lines += [f"{key}: {f}" for f in data[key]["findings"]]
     mission = data["mission"]

@@ -125,6 +125,8 @@ class FakeVehicle:
                      pos_horiz_accuracy=0.4, pos_vert_accuracy=0.6),
             mav.make("NAMED_VALUE_FLOAT", time_boot_ms=1000, name="gps_p_tr", value=self.gps_test_ratio),
             mav.make("EXTENDED_SYS_STATE", vtol_state=0, landed_state=1),
+            mav.make("VIBRATION", time_usec=1, vibration_x=3.5, vibration_y=4.0, vibration_z=6.5,
+                     clipping_0=0, clipping_1=2, clipping_2=0),
         ]
 
     def _run(self) -> None:

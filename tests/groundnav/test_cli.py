@@ -43,6 +43,23 @@ def test_status_json_prints_only_the_documented_object(capsys, in_tmp):
     assert "waiting for vehicle" in err
 
 
+def test_status_json_fills_sensors_vibration_and_names_the_estimator_flags(capsys):
+    with FakeVehicle(estimator_flags=631) as vehicle:
+        code, out, _ = run(capsys, "status", "--json", "--connect", vehicle.url, "--settle", "2", "--no-log")
+    assert code == 0
+    data = json.loads(out)
+    est = data["estimator"]
+    assert est["flags"] == 631  # 1 + 2 + 4 + 16 + 32 + 64 + 512
+    assert est["flag_names"] == ["ATTITUDE", "VELOCITY_HORIZ", "VELOCITY_VERT", "POS_HORIZ_ABS", "POS_VERT_ABS",
+                                 "POS_VERT_AGL", "PRED_POS_HORIZ_ABS"]
+    sensors = data["sensors"]
+    assert sensors["health"]["3D_GYRO"] == "ok" and sensors["health"]["GPS"] == "ok"
+    assert sensors["present"] == 0x1220FC2F
+    vib = data["vibration"]
+    assert vib["vibration_mps2"] == {"x": 3.5, "y": 4.0, "z": 6.5} and vib["clipping"] == [0, 2, 0]
+    assert "Accelerometer 1 clipped 2 times" in vib["findings"]
+
+
 def test_status_human_readable(capsys):
     with FakeVehicle() as vehicle:
         code, out, _ = run(capsys, "status", "--connect", vehicle.url, "--no-log", "--settle", "2")
@@ -56,8 +73,8 @@ def test_status_without_vehicle_fails_with_message(capsys):
         port = vehicle.port
     code, out, err = run(capsys, "status", "--json", "--connect", f"udpout:127.0.0.1:{port}", "--wait", "0.5",
                          "--no-log")
-    assert code == 1 and out == ""
-    assert "no heartbeat from a vehicle" in err
+    assert code == 1 and "no heartbeat from a vehicle" in err
+    assert "no heartbeat from a vehicle" in json.loads(out)["error"]
 
 
 def test_every_command_records_a_tlog_in_logs_by_default(capsys, in_tmp):

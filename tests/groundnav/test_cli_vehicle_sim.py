@@ -57,6 +57,9 @@ def test_status_json_from_the_simulator(capsys, sim_url):
     assert data["gps"]["fix_type"] >= 3 and data["battery"]["voltage_v"] > 10
     assert data["estimator"]["grade"] in ("green", "amber", "red")
     assert any(name.endswith("_tr") for name in data["estimator"]["ratios"])
+    assert "ATTITUDE" in data["estimator"]["flag_names"] and data["sensors"]["health"]["3D_GYRO"] == "ok"
+    if data["vibration"]["vibration_mps2"] is not None:  # VIBRATION is slow on the GCS link
+        assert data["vibration"]["vibration_mps2"]["z"] >= 0.0 and len(data["vibration"]["clipping"]) == 3
 
 
 def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tmp_path):
