@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 
 from tests.mavlink.scripted_vehicle import ScriptedVehicle
 from vehicle_sim.mavlink.endpoint import Endpoint
@@ -24,22 +24,25 @@ class Harness:
         self._decoders = [Decoder() for _ in links]
         self.raw: list[tuple[int, bytes]] = []
 
-    def send(self, msg: Message, link: int = API) -> list[Message]:
+    def send(self, msg: Message, link: int = API, peer: Hashable | None = None) -> list[Message]:
         """Deliver ``msg`` from the client; returns what the vehicle sent back at once."""
-        return self.send_bytes(self.client.pack(msg), link)
+        return self.send_bytes(self.client.pack(msg), link, peer)
 
-    def send_bytes(self, data: bytes, link: int = API) -> list[Message]:
-        """Deliver raw bytes; returns what the vehicle sent at once (on ``link``)."""
-        self.endpoint.receive(link, data, self.now_s)
-        return self.collect(link)
+    def send_bytes(self, data: bytes, link: int = API, peer: Hashable | None = None) -> list[Message]:
+        """Deliver raw bytes (from transport ``peer``); returns what the vehicle sent at once.
 
-    def collect(self, link: int | None = API) -> list[Message]:
-        """Decode what the endpoint queued (only ``link``'s, or all for None)."""
+        With ``peer``, only what reached that peer: sent to it or to every peer of ``link``.
+        """
+        self.endpoint.receive(link, data, self.now_s, peer=peer)
+        return self.collect(link, peer)
+
+    def collect(self, link: int | None = API, peer: Hashable | None = None) -> list[Message]:
+        """Decode what the endpoint queued (only ``link``'s, or all for None; see `send_bytes`)."""
         out = []
-        for target, data in self.endpoint.drain():
+        for target, data, to in self.endpoint.drain_routed():
             self.raw.append((target, data))
             msgs = self._decoders[target].decode_datagram(data)
-            if link is None or target == link:
+            if (link is None or target == link) and (peer is None or to in (None, peer)):
                 out.extend(msgs)
         return out
 

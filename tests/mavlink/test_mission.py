@@ -133,13 +133,15 @@ def test_too_many_items_gets_no_space():
     assert ack.type == mav.MAV_MISSION_NO_SPACE
 
 
-def test_second_partner_mid_upload_gets_error_and_first_upload_completes():
+def test_second_partner_mid_upload_is_denied_and_first_upload_completes():
     h = Harness()
     items = _square()
     h.send(COUNT(1, 1, 4, 0), API)
-    (ack,) = of_type(h.send(COUNT(1, 1, 2, 0), GCS), "MISSION_ACK")
-    assert ack.type == mav.MAV_MISSION_ERROR
     out = h.send(items[0], API)
+    refusal = h.send(COUNT(1, 1, 2, 0), GCS)
+    (ack,) = of_type(refusal, "MISSION_ACK")
+    assert ack.type == mav.MAV_MISSION_DENIED
+    assert [t.text for t in of_type(refusal, "STATUSTEXT")] == ["mission transfer in progress"]
     for i in range(1, 4):
         out = h.send(items[i], API)
     assert of_type(out, "MISSION_ACK")[0].type == mav.MAV_MISSION_ACCEPTED

@@ -3,7 +3,9 @@
 Feed it received bytes per link with :meth:`Endpoint.receive`, call
 :meth:`Endpoint.tick` often (it reads one vehicle snapshot and runs every
 timer on the wall clock you pass), and send what :meth:`Endpoint.drain`
-returns. Nothing a peer sends can raise out of :meth:`receive`: undecodable
+returns (or :meth:`Endpoint.drain_routed`, for a transport that can address
+one peer of a link: a reply meant for one ground station then reaches it alone).
+Nothing a peer sends can raise out of :meth:`receive`: undecodable
 frames, messages for another system or component, and messages a handler
 choked on are dropped and counted in :attr:`Endpoint.stats`.
 """
@@ -11,7 +13,7 @@ choked on are dropped and counted in :attr:`Endpoint.stats`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
 from vehicle_sim.mavlink.commands import CommandService
@@ -93,11 +95,18 @@ class Endpoint:
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
-        self._out: list[tuple[int, bytes]] = []
+        self._out: list[tuple[int, bytes, Hashable | None]] = []
 
     # ----- I/O boundary ---------------------------------------------------
 
-    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> None:
+    def receive(
+        self,
+        link: int,
+        data: bytes,
+        now_s: float,
+        stream: int | None = None,
+        peer: Hashable | None = None,
+    ) -> None:
         """Process bytes received on ``link``.
 
         Args:
@@ -106,6 +115,8 @@ class Endpoint:
             now_s: wall clock, s.
             stream: None for a datagram, else an id of the byte stream (one per
                 TCP client) so interleaved clients never share a parser.
+            peer: who sent it on that link (a UDP source address); a stream is
+                its own peer. Services tell partners apart by it.
         """
         if stream is None:
             decoder = self._decoders[link]
@@ -115,15 +126,21 @@ class Endpoint:
         msgs = decoder.decode_datagram(data) if stream is None else decoder.decode_stream(data)
         self.stats.frames_bad += decoder.stats.frames_bad - bad_before
         self.stats.frames_ok += len(msgs)
+        if peer is None:
+            peer = stream
         for msg in msgs:
             try:
-                self._dispatch(msg, link, now_s)
+                self._dispatch(msg, link, peer, now_s)
             except Exception:  # a handler bug must not take the link down
                 self.stats.handler_errors += 1
                 log.exception("handler failed on %s", msg.get_type())
 
     def drain(self) -> list[tuple[int, bytes]]:
-        """(link, frame bytes) queued since the last call."""
+        """(link, frame bytes) queued since the last call, for every peer of the link."""
+        return [(link, frame) for link, frame, _ in self.drain_routed()]
+
+    def drain_routed(self) -> list[tuple[int, bytes, Hashable | None]]:
+        """(link, frame bytes, peer) queued since the last call; peer None = every peer."""
         out, self._out = self._out, []
         return out
 
@@ -144,7 +161,7 @@ class Endpoint:
                     self.stats.encode_errors += 1
                     log.exception("cannot encode %s", out.msg.get_type())
                     continue
-                self._out.append((target, frame))
+                self._out.append((target, frame, None if out.broadcast else out.peer))
                 self.stats.sent += 1
 
     def _broadcast(self, msgs: Sequence[Message]) -> None:
@@ -152,8 +169,8 @@ class Endpoint:
 
     # ----- receive --------------------------------------------------------
 
-    def _dispatch(self, msg: Message, link: int, now_s: float) -> None:
-        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent())
+    def _dispatch(self, msg: Message, link: int, peer: Hashable | None, now_s: float) -> None:
+        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent(), peer)
         if sender.system_id == OWN_SYSTEM_ID:
             self.stats.own_echo += 1
             return

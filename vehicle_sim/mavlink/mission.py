@@ -7,6 +7,16 @@ of silence. An upload is staged and handed to the vehicle only when the last
 item arrived and the whole mission validates, so a failed, cancelled or
 timed-out upload leaves the old mission flying. Fence and rally are refused
 (uploads get MISSION_ACK UNSUPPORTED, downloads an empty list).
+
+One transfer at a time, with a named partner (link, transport peer, system and
+component id); every request and ACK goes to it alone. A transfer holds the
+service once its partner answers (an upload's first item, a download's first
+item request) and until it ends or its partner is silent for 5 s: another
+client meanwhile gets MAV_MISSION_DENIED and STATUSTEXT "mission transfer in
+progress". A transfer that never got an answer (a bare MISSION_COUNT, however
+often repeated) holds nothing: the next client takes the service over and the
+old partner is told (OPERATION_CANCELLED, same STATUSTEXT). A new MISSION_COUNT
+from the partner restarts its upload.
 """
 
 from __future__ import annotations
@@ -22,7 +32,7 @@ from vehicle_sim.autopilot.mission import (
     check_mission,
 )
 from vehicle_sim.mavlink.px4_modes import Px4Mode
-from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.autopilot.status import MissionState
 from vehicle_sim.mavlink.vehicle import Vehicle, VehicleSnapshot
@@ -35,6 +45,7 @@ CURRENT_PERIOD_S = 1.0
 #: in all, at 1 Hz (PX4: 10), so a lost datagram cannot leave a mission unfinished.
 REACHED_REPEATS = 10
 NO_MISSION_TOTAL = 65535
+BUSY_TEXT = "mission transfer in progress"
 
 _MISSION = mav.MAV_MISSION_TYPE_MISSION
 _ALL = mav.MAV_MISSION_TYPE_ALL
@@ -56,16 +67,22 @@ class _Receiving:
     def next_seq(self) -> int:
         return len(self.staging)
 
+    @property
+    def answered(self) -> bool:
+        """The partner sent an item since its (last) MISSION_COUNT."""
+        return bool(self.staging)
+
 
 @dataclass
 class _Sending:
     partner: Sender
     count: int
     t_last_rx_s: float = 0.0
+    answered: bool = False  # the partner requested an item
 
 
 def _same_partner(a: Sender, b: Sender) -> bool:
-    return (a.link, a.system_id, a.component_id) == (b.link, b.system_id, b.component_id)
+    return a == b  # link, transport peer and both ids
 
 
 def _int_or(value: float, default: int) -> int:
@@ -147,23 +164,53 @@ class MissionService:
         return [] if handler is None else handler(msg, sender, now_s)
 
     def _ack(self, to: Sender, result: int, mission_type: int = _MISSION) -> Out:
-        return Out(
-            mav.MAVLink_mission_ack_message(to.system_id, to.component_id, result, mission_type),
-            link=to.link,
+        return reply(
+            mav.MAVLink_mission_ack_message(to.system_id, to.component_id, result, mission_type), to
         )
 
     def _statustext(self, severity: int, text: str) -> list[Out]:
         return [Out(m, broadcast=True) for m in self._text.build(severity, text)]
 
-    def _busy_with_other(self, sender: Sender) -> bool:
-        return self._transfer is not None and not _same_partner(self._transfer.partner, sender)
+    def _busy(self, to: Sender, result: int, mission_type: int = _MISSION) -> list[Out]:
+        """The text first, so a client that stops at the ACK has already seen why."""
+        texts = self._text.build(mav.MAV_SEVERITY_WARNING, BUSY_TEXT)
+        return [reply(m, to) for m in texts] + [self._ack(to, result, mission_type)]
+
+    def _held_by_other(self, sender: Sender, now_s: float) -> bool:
+        """Another partner's transfer that answered and is not yet timed out."""
+        t = self._transfer
+        return (
+            t is not None
+            and not _same_partner(t.partner, sender)
+            and t.answered
+            and now_s - t.t_last_rx_s <= TIMEOUT_S
+        )
+
+    def _claim(self, sender: Sender, now_s: float, mission_type: int = _MISSION) -> tuple[bool, list[Out]]:
+        """May ``sender`` start a transfer (or clear)? With what to send first.
+
+        Returns:
+            (False, the refusal to ``sender``) while another partner holds the
+            service; else (True, the notice to a partner that is displaced).
+        """
+        if self._held_by_other(sender, now_s):
+            return False, self._busy(sender, MissionResult.DENIED, mission_type)
+        t = self._transfer
+        if t is None or _same_partner(t.partner, sender):
+            return True, []
+        self._transfer = None
+        return True, self._busy(t.partner, MissionResult.OPERATION_CANCELLED)
 
     def _on_count(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         if msg.mission_type != _MISSION:
             result = MissionResult.ACCEPTED if msg.count == 0 else MissionResult.UNSUPPORTED
             return [self._ack(sender, result, msg.mission_type)]
-        if self._busy_with_other(sender):
-            return [self._ack(sender, MissionResult.ERROR)]
+        may_start, notice = self._claim(sender, now_s)
+        if not may_start:
+            return notice
+        return notice + self._start_upload(msg, sender, now_s)
+
+    def _start_upload(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         if msg.count > MAX_MISSION_ITEMS:
             self._transfer = None
             return [self._ack(sender, MissionResult.NO_SPACE)] + self._statustext(
@@ -178,11 +225,11 @@ class MissionService:
         return [self._request(self._transfer)]
 
     def _request(self, rx: _Receiving) -> Out:
-        return Out(
+        return reply(
             mav.MAVLink_mission_request_int_message(
                 rx.partner.system_id, rx.partner.component_id, rx.next_seq, _MISSION
             ),
-            link=rx.partner.link,
+            rx.partner,
         )
 
     def _on_item(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
@@ -191,7 +238,9 @@ class MissionService:
             done = self._last_upload
             if done is not None and _same_partner(done[0], sender) and msg.seq == done[1] - 1:
                 return [self._ack(sender, MissionResult.ACCEPTED)]  # our ACK was lost
-            return [self._ack(sender, MissionResult.ERROR, msg.mission_type)] if rx is None else []
+            if rx is None:
+                return [self._ack(sender, MissionResult.ERROR, msg.mission_type)]
+            return [self._ack(sender, MissionResult.DENIED, msg.mission_type)]  # not its transfer
         if msg.mission_type != _MISSION:
             self._transfer = None
             return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
@@ -235,28 +284,32 @@ class MissionService:
 
     def _on_request_list(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         if msg.mission_type != _MISSION:
-            return [Out(mav.MAVLink_mission_count_message(
-                sender.system_id, sender.component_id, 0, msg.mission_type))]  # fmt: skip
-        if self._busy_with_other(sender):
-            return [self._ack(sender, MissionResult.ERROR)]
+            return [reply(mav.MAVLink_mission_count_message(
+                sender.system_id, sender.component_id, 0, msg.mission_type), sender)]  # fmt: skip
+        may_start, notice = self._claim(sender, now_s)
+        if not may_start:
+            return notice
         count = len(self._vehicle.mission())
         self._transfer = _Sending(sender, count, now_s) if count else None
-        return [Out(mav.MAVLink_mission_count_message(
-            sender.system_id, sender.component_id, count, _MISSION))]  # fmt: skip
+        return notice + [reply(mav.MAVLink_mission_count_message(
+            sender.system_id, sender.component_id, count, _MISSION), sender)]  # fmt: skip
 
     def _on_request(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         if msg.mission_type != _MISSION:
             return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
-        if self._busy_with_other(sender):
-            return [self._ack(sender, MissionResult.ERROR)]
+        if self._held_by_other(sender, now_s):
+            return self._busy(sender, MissionResult.DENIED)
         items = self._vehicle.mission()
+        tx = self._transfer
         if msg.seq >= len(items):
-            self._transfer = None
+            if tx is not None and _same_partner(tx.partner, sender):
+                self._transfer = None
             return [self._ack(sender, MissionResult.INVALID_SEQUENCE)]
-        if isinstance(self._transfer, _Sending):
-            self._transfer.t_last_rx_s = now_s
+        if isinstance(tx, _Sending) and _same_partner(tx.partner, sender):
+            tx.t_last_rx_s = now_s
+            tx.answered = True
         snap = self._vehicle.snapshot()
-        return [Out(item_to_message(items[msg.seq], sender, snap.mission_seq))]
+        return [reply(item_to_message(items[msg.seq], sender, snap.mission_seq), sender)]
 
     def _on_ack(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         # Ends a download (ACCEPTED) or cancels an upload (any code) from the partner.
@@ -267,13 +320,14 @@ class MissionService:
     def _on_clear(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         if msg.mission_type not in (_MISSION, _ALL):
             return [self._ack(sender, MissionResult.ACCEPTED, msg.mission_type)]
-        if self._busy_with_other(sender):
-            return [self._ack(sender, MissionResult.ERROR, msg.mission_type)]
+        may_start, notice = self._claim(sender, now_s, msg.mission_type)
+        if not may_start:
+            return notice
         self._transfer = None
         outcome = self._vehicle.replace_mission(())
         self._current_key = None
         result = MissionResult.ACCEPTED if outcome.accepted else MissionResult.DENIED
-        return [self._ack(sender, result, msg.mission_type)]
+        return notice + [self._ack(sender, result, msg.mission_type)]
 
     def _on_set_current(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         return self.set_current(msg.seq, now_s)

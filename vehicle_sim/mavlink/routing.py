@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Hashable
 from dataclasses import dataclass
 
 from vehicle_sim.mavlink.wire import Message
@@ -18,11 +19,15 @@ class Sender:
     Attributes:
         link: index of the link it arrived on.
         system_id, component_id: the sender's MAVLink ids.
+        peer: the transport's name for the peer on that link (a UDP address,
+            a TCP stream id), None when the transport does not tell. Two ground
+            stations with the same ids are still two partners when it differs.
     """
 
     link: int
     system_id: int
     component_id: int
+    peer: Hashable | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,11 +38,18 @@ class Out:
         msg: the message.
         broadcast: True to send on every link.
         link: the link to send on when not broadcast; None = the request's link.
+        peer: only to this peer of the link (see `Sender.peer`); None = every peer.
     """
 
     msg: Message
     broadcast: bool = False
     link: int | None = None
+    peer: Hashable | None = None
+
+
+def reply(msg: Message, to: Sender) -> Out:
+    """``msg`` for ``to`` alone: its link and, where the transport knows it, its peer."""
+    return Out(msg, link=to.link, peer=to.peer)
 
 
 def addressed_to_us(
