@@ -20,7 +20,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any, Protocol
 
-from groundnav.config import Config
+from groundnav.component_id import ComponentClaim, claim_component
+from groundnav.config import Config, with_overrides
 from groundnav.link.mavlink_io import MavlinkLink, open_link
 from groundnav.link.tlog import TlogWriter, tlog_path
 from groundnav.model.health import VehicleHealth, grade_vehicle
@@ -48,10 +49,11 @@ class ProtocolMachine(Protocol):
 class Station:
     """One connection with its telemetry; close it (or use ``with``) to stop and flush the tlog."""
 
-    def __init__(self, config: Config, link: MavlinkLink) -> None:
+    def __init__(self, config: Config, link: MavlinkLink, claim: ComponentClaim | None = None) -> None:
         """Wrap a running link; `Station.open` is the usual constructor."""
         self.config = config
         self.link = link
+        self._claim = claim
         self.telemetry = TelemetryStore(config.telemetry)
         self._unsubscribe = link.subscribe(self.telemetry.ingest)
 
@@ -64,20 +66,27 @@ class Station:
     ) -> Station:
         """Open the configured link, recording to ``<log_dir>/<stamp>-<log_name>.tlog`` if enabled.
 
+        The link's component id is this process's own (`claim_component`):
+        ``config.link.source_component`` unless another groundnav here uses it;
+        ``station.config`` has the one in use.
+
         Raises:
             LinkError: the link cannot be opened.
             OSError: the tlog cannot be created.
         """
+        claim = claim_component(config.link.source_component)
+        config = with_overrides(config, link={"source_component": claim.component_id})
         tlog = None
-        if config.log.enabled:
-            tlog = TlogWriter(tlog_path(Path(config.log.log_dir), log_name))
         try:
+            if config.log.enabled:
+                tlog = TlogWriter(tlog_path(Path(config.log.log_dir), log_name))
             link = open_link(config.link, tlog=tlog, clock=clock)
         except Exception:
             if tlog is not None:
                 tlog.close()
+            claim.release()
             raise
-        return cls(config, link)
+        return cls(config, link, claim)
 
     @property
     def tlog_path(self) -> Path | None:
@@ -85,9 +94,11 @@ class Station:
         return None if self.link.tlog is None else self.link.tlog.path
 
     def close(self) -> None:
-        """Stop the link and flush the tlog."""
+        """Stop the link, flush the tlog and free the component id."""
         self._unsubscribe()
         self.link.close()
+        if self._claim is not None:
+            self._claim.release()
 
     def __enter__(self) -> Station:
         return self

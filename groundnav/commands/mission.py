@@ -17,7 +17,7 @@ from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_l
 if TYPE_CHECKING:
     from groundnav.model.mission import MissionItem
     from groundnav.model.telemetry import VehicleSnapshot
-    from groundnav.protocol.mission import TransferResult
+    from groundnav.protocol.mission import TransferOptions, TransferResult
     from groundnav.station import Station
 
 #: Overall safety limit per item on top of the machines' own per-item timeouts, s.
@@ -75,6 +75,12 @@ class _Progress:
             progress(f"{self.verb} {done}/{total}")
 
 
+def _own_ids(station: Station) -> TransferOptions:
+    """Our (system, component): the vehicle's messages for another ground station are not ours."""
+    link = station.config.link
+    return {"own_system": link.source_system, "own_component": link.source_component}
+
+
 def _report(result: TransferResult) -> int:
     print(str(result))
     return EXIT_OK if result.ok else EXIT_FAILED
@@ -102,7 +108,7 @@ def _upload(args: argparse.Namespace) -> int:
             target_system=sysid,
             target_component=1,
             on_progress=_Progress("uploaded"),
-            own_system=station.config.link.source_system,
+            **_own_ids(station),
         )
         result = station.run(upload, timeout_s=10.0 + _LIMIT_PER_ITEM_S * max(1, len(mission.items)))
     return _report(result)
@@ -120,7 +126,7 @@ def _download(args: argparse.Namespace) -> int:
             target_system=sysid,
             target_component=1,
             on_progress=_Progress("downloaded"),
-            own_system=station.config.link.source_system,
+            **_own_ids(station),
         )
         result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
         home = _vehicle_home(station, sysid) if result.ok else None
@@ -162,7 +168,7 @@ def _clear(args: argparse.Namespace) -> int:
 
     with connect(args, log_name=_log_name(args)) as (station, sysid):
         clear = MissionClear(target_system=sysid, target_component=1,
-                             own_system=station.config.link.source_system)
+                             **_own_ids(station))
         result = station.run(clear, timeout_s=30.0)
     return _report(result)
 
@@ -177,7 +183,7 @@ def _start(args: argparse.Namespace) -> int:
     with connect(args, log_name=_log_name(args)) as (station, sysid):
         if args.item is not None:
             current = MissionSetCurrent(args.item, target_system=sysid, target_component=1,
-                                        own_system=station.config.link.source_system)
+                                        **_own_ids(station))
             result = station.run(current, timeout_s=30.0)
             print(str(result))
             if not result.ok:

@@ -14,6 +14,12 @@ Messages in and out are pymavlink `common` dialect message objects; the link pac
 them. Messages from other systems, for another GCS or another mission type are
 ignored.
 
+Another ground station's transfer is detected, never merged: the vehicle's mission
+messages addressed to another (system, component) are noted, not answered, and a
+refusal (MAV_MISSION_DENIED, or OPERATION_CANCELLED when the other took the service
+over) after such traffic or the vehicle's STATUSTEXT "mission transfer in progress"
+ends the transfer as BUSY: "another ground station is transferring a mission".
+
 Retries (the `TransferOptions` every transfer takes as keywords): the message that
 awaits an answer is resent every `resend_interval_s` (default 0.25 s, PX4's re-request
 period) for as long as the transfer progresses; it fails with TIMEOUT only when no
@@ -49,6 +55,12 @@ NO_MISSION_TOTAL = 65535
 MAV_MISSION_ACCEPTED = mavlink.MAV_MISSION_ACCEPTED
 MAV_MISSION_INVALID_SEQUENCE = mavlink.MAV_MISSION_INVALID_SEQUENCE
 MAV_MISSION_OPERATION_CANCELLED = mavlink.MAV_MISSION_OPERATION_CANCELLED
+MAV_MISSION_DENIED = mavlink.MAV_MISSION_DENIED
+#: The vehicle's STATUSTEXT when another client holds its mission service.
+BUSY_TEXT = "mission transfer in progress"
+_MISSION_MESSAGES = frozenset(
+    {"MISSION_REQUEST_INT", "MISSION_REQUEST", "MISSION_ITEM_INT", "MISSION_ITEM", "MISSION_COUNT", "MISSION_ACK"}
+)
 
 #: A progress callback: (items done, items in total).
 ProgressCallback = Callable[[int, int], None]
@@ -70,6 +82,7 @@ class TransferStatus(Enum):
     TIMEOUT = "timeout"
     CANCELLED = "cancelled"
     PROTOCOL_ERROR = "protocol error"
+    BUSY = "busy"
 
 
 @dataclass(frozen=True)
@@ -199,11 +212,14 @@ class TransferOptions(TypedDict, total=False):
         resend_interval_s: Resend period of the message awaiting an answer, s (default 0.25).
         item_timeout_s: Give up after this long without progress, s (default 5).
         own_system: The GCS system id; when given, messages for other GCSs are ignored.
+        own_component: The GCS component id; when given too, messages for another
+            component of that system are ignored (another groundnav process).
     """
 
     resend_interval_s: float
     item_timeout_s: float
     own_system: int | None
+    own_component: int | None
 
 
 class _Transfer(ABC):
@@ -218,6 +234,7 @@ class _Transfer(ABC):
         resend_interval_s: float = 0.25,
         item_timeout_s: float = 5.0,
         own_system: int | None = None,
+        own_component: int | None = None,
     ) -> None:
         if not resend_interval_s > 0 or not item_timeout_s > 0:
             raise ValueError("resend_interval_s and item_timeout_s must be > 0")
@@ -228,6 +245,8 @@ class _Transfer(ABC):
         self.item_timeout_s = item_timeout_s
         self.resends = 0
         self._own_system = own_system
+        self._own_component = own_component
+        self._other_gcs_seen = False
         self._result: TransferResult | None = None
         self._started = False
         self._pending: Any = None
@@ -272,7 +291,11 @@ class _Transfer(ABC):
         Returns:
             Messages to send.
         """
-        if self.done or not self._started or not self._from_partner(msg):
+        if self.done or not self._started:
+            return []
+        if self._from_vehicle(msg) and self._sign_of_another_gcs(msg):
+            self._other_gcs_seen = True
+        if not self._from_partner(msg):
             return []
         return self._handle(msg, now_s)
 
@@ -340,13 +363,29 @@ class _Transfer(ABC):
             self.target_system, self.target_component, result, self.mission_type
         )
 
-    def _from_partner(self, msg: Any) -> bool:
+    def _from_vehicle(self, msg: Any) -> bool:
         if msg.get_srcSystem() != self.target_system:
             return False
-        if self.target_component != 0 and msg.get_srcComponent() != self.target_component:
-            return False
+        return self.target_component == 0 or msg.get_srcComponent() == self.target_component
+
+    def _for_us(self, msg: Any) -> bool:
         target = getattr(msg, "target_system", None)
         if self._own_system is not None and target not in (None, 0, self._own_system):
+            return False
+        component = getattr(msg, "target_component", None)
+        if self._own_component is not None and component not in (None, 0, self._own_component):
+            return target in (None, 0)  # a broadcast to the system is still ours
+        return True
+
+    def _sign_of_another_gcs(self, msg: Any) -> bool:
+        """The vehicle's mission traffic with another client, or its "busy" text."""
+        if msg.get_type() == "STATUSTEXT":
+            text = msg.text if isinstance(msg.text, str) else msg.text.decode("ascii", "replace")
+            return BUSY_TEXT in text
+        return self._own_system is not None and msg.get_type() in _MISSION_MESSAGES and not self._for_us(msg)
+
+    def _from_partner(self, msg: Any) -> bool:
+        if not self._from_vehicle(msg) or not self._for_us(msg):
             return False
         msg_type = getattr(msg, "mission_type", None)
         return msg_type is None or self._type_matches(msg_type)
@@ -355,11 +394,13 @@ class _Transfer(ABC):
         return msg_type == self.mission_type
 
     def _rejected(self, result: int, when: str) -> None:
-        self._finish(
-            TransferStatus.REJECTED,
-            result,
-            f"vehicle answered {mission_result_name(result)} ({result}) {when}",
-        )
+        answer = f"vehicle answered {mission_result_name(result)} ({result}) {when}"
+        if result in (MAV_MISSION_DENIED, MAV_MISSION_OPERATION_CANCELLED) and self._other_gcs_seen:
+            self._finish(
+                TransferStatus.BUSY, result, f"another ground station is transferring a mission ({answer})"
+            )
+        else:
+            self._finish(TransferStatus.REJECTED, result, answer)
 
 
 class _ItemTransfer(_Transfer):
