@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from typing import Protocol
 
 import numpy as np
@@ -155,6 +156,16 @@ class FlightComputer:
         self._t_last_pos_s: float | None = None
         self._flying = False
         self._battery: BatteryState | None = None
+        self._listeners: list[Callable[[Sample], None]] = []
+
+    def add_sample_listener(self, listener: Callable[[Sample], None]) -> None:
+        """Call ``listener`` with every sample this board takes, before it is handled.
+
+        For what a real board would log or stream (HIGHRES_IMU, OPTICAL_FLOW_RAD):
+        the MAVLink layer reads the latest of each kind without the flight
+        computer keeping them all.
+        """
+        self._listeners.append(listener)
 
     @property
     def t_s(self) -> float:
@@ -163,6 +174,8 @@ class FlightComputer:
 
     def handle(self, sample: Sample) -> None:
         """Take one sensor sample; IMU samples also run the control cascade."""
+        for listener in self._listeners:
+            listener(sample)
         if isinstance(sample, BatterySample):
             self._on_battery(sample)
             return

@@ -141,6 +141,7 @@ PARAMS: tuple[Param, ...] = (
     Param("COM_LOW_BAT_ACT", _I, 3, 0, 3, "", "battery: 0 warn, 2 land, 3 return (critical)"),
     Param("BAT_LOW_THR", _F, 0.15, 0.12, 0.5, "", "low battery, remaining fraction (warn)"),
     Param("BAT_CRIT_THR", _F, 0.07, 0.05, 0.25, "", "critical battery: COM_LOW_BAT_ACT"),
+    Param("BAT1_N_CELLS", _I, 4, 1, 14, "", "battery cells in series (BATTERY_STATUS cell voltages)"),
     Param("BAT_EMERGEN_THR", _F, 0.05, 0.03, 0.1, "", "emergency battery: land"),
     # --- estimator: EKF2_GPS_DELAY (PX4 name) and the SR-CDKF's own tuning (CDKF_*,
     # the fields of nav.config.NavConfig named in NAV_CONFIG_FIELDS; defaults are its) ---

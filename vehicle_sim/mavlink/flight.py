@@ -82,16 +82,8 @@ class FlightVehicle:
         self._clock = wall_clock
         sim.autopilot.set_wall_clock(wall_clock)
         self._last: dict[type, object] = {}
-        fc = sim.fc
-        handle = fc.handle
-
-        # Tap the samples the flight computer receives (HIGHRES_IMU, flow, range
-        # need the latest of each; the flight computer keeps only IMU and GPS).
-        def tapped(sample: object) -> None:
-            self._last[type(sample)] = sample
-            handle(sample)
-
-        fc.handle = tapped  # type: ignore[method-assign]
+        # HIGHRES_IMU, flow and range need the latest of each; the board keeps only IMU and GPS.
+        sim.fc.add_sample_listener(self._remember)
         self._event_cursor = sim.autopilot.event_count
         self._snap: VehicleSnapshot | None = None
         self._t_snap_wall = -math.inf
@@ -100,13 +92,15 @@ class FlightVehicle:
         self._origin_key: tuple[float, float, float] | None = None
         self._origin: geodesy.Home | None = None
         self._first_fix_home: HomePosition | None = None
-        self._cells = sim.world.config.battery.cells
         self._consumed_mah = 0.0
         self._t_consumed_s = 0.0
         self._accel_mean = np.zeros(3)
         self._accel_var = np.zeros(3)
         self._clipping = 0
         self._t_imu_s = -1.0
+
+    def _remember(self, sample: object) -> None:
+        self._last[type(sample)] = sample
 
     # ----- stepping -------------------------------------------------------
 
@@ -255,7 +249,7 @@ class FlightVehicle:
             estimator=self._estimator_health(now),
             battery=Battery(
                 battery.voltage_v if battery else math.nan,
-                self._cells,
+                int(fc.params["BAT1_N_CELLS"]),
                 battery.current_a if battery else -1.0,
                 self._consumed_mah,
                 int(round(100 * battery.remaining)) if battery else -1,

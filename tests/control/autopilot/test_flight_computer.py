@@ -143,3 +143,13 @@ def test_a_non_finite_battery_sample_is_dropped():
     for k in range(30):
         fc.handle(_imu(k))
     assert fc.autopilot.status().battery.remaining == 0.9
+
+
+def test_sample_listeners_see_every_sample_before_the_board_handles_it():
+    fc = FlightComputer()
+    seen = []
+    fc.add_sample_listener(lambda s: seen.append((type(s).__name__, fc.last_gps is s)))
+    fc.handle(_imu(0))
+    fc.handle(_gps(0.004))
+    assert seen == [("ImuSample", False), ("GpsSample", False)]
+    assert fc.last_gps is not None
