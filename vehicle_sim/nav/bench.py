@@ -95,9 +95,9 @@ def measure() -> dict[str, float | dict[str, float]]:
     f = est.filt
     x, S = f.x.copy(), f.S.copy()
     P = S @ S.T
-    sigma, Sq, _ = est._noise(0.004)
+    sigma, Sq, _ = est.noise.factors(0.004)
     gyro, accel = np.array([0.01, -0.02, 0.03]), np.array([0.1, -0.1, -9.8])
-    mag_ref = np.array(est._field_ref_ned)
+    mag_ref = np.array(est.mag.field_ref_ned_gauss)
     cases = {
         "gps": (ins.SENSOR_GPS_PV, np.r_[x[ins.st.POS] + 0.1, x[ins.st.VEL]], np.r_[np.full(3, 0.8), np.full(3, 0.3)], np.zeros(1)),
         "mag": (ins.SENSOR_MAG, np.asarray(stream[-3].field_body_gauss) if isinstance(stream[-3], MagSample) else mag_ref, np.full(3, 0.015), mag_ref),

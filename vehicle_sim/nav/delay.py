@@ -19,6 +19,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.ins import merge_windows
+
 
 @dataclass(slots=True)
 class Slot:
@@ -120,3 +123,47 @@ class DelayBuffer:
                     ev()
         if run:
             propagate(run)
+
+
+def replay_windows(filt, slots: list[Slot], noise, replay_window_s: float) -> None:
+    """Re-run the time updates of stored windows (one compiled call), refreshing their snapshots.
+
+    Consecutive windows are merged into one time update of at most
+    ``replay_window_s`` (``ins.merge_windows``); the slots inside a merge keep no
+    snapshot. An impact window is replayed alone with its own inflated accel noise.
+
+    Args:
+        filt: the core filter (``core.FilterCore``), at the state before ``slots[0]``.
+        slots: the windows to replay. noise: the ``process_noise.ProcessNoise``.
+        replay_window_s: ``NavConfig.gps_replay_window_s``.
+    """
+    impact = np.array([s.accel_noise is not None for s in slots])
+    gyro, accel, dt, ends = merge_windows(
+        np.array([s.gyro_rad_s for s in slots]), np.array([s.accel_mps2 for s in slots]),
+        np.array([s.dt_s for s in slots]), replay_window_s, impact)
+    starts = [0, *ends.tolist()[:-1]]
+    if filt.mode == st.MODE_ADDITIVE16:  # its yaw noise column follows q step by step
+        snaps = []
+        for c in range(len(dt)):
+            sigma, Sq = noise.step(float(dt[c]), filt.x[st.QUAT])
+            filt.predict(gyro[c], accel[c], float(dt[c]), _with_impact(sigma, slots[starts[c]]), Sq)
+            snaps.append(filt.snapshot())
+    else:
+        factors = [noise.factors(d) for d in dt.tolist()]
+        sigmas = [n[0] for n in factors]
+        if impact.any():
+            sigmas = [_with_impact(sig, slots[i]) for sig, i in zip(sigmas, starts)]
+        snaps = filt.predict_run(gyro, accel, dt, np.array(sigmas), np.array([n[1] for n in factors]))
+    start = 0
+    for end, snap in zip(ends.tolist(), snaps):
+        for slot in slots[start : end - 1]:
+            slot.snap = None
+        slots[end - 1].snap = snap
+        start = end
+
+
+def _with_impact(sigma: np.ndarray, slot: Slot) -> np.ndarray:
+    """The IMU noise of a replayed window: its own inflated accel noise if it was an impact."""
+    if slot.accel_noise is None:
+        return sigma
+    return np.concatenate([slot.accel_noise, sigma[st.NOISE_GYRO]])

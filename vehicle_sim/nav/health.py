@@ -141,3 +141,38 @@ def summarise(
         refused_samples=refused,
         sources=src,
     )
+
+
+def status_flags(
+    t_s: float, statuses: dict[str, AidStatus], fault_flags: int, agl_measuring: bool, no_aid_timeout_s: float,
+    valid_timeout_s: float,
+) -> int:
+    """The ESTIMATOR_STATUS_FLAGS of an aligned estimator, from how long ago each source fused.
+
+    Args:
+        t_s: now, s. statuses: the aid table. fault_flags: ``FAULT_*``.
+        agl_measuring: a valid range within the no-aid timeout.
+        no_aid_timeout_s, valid_timeout_s: the ``NavConfig`` timeouts.
+    """
+    age = {name: t_s - a.t_last_fuse_s for name, a in statuses.items()}
+    no_aid, valid = no_aid_timeout_s, valid_timeout_s
+    fl = FLAG_ATTITUDE if not (fault_flags & FAULT_NONFINITE_RESET) else 0
+    if min(age["gps_v"], age["flow"]) <= no_aid:
+        fl |= FLAG_VELOCITY_HORIZ
+    if min(age["gps_v"], age["baro"]) <= no_aid:
+        fl |= FLAG_VELOCITY_VERT
+    if age["flow"] <= no_aid:
+        fl |= FLAG_POS_HORIZ_REL | FLAG_PRED_POS_HORIZ_REL
+    if age["gps_p"] <= valid:
+        fl |= FLAG_POS_HORIZ_ABS | FLAG_PRED_POS_HORIZ_ABS
+    if min(age["gps_p"], age["baro"]) <= valid:
+        fl |= FLAG_POS_VERT_ABS
+    if agl_measuring:
+        fl |= FLAG_POS_VERT_AGL
+    if min(age["gps_p"], age["gps_v"], age["flow"]) > no_aid:
+        fl |= FLAG_CONST_POS_MODE
+    if statuses["gps_p"].rejected:
+        fl |= FLAG_GPS_GLITCH
+    if fault_flags & FAULT_BIAS_LIMIT:
+        fl |= FLAG_ACCEL_ERROR
+    return fl

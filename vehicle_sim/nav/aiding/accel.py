@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_ACCEL, norm
 
@@ -63,3 +63,26 @@ def fuse_prepared_accel(
         return skipped(prev, y, var, skip_reason)
     sigma = np.full(3, cfg.accel_noise_mps2)
     return try_fuse(filt, SENSOR_ACCEL, y, sigma, _NO_PAR, cfg.accel_gate_sigma, t_s, prev, "accel")
+
+
+class AccelAiding(AidingSource):
+    """The gravity update: its rate (``accel_period_s``) and its gating (``prepare_accel``).
+
+    Continuing conditions: the quasi-static tests on the low-passed signals, no
+    recent impact, and the ``accel_mode`` choice.
+    """
+
+    def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        super().__init__("accel", board, cfg)
+        self._next_t_s = 0.0
+
+    def due(self, t_s: float) -> bool:
+        """True once per ``accel_period_s``."""
+        if t_s < self._next_t_s:
+            return False
+        self._next_t_s = t_s + self.cfg.accel_period_s
+        return True
+
+    def fuse(self, filt, prep: tuple[np.ndarray, np.ndarray, str | None], t_s: float) -> None:
+        """Try one update from ``prepare_accel``'s output (also in GPS replays)."""
+        self.status = fuse_prepared_accel(filt, prep, self.cfg, t_s, self.status)

@@ -12,7 +12,7 @@ import math
 
 import numpy as np
 
-from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.ins import SENSOR_BARO
 
@@ -45,3 +45,50 @@ def updated_offset_m(offset_m: float, alt_m: float, height_est_m: float, dt_s: f
         return offset_m
     k = min(1.0, dt_s / cfg.baro_offset_tau_s)
     return offset_m + k * ((alt_m - height_est_m) - offset_m)
+
+
+class BaroAiding(AidingSource):
+    """The barometer: its datum (the offset) and its fusion.
+
+    Starting condition: a datum, from the mean of the last 50 samples before
+    alignment or, without any, the first sample after it.
+    """
+
+    def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        super().__init__("baro", board, cfg)
+        self.offset_m = float("nan")  # baro altitude at p_D = 0
+        self._before_alignment_m: list[float] = []
+
+    def starting_conditions_passing(self) -> bool:
+        """A datum to measure the height against."""
+        return math.isfinite(self.offset_m)
+
+    def add_before_alignment(self, alt_m: float) -> None:
+        """Keep a sample (the last 100) for the datum at alignment."""
+        self._before_alignment_m.append(alt_m)
+        del self._before_alignment_m[:-100]
+
+    def on_alignment(self) -> None:
+        """Zero the height at the alignment: the datum is the mean of the last samples."""
+        if self._before_alignment_m:
+            self.offset_m = float(np.mean(self._before_alignment_m[-50:]))
+
+    def prepare(self, alt_m: float, down_m: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The state-independent part of one sample; the first one sets a missing datum."""
+        if not self.starting_conditions_passing():
+            self.offset_m = alt_m + down_m
+        return prepare_baro(alt_m, self.cfg)
+
+    def fuse(self, filt, prep: tuple[np.ndarray, np.ndarray, np.ndarray], t_s: float) -> None:
+        """Try one update against the current datum (also in GPS replays)."""
+        self.status = fuse_prepared_baro(filt, *prep, self.offset_m, self.cfg, t_s, self.status)
+
+    def learn_datum(self, alt_m: float, height_est_m: float, gps_height_fused: bool) -> None:
+        """Re-reference the datum slowly to the fused height while GPS height is fused."""
+        if gps_height_fused:
+            self.offset_m = updated_offset_m(self.offset_m, alt_m, height_est_m, 0.02, self.cfg)
+
+    def on_height_reset(self, delta_down_m: float) -> None:
+        """The estimate's height was reset by ``delta_down_m`` (down positive)."""
+        if math.isfinite(self.offset_m):
+            self.offset_m += delta_down_m

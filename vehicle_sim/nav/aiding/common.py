@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_FUSE, GATE_NONFINITE, UpdateCandidate
 
 
@@ -104,3 +105,28 @@ def try_fuse(
     else:
         reason = f"{name}: rejected, test ratio {np.max(tr):.2f} > 1"
     return AidStatus(y, var, nu, ivar, tr, False, True, prev.t_last_fuse_s, reason, nis)
+
+
+class AidingSource:
+    """A source that owns its ``AidStatus``, kept in the estimator's shared table under ``name``.
+
+    The table (``Estimator.aid``) is one dict for the estimator's whole life, so
+    anyone holding it (the simulation's recorder) sees each new verdict.
+
+    Args:
+        name: its key in the table. board: the table. cfg: tuning.
+    """
+
+    def __init__(self, name: str, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        self.name = name
+        self.cfg = cfg
+        self._board = board
+
+    @property
+    def status(self) -> AidStatus:
+        """The latest verdict."""
+        return self._board[self.name]
+
+    @status.setter
+    def status(self, value: AidStatus) -> None:
+        self._board[self.name] = value

@@ -10,12 +10,15 @@ at quality 0 (PX4 EKF2_OF_N_MIN/MAX).
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 
-from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
-from vehicle_sim.nav.ins import SENSOR_FLOW
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.ins import SENSOR_FLOW, quat_to_euler
+from vehicle_sim.samples import FlowSample
 
 
 def prepare_flow(
@@ -64,3 +67,38 @@ def fuse_prepared_flow(
     if skip_reason is not None:
         return skipped(prev, y, var, skip_reason)
     return try_fuse(filt, SENSOR_FLOW, y, sigma, par, cfg.flow_gate_sigma, t_s, prev, "flow", var)
+
+
+class FlowAiding(AidingSource):
+    """Optical flow: the IMU rates a sensor without a gyro needs, and its fusion.
+
+    Starting and continuing conditions are the same (``prepare_flow``'s skip
+    reasons): quality, a range in the valid band, a rate the sensor can measure,
+    a tilt the model holds at.
+    """
+
+    def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        super().__init__("flow", board, cfg)
+        self._gyro_hist: deque[tuple[float, np.ndarray]] = deque(maxlen=64)  # raw rates, for a flow sensor without gyro
+
+    def add_imu(self, t_s: float, gyro_rad_s: np.ndarray) -> None:
+        """Remember one raw IMU rate."""
+        self._gyro_hist.append((t_s, gyro_rad_s))
+
+    def prepare(self, filt, s: FlowSample, range_m: float) -> tuple:
+        """The state-independent part of one sample (``range_m``: the range finder's, for a flow without one)."""
+        T = s.integration_time_s
+        rate = np.asarray(s.integrated_flow_rad, dtype=float) / T
+        if s.integrated_gyro_rad is not None:
+            body = np.asarray(s.integrated_gyro_rad, dtype=float)[:2] / T
+        else:
+            ws = [g for t, g in self._gyro_hist if s.t_s - T - 1e-9 <= t <= s.t_s + 1e-9]
+            body = (np.mean(ws, axis=0) - filt.x[st.BG])[:2] if ws else np.zeros(2)
+        rng = s.distance_m if s.distance_m >= 0.0 else range_m
+        roll, pitch, _ = quat_to_euler(filt.x[st.QUAT])
+        tilt = math.acos(max(-1.0, min(1.0, math.cos(roll) * math.cos(pitch))))
+        return prepare_flow(rate, body, rng, s.quality, tilt, self.cfg)
+
+    def fuse(self, filt, prep: tuple, t_s: float) -> None:
+        """Try one update (also in GPS replays)."""
+        self.status = fuse_prepared_flow(filt, prep, self.cfg, t_s, self.status)

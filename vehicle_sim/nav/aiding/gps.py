@@ -12,13 +12,16 @@ update; one passes -> that half alone; none -> both rejected (GPS glitch).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from vehicle_sim.nav.aiding.common import AidStatus, finish, skipped, test_ratios, try_fuse
+from vehicle_sim import geodesy
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, finish, skipped, test_ratios, try_fuse
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15
 from vehicle_sim.nav.datum import gps_white_std_m
 from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok
 from vehicle_sim.samples import GpsSample
@@ -117,3 +120,101 @@ def attitude_consider_mask(mode: int) -> np.ndarray:
 def _half(c: UpdateCandidate, start: int) -> UpdateCandidate:
     """The position (start 0) or velocity (start 3) rows of a 6-dim candidate."""
     return UpdateCandidate(c.innovation[start : start + 3], c.innovation_var[start : start + 3], c.nis, c.x, c.cov)
+
+
+class GpsAiding(AidingSource):
+    """GPS: the origin, the quality checks, position/velocity fusion and the reset after a long glitch.
+
+    Starting conditions: the fix passes the quality checks ``gps_origin_checks``
+    times in a row (the origin is set then). Continuing conditions: each fix
+    passes them. A position rejected for ``gps_reset_timeout_s`` resets position
+    and velocity to the fix (4.5).
+    """
+
+    def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        super().__init__("gps_p", board, cfg)
+        self.origin: geodesy.Home | None = None
+        self._origin_passes = 0
+        self._reject_since_s: float | None = None
+
+    @property
+    def vel_status(self) -> AidStatus:
+        """The velocity half's latest verdict."""
+        return self._board["gps_v"]
+
+    @vel_status.setter
+    def vel_status(self, value: AidStatus) -> None:
+        self._board["gps_v"] = value
+
+    def continuing_conditions_passing(self, s: GpsSample) -> bool:
+        """The fix passes the quality checks (else the status says which failed)."""
+        bad = quality_reason(s, self.cfg)
+        if bad is not None:
+            self._origin_passes = 0
+            self.status = skipped(self.status, np.zeros(3), np.zeros(3), bad)
+        return bad is None
+
+    def starting_conditions_passing(self) -> bool:
+        """For a good fix before the origin: True when it completes ``gps_origin_checks`` in a row.
+
+        That fix becomes the origin (``set_origin``); it is not fused.
+        """
+        self._origin_passes += 1
+        return self._origin_passes >= self.cfg.gps_origin_checks
+
+    def set_origin(self, s: GpsSample) -> float:
+        """Take this fix as the NED origin; returns the declination there, rad."""
+        self.origin = geodesy.Home(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.cfg.field_date)
+        field = geodesy.magnetic_field(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.cfg.field_date)
+        return math.radians(field.declination_deg)
+
+    def observe(self, s: GpsSample) -> GpsObservation:
+        """The fix in the navigation frame with its noise."""
+        pos = geodesy.geodetic_to_ned(s.lat_deg, s.lon_deg, s.alt_amsl_m, self.origin)
+        return observation(s, pos, self.cfg)
+
+    def skip(self, obs: GpsObservation, reason: str) -> None:
+        """A fix not tried."""
+        self.status = skipped(self.status, obs.pos_ned_m, obs.pos_std_m**2, reason)
+
+    def fuse(self, filt: FilterCore, obs: GpsObservation, t_s: float) -> None:
+        """Gate and fuse one fix at the filter's current time (also in GPS replays)."""
+        self.status, self.vel_status = fuse_gps(filt, obs, self.cfg, t_s, self.status, self.vel_status)
+
+    def reset_due(self, t_s: float) -> bool:
+        """True when the position has been rejected for longer than ``gps_reset_timeout_s``."""
+        if not self.status.rejected:
+            self._reject_since_s = None
+            return False
+        if self._reject_since_s is None:
+            self._reject_since_s = t_s
+            return False
+        if t_s - self._reject_since_s > self.cfg.gps_reset_timeout_s:
+            self._reject_since_s = None
+            return True
+        return False
+
+    def reset(self, filt: FilterCore, pos: np.ndarray, vel: np.ndarray, s: GpsSample, t_now_s: float,
+              why: str) -> float:
+        """Reset position and velocity to a fix (4.5), propagated over its lag.
+
+        Returns:
+            The change of the down position, m (what moved with it must follow).
+        """
+        lag = max(0.0, t_now_s - s.t_pps_s)
+        x = filt.x.copy()
+        old_down = float(x[st.I_POS + 2])
+        x[st.POS] = pos + vel * lag
+        x[st.VEL] = vel
+        filt.x = x
+        P = covariance15(filt)
+        pv_rows = slice(st.E_POS.start, st.E_VEL.stop)
+        P[pv_rows, :] = 0.0
+        P[:, pv_rows] = 0.0
+        ph = max(s.eph_m, self.cfg.gps_pos_noise_min_m)
+        pv = max(s.epv_m, self.cfg.gps_pos_noise_min_m)
+        sv = max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps)
+        P[pv_rows, pv_rows] = np.diag([ph, ph, pv, sv, sv, sv]) ** 2
+        set_covariance15(filt, P)
+        self.status = skipped(self.status, pos, np.array([ph, ph, pv]) ** 2, f"gps: reset ({why})")
+        return float(x[st.I_POS + 2]) - old_down

@@ -14,10 +14,13 @@ import math
 import numpy as np
 from numba import njit
 
-from vehicle_sim.nav.aiding.common import AidStatus, skipped, try_fuse
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav import state as st
-from vehicle_sim.nav.ins import SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15
+from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.quat import quat_from_euler
+from vehicle_sim.samples import MagSample
 
 
 @njit(cache=True, error_model="numpy")
@@ -110,3 +113,75 @@ def fuse_prepared_mag(filt, prep: tuple, cfg: NavConfig, t_s: float, prev: AidSt
     if not incl_ok:
         return skipped(prev, y, var, f"mag: inclination {math.degrees(incl):.1f} deg off reference")
     return try_fuse(filt, sensor, y, sigma, par, gate, t_s, prev, "mag" if full_vector else "heading", var)
+
+
+class MagAiding(AidingSource):
+    """The magnetometer: its field reference, the 3-axis / heading choice and the yaw reset.
+
+    Starting condition: a field reference (set at alignment). Continuing
+    conditions (checked per sample in ``fuse_prepared_mag``): field strength and
+    inclination near the reference. A heading rejected for ``mag_reset_after_s``
+    asks for a yaw reset to the magnetometer (4.5).
+    """
+
+    def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
+        super().__init__("mag", board, cfg)
+        self.field_ref_ned_gauss: np.ndarray | None = None
+        self._heading_reject_since_s: float | None = None
+
+    def full_vector(self, x: np.ndarray, accel_lp_mps2: np.ndarray, gyro_lp_rad_s: np.ndarray) -> bool:
+        """Fuse the 3-axis vector (else heading only): ``mag_mode``, "auto" meaning ``on_ground``."""
+        c = self.cfg
+        return c.mag_mode == "3axis" or (c.mag_mode == "auto" and self.on_ground(x, accel_lp_mps2, gyro_lp_rad_s))
+
+    def on_ground(self, x: np.ndarray, accel_lp_mps2: np.ndarray, gyro_lp_rad_s: np.ndarray) -> bool:
+        """Stationary and within 0.5 m of the alignment height: where 3-axis mag is safe.
+
+        Args:
+            x: the nominal state. accel_lp_mps2, gyro_lp_rad_s: the low-passed IMU signals.
+        """
+        return (abs(float(x[st.I_POS + 2])) < 0.5
+                and abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < 0.2
+                and float(norm(gyro_lp_rad_s - x[st.BG])) < self.cfg.align_gyro_tol_rad_s
+                and float(norm(x[st.VEL])) < 0.3)
+
+    def prepare(self, s: MagSample, full: bool) -> tuple:
+        """The state-independent part of one sample."""
+        return prepare_mag(np.asarray(s.field_body_gauss, dtype=float), self.field_ref_ned_gauss, full, self.cfg)
+
+    def fuse(self, filt, prep: tuple, t_s: float) -> None:
+        """Try one update (also in GPS replays)."""
+        self.status = fuse_prepared_mag(filt, prep, self.cfg, t_s, self.status)
+
+    def yaw_reset_due(self, t_s: float, full: bool) -> float | None:
+        """The heading to reset the yaw to when the heading has been rejected too long, else None."""
+        m = self.status
+        if full or not m.rejected or m.innovation.size != 1:
+            self._heading_reject_since_s = None
+            return None
+        if self._heading_reject_since_s is None:
+            self._heading_reject_since_s = t_s
+            return None
+        if t_s - self._heading_reject_since_s <= self.cfg.mag_reset_after_s:
+            return None
+        self._heading_reject_since_s = None
+        return float(m.observation[0])
+
+    @staticmethod
+    def reset_yaw(filt: FilterCore, yaw_rad: float, yaw_std_rad: float) -> None:
+        """Set the yaw (keeping roll/pitch) and its 1-sigma, uncorrelated with the rest."""
+        roll, pitch, _ = quat_to_euler(filt.x[st.QUAT])
+        x = filt.x.copy()
+        x[st.QUAT] = quat_from_euler(roll, pitch, yaw_rad)
+        filt.x = x
+        P = covariance15(filt)
+        ia = st.IE_ATT + 2
+        P[ia, :] = 0.0
+        P[:, ia] = 0.0
+        P[ia, ia] = yaw_std_rad**2
+        set_covariance15(filt, P)
+
+    def on_yaw_reset(self) -> None:
+        """Record the reset in the status."""
+        m = self.status
+        self.status = skipped(m, m.observation, m.observation_var, "heading: yaw reset to magnetometer")
