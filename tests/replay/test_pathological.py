@@ -65,7 +65,8 @@ def bench_ulog(duration_s: float = 6.0, baro: str = "ok", gps: str = "ok", backw
         w.write("sensor_combined", {
             "timestamp": t, "gyro_rad": gyro[i], "gyro_integral_dt": PERIOD_US, "accelerometer_m_s2": accel[i],
             "magnetometer_timestamp_relative": 0, "magnetometer_ga": mag[i],
-            "baro_timestamp_relative": baro_rel, "baro_alt_meter": float("nan") if baro == "nan" else ALT_M})
+            "baro_timestamp_relative": baro_rel,
+            "baro_alt_meter": float("nan") if baro == "nan" else ALT_M + 0.1 * np.sin(i)})
         if gps == "ok" and i % 50 == 0:
             w.write("vehicle_gps_position", {
                 "timestamp": t, "latitude_deg": LAT_DEG, "longitude_deg": LON_DEG, "altitude_msl_m": ALT_M,
@@ -138,22 +139,22 @@ def test_a_log_without_imu_data_cannot_be_estimated_and_says_why(tmp_path, capsy
     assert err.startswith("vehicle-sim replay: nothing to estimate: bench.ulg: no IMU data")
 
 
-def _dataflash(zero_mag: bool, second_imu: bool) -> bytes:
-    n = 1500
+def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int = 0, stuck_mag: bool = False) -> bytes:
+    """A DataFlash log at rest: IMU (+ IMU2), MAG; `hole_after` > 0: the IMU stops for 3 s after that row."""
     accel, gyro, mag = _still(n)
     w = DataFlashWriter()
     w.define("IMU", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
     w.define("IMU2", "Qffffff", "TimeUS,GyrX,GyrY,GyrZ,AccX,AccY,AccZ")
     w.define("MAG", "Qhhh", "TimeUS,MagX,MagY,MagZ")
     for i in range(n):
-        t = T0_US + PERIOD_US * i
+        t = T0_US + PERIOD_US * i + (3_000_000 if hole_after and i > hole_after else 0)
         values = dict(GyrX=gyro[i, 0], GyrY=gyro[i, 1], GyrZ=gyro[i, 2],
                       AccX=accel[i, 0], AccY=accel[i, 1], AccZ=accel[i, 2])
         w.write("IMU", TimeUS=t, **values)
         if second_imu:
             w.write("IMU2", TimeUS=t, **values)
         if i % 5 == 0:
-            m = np.zeros(3) if zero_mag else mag[i] * 1000.0
+            m = np.zeros(3) if zero_mag else np.array([-36.0, 1.0, -56.0]) if stuck_mag else mag[i] * 1000.0
             w.write("MAG", TimeUS=t, MagX=m[0], MagY=m[1], MagZ=m[2])
     return w.to_bytes()
 
@@ -167,9 +168,34 @@ def test_an_all_zero_magnetometer_is_absent_and_the_exit_says_nothing_could_be_e
                         " one of its 300 magnetometer readings is zero)\n")
 
 
+def test_a_stuck_magnetometer_is_absent(tmp_path, capsys):
+    # the real 20150331_83 flight logs the same field (its compass offsets) 786 times
+    content = _dataflash(zero_mag=False, second_imu=False, stuck_mag=True)
+    code, out, _ = replay(tmp_path, capsys, content, "stuck.bin")
+    assert "absent: mag (MAG: every one of its 300 magnetometer readings is the same)" in out
+    assert code == 1
+
+
 def test_a_second_imu_is_named_and_the_first_one_used(tmp_path, capsys):
     code, out, _ = replay(tmp_path, capsys, _dataflash(zero_mag=False, second_imu=True), "two_imus.bin")
     assert code == 0
     assert "warning: IMU2 (a second IMU) is in the log; the replay uses the first" in out
     assert "absent: baro (not in the log); gps (not in the log)" in out
     assert aligned(tmp_path) == [True, True]
+
+
+def test_a_hole_in_the_imu_data_is_named_and_the_filter_starts_again_after_it(tmp_path, capsys):
+    # real ArduCopter logs stop logging IMU for 10-50 s in flight; the filter cannot coast that long
+    from vehicle_sim.replay.formats import read_log
+    from vehicle_sim.samples import ImuSample
+
+    content = _dataflash(zero_mag=False, second_imu=False, n=3000, hole_after=1000)
+    code, out, _ = replay(tmp_path, capsys, content, "hole.bin")
+    assert code == 0
+    assert "warning: imu: 1 holes in the data, longest 3.0 s after 24.0 s; the replay restarts the filter" \
+           " after any longer than 1 s" in out
+    summaries = json.loads((tmp_path / "m.json").read_text())
+    assert [s["restarts"] for s in summaries] == [1, 1]
+    # the sample after the hole stands for one period, not for the 3 s the log skipped
+    imu = [s for s in read_log(tmp_path / "hole.bin").samples if isinstance(s, ImuSample)]
+    assert max(s.dt_s for s in imu) == pytest.approx(0.004)

@@ -20,7 +20,7 @@ import numpy as np
 
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.estimator import position_accuracy_m, solution_validity
-from vehicle_sim.replay.logdata import LogData, LogReadError
+from vehicle_sim.replay.logdata import RESTART_AFTER_GAP_S, LogData, LogReadError
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 #: Aiding sources reported, in column order; each is driven by one sample type.
@@ -73,6 +73,8 @@ class ReplayResult:
         fused, rejected: per-source counts of fused / rejected measurements.
         refused: samples the estimator refused at the door, by reason.
         resets: divergence resets.
+        restarts: fresh estimators started after holes in the IMU data
+            (`logdata.RESTART_AFTER_GAP_S`); positions stay about the first origin.
         position_aided: False when nothing could aid position (attitude-only run).
         wall_s: wall-clock time spent in the estimator, s.
     """
@@ -94,6 +96,7 @@ class ReplayResult:
     rejected: Mapping[str, int]
     refused: Mapping[str, int]
     resets: int
+    restarts: int
     position_aided: bool
     wall_s: float
 
@@ -123,19 +126,30 @@ def window(log: LogData, t_from_s: float | None, t_to_s: float | None) -> tuple:
     return samples
 
 
-def nav_config(log: LogData):
-    """The estimator tuning for this log: declination at its first fix, on its date."""
+def nav_config(log: LogData, base=None):
+    """The estimator configuration for this log: `base` (a noise profile's; default
+    `NavConfig()`) with the declination at its first fix, on its date, and, when
+    the receiver reports no accuracy, no accuracy check on the figures the reader
+    gave its fixes (the autopilot makes none either; see `LogData.gps_accuracy`)."""
     from vehicle_sim import geodesy
     from vehicle_sim.nav.config import NavConfig
 
-    cfg = NavConfig()
+    cfg = base if base is not None else NavConfig()
     date = log.utc_date or cfg.field_date
     declination_rad = 0.0
     fix = log.first_fix
     if fix is not None:
         field = geodesy.magnetic_field(fix.lat_deg, fix.lon_deg, fix.alt_amsl_m, date)
         declination_rad = math.radians(field.declination_deg)
-    return dataclasses.replace(cfg, declination_default_rad=declination_rad, field_date=date)
+    cfg = dataclasses.replace(cfg, declination_default_rad=declination_rad, field_date=date)
+    if log.gps_accuracy:
+        fixes = [s for s in log.samples if isinstance(s, GpsSample)]
+        cfg = dataclasses.replace(
+            cfg,
+            gps_max_eph_m=max([cfg.gps_max_eph_m, *(g.eph_m for g in fixes)]),
+            gps_max_sacc_mps=max([cfg.gps_max_sacc_mps, *(g.sacc_mps for g in fixes)]),
+        )
+    return cfg
 
 
 def replay(
@@ -144,6 +158,7 @@ def replay(
     attitude: str = "error15",
     t_from_s: float | None = None,
     t_to_s: float | None = None,
+    config=None,
 ) -> ReplayResult:
     """Run one estimator over the log and record a row per IMU sample.
 
@@ -152,6 +167,7 @@ def replay(
         estimator: "srcdkf" or "ekf".
         attitude: "error15" or "additive16" (the EKF has error15 only).
         t_from_s, t_to_s: window on the log's clock, s (None: whole log).
+        config: the `NavConfig` to run (`tuning.tune`); None: `nav_config(log)`.
 
     Returns:
         The estimate history and per-source aiding statistics.
@@ -163,26 +179,47 @@ def replay(
     from vehicle_sim.nav.estimator import Estimator
 
     samples = window(log, t_from_s, t_to_s)
-    est = Estimator(kind=estimator, attitude=attitude, config=nav_config(log))
-    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), est.cfg.valid_timeout_s)
+    cfg = config if config is not None else nav_config(log)
+    est = Estimator(kind=estimator, attitude=attitude, config=cfg)
+    rec = _Recorder(np.array([s.t_s for s in samples if type(s) is ImuSample]), cfg.valid_timeout_s)
     events = _EventLog()
-    handle, clock, record = est.handle, time.perf_counter, rec.row
+    clock, record = time.perf_counter, rec.row
     imu_sources = _OWN_SOURCES[ImuSample]
     wall = 0.0
+    retired: list = []  # estimators a hole in the IMU data ended
+    first_origin = None
+    offset = _NO_OFFSET  # the current estimator's origin in the first one's NED frame
+    last_imu_t = None
     for s in samples:
+        is_imu = type(s) is ImuSample
+        if last_imu_t is not None and s.t_s - last_imu_t > RESTART_AFTER_GAP_S:
+            # the IMU stopped for longer than the filter can coast: start again, as after a reboot
+            retired.append(est)
+            first_origin = first_origin or est.origin
+            est = Estimator(kind=estimator, attitude=attitude, config=cfg)
+            offset, last_imu_t = None, None
         sources = _OWN_SOURCES[type(s)]
-        before = [est.aid[name] for name in sources]
+        aid = est.aid
+        before = [aid[name] for name in sources]
         t0 = clock()
-        handle(s)
+        est.handle(s)
         wall += clock() - t0
         for name, old in zip(sources, before):
-            status = est.aid[name]
+            status = aid[name]
             if status is not old and (status.fused or status.rejected):
                 events.add(name, s.t_s, status.max_ratio, status.fused, rec.i)
-        if sources is imu_sources:
-            record(est)
+        if is_imu:
+            last_imu_t = s.t_s
+            if offset is None and est.origin is not None:
+                offset = _origin_offset_m(est.origin, first_origin)
+            record(est, _NO_OFFSET if offset is None else offset)
     position_aided = bool(events.rows["gps_p"] or events.rows["flow"])
     ratio, fused = events.held(rec.n)
+    origin = first_origin or est.origin
+    refused: dict[str, int] = {}
+    for e in (*retired, est):
+        for reason, n in e.refused.items():
+            refused[reason] = refused.get(reason, 0) + n
     return ReplayResult(
         estimator=estimator,
         attitude=attitude,
@@ -190,14 +227,28 @@ def replay(
         aid_ratio=ratio,
         aid_fused=fused,
         events=MappingProxyType({k: _events(v) for k, v in events.rows.items()}),
-        origin=(est.origin.lat_deg, est.origin.lon_deg, est.origin.alt_amsl_m) if est.origin else None,
+        origin=(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m) if origin else None,
         fused=MappingProxyType({k: sum(1 for e in v if e[2]) for k, v in events.rows.items()}),
         rejected=MappingProxyType({k: sum(1 for e in v if not e[2]) for k, v in events.rows.items()}),
-        refused=MappingProxyType(dict(est.refused)),
-        resets=est.resets,
+        refused=MappingProxyType(refused),
+        resets=sum(e.resets for e in (*retired, est)),
+        restarts=len(retired),
         position_aided=position_aided,
         wall_s=wall,
     )
+
+
+_NO_OFFSET = np.zeros(3)
+
+
+def _origin_offset_m(origin, first_origin) -> np.ndarray:
+    """Where a restarted estimator's origin lies in the first estimator's NED frame, m."""
+    from vehicle_sim import geodesy
+
+    if first_origin is None:
+        return _NO_OFFSET
+    return np.asarray(geodesy.geodetic_to_ned(origin.lat_deg, origin.lon_deg, origin.alt_amsl_m, first_origin),
+                      dtype=float).reshape(3)
 
 
 def _events(rows: list[tuple[float, float, bool, int]]) -> AidEvents:
@@ -267,8 +318,8 @@ class _Recorder:
         self.acc = np.full((n, 2), np.nan)
         self.aligned = np.zeros(n, dtype=bool)
 
-    def row(self, est) -> None:
-        """Record the estimate after the IMU sample of row `i`."""
+    def row(self, est, pos_offset_m: np.ndarray) -> None:
+        """Record the estimate after the IMU sample of row `i`; its origin is `pos_offset_m` from the first."""
         i = self.i
         self.i += 1
         f = est.filt
@@ -278,7 +329,7 @@ class _Recorder:
             aid = est.aid
             self._pending.append((
                 f.x.copy(), est.pos_variances_m2(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
-                aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s,
+                aid["gps_v"].t_last_fuse_s, aid["flow"].t_last_fuse_s, aid["baro"].t_last_fuse_s, pos_offset_m,
             ))
             t_s = self._t[i]
             if t_s >= self._next_flags_t:
@@ -295,7 +346,7 @@ class _Recorder:
         self._pending = []
         if not raw:
             return
-        xs, pvs, t_s, faults, t_gps_p, t_gps_v, t_flow, t_baro = zip(*raw)
+        xs, pvs, t_s, faults, t_gps_p, t_gps_v, t_flow, t_baro, offsets = zip(*raw)
         x = np.array(xs)
         pv = np.array(pvs)
         t = np.array(t_s)
@@ -306,7 +357,7 @@ class _Recorder:
         self.aligned[rows] = True
         self.q[rows] = x[:, st.QUAT] / norms[:, None]
         self.valid[rows] = valid
-        pos, vel = x[:, st.POS], x[:, st.VEL]
+        pos, vel = x[:, st.POS] + np.array(offsets), x[:, st.VEL]
         self.pos[rows, :2] = np.where(valid[:, 2:3], pos[:, :2], np.nan)
         self.pos[rows, 2] = np.where(valid[:, 3], pos[:, 2], np.nan)
         self.vel[rows] = np.where(valid[:, 1:2], vel, np.nan)
