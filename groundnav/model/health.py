@@ -121,6 +121,7 @@ ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = (
 _GPS_FIX_3D = 3
 NAMED_RATIO_SUFFIX = "_tr"
 
+#: ESTIMATOR_STATUS ratios in the order of QGC's estimator panel, with their plain labels.
 _RATIO_LABELS = {
     "vel_ratio": "Velocity",
     "pos_horiz_ratio": "Horizontal position",
@@ -195,6 +196,49 @@ def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
     return Grade.GREEN
 
 
+@dataclass(frozen=True)
+class SourceRatio:
+    """One aiding source's test ratio as QGC's estimator panel shows it: a plain label and the worst
+    of the raw values behind it (ESTIMATOR_STATUS and a NAMED_VALUE_FLOAT can both report one source).
+
+    Attributes:
+        label: plain name (``"Magnetometer"``).
+        value: the worst (largest) of the raw ratios (NaN only when all are).
+        raw: (raw name, value) pairs behind it, worst first (``(("mag_tr", 0.4), ("mag_ratio", 0.1))``).
+    """
+
+    label: str
+    value: float
+    raw: tuple[tuple[str, float], ...]
+
+
+#: Airspeed: what a vehicle without an airspeed sensor (a quadrotor) still sends as 0.
+AIRSPEED_RATIO = "tas_ratio"
+#: MAV_SYS_STATUS_SENSOR_DIFFERENTIAL_PRESSURE: the vehicle has an airspeed sensor.
+AIRSPEED_SENSOR_BIT = 0x10
+
+
+def source_ratios(ratios: Mapping[str, float], airspeed_sensor: bool = True) -> tuple[SourceRatio, ...]:
+    """One row per source: ESTIMATOR_STATUS sources in QGC's order, then the named sources by label.
+
+    Args:
+        ratios: raw test ratios by name (``vel_ratio``, ``mag_tr``, ...).
+        airspeed_sensor: False drops ``tas_ratio`` (a quadrotor has no airspeed to test).
+    """
+    by_label: dict[str, list[tuple[str, float]]] = {}
+    for name, value in ratios.items():
+        if name == AIRSPEED_RATIO and not airspeed_sensor:
+            continue
+        by_label.setdefault(ratio_label(name), []).append((name, value))
+    panel = [label for label in _RATIO_LABELS.values() if label in by_label]
+    order = panel + sorted(label for label in by_label if label not in panel)
+    rows = []
+    for label in order:
+        raw = tuple(sorted(by_label[label], key=lambda nv: -nv[1] if math.isfinite(nv[1]) else math.inf))  # NaN last
+        rows.append(SourceRatio(label, raw[0][1], raw))
+    return tuple(rows)
+
+
 def ratio_label(name: str) -> str:
     """Plain-language name of a ratio: ``"gps_p_tr"`` -> ``"GPS position"``."""
     if name in _RATIO_LABELS:
@@ -236,12 +280,8 @@ def grade_estimator(
             ratios[name] = value
     # One finding per source: ESTIMATOR_STATUS and NAMED_VALUE_FLOAT can both carry one
     # (hagl_ratio and hagl_tr, mag_ratio and mag_tr); the worse of the two speaks.
-    worst: dict[str, tuple[float, str]] = {}
-    for name, value in ratios.items():
-        label = ratio_label(name)
-        if label not in worst or value > worst[label][0]:
-            worst[label] = (value, name)
-    for label, (value, name) in worst.items():
+    for row in source_ratios(ratios):
+        label, value, name = row.label, row.value, row.raw[0][0]
         grade = ratio_grade(value, config)
         if grade is Grade.RED:
             findings.append(Finding(grade, name, f"{label} rejected: test ratio {value:.1f}"))

@@ -259,6 +259,8 @@ class GroundnavApp(App[None]):
             self.plan.table.focus()
         elif name == "params":
             self.params.query_one("#params-table").focus()
+        elif name == "health":
+            self.health.query_one("#health-left").focus()
         else:
             self.switcher.query_one(f"#{name}").focus()
 
@@ -395,6 +397,7 @@ class GroundnavApp(App[None]):
             ("Everywhere", _describe(self.BINDINGS) + [("ctrl+q", "Quit"), ("ctrl+p", "Command palette")]),
             ("Fly screen", _describe(FlyPane.BINDINGS)),
             ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell")]),
+            ("Health screen", [("pgup / pgdn / home / end / ↑ / ↓", "Scroll"), ("tab", "Next column")]),
             ("Params screen", _describe(ParamsPane.BINDINGS) + [("enter", "Edit value")]),
         ]
         self.push_screen(HelpScreen(groups))

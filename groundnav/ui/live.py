@@ -19,7 +19,7 @@ from typing import Any
 from groundnav.config import Config
 from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind
-from groundnav.model.health import SENSOR_BITS, describe_flags, grade_vehicle
+from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
 from groundnav.model.mission import Mission, MissionItem
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
@@ -63,6 +63,10 @@ _INNOVATION_SUFFIX = "_inn"
 
 def _nan(value: float | None) -> float:
     return math.nan if value is None else float(value)
+
+
+def _ratio_text(value: float) -> str:
+    return f"{value:.2f}" if math.isfinite(value) else "n/a"
 
 
 def _whole(seconds: float) -> float:
@@ -255,7 +259,9 @@ class LiveSession:
         return sum(1 for item in mission.items[:seq] if is_positional(item))
 
     def _health(self, sysid: int, snap: VehicleSnapshot, health) -> HealthView:
-        ratios = tuple(RatioView(name, value) for name, value in sorted(health.estimator.ratios.items()))
+        airspeed = snap.sensors is not None and bool(snap.sensors.present & AIRSPEED_SENSOR_BIT)
+        ratios = tuple(RatioView(row.label, row.value, "  ".join(f"{name} {_ratio_text(v)}" for name, v in row.raw))
+                       for row in source_ratios(health.estimator.ratios, airspeed))
         findings = tuple(f.text for report in (health.estimator, health.sensors, health.vibration) for f in report.findings)
         sensors: tuple[SensorView, ...] = ()
         if snap.sensors is not None:

@@ -87,10 +87,17 @@ class LogLine:
 
 @dataclass(frozen=True)
 class RatioView:
-    """One estimator test ratio (dimensionless, 1.0 is the gate)."""
+    """One aiding source's test ratio (dimensionless, 1.0 is the gate).
+
+    Attributes:
+        name: plain label ("Magnetometer").
+        value: the worst raw ratio behind it.
+        detail: the raw names and values ("mag_tr 0.40  mag_ratio 0.10"), "" when unknown.
+    """
 
     name: str
     value: float
+    detail: str = ""
 
 
 @dataclass(frozen=True)

@@ -129,3 +129,10 @@ def test_accelerometer_clipping_is_amber():
 
 def test_describe_flags_lists_set_bits():
     assert h.describe_flags(h.ATTITUDE | h.GPS_GLITCH) == ["attitude valid", "GPS glitch"]
+
+
+def test_source_ratios_give_one_row_per_source_with_the_raw_names_behind_it():
+    rows = h.source_ratios({"gps_p_tr": 0.2, "mag_ratio": 0.1, "mag_tr": 0.4, "vel_ratio": 0.3, "tas_ratio": 0.0}, airspeed_sensor=False)
+    assert [(r.label, r.value) for r in rows] == [("Velocity", 0.3), ("Magnetometer", 0.4), ("GPS position", 0.2)]
+    assert rows[1].raw == (("mag_tr", 0.4), ("mag_ratio", 0.1))
+    assert "Airspeed" in [r.label for r in h.source_ratios({"tas_ratio": 0.3})]

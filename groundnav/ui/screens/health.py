@@ -1,4 +1,8 @@
-"""The health screen: test-ratio bars, flags and findings, sensors, vibration, arming checks, innovations."""
+"""The health screen: test-ratio bars, flags and findings, sensors, vibration, arming checks, innovations.
+
+Both columns scroll (PageUp/PageDown, Home/End, arrows; Tab moves between them), so a
+live vehicle's dozen ratios and sensors never push the arming checks off a small terminal.
+"""
 
 from __future__ import annotations
 
@@ -6,7 +10,8 @@ import math
 
 from rich.text import Text
 from textual.app import ComposeResult
-from textual.containers import Horizontal, Vertical, VerticalScroll
+from textual.binding import Binding
+from textual.containers import Horizontal, VerticalScroll
 from textual.widgets import Static
 
 from groundnav.ui.views import HealthView
@@ -61,8 +66,10 @@ def status_text(h: HealthView) -> Text:
     return out
 
 
-class HealthPane(Horizontal, can_focus=True):
+class HealthPane(Horizontal):
     """Estimator and sensor health you can read at a glance and drill into."""
+
+    BINDINGS = [Binding("tab", "app.focus_next", "Next column")]
 
     def __init__(self, **kwargs) -> None:
         super().__init__(**kwargs)
@@ -70,7 +77,7 @@ class HealthPane(Horizontal, can_focus=True):
 
     def compose(self) -> ComposeResult:
         """Bars and status text on the left, innovation plots on the right."""
-        with Vertical(id="health-left"):
+        with VerticalScroll(id="health-left"):
             yield Static("Test ratios  (| marks the gate, 1.0)", classes="section-title")
             yield HealthBars()
             yield Static(id="health-status")

@@ -1,4 +1,8 @@
-"""Estimator test ratios as coloured bars with their values (green < 0.5, amber < 1, red >= 1)."""
+"""Estimator test ratios as coloured bars with their values (green < 0.5, amber < 1, red >= 1).
+
+One bar per aiding source under its plain label, as QGC's estimator panel shows them, and
+a dim detail line under it with the raw names the vehicle sent ("mag_tr 0.40  mag_ratio 0.10").
+"""
 
 from __future__ import annotations
 
@@ -46,7 +50,7 @@ def ratio_bar(r: RatioView, bar_cells: int, name_cells: int) -> Text:
 
 
 class HealthBars(Widget):
-    """Every estimator test ratio as a bar; the | mark is the gate (ratio 1)."""
+    """Every source's test ratio as a bar (the | mark is the gate, ratio 1) over its raw names."""
 
     DEFAULT_CSS = """
     HealthBars { height: auto; min-height: 3; }
@@ -55,18 +59,20 @@ class HealthBars(Widget):
     ratios: reactive[tuple[RatioView, ...]] = reactive((), layout=True)
 
     def render(self) -> Text:
-        """Draw one bar per ratio."""
+        """Draw one bar per source, its raw names below."""
         if not self.ratios:
             return Text("no estimator status received yet", "dim")
         name_cells = max(len(r.name) for r in self.ratios)
         bar_cells = max(10, self.size.width - name_cells - 15)
-        out = Text()
+        out = Text(no_wrap=True, overflow="ellipsis")
         for i, r in enumerate(self.ratios):
             if i:
                 out.append("\n")
             out.append_text(ratio_bar(r, bar_cells, name_cells))
+            if r.detail:
+                out.append(f"\n  {r.detail}", "dim")
         return out
 
     def get_content_height(self, container, viewport, width: int) -> int:
-        """One row per ratio."""
-        return max(1, len(self.ratios))
+        """Two rows per source (one when it has no detail)."""
+        return max(1, sum(2 if r.detail else 1 for r in self.ratios))

@@ -48,8 +48,9 @@ def flying_snapshot() -> Snapshot:
                     home_lat_deg=HOME.lat_deg, home_lon_deg=HOME.lon_deg, current_wp=2),
         health=HealthView(
             grade="amber",
-            ratios=(RatioView("baro_tr", 0.12), RatioView("gps_p_tr", 0.74), RatioView("mag_tr", 0.05),
-                    RatioView("flow_tr", 1.35), RatioView("pos_vert_ratio", 0.2)),
+            ratios=(RatioView("Vertical position", 0.2, "pos_vert_ratio 0.20"),
+                    RatioView("Magnetometer", 0.05, "mag_tr 0.05  mag_ratio 0.04"), RatioView("Baro height", 0.12, "baro_tr 0.12"),
+                    RatioView("GPS position", 0.74, "gps_p_tr 0.74"), RatioView("Optical flow", 1.35, "flow_tr 1.35")),
             flags=("attitude valid", "horizontal velocity valid", "absolute horizontal position valid"),
             findings=("Optical flow rejected: test ratio 1.4", "GPS position innovation high: test ratio 0.74"),
             sensors=(SensorView("Gyro", True, True, True), SensorView("GPS", True, True, True),

@@ -62,15 +62,45 @@ async def test_fly_screen_shows_every_flight_figure_and_log_lines(size):
         assert_inside(app.messages_log, app.fly)
 
 
+def live_sized_health() -> GroundnavApp:
+    """A live vehicle's health screen: a dozen sources, every sensor present, several findings."""
+    from groundnav.ui.views import RatioView, SensorView
+
+    snap = flying_snapshot()
+    ratios = tuple(RatioView(f"Source {i}", 0.1 * i, f"src{i}_tr {0.1 * i:.2f}") for i in range(12))
+    sensors = tuple(SensorView(f"Sensor {i}", True, True, i % 5 != 0) for i in range(16))
+    health = replace(snap.health, ratios=ratios, sensors=sensors, findings=snap.health.findings * 3,
+                     arming_reasons=("Arming denied: GPS fix too low", "Preflight Fail: height estimate not stable"))
+    return GroundnavApp(session=ScriptedSession(replace(snap, health=health)), start_screen="health", refresh_period_s=3600.0)
+
+
+def screen_text(app: GroundnavApp) -> str:
+    from tests.groundnav.ui.snapshot import svg_to_text
+
+    return svg_to_text(app.export_screenshot())
+
+
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
-async def test_health_screen_shows_its_whole_status_text(size):
-    app = lost_link_app("health")
+async def test_health_screen_scrolls_to_every_section_by_keys(size):
+    app = live_sized_health()
     async with app.run_test(size=size) as pilot:
         await pilot.pause()
-        status = app.health.query_one("#health-status")
-        assert_inside(status, app.query_one("#health-left"))
-        assert_inside(app.query_one("#health-left"), app.health)
-        assert "Arming denied" in str(status.render())
+        left = app.query_one("#health-left")
+        assert app.focused is left
+        assert_inside(left, app.health)
+        assert "Arming checks" not in screen_text(app)  # too long for the screen ...
+        await pilot.press("pagedown")
+        await pilot.pause()
+        assert left.scroll_y > 0  # ... so PageDown scrolls
+        await pilot.press("end")
+        await pilot.pause()
+        text = screen_text(app)
+        assert "Arming checks" in text and "Preflight Fail" in text and "Vibration" in text
+        await pilot.press("home")
+        await pilot.pause()
+        assert "Source 0" in screen_text(app)
+        await pilot.press("tab")
+        assert app.focused is app.query_one("#health-plots")
 
 
 @pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")

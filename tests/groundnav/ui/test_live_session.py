@@ -57,7 +57,12 @@ def test_snapshot_views_show_the_vehicle_state():
             assert s.battery_v == pytest.approx(16.1) and s.battery_pct == 76
             assert s.estimator_grade == "red"  # gps_p_tr 1.8
             assert snap.flight.alt_rel_m == pytest.approx(5.5)
-            assert {r.name: r.value for r in snap.health.ratios}["gps_p_tr"] == pytest.approx(1.8)
+            rows = {r.name: r for r in snap.health.ratios}
+            assert rows["GPS position"].value == pytest.approx(1.8) and rows["GPS position"].detail == "gps_p_tr 1.80"
+            # one row per source, QGC's estimator panel first; no airspeed on a vehicle without the sensor
+            assert [r.name for r in snap.health.ratios][:5] == ["Velocity", "Horizontal position", "Vertical position",
+                                                                "Magnetometer", "Height above ground"]
+            assert "Airspeed" not in rows and "tas_ratio" not in " ".join(r.detail for r in snap.health.ratios)
             assert any("rejected" in f for f in snap.health.findings)
             assert dict(snap.health.innovations)["gps_p_inn"][-1] == pytest.approx(0.7)
             assert snap.health.arming_reasons == ("Arming denied: GPS fix too low",)
