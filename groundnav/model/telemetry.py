@@ -27,6 +27,8 @@ _UINT8_MAX = 255
 _MAV_MODE_FLAG_SAFETY_ARMED = 128
 
 SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+#: HEARTBEAT system_status while a vehicle starts up.
+MAV_STATE_BOOT = 1
 LANDED_STATE_NAMES = ("UNDEFINED", "ON_GROUND", "IN_AIR", "TAKING_OFF", "LANDING")
 MISSION_STATE_NAMES = ("UNKNOWN", "NO_MISSION", "NOT_STARTED", "ACTIVE", "PAUSED", "COMPLETE")
 GPS_FIX_NAMES = ("NO_GPS", "NO_FIX", "2D_FIX", "3D_FIX", "DGPS", "RTK_FLOAT", "RTK_FIXED", "STATIC", "PPP")
@@ -233,6 +235,11 @@ class VehicleSnapshot:
     statustexts: tuple[StatusText, ...]
     message_counts: MappingProxyType
     message_age_s: MappingProxyType
+
+    @property
+    def booting(self) -> bool:
+        """True while the vehicle heartbeats MAV_STATE_BOOT (its flight computer is still being built)."""
+        return self.system_status == MAV_STATE_BOOT
 
     @property
     def landed_state_name(self) -> str:

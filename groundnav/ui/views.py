@@ -37,6 +37,8 @@ class StatusView:
     wp_total: int = 0
     wp_dist_m: float = float("nan")
     flight_time_s: float = 0.0
+    #: The vehicle is still starting (HEARTBEAT MAV_STATE_BOOT): nothing else in the view means anything yet.
+    booting: bool = False
 
 
 @dataclass(frozen=True)

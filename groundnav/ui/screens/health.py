@@ -35,7 +35,10 @@ def status_text(h: HealthView) -> Text:
     """Flags, findings, sensors, vibration and arming-check reasons as text."""
     out = Text()
     out.append("Estimator: ")
-    out.append(h.grade.upper(), f"bold {GRADE_COLOUR.get(h.grade, 'grey50')}")
+    if h.grade in GRADE_COLOUR and h.grade != "unknown":
+        out.append(h.grade.upper(), f"bold {GRADE_COLOUR[h.grade]}")
+    else:
+        out.append("no grade yet", "dim")
     out.append("\nFlags: ", "bold")
     out.append(", ".join(h.flags) if h.flags else "none reported", "" if h.flags else "dim")
     out.append("\nFindings:", "bold")

@@ -17,6 +17,11 @@ ROWS_PER_DEG = 0.15
 _CARDINALS = {0: "N", 45: "NE", 90: "E", 135: "SE", 180: "S", 225: "SW", 270: "W", 315: "NW"}
 
 
+def _deg(angle_rad: float, fmt: str) -> str:
+    """Degrees for display; "-" (never "nan") when unknown."""
+    return format(math.degrees(angle_rad), fmt) if math.isfinite(angle_rad) else "-".rjust(len(format(0.0, fmt)))
+
+
 def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
     """Draw the horizon ball: sky above the tilted horizon line, ground below.
 
@@ -26,8 +31,8 @@ def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
         height: Rows.
     """
     roll, pitch = att.roll_rad, att.pitch_rad
-    if not (math.isfinite(roll) and math.isfinite(pitch)):
-        return Text("\n".join("?" * width for _ in range(height)), "dim")
+    if not (math.isfinite(roll) and math.isfinite(pitch)):  # no attitude yet: an empty ball, not a guess
+        return Text("\n".join(" " * width for _ in range(height)))
     cx, cy = (width - 1) / 2, (height - 1) / 2
     slope = math.tan(max(-1.5, min(1.5, roll)))
     shift = math.degrees(pitch) * ROWS_PER_DEG
@@ -59,7 +64,7 @@ def horizon_text(att: AttitudeView, width: int, height: int) -> Text:
 def heading_tape(yaw_rad: float, width: int) -> Text:
     """A compass tape centred on the heading, 5 degrees per cell."""
     if not math.isfinite(yaw_rad):
-        return Text("HDG ?")
+        return Text("")
     hdg = math.degrees(yaw_rad) % 360.0
     cells = [" "] * width
     centre = width // 2
@@ -92,7 +97,7 @@ class AttitudeIndicator(Widget):
         a = self.attitude
         text = horizon_text(a, width, height)
         text.append("\n")
-        text.append(f"roll {math.degrees(a.roll_rad):+6.1f}  pitch {math.degrees(a.pitch_rad):+6.1f}\n")
-        text.append(f"HDG {math.degrees(a.yaw_rad) % 360.0:05.1f}\n" if math.isfinite(a.yaw_rad) else "HDG ?\n")
+        text.append(f"roll {_deg(a.roll_rad, '+6.1f')}  pitch {_deg(a.pitch_rad, '+6.1f')}\n")
+        text.append(f"HDG {_deg(a.yaw_rad % (2 * math.pi), '05.1f')}\n")
         text.append_text(heading_tape(a.yaw_rad, width))
         return text

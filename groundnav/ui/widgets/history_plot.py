@@ -56,7 +56,7 @@ def plot_text(series: tuple[tuple[str, tuple[float, ...]], ...], width: int, hei
         out.append("\n")
     for k, (name, samples) in enumerate(series):
         last = next((v for v in reversed(samples) if math.isfinite(v)), math.nan)
-        out.append(f"  {name} {last:+.2f}", SERIES_COLOURS[k % len(SERIES_COLOURS)])
+        out.append(f"  {name} {last:+.2f}" if math.isfinite(last) else f"  {name} -", SERIES_COLOURS[k % len(SERIES_COLOURS)])
     return out
 
 

@@ -12,6 +12,9 @@ from groundnav.ui.views import LINK_LOST, LINK_OK, LINK_WAITING, StatusView
 
 GRADE_STYLE = {"green": "bold green", "amber": "bold yellow", "red": "bold red"}
 GPS_FIX_NAMES = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
+#: Shown instead of the vehicle's fields while it heartbeats MAV_STATE_BOOT (the simulator's
+#: first run compiles its kernels for about a minute; its mode, GPS and battery mean nothing yet).
+BOOTING_TEXT = "vehicle starting (compiling, first run only)"
 
 
 def _num(value: float, fmt: str, unit: str) -> str:
@@ -37,6 +40,8 @@ def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
         link = ("LINK waiting", "yellow")
     else:
         link = ("OFFLINE" if short else "OFFLINE (planning)", "dim")
+    if v.booting:
+        return [link, (BOOTING_TEXT, "bold yellow")]
     fix = GPS_FIX_NAMES.get(v.gps_fix_type, str(v.gps_fix_type))
     gps = f"GPS {fix}({v.satellites})" if short else f"GPS {fix} {v.satellites} sats"
     low = math.isfinite(v.battery_pct) and v.battery_pct < 25

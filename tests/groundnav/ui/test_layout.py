@@ -112,3 +112,25 @@ async def test_plan_screen_shows_every_item_and_the_transfer_row(size):
         assert table.scrollable_content_region.height >= table.row_count + 1  # header + every item
         for part in ("#plan-summary", "#plan-error", "#plan-transfer"):
             assert_inside(app.plan.query_one(part), app.plan)
+
+
+@pytest.mark.parametrize("size", SIZES, ids=lambda s: f"{s[0]}x{s[1]}")
+@pytest.mark.parametrize("screen", PANES)
+async def test_a_starting_vehicle_shows_why_and_blank_values_never_nan(screen, size):
+    """The simulator's first run heartbeats MAV_STATE_BOOT for a minute while its kernels compile."""
+    import math
+
+    from groundnav.ui.views import AttitudeView, FlightView, HealthView, Snapshot, StatusView
+
+    nan = math.nan
+    snap = Snapshot(status=StatusView(link_state="ok", mode="UNKNOWN(0.0)", booting=True),
+                    attitude=AttitudeView(nan, nan, nan), flight=FlightView(),
+                    health=HealthView(innovations=(("gps_p_inn", (nan, nan)),)))
+    app = GroundnavApp(session=ScriptedSession(snap), start_screen=screen, refresh_period_s=3600.0)
+    async with app.run_test(size=size) as pilot:
+        app.poll()
+        await pilot.pause()
+        text = screen_text(app)
+        assert "vehicle starting (compiling, first run only)" in text
+        for never in ("nan", "UNKNOWN", "????", "HDG ?"):
+            assert never not in text, f"{never!r} on the {screen} screen:\n{text}"
