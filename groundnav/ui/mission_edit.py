@@ -124,11 +124,81 @@ COLUMNS: tuple[Column, ...] = (
     Column("lat_deg", "lat deg", _parse_float, _fmt(".7f")),
     Column("lon_deg", "lon deg", _parse_float, _fmt(".7f")),
     Column("alt_m", "alt m", _parse_float, _fmt(".1f")),
-    Column("param2", "accept m (p2)", _parse_float, _fmt(".1f")),
-    Column("param1", "hold s (p1)", _parse_float, _fmt(".1f")),
-    Column("param4", "yaw deg (p4)", _parse_float, _fmt(".0f")),
+    Column("param2", "p2", _parse_float, _fmt(".1f")),
+    Column("param1", "p1", _parse_float, _fmt(".1f")),
+    Column("param4", "p4", _parse_float, _fmt(".0f")),
 )
 COLUMN_BY_FIELD = {c.field: c for c in COLUMNS}
+PARAM_FIELDS = ("param1", "param2", "param4")
+
+
+@dataclass(frozen=True)
+class ParamMeaning:
+    """What a command's param means, as QGC's mission command metadata labels it.
+
+    Attributes:
+        label: short name for the column header ("accept", "speed").
+        unit: unit shown after the value ("m", "m/s", "" for counts and codes).
+    """
+
+    label: str
+    unit: str = ""
+
+
+#: The params each command uses (those the table shows: p1, p2, p4); a param not listed is
+#: unused by that command and its cell stays blank. Commands not listed show every param.
+PARAM_MEANINGS: dict[int, dict[str, ParamMeaning]] = {
+    MavCmd.NAV_WAYPOINT: {"param1": ParamMeaning("hold", "s"), "param2": ParamMeaning("accept", "m"), "param4": ParamMeaning("yaw", "deg")},
+    MavCmd.NAV_LOITER_UNLIM: {"param4": ParamMeaning("yaw", "deg")},
+    MavCmd.NAV_LOITER_TURNS: {"param1": ParamMeaning("turns")},
+    MavCmd.NAV_LOITER_TIME: {"param1": ParamMeaning("time", "s")},
+    MavCmd.NAV_RETURN_TO_LAUNCH: {},
+    MavCmd.NAV_LAND: {"param1": ParamMeaning("abort alt", "m"), "param4": ParamMeaning("yaw", "deg")},
+    MavCmd.NAV_TAKEOFF: {"param1": ParamMeaning("pitch", "deg"), "param4": ParamMeaning("yaw", "deg")},
+    MavCmd.NAV_LOITER_TO_ALT: {"param1": ParamMeaning("heading req")},
+    MavCmd.NAV_SPLINE_WAYPOINT: {"param1": ParamMeaning("hold", "s")},
+    MavCmd.NAV_DELAY: {"param1": ParamMeaning("delay", "s")},
+    MavCmd.DO_JUMP: {"param1": ParamMeaning("to item"), "param2": ParamMeaning("repeat")},
+    MavCmd.DO_CHANGE_SPEED: {"param1": ParamMeaning("speed type"), "param2": ParamMeaning("speed", "m/s")},
+    MavCmd.DO_SET_HOME: {"param1": ParamMeaning("use current")},
+}
+
+
+def param_meaning(command: int, field: str) -> ParamMeaning | None:
+    """What `field` (param1/2/4) means for `command`; None when the command does not use it.
+
+    A command without metadata uses every param, under its slot name ("p2").
+    """
+    meanings = PARAM_MEANINGS.get(command)
+    if meanings is None:
+        return ParamMeaning(COLUMN_BY_FIELD[field].label)
+    return meanings.get(field)
+
+
+def column_label(command: int | None, field: str) -> str:
+    """A column header for the item under the cursor: "accept m" for a waypoint's param2, the
+    slot name ("p2") where its command does not use the param."""
+    column = COLUMN_BY_FIELD[field]
+    meaning = param_meaning(command, field) if field in PARAM_FIELDS and command is not None else None
+    if meaning is None:
+        return column.label
+    return f"{meaning.label} {meaning.unit}".rstrip()
+
+
+def cell_text(item: MissionItem, field: str) -> str:
+    """The table cell of one field: blank where the command does not use it (and it holds no value)."""
+    value = getattr(item, field)
+    unset = value == 0.0 or (isinstance(value, float) and math.isnan(value))
+    if field in PARAM_FIELDS:
+        if param_meaning(item.command, field) is None and unset:
+            return ""
+        if isinstance(value, float) and math.isnan(value):
+            return ""  # NaN: "unset, use the vehicle's default"
+    elif field in ("lat_deg", "lon_deg") and not is_positional(item) and unset:
+        return ""
+    elif field == "alt_m" and not has_altitude(item) and unset:
+        return ""
+    return COLUMN_BY_FIELD[field].fmt(value)
 
 
 def geodetic_to_local_ne(lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
@@ -163,12 +233,19 @@ class MissionStats:
     """Planned path length and time.
 
     Attributes:
-        distance_m: Horizontal path from planned home through every positional item, m.
+        distance_m: Horizontal path from planned home through every positional item, m
+            (NaN when `bad_item` is set).
         time_s: Estimated flight time at the plan's hover speed (DO_CHANGE_SPEED applied) plus holds, s.
+        speeds_mps: The lowest and highest speed the legs were timed at, m/s (NaN when no leg
+            has a length).
+        bad_item: The first item whose position is not on Earth (lat outside -90..90, lon
+            outside -180..180), which makes distances meaningless; None when every position is.
     """
 
     distance_m: float
     time_s: float
+    speeds_mps: tuple[float, float] = (math.nan, math.nan)
+    bad_item: int | None = None
 
 
 class MissionEditor:
@@ -326,7 +403,8 @@ class MissionEditor:
         home = self.mission.planned_home
         prev = (home.lat_deg, home.lon_deg) if home is not None else None
         distance_m = time_s = 0.0
-        for item in self.items:
+        used: list[float] = []
+        for index, item in enumerate(self.items):
             if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(item.param2) and item.param2 > 0:
                 speed_mps = item.param2
             if item.command == MavCmd.NAV_LOITER_TIME or item.command == MavCmd.NAV_WAYPOINT:
@@ -334,13 +412,18 @@ class MissionEditor:
                     time_s += item.param1
             if not is_positional(item):
                 continue
+            if not _on_earth(item):
+                return MissionStats(math.nan, math.nan, bad_item=index)
             if prev is not None:
                 n, e = geodetic_to_local_ne(item.lat_deg, item.lon_deg, *prev)
                 leg_m = math.hypot(n, e)
                 distance_m += leg_m
                 time_s += leg_m / max(speed_mps, 0.1)
+                if leg_m > 0.0:
+                    used.append(max(speed_mps, 0.1))
             prev = (item.lat_deg, item.lon_deg)
-        return MissionStats(distance_m, time_s)
+        speeds = (min(used), max(used)) if used else (math.nan, math.nan)
+        return MissionStats(distance_m, time_s, speeds)
 
     def local_waypoints(
         self, ref_deg: tuple[float, float] | None = None
@@ -355,7 +438,7 @@ class MissionEditor:
             (positions, acceptance radii in m: a waypoint's param2, the 3 m default when it
             is 0 (the vehicle's NAV_ACC_RAD), 0 for items without one).
         """
-        positional = [it for it in self.items if is_positional(it)]
+        positional = [it for it in self.items if is_positional(it) and _on_earth(it)]
         home = self.mission.planned_home
         if ref_deg is None and home is not None:
             ref_deg = (home.lat_deg, home.lon_deg)
@@ -366,6 +449,11 @@ class MissionEditor:
         pts = tuple(geodetic_to_local_ne(it.lat_deg, it.lon_deg, *ref_deg) for it in positional)
         radii = tuple(_acceptance_radius_m(it) for it in positional)
         return pts, radii
+
+
+def _on_earth(item: MissionItem) -> bool:
+    """True when an item's latitude and longitude are a place (find_problems reports the others)."""
+    return -90.0 <= item.lat_deg <= 90.0 and -180.0 <= item.lon_deg <= 180.0
 
 
 def _acceptance_radius_m(item: MissionItem) -> float:

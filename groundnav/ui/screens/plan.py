@@ -24,7 +24,7 @@ from groundnav.model.mission import (
     MissionValidationError,
     planned_home,
 )
-from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
+from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor, column_label
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
 from groundnav.ui.widgets.confirm import ConfirmDialog
@@ -179,8 +179,12 @@ class PlanPane(Vertical):
     def problem_lines(self, problems: list[MissionValidationError] | None = None) -> list[str]:
         """Every reason the plan cannot be saved or uploaded: cells holding text that is not a
         value (the mission still has the old value there), then the mission's validation problems."""
-        lines = [f"item {row}, {COLUMN_BY_FIELD[field].label}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
+        lines = [f"item {row}, {self._field_label(row, field)}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
         return lines + [str(p) for p in (self.editor.problems() if problems is None else problems)]
+
+    def _field_label(self, row: int, field: str) -> str:
+        command = self.editor.items[row].command if 0 <= row < len(self.editor.items) else None
+        return column_label(command, field)
 
     def _refuse_if_invalid(self, what: str) -> bool:
         """Report and return True when the plan has problems: an invalid plan is never saved or sent."""
@@ -213,7 +217,13 @@ class PlanPane(Vertical):
             out.append("  home: not set (H)", "yellow")
         else:
             out.append(f"  home {home.lat_deg:.7f} {home.lon_deg:.7f} {home.alt_m:.1f} m AMSL")
-        out.append(f"  {len(m.items)} items  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {m.meta.hover_speed_mps:g} m/s")
+        out.append(f"  {len(m.items)} items")
+        if stats.bad_item is not None:
+            out.append(f"  distance and time: item {stats.bad_item} is not on Earth (fix its lat/lon)", "bold red")
+        else:
+            lo, hi = stats.speeds_mps
+            speed = f"{m.meta.hover_speed_mps:g}" if not math.isfinite(lo) else f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+            out.append(f"  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {speed} m/s")
         out.append(f"  default accept {DEFAULT_ACCEPTANCE_RADIUS_M:g} m")
         return out
 
@@ -314,8 +324,10 @@ class PlanPane(Vertical):
         self.refresh_view()
 
     def on_data_table_cell_highlighted(self, event: MissionTable.CellHighlighted) -> None:
-        """Keep the range highlight following the cursor."""
-        if self.selected_range() != self._shown_range:
+        """Keep the range highlight and the column labels following the cursor."""
+        items = self.editor.items
+        command = items[event.coordinate.row].command if 0 <= event.coordinate.row < len(items) else None
+        if self.selected_range() != self._shown_range or command != self.table.header_command:
             self.refresh_view()
 
     def _open_editor(self, kind: str, row: int, field: str, prompt: str, value: str) -> None:
@@ -337,7 +349,7 @@ class PlanPane(Vertical):
         column = COLUMN_BY_FIELD[event.field]
         rejected = self.rejected.get((event.row, event.field))
         current = rejected[0] if rejected else column.fmt(getattr(self.editor.items[event.row], event.field))
-        self._open_editor("cell", event.row, event.field, f"item {event.row} {column.label} (Enter to set, Esc to cancel)", current)
+        self._open_editor("cell", event.row, event.field, f"item {event.row} {self._field_label(event.row, event.field)} (Enter to set, Esc to cancel)", current)
 
     def action_change_alt(self) -> None:
         """Ask for an altitude for the selected range (or the cursor row)."""

@@ -1,4 +1,9 @@
-"""The planner's waypoint table: a view of a mission with problems marked on their cells."""
+"""The planner's waypoint table: a view of a mission with problems marked on their cells.
+
+Columns are labelled for the item under the cursor, as QGC labels a command's fields
+("accept m (p2)" on a waypoint, "speed m/s (p2)" on a DO_CHANGE_SPEED); a field the
+command does not use is blank instead of a misleading 0.0.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from textual.message import Message
 from textual.widgets import DataTable
 
 from groundnav.model.mission import MissionItem, MissionValidationError
-from groundnav.ui.mission_edit import COLUMNS
+from groundnav.ui.mission_edit import COLUMNS, cell_text, column_label
 
 #: Style of a cell holding an invalid value or rejected text.
 ERROR_STYLE = "bold white on red"
@@ -35,12 +40,18 @@ class MissionTable(DataTable):
 
     def __init__(self, **kwargs) -> None:
         super().__init__(cursor_type="cell", zebra_stripes=True, **kwargs)
+        #: The command the column headers are labelled for (None: the generic labels).
+        self.header_command: int | None = None
 
     def on_mount(self) -> None:
         """Create the columns."""
+        self._add_columns(None)
+
+    def _add_columns(self, command: int | None) -> None:
+        self.header_command = command
         self.add_column("#", key="seq")
         for column in COLUMNS:
-            self.add_column(column.label, key=column.field)
+            self.add_column(column_label(command, column.field), key=column.field)
 
     def show(
         self,
@@ -61,7 +72,12 @@ class MissionTable(DataTable):
         """
         bad = {(p.item_index, p.field) for p in problems if p.item_index is not None}
         cursor = self.cursor_coordinate
-        self.clear()
+        command = items[min(cursor.row, len(items) - 1)].command if items else None
+        if command != self.header_command:
+            self.clear(columns=True)
+            self._add_columns(command)
+        else:
+            self.clear()
         for i, item in enumerate(items):
             in_range = selected is not None and selected[0] <= i <= selected[1]
             marker = ">" if i == vehicle_item else ""
@@ -71,7 +87,7 @@ class MissionTable(DataTable):
                     cells.append(Text(rejected[(i, column.field)], ERROR_STYLE))
                     continue
                 style = ERROR_STYLE if (i, column.field) in bad else (RANGE_STYLE if in_range else "")
-                cells.append(Text(column.fmt(getattr(item, column.field)), style))
+                cells.append(Text(cell_text(item, column.field), style))
             self.add_row(*cells, key=str(i))
         if items:
             self.cursor_coordinate = cursor

@@ -7,6 +7,7 @@ from groundnav.model.mission import Mission, planned_home
 from groundnav.ui.app import GroundnavApp
 from groundnav.ui.session import Outcome
 from groundnav.ui.widgets.mission_table import ERROR_STYLE
+from groundnav.ui.widgets.status_line import format_flight_time
 from groundnav.ui.screens.plan import PlanPane
 
 from tests.groundnav.ui.fakes import ScriptedSession
@@ -423,3 +424,41 @@ async def test_invalid_values_are_never_saved_or_uploaded(tmp_path: Path):
         await pilot.pause()
         assert [(it.alt_m, it.param2) for it in load_mission(tmp_path / "mine.plan").items] == [(12.0, 2.0)]
         assert not plan.dirty
+
+
+def header(app, field: str) -> str:
+    return str(app.query_one(PlanPane).table.columns[field].label)
+
+
+async def test_columns_are_labelled_for_the_command_under_the_cursor_and_fit_120_columns():
+    from groundnav.formats.mission_file import load_mission
+
+    loop = load_mission(Path(__file__).parents[3] / "missions" / "loop.waypoints")  # takeoff, CHANGE_SPEED 2 m/s, 4 corners
+    app = GroundnavApp(mission=loop, start_screen="plan")
+    async with app.run_test(size=(120, 40)) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("down")  # item 1: DO_CHANGE_SPEED
+        await pilot.pause()
+        assert header(app, "param2") == "speed m/s" and header(app, "param1") == "speed type"
+        assert plan.table.get_cell_at((1, 2)).plain == ""  # no position: blank, not 0.0000000
+        assert plan.table.get_cell_at((1, 5)).plain == "2.0"
+        await pilot.press("down")  # a waypoint
+        await pilot.pause()
+        assert (header(app, "param2"), header(app, "param1"), header(app, "param4")) == ("accept m", "hold s", "yaw deg")
+        table = plan.table
+        widths = sum(c.get_render_width(table) for c in table.columns.values())
+        assert widths <= table.scrollable_content_region.width, "the yaw column is cut"
+        # the summary times the legs at the speed it states
+        assert "at 2 m/s" in summary(app)
+        assert f"~{format_flight_time(plan.editor.stats().time_s)} at 2 m/s" in summary(app)
+
+
+async def test_a_position_off_the_earth_is_pointed_at_not_measured():
+    app = planner_app()
+    async with app.run_test(size=(120, 40)) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "a", "down", "right", "e")  # item 1, lat
+        await enter_text(pilot, app, "200")
+        text = summary(app)
+        assert "item 1 is not on Earth" in text and " m  ~" not in text
+        assert plan.editor.stats().bad_item == 1
