@@ -37,6 +37,8 @@ class StatusView:
     wp_total: int = 0
     wp_dist_m: float = float("nan")
     flight_time_s: float = 0.0
+    #: The vehicle is still starting (HEARTBEAT MAV_STATE_BOOT): nothing else in the view means anything yet.
+    booting: bool = False
 
 
 @dataclass(frozen=True)
@@ -87,10 +89,17 @@ class LogLine:
 
 @dataclass(frozen=True)
 class RatioView:
-    """One estimator test ratio (dimensionless, 1.0 is the gate)."""
+    """One aiding source's test ratio (dimensionless, 1.0 is the gate).
+
+    Attributes:
+        name: plain label ("Magnetometer").
+        value: the worst raw ratio behind it.
+        detail: the raw names and values ("mag_tr 0.40  mag_ratio 0.10"), "" when unknown.
+    """
 
     name: str
     value: float
+    detail: str = ""
 
 
 @dataclass(frozen=True)
