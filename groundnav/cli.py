@@ -34,11 +34,23 @@ def build_parser() -> argparse.ArgumentParser:
         prog="groundnav",
         description="A terminal MAVLink ground station: status, commands, missions, telemetry logs.",
     )
-    parser.add_argument("--version", action="version", version=f"groundnav {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).add_parser(sub)
+    _add_version(parser, f"groundnav {__version__}")
     return parser
+
+
+def _add_version(parser: argparse.ArgumentParser, text: str) -> None:
+    """``--version`` on ``parser`` and every subcommand under it (``groundnav mission upload --version`` too).
+
+    vehicle_sim/cli.py has the same few lines: the two packages never import each other.
+    """
+    parser.add_argument("--version", action="version", version=text)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                _add_version(child, text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -10,6 +10,8 @@ from __future__ import annotations
 import argparse
 import importlib
 
+from vehicle_sim import __version__
+
 #: Modules providing one subcommand each, in the order ``--help`` lists them.
 COMMAND_MODULES: list[str] = [
     "vehicle_sim.fly",
@@ -29,7 +31,17 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for name in COMMAND_MODULES:
         importlib.import_module(name).add_parser(sub)
+    add_version(parser, f"vehicle-sim {__version__}")
     return parser
+
+
+def add_version(parser: argparse.ArgumentParser, text: str) -> None:
+    """``--version`` on ``parser`` and every subcommand under it (``vehicle-sim eval --version`` too)."""
+    parser.add_argument("--version", action="version", version=text)
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                add_version(child, text)
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -25,7 +25,7 @@ CHECK_S = 0.1
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `vehicle-sim fly`."""
     p = sub.add_parser("fly", help="fly a small waypoint loop in the closed-loop simulation, printed live")
-    p.add_argument("--seed", type=int, default=1, help="random seed of the world (default 1)")
+    p.add_argument("--seed", type=int, default=0, help="random seed of the world (default 0, as every command)")
     p.add_argument("--duration", type=float, default=120.0, help="simulated seconds at most (default 120)")
     p.set_defaults(func=lambda args: main(args.seed, args.duration))
 

@@ -8,8 +8,9 @@ from vehicle_sim.cli import main
 
 
 def test_fly_completes_the_loop_and_lands_near_home(capsys):
-    assert main(["fly", "--seed", "1"]) == 0
+    assert main(["fly"]) == 0
     out = capsys.readouterr().out
+    assert "vehicle-sim fly: seed 0," in out  # the default seed of every command
     landed = re.search(r"landed at ([\d.]+) s, ([\d.]+) m from home; waypoints reached 4/4, mission complete", out)
     assert landed, out
     t_landed_s, from_home_m = float(landed[1]), float(landed[2])
