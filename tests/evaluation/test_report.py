@@ -1,4 +1,5 @@
 import dataclasses
+from collections import defaultdict
 
 import numpy as np
 import pytest
@@ -110,3 +111,15 @@ def test_yaw_settle_time_is_when_the_error_last_leaves_the_bound():
     assert report.yaw_settle_s(t, err) == 5.0
     assert report.yaw_settle_s(t, np.zeros(10)) == 0.0
     assert report.yaw_settle_s(t, np.full(10, 9.0)) == float("inf")
+
+
+def test_the_table_says_a_yaw_error_inside_the_bound_from_the_start_instead_of_settles_at_0():
+    rep = {key: None for key in ("estimator_cost_us", "faults", "hover", "hover_true", "mission",
+                                 "realtime_factor", "sim_duration_s")}
+    rep |= {"estimator": "srcdkf", "attitude_mode": "error15", "scenario": "loop", "seed": 0, "description": "d",
+            "estimation": defaultdict(lambda: None, yaw_settle_s=0.0)}
+    (row,) = [ln for ln in report.format_table([rep]).splitlines() if "yaw" in ln]
+    assert row.split()[-2:] == ["the", "start"] and "settles" not in row
+    rep["estimation"]["yaw_settle_s"] = 12.5
+    (row,) = [ln for ln in report.format_table([rep]).splitlines() if "yaw" in ln]
+    assert row.endswith("12.5")

@@ -119,21 +119,28 @@ def _track(run: EvalRun, stem: str, out: Path) -> list[Path]:
 
     true = truth_in_estimator_frame(r.truth.pos_ned_m, run.recording.origin_offset_ned_m)
     air = in_air_mask(r)
-    route = track.route_ne_m
+    # The estimator's frame starts at its first GPS fix, which carries the GPS bias (the loop's
+    # square spanned north -2.6...27.4): plot about home, the launch point the plan is drawn
+    # from (the world's origin, at -offset in the estimator's frame), and say so on the axes.
+    origin_ne = -np.asarray(run.recording.origin_offset_ned_m, float)[:2]
+    route = track.route_ne_m - origin_ne
     fig, axes = _figure(1, 1, (7, 7))
     ax = axes[0, 0]
     ax.plot(route[:, 1], route[:, 0], "k--", lw=1, label="planned route")
     default_radius_m = float(run.scenario.params.get("NAV_ACC_RAD", 3.0))
     for it in r.mission:
-        n, e = r.mission_ned_m[it.seq, :2]
+        n, e = r.mission_ned_m[it.seq, :2] - origin_ne
         if it.command in ROUTE_COMMANDS and np.isfinite(n) and np.isfinite(e):
             radius = it.param2 if it.command == MavCmd.NAV_WAYPOINT and it.param2 > 0 else default_radius_m
             ax.add_patch(Circle((e, n), radius, fill=False, color="grey", lw=0.8))
-    ax.plot(r.estimate.pos_ned_m[air, 1], r.estimate.pos_ned_m[air, 0], lw=1, label="navigation solution")
-    ax.plot(true[air, 1], true[air, 0], lw=1, alpha=0.8, label="truth")
+    est_ne = r.estimate.pos_ned_m[air, :2] - origin_ne
+    true_ne = true[air, :2] - origin_ne
+    ax.plot(est_ne[:, 1], est_ne[:, 0], lw=1, label="navigation solution")
+    ax.plot(true_ne[:, 1], true_ne[:, 0], lw=1, alpha=0.8, label="truth")
+    ax.plot(0, 0, "k^", ms=8, label="home (origin)")
     ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("east (m)")
-    ax.set_ylabel("north (m)")
+    ax.set_xlabel("east of home (m)")
+    ax.set_ylabel("north of home (m)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     ax.set_title(f"{run.scenario.name}, {run.report['estimator']}: flown track vs plan (cf. fig. 11)")

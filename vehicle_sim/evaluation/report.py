@@ -328,7 +328,7 @@ TABLE_ROWS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("attitude RMSE pitch (°)", "< 3 req.", ("estimation", "attitude_rmse_deg", 1)),
     ("attitude RMSE yaw (°)", "< 3 req.", ("estimation", "attitude_rmse_deg", 2)),
     ("max attitude error (°)", "—", ("estimation", "max_attitude_error_deg")),
-    ("yaw settles within 5° after (s)", "—", ("estimation", "yaw_settle_s")),
+    ("yaw within 5° of truth from (s)", "—", ("estimation", "yaw_settle_s")),
     ("NEES mean (15 states; 15 if consistent)", "—", ("estimation", "nees_mean")),
     ("NEES epochs inside the single-run chi2(15) 95 % band", "—", ("estimation", "nees_band_fraction")),
     ("GPS outage drift (m)", "—", ("faults", "gps_outage_drift_m")),
@@ -362,6 +362,13 @@ def _cell(v: object) -> str:
     return f"{v:.3g}" if abs(float(v)) < 1000 else f"{v:.0f}"  # type: ignore[arg-type]
 
 
+def _row_cell(path: tuple, v: object) -> str:
+    # A yaw error inside the bound from the first epoch settles at 0 s: say it, a bare 0 reads as a bug.
+    if path == ("estimation", "yaw_settle_s") and v == 0.0:
+        return "the start"
+    return _cell(v)
+
+
 def format_table(reports: list[dict]) -> str:
     """The paper's figures beside ours, one column per run; rows that apply to no run are left out."""
     heads = [f"{r['estimator']}" + ("" if r["attitude_mode"] == "error15" else f"/{r['attitude_mode']}") for r in reports]
@@ -370,7 +377,7 @@ def format_table(reports: list[dict]) -> str:
         values = [_lookup(r, path) for r in reports]
         if all(v is None for v in values):
             continue
-        rows.append([label, paper, *(_cell(v) for v in values)])
+        rows.append([label, paper, *(_row_cell(path, v) for v in values)])
     header = ["figure", "paper", *heads]
     widths = [max(len(row[i]) for row in [header, *rows]) for i in range(len(header))]
 
