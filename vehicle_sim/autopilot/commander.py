@@ -20,6 +20,7 @@ from vehicle_sim import geodesy
 from vehicle_sim.autopilot.executor import Handover, MissionExecutor
 from vehicle_sim.autopilot.mission import (
     RELATIVE_ALT_FRAMES,
+    MavCmd,
     MissionItem,
     MissionResult,
     check_mission,
@@ -145,13 +146,18 @@ class Autopilot:
         return self._home_ned()[2] - self._pos()[2]
 
     def item_to_ned(self, item: MissionItem) -> Vec3:
-        """A positional mission item in the estimator's NED frame, m (NaN where unknown)."""
+        """A positional mission item in the estimator's NED frame, m (NaN where unknown).
+
+        A NAV_TAKEOFF without altitude (NaN) goes to MIS_TAKEOFF_ALT above home.
+        """
         nav = self._inp.nav if self._inp else None
         home_d = self._home_ned()[2]
         if nav is None or nav.origin_lat_deg is None:
             return (math.nan, math.nan, math.nan)
         origin = self._origin()
-        if item.frame in RELATIVE_ALT_FRAMES:
+        if item.command == MavCmd.NAV_TAKEOFF and math.isnan(item.z):
+            down = home_d - float(self.params["MIS_TAKEOFF_ALT"])  # NaN: the default, as PX4
+        elif item.frame in RELATIVE_ALT_FRAMES:
             down = home_d - item.z
         else:
             down = origin.alt_amsl_m - item.z

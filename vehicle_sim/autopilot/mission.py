@@ -204,6 +204,10 @@ def check_item(item: MissionItem) -> ItemProblem | None:
     if item.command not in SUPPORTED_COMMANDS:
         return bad(MissionResult.UNSUPPORTED, f"command {item.command} not supported")
     cmd = MavCmd(item.command)
+    for n, value in enumerate((item.param1, item.param2, item.param3, item.param4, item.z), start=1):
+        if math.isinf(value):
+            code = MissionResult.INVALID_PARAM7 if n == 5 else MissionResult(MissionResult.INVALID_PARAM1 + n - 1)
+            return bad(code, f"{cmd.name} param{7 if n == 5 else n} is {value}")
     if cmd in POSITION_COMMANDS:
         if item.frame not in POSITION_FRAMES:
             return bad(MissionResult.UNSUPPORTED_FRAME, f"frame {item.frame} for {cmd.name}")
@@ -233,11 +237,36 @@ def check_item(item: MissionItem) -> ItemProblem | None:
         return bad(MissionResult.INVALID_PARAM1, f"loiter time {item.param1} s invalid")
     if cmd == MavCmd.NAV_DELAY and not (_finite(item.param1) and item.param1 >= 0.0):
         return bad(MissionResult.INVALID_PARAM1, f"delay {item.param1} s invalid")
-    if cmd == MavCmd.DO_CHANGE_SPEED and _finite(item.param2) and item.param2 > 100.0:
-        return bad(MissionResult.INVALID_PARAM2, f"speed {item.param2} m/s invalid")
-    if cmd in (MavCmd.NAV_WAYPOINT, MavCmd.NAV_LOITER_TIME) and not math.isnan(item.param4):
-        if not _finite(item.param4):
-            return bad(MissionResult.INVALID_PARAM4, f"yaw {item.param4} invalid")
+    if cmd == MavCmd.DO_CHANGE_SPEED:
+        return _check_speed_change(item, bad)
+    return None
+
+
+#: DO_CHANGE_SPEED param2 values that are not speeds: -1 no change, -2 the default.
+SPEED_NO_CHANGE, SPEED_DEFAULT = -1.0, -2.0
+
+
+def speed_limit_mps(speed_type: int) -> float:
+    """The airframe's limit for a DO_CHANGE_SPEED type (0/1 horizontal, 2 climb, 3 descent), m/s.
+
+    The largest value its speed-limit parameter accepts: what the airframe can
+    fly at all (the executor then keeps to the parameter's current value).
+    """
+    from vehicle_sim.autopilot.params import ParamStore
+
+    name = {2: "MPC_Z_VEL_MAX_UP", 3: "MPC_Z_VEL_MAX_DN"}.get(speed_type, "MPC_XY_VEL_MAX")
+    return ParamStore.spec(name).max
+
+
+def _check_speed_change(item: MissionItem, bad) -> ItemProblem | None:
+    speed_type, speed = item.param1, item.param2
+    if not (_finite(speed_type) and speed_type in (0.0, 1.0, 2.0, 3.0)):
+        return bad(MissionResult.INVALID_PARAM1, f"speed type {speed_type} is not 0-3")
+    if speed in (SPEED_NO_CHANGE, SPEED_DEFAULT):
+        return None
+    limit = speed_limit_mps(int(speed_type))
+    if not (_finite(speed) and 0.0 < speed <= limit):
+        return bad(MissionResult.INVALID_PARAM2, f"speed {speed} m/s outside (0, {limit:g}]")
     return None
 
 

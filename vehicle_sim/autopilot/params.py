@@ -165,6 +165,12 @@ PARAMS: tuple[Param, ...] = (
     Param("CDKF_FLOW_N_MIN", _F, _NAV.flow_noise_min_rad_s, 0.01, 2.0, "rad/s", "flow noise, best"),
     Param("CDKF_FLOW_N_MAX", _F, _NAV.flow_noise_max_rad_s, 0.01, 5.0, "rad/s", "flow noise, worst"),
     Param("CDKF_FLOW_GATE", _F, _NAV.flow_gate_sigma, 1.0, 20.0, "SD", "optical flow gate"),
+    # --- feasibility (appended: indices above are stable) ---
+    Param(
+        "MIS_DIST_1WP", _F, 900.0, 0.0, 10_000.0, "m",
+        "refuse a first waypoint or a leg (or DO_REPOSITION) farther than this; 0 = no limit",
+    ),
+    Param("GF_MAX_VER_DIST", _F, 150.0, 10.0, 10_000.0, "m", "ceiling: highest point above home flown to"),
 )
 
 _BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}

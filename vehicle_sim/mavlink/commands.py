@@ -2,6 +2,9 @@
 
 Every handler is idempotent (MAVSDK retransmits with ``confirmation`` 0) and
 treats NaN params as unset, as MAVSDK sends them for PX4; no cast can raise.
+A command with an infinite param, and a takeoff, reposition or speed change
+the vehicle cannot fly (below the ground, over the ceiling, farther than
+MIS_DIST_1WP, faster than the airframe), is DENIED with a STATUSTEXT saying why.
 Mode changes follow PX4's commander: DO_SET_MODE with PX4 main/sub modes,
 refusals as TEMPORARILY_REJECTED with the reason in a STATUSTEXT, and
 unknown commands UNSUPPORTED.
@@ -13,9 +16,11 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from vehicle_sim.mavlink.mission import MissionService
+from vehicle_sim.autopilot.feasibility import altitude_problem, distance_problem
+from vehicle_sim.autopilot.mission import SPEED_DEFAULT, SPEED_NO_CHANGE, speed_limit_mps
+from vehicle_sim.mavlink.mission import MissionService, flight_limits
 from vehicle_sim.mavlink.px4_modes import Px4Mode, mode_from_set_mode
-from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import StreamScheduler
 from vehicle_sim.autopilot.status import CommandResult
@@ -112,14 +117,19 @@ class CommandService:
         """Handle COMMAND_LONG / COMMAND_INT addressed to us: the ACK first, then replies."""
         cmd = Command.from_message(msg)
         handler = self._handlers.get(cmd.command)
+        infinite = [n for n, v in enumerate(cmd.p, start=1) if math.isinf(v)]
         if handler is None:
             result, extra = _UNSUPPORTED, []
+        elif infinite:
+            result, extra = _DENIED, self._text_out(
+                mav.MAV_SEVERITY_WARNING, f"Command {cmd.command} denied: param{infinite[0]} is infinite"
+            )
         else:
             result, extra = handler(cmd, sender, now_s)
         ack = mav.MAVLink_command_ack_message(
             cmd.command, result, 0, 0, sender.system_id, sender.component_id
         )
-        return [Out(ack)] + extra
+        return [reply(ack, sender)] + extra
 
     # ----- helpers --------------------------------------------------------
 
@@ -158,6 +168,12 @@ class CommandService:
             alt_rel_m = alt - home.alt_amsl_m if home is not None and alt >= home.alt_amsl_m else alt
             if alt_rel_m <= 0.0:
                 return _DENIED, self._text_out(mav.MAV_SEVERITY_WARNING, f"Takeoff altitude {alt} m invalid")
+            ceiling_m = float(self._vehicle.params["GF_MAX_VER_DIST"])
+            if alt_rel_m > ceiling_m:
+                return _DENIED, self._text_out(
+                    mav.MAV_SEVERITY_WARNING,
+                    f"Takeoff denied: {alt_rel_m:.1f} m above home is over the ceiling GF_MAX_VER_DIST {ceiling_m:g} m",
+                )
         return self._result(self._vehicle.takeoff(alt_rel_m), "Takeoff")
 
     def _set_mode(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
@@ -198,12 +214,25 @@ class CommandService:
             if snap.home is None:
                 return _TEMP_REJECTED, []
             alt += snap.home.alt_amsl_m
+        limits = flight_limits(self._vehicle)
+        if limits is not None:
+            reason = altitude_problem(alt, limits) or distance_problem(
+                (snap.lat_deg, snap.lon_deg), (lat, lon), "target", limits
+            )
+            if reason is not None:
+                return _DENIED, self._text_out(mav.MAV_SEVERITY_WARNING, f"Reposition denied: {reason}")
         return self._result(self._vehicle.goto(lat, lon, alt), "Reposition")
 
     def _change_speed(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
         speed = cmd.p[1]
-        if not math.isfinite(speed) or speed < 0:
-            return _ACCEPTED, []  # -1 / NaN: no change
+        if math.isnan(speed) or speed in (SPEED_NO_CHANGE, SPEED_DEFAULT):
+            return _ACCEPTED, []  # NaN (unset) / -1: no change; -2 (default) keeps it too
+        speed_type = _finite_int(cmd.p[0])
+        limit = speed_limit_mps(speed_type if speed_type is not None else 1)
+        if not 0.0 < speed <= limit:
+            return _DENIED, self._text_out(
+                mav.MAV_SEVERITY_WARNING, f"Change speed denied: {speed} m/s outside (0, {limit:g}]"
+            )
         result = self._vehicle.params.set("MPC_XY_CRUISE", speed)
         if not result.ok:
             return _DENIED, self._text_out(mav.MAV_SEVERITY_WARNING, result.reason)
@@ -211,20 +240,20 @@ class CommandService:
 
     # ----- messages and streams --------------------------------------------
 
-    def _send_once(self, msg_id: int | None) -> tuple[int, list[Out]]:
+    def _send_once(self, msg_id: int | None, to: Sender) -> tuple[int, list[Out]]:
         msgs = None if msg_id is None else self._one_shot(msg_id)
         if msgs is None:
             return _DENIED, []
-        return _ACCEPTED, [Out(m) for m in msgs]
+        return _ACCEPTED, [reply(m, to) for m in msgs]
 
     def _request_message(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
-        return self._send_once(_finite_int(cmd.p[0]))
+        return self._send_once(_finite_int(cmd.p[0]), sender)
 
     def _request_capabilities(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
-        return self._send_once(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
+        return self._send_once(mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION, sender)
 
     def _get_home(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
-        return self._send_once(mav.MAVLINK_MSG_ID_HOME_POSITION)
+        return self._send_once(mav.MAVLINK_MSG_ID_HOME_POSITION, sender)
 
     def _set_interval(self, cmd: Command, sender: Sender, now_s: float) -> tuple[int, list[Out]]:
         msg_id, interval = _finite_int(cmd.p[0]), cmd.p[1]
@@ -239,5 +268,5 @@ class CommandService:
         scheduler = self._schedulers.get(sender.link)
         if msg_id is None or scheduler is None or not 0 <= msg_id < 2**16:
             return _FAILED, []
-        reply = mav.MAVLink_message_interval_message(msg_id, scheduler.interval_us(msg_id))
-        return _ACCEPTED, [Out(reply)]
+        msg_reply = mav.MAVLink_message_interval_message(msg_id, scheduler.interval_us(msg_id))
+        return _ACCEPTED, [reply(msg_reply, sender)]

@@ -31,6 +31,7 @@ from vehicle_sim.autopilot.mission import (
     check_item,
     check_mission,
 )
+from vehicle_sim.autopilot.feasibility import FlightLimits, check_feasible
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.statustext import StatusTextService
@@ -90,6 +91,16 @@ def _int_or(value: float, default: int) -> int:
     if not math.isfinite(value) or abs(value) >= 2**31:
         return default
     return int(round(value))
+
+
+def flight_limits(vehicle: Vehicle) -> FlightLimits | None:
+    """The vehicle's distance and altitude limits now; None before it has a home."""
+    snap = vehicle.snapshot()
+    home = snap.home
+    if home is None or not all(math.isfinite(v) for v in (home.lat_deg, home.lon_deg, home.alt_amsl_m)):
+        return None
+    here = (snap.lat_deg, snap.lon_deg) if snap.position_valid else None
+    return FlightLimits.from_params(vehicle.params, (home.lat_deg, home.lon_deg, home.alt_amsl_m), here)
 
 
 def item_from_message(msg: Message) -> MissionItem:
@@ -269,6 +280,9 @@ class MissionService:
     def _replace(self, items: tuple[MissionItem, ...], sender: Sender) -> list[Out]:
         """Validate and commit a complete upload (empty = clear), then ACK it."""
         problem = check_mission(items)
+        limits = flight_limits(self._vehicle)
+        if problem is None and limits is not None:
+            problem = check_feasible(items, limits)
         if problem is not None:
             return [self._ack(sender, problem.result)] + self._statustext(
                 mav.MAV_SEVERITY_WARNING, f"Mission rejected: {problem.reason}"

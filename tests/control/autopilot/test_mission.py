@@ -1,5 +1,7 @@
 import math
 
+import pytest
+
 from vehicle_sim.autopilot.mission import (
     MavCmd,
     MavFrame,
@@ -75,3 +77,14 @@ def test_sequence_gaps_are_refused():
 def test_fence_items_are_not_a_mission():
     item = MissionItem(0, MavFrame.GLOBAL_INT, 5001, mission_type=1)
     assert check_item(item).result == MissionResult.UNSUPPORTED
+
+
+def test_a_takeoff_item_without_altitude_climbs_to_mis_takeoff_alt():
+    from tests.control.autopilot.harness import Harness
+
+    h = Harness(MIS_TAKEOFF_ALT=7.0)
+    h.tick()
+    takeoff = MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_TAKEOFF, z=math.nan)
+    assert check_item(takeoff) is None
+    home_d = h.ap.item_to_ned(MissionItem(0, MavFrame.GLOBAL_RELATIVE_ALT_INT, MavCmd.NAV_TAKEOFF, z=0.0))[2]
+    assert h.ap.item_to_ned(takeoff)[2] == pytest.approx(home_d - 7.0)
