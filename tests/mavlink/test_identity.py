@@ -31,6 +31,8 @@ def test_qgc_connect_requests_are_answered_at_once():
         (ack,) = of_type(h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, float(msg_id))), "COMMAND_ACK")
         assert ack.result == mav.MAV_RESULT_DENIED
     params = of_type(h.send(mav.MAVLink_param_request_list_message(1, 1)), "PARAM_VALUE")
-    assert params and params[0].param_count == len(params)
+    assert params and params[0].param_index == 0  # the list starts at once, then streams
+    params += of_type(h.advance(1.0), "PARAM_VALUE")
+    assert params[0].param_count == len(params)
     (count,) = of_type(h.send(mav.MAVLink_mission_request_list_message(1, 1, 0)), "MISSION_COUNT")
     assert count.count == 0

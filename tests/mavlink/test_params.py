@@ -17,7 +17,8 @@ def _read(name: str = "", index: int = -1):
 
 
 def test_request_list_sends_every_parameter_with_its_index_type_and_count():
-    out = of_type(Harness().send(mav.MAVLink_param_request_list_message(1, 1)), "PARAM_VALUE")
+    h = Harness()
+    out = of_type(h.send(mav.MAVLink_param_request_list_message(1, 1)) + h.advance(1.0), "PARAM_VALUE")
     assert len(out) == len(PARAMS)
     assert [m.param_index for m in out] == list(range(len(PARAMS)))
     assert {m.param_count for m in out} == {len(PARAMS)}

@@ -16,6 +16,7 @@ import logging
 from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
+from vehicle_sim.mavlink.budget import RequestBudget
 from vehicle_sim.mavlink.commands import CommandService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
@@ -42,6 +43,11 @@ _MISSION_TYPES = frozenset(
     }
 )  # fmt: skip
 _PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+#: Requests that cost a peer budget (answers within a transfer, heartbeats and the like do not).
+_REQUESTS = _PARAM_TYPES | {
+    "COMMAND_LONG", "COMMAND_INT", "MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_CLEAR_ALL",
+    "MISSION_SET_CURRENT", "TIMESYNC", "PING", "SET_MODE",
+}  # fmt: skip
 #: Commands PX4 also accepts addressed to every system (target_system 0).
 _BROADCAST_COMMANDS = frozenset(
     {mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION}
@@ -57,6 +63,7 @@ class EndpointStats:
         frames_bad: frames dropped by the decoder (bad CRC, unknown id, truncated).
         own_echo: messages carrying our own system id (a loop or an impostor).
         wrong_target: messages addressed to another system or component.
+        over_budget: requests dropped because their peer spent its budget.
         handler_errors: messages whose handler raised (a bug; logged).
         encode_errors: outgoing messages that could not be packed (a bug; logged).
         sent: messages queued for sending.
@@ -66,6 +73,7 @@ class EndpointStats:
     frames_bad: int = 0
     own_echo: int = 0
     wrong_target: int = 0
+    over_budget: int = 0
     handler_errors: int = 0
     encode_errors: int = 0
     sent: int = 0
@@ -88,6 +96,7 @@ class Endpoint:
         self._streams: dict[tuple[int, int], Decoder] = {}
         self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
+        self._budget = RequestBudget()
         self._text = StatusTextService()
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
@@ -182,6 +191,12 @@ class Endpoint:
             if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
                 return
+        if kind in _REQUESTS:
+            # A peer the transport names is one budget whatever ids it claims.
+            peer = (link, sender.peer) if sender.peer is not None else (link, sender.system_id, sender.component_id)
+            if not self._budget.allow(peer, now_s):
+                self.stats.over_budget += 1
+                return
         if kind == "HEARTBEAT":
             self._heartbeat.on_heartbeat(msg, sender, now_s)
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
@@ -225,7 +240,7 @@ class Endpoint:
     # ----- periodic -------------------------------------------------------
 
     def tick(self, now_s: float) -> None:
-        """Run timers: heartbeat, events, mission protocol, telemetry streams.
+        """Run timers: heartbeat, events, mission protocol, parameter lists, telemetry streams.
 
         Args:
             now_s: wall clock, s.
@@ -242,6 +257,7 @@ class Endpoint:
         if heartbeat is not None:
             self._broadcast([heartbeat])
         self._queue(self._mission.on_tick(snap, now_s), 0)
+        self._queue(self._params.on_tick(now_s), 0)
         for link, scheduler in self._schedulers.items():
             for msg_id in scheduler.due(now_s):
                 try:

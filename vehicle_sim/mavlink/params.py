@@ -6,20 +6,51 @@ MAVSDK, QGC and MAVProxy decode it back. Each parameter keeps its own type; a
 PARAM_SET of the wrong type or out of range changes nothing and is answered
 with the stored value (MAVSDK then reports WRONG_TYPE / a failed set) plus a
 STATUSTEXT naming the reason. An unknown name gets no PARAM_VALUE, as PX4.
+
+PARAM_REQUEST_LIST is answered to the requester alone and streamed from
+:meth:`ParamService.on_tick`, at most :data:`LIST_RATE_HZ` PARAM_VALUEs a
+second per link shared by its requesters (PX4 spreads the list over its send
+loop, a few per iteration). A repeated request restarts the requester's list
+rather than adding one, so a flood of requests costs no more than one.
 """
 
 from __future__ import annotations
 
 import math
 import struct
+from dataclasses import dataclass
 
 from vehicle_sim.autopilot.params import ParamStore, ParamType
-from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.wire import Message, mav
 
 #: MAV_PARAM_TYPE values that are integers (UINT8 ... INT64) and travel bytewise.
 _INTEGER_TYPES = frozenset(range(1, 9))
+#: PARAM_VALUEs per second one link streams for PARAM_REQUEST_LIST (PX4: about 5 per
+#: 20-ms send loop on UDP); the whole table then takes ~0.3 s.
+LIST_RATE_HZ = 250.0
+#: Largest burst after an idle spell, PARAM_VALUEs.
+LIST_BURST = 10.0
+#: Requesters one link streams to at a time; a new one displaces the oldest.
+MAX_LISTS_PER_LINK = 8
+
+
+@dataclass
+class _ListStream:
+    """One requester's PARAM_REQUEST_LIST in progress."""
+
+    to: Sender
+    next_index: int = 0
+
+
+@dataclass
+class _LinkLists:
+    """The lists one link is streaming, and its send allowance (a token bucket)."""
+
+    streams: list[_ListStream]
+    tokens: float
+    t_s: float
 
 
 def int32_to_wire(value: int) -> float:
@@ -51,6 +82,7 @@ class ParamService:
         self._store = store
         self._text = text
         self._names = list(store)
+        self._lists: dict[int, _LinkLists] = {}
 
     def value_message(self, name: str) -> Message:
         """PARAM_VALUE for one parameter with its type, index and the count."""
@@ -65,19 +97,44 @@ class ParamService:
         """Handle PARAM_REQUEST_LIST, PARAM_REQUEST_READ or PARAM_SET addressed to us."""
         kind = msg.get_type()
         if kind == "PARAM_REQUEST_LIST":
-            return [Out(self.value_message(name)) for name in self._names]
+            self._start_list(sender, now_s)
+            return self.on_tick(now_s)
         if kind == "PARAM_REQUEST_READ":
-            return self._on_read(msg)
+            return self._on_read(msg, sender)
         if kind == "PARAM_SET":
             return self._on_set(msg)
         return []
 
-    def _on_read(self, msg: Message) -> list[Out]:
+    def _start_list(self, sender: Sender, now_s: float) -> None:
+        lists = self._lists.get(sender.link)
+        if lists is None:
+            lists = self._lists[sender.link] = _LinkLists([], LIST_BURST, now_s)
+        streams = [s for s in lists.streams if s.to != sender]
+        lists.streams = (streams + [_ListStream(sender)])[-MAX_LISTS_PER_LINK:]
+
+    def on_tick(self, now_s: float) -> list[Out]:
+        """The next PARAM_VALUEs of the lists in progress, within each link's rate."""
+        out: list[Out] = []
+        for link, lists in list(self._lists.items()):
+            lists.tokens = min(LIST_BURST, lists.tokens + (now_s - lists.t_s) * LIST_RATE_HZ)
+            lists.t_s = now_s
+            while lists.streams and lists.tokens >= 1.0:
+                stream = lists.streams.pop(0)  # round robin over the requesters
+                out.append(reply(self.value_message(self._names[stream.next_index]), stream.to))
+                lists.tokens -= 1.0
+                stream.next_index += 1
+                if stream.next_index < len(self._names):
+                    lists.streams.append(stream)
+            if not lists.streams:
+                del self._lists[link]
+        return out
+
+    def _on_read(self, msg: Message, sender: Sender) -> list[Out]:
         if msg.param_index == -1:
             name = _param_id(msg)
-            return [Out(self.value_message(name))] if name in self._store else []
+            return [reply(self.value_message(name), sender)] if name in self._store else []
         if 0 <= msg.param_index < len(self._names):
-            return [Out(self.value_message(self._names[msg.param_index]))]
+            return [reply(self.value_message(self._names[msg.param_index]), sender)]
         return []
 
     def _on_set(self, msg: Message) -> list[Out]:
