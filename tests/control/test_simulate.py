@@ -189,3 +189,24 @@ def test_bad_run_arguments_are_refused_with_the_reason():
         simulate(duration_s=1.0, log_rate_hz=0.0)
     with pytest.raises(ValueError, match="NAV_ACC_RAD"):
         simulate(duration_s=1.0, params={"NAV_ACC_RAD": -3.0})
+
+
+def test_flying_on_an_empty_pack_with_the_failsafe_off_ends_on_the_ground():
+    """Issue 21, item 11: a depleted battery sags and limits thrust (truth, not the gauge)."""
+    cfg = WorldConfig(battery=BatteryConfig(capacity_mah=600.0, initial_remaining=0.2))
+    r = simulate(
+        duration_s=150.0,
+        world_config=cfg,
+        params={"COM_LOW_BAT_ACT": 0, "MIS_TAKEOFF_ALT": 10.0},
+        estimator_factory=TruthNav,
+        stop_when_landed=False,
+    )
+    t = r.t_s
+    height_m = -r.truth.pos_ned_m[:, 2]
+    empty = np.flatnonzero(r.truth.battery_remaining <= 0.0)
+    assert empty.size, "the pack never ran empty"
+    t_empty = t[empty[0]]
+    flying = (t > 15.0) & (t < t_empty)
+    assert flying.any() and np.all(np.abs(height_m[flying] - 10.0) < 1.0)  # holds while it has charge
+    assert r.truth.on_ground[-1] and height_m[-1] < 0.5
+    assert t[np.flatnonzero(height_m > 5.0)[-1]] > t_empty  # it came down after the pack ran out

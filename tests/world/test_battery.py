@@ -27,3 +27,19 @@ def test_idle_draws_only_the_avionics():
     s = battery_init_state(cfg)
     battery_step(np.zeros(4), 0.001, s, battery_params(cfg, 0.02, 2.5e-5))
     assert s[2] == pytest.approx(cfg.avionics_current_a)
+
+
+def test_a_healthy_pack_never_caps_the_motors_and_an_exhausted_one_does():
+    from vehicle_sim.world.battery import RESERVE_SOC, omega_limit_fraction
+
+    cfg = BatteryConfig(initial_remaining=0.15)
+    p = battery_params(cfg, 0.02, 2.5e-5)
+    s = battery_init_state(cfg)
+    battery_step(np.full(4, 600.0), 0.001, s, p)  # full throttle at the low-battery threshold
+    assert omega_limit_fraction(s, p) == 1.0
+    s[0] = -0.5 * RESERVE_SOC  # half the reserve drawn: the voltage has halved
+    battery_step(np.full(4, 420.0), 0.001, s, p)
+    assert omega_limit_fraction(s, p) < 420.0 / 600.0  # below hover speed
+    for _ in range(100_000):
+        battery_step(np.full(4, 420.0), 0.01, s, p)
+    assert s[0] == -RESERVE_SOC and omega_limit_fraction(s, p) == 0.0

@@ -3,6 +3,13 @@
 Electrical power is the rotors' mechanical power k_Q Omega^3 = kappa k_T Omega^3
 each, over the motor+ESC efficiency; the terminal voltage solves
 V = E(soc) - I R with I = P / V, and the charge drawn includes the avionics.
+
+A depleted pack sags and limits thrust. Past the usable capacity (soc 0, the
+empty cell's 3.3 V) the last :data:`RESERVE_SOC` of charge comes out with the
+open-circuit voltage collapsing linearly to zero, and a motor's top speed
+follows the terminal voltage: ``omega_max * min(1, V / (cells * 3.3 V))``
+(`omega_limit_fraction`). With 15 % or more left that fraction is 1 even at
+full throttle, so a healthy pack flies exactly as before.
 """
 
 from __future__ import annotations
@@ -18,6 +25,11 @@ from vehicle_sim.world.config import check
 #: LiPo cell open-circuit voltage against state of charge.
 OCV_SOC = np.array([0.0, 0.05, 0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7, 0.8, 0.9, 1.0])
 OCV_CELL_V = np.array([3.30, 3.50, 3.60, 3.68, 3.73, 3.77, 3.80, 3.84, 3.90, 3.97, 4.08, 4.20])
+
+#: Charge left beyond the usable capacity (soc 0 -> -RESERVE_SOC), as a fraction of it.
+RESERVE_SOC = 0.1
+#: Cell voltage down to which the motors still reach omega_max (the empty cell's).
+FULL_SPEED_CELL_V = 3.30
 
 S_SOC, S_VOLTAGE, S_CURRENT, S_MOTOR_CURRENT = 0, 1, 2, 3
 N_STATE = 4
@@ -76,8 +88,16 @@ def battery_init_state(cfg: BatteryConfig) -> np.ndarray:
 
 @numba.njit(cache=True, error_model="numpy")
 def open_circuit_v(soc: float, cells: float) -> float:
-    """Pack open-circuit voltage at a state of charge, V."""
-    return cells * np.interp(min(max(soc, 0.0), 1.0), OCV_SOC, OCV_CELL_V)
+    """Pack open-circuit voltage at a state of charge, V (collapsing below soc 0)."""
+    if soc < 0.0:
+        return cells * OCV_CELL_V[0] * max(1.0 + soc / RESERVE_SOC, 0.0)
+    return cells * np.interp(min(soc, 1.0), OCV_SOC, OCV_CELL_V)
+
+
+@numba.njit(cache=True, error_model="numpy")
+def omega_limit_fraction(s: np.ndarray, p: np.ndarray) -> float:
+    """The fraction of omega_max the motors reach on the pack's terminal voltage now (<= 1)."""
+    return min(1.0, max(s[S_VOLTAGE], 0.0) / (p[P_CELLS] * FULL_SPEED_CELL_V))
 
 
 @numba.njit(cache=True, error_model="numpy")
@@ -97,4 +117,4 @@ def battery_step(rotor_rad_s: np.ndarray, dt_s: float, s: np.ndarray, p: np.ndar
     s[S_VOLTAGE] = e - current * p[P_R]
     s[S_CURRENT] = current
     s[S_MOTOR_CURRENT] = motor_a
-    s[S_SOC] = max(s[S_SOC] - current * dt_s / p[P_CAPACITY_C], 0.0)
+    s[S_SOC] = max(s[S_SOC] - current * dt_s / p[P_CAPACITY_C], -RESERVE_SOC)

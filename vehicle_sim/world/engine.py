@@ -246,6 +246,8 @@ def _run(
     block = noise.shape[1]
     tmp3 = np.empty(3)
     tmp3b = np.empty(3)
+    cmd_capped = np.empty(4)
+    omega_max = dyn_p[dynamics.P_OMEGA_MAX]
     body = np.empty(3)
     row0 = ist[I_ROW0]
     rows = row0
@@ -262,7 +264,14 @@ def _run(
         wind.wind_step(
             t, wind_state, wind_a, wind_l, wind_c, _take(noise, ist, STREAM_WIND, n_wind), wind_mean, gusts, wind_now
         )
-        og = dynamics.step(x, cmd, wind_now, dt_s, dyn_p, work, ist[I_ON_GROUND] != 0, force)
+        # A sagging pack caps the motors' speed (no cap while it is healthy).
+        reach = battery.omega_limit_fraction(bat_s, bat_p)
+        motor_cmd = cmd
+        if reach < 1.0:
+            for i in range(4):
+                cmd_capped[i] = min(cmd[i], reach * omega_max)
+            motor_cmd = cmd_capped
+        og = dynamics.step(x, motor_cmd, wind_now, dt_s, dyn_p, work, ist[I_ON_GROUND] != 0, force)
         ist[I_ON_GROUND] = 1 if og else 0
         battery.battery_step(x[13:17], dt_s, bat_s, bat_p)
         k += 1

@@ -412,7 +412,7 @@ class World:
             snap[gps0 : gps0 + 3],
             float(snap[bat0 + battery.S_VOLTAGE]),
             float(snap[bat0 + battery.S_CURRENT]),
-            float(snap[bat0 + battery.S_SOC]),
+            max(float(snap[bat0 + battery.S_SOC]), 0.0),  # the reserve below 0 is not "remaining"
         )
 
     # -- internals ----------------------------------------------------------
