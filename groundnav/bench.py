@@ -298,6 +298,7 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     """Handler of ``groundnav bench``."""
     from groundnav.commands.common import CommandFailed
+    from groundnav.formats.files import write_text_atomic
 
     if args.repeats < 1:
         raise CommandFailed(f"--repeats must be >= 1, got {args.repeats}")
@@ -308,7 +309,7 @@ def run(args: argparse.Namespace) -> int:
     if args.json is not None:
         try:
             args.json.parent.mkdir(parents=True, exist_ok=True)
-            args.json.write_text(json.dumps(figures, indent=2) + "\n", encoding="utf-8")
+            write_text_atomic(args.json, json.dumps(figures, indent=2) + "\n")
         except OSError as exc:
             raise CommandFailed(f"cannot write {args.json}: {exc}") from None
     return 0

@@ -14,6 +14,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from groundnav.formats.errors import FileFormatError
+from groundnav.formats.files import MAX_SETTINGS_BYTES, check_structure, read_text
+
 
 class ConfigError(ValueError):
     """A configuration value or file is invalid; the message names the key."""
@@ -156,9 +159,13 @@ def load_config(path: Path | None = None) -> Config:
     if path is None:
         return Config()
     try:
-        data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "toml")
+        data = tomllib.loads(text)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{path}: {exc}") from None
+    except FileFormatError as exc:
+        raise ConfigError(str(exc)) from None
     return config_from_dict(data, source=str(path))
 
 

@@ -11,17 +11,16 @@ import math
 import os
 from collections.abc import Callable, Iterable
 from dataclasses import replace
-from pathlib import Path
 from typing import TypeVar
 
-from groundnav.formats.errors import FileFormatError
+from groundnav.formats.files import MAX_MISSION_BYTES, read_text
 from groundnav.model.mission import MavCmd, MissionItem, is_item_index
 
 _Parsed = TypeVar("_Parsed")
 
 
 def read_and_parse(path: str | os.PathLike[str], parse: Callable[[str, str], _Parsed]) -> _Parsed:
-    """Read a UTF-8 text file and parse it, naming the file in any error.
+    """Read a mission file (bounded, see `formats.files`) and parse it, naming the file in any error.
 
     Args:
         path: The file.
@@ -31,15 +30,11 @@ def read_and_parse(path: str | os.PathLike[str], parse: Callable[[str, str], _Pa
         What `parse` returns.
 
     Raises:
-        FileFormatError: The file is not UTF-8 text, or whatever `parse` raises.
+        FileFormatError: Not a regular file, larger than `MAX_MISSION_BYTES`, not UTF-8
+            text, or whatever `parse` raises.
         OSError: The file cannot be read.
     """
-    p = Path(path)
-    try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise FileFormatError(str(p), f"not UTF-8 text ({exc.reason})") from exc
-    return parse(text, str(p))
+    return parse(read_text(path, MAX_MISSION_BYTES), str(path))
 
 
 def map_jump_targets(

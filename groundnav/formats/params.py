@@ -11,9 +11,9 @@ from __future__ import annotations
 import math
 import os
 from dataclasses import dataclass
-from pathlib import Path
 
-from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.errors import FileFormatError
+from groundnav.formats.files import MAX_SETTINGS_BYTES, check_structure, read_text, write_text_atomic
 
 #: MAV_PARAM_TYPE values written for integer and float parameters.
 PARAM_TYPE_INT32 = 6
@@ -69,15 +69,16 @@ def read_params(path: str | os.PathLike[str]) -> tuple[ParamEntry, ...]:
     """Read a parameter file.
 
     Raises:
-        ParamFileError: Malformed content (names the line).
+        ParamFileError: Not a regular file, too large, not UTF-8, or malformed content
+            (names the line).
         OSError: The file cannot be read.
     """
-    p = Path(path)
     try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError as exc:
-        raise ParamFileError(f"{p}: not UTF-8 text (byte {exc.start})") from None
-    return parse_params(text, str(p))
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "text")
+    except FileFormatError as exc:
+        raise ParamFileError(str(exc)) from None
+    return parse_params(text, str(path))
 
 
 def format_params(values: list[tuple[str, float, bool]], sysid: int = 1, compid: int = 1) -> str:

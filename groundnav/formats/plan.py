@@ -20,7 +20,7 @@ import math
 import os
 from typing import Any
 
-from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.files import check_structure, write_text_atomic
 from groundnav.formats.common import map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
 from groundnav.model.mission import (
@@ -89,9 +89,11 @@ def parse_plan(text: str, source: str = "<text>") -> Mission:
         The mission with planned home, fence, rally and plan settings.
 
     Raises:
-        FileFormatError: Invalid JSON (names the line) or wrong structure (names the
-            JSON path, e.g. "mission.items[2].params").
+        FileFormatError: Invalid JSON (names the line), nesting or a number beyond
+            `formats.files`' limits, or wrong structure (names the JSON path, e.g.
+            "mission.items[2].params").
     """
+    check_structure(text, source, "json")
     try:
         doc = json.loads(text.removeprefix("\ufeff"))
     except json.JSONDecodeError as exc:

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 
-from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.files import check_structure, write_text_atomic
 from groundnav.formats.common import format_number, map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
 from groundnav.model.mission import MavCmd, Mission, MissionItem
@@ -57,6 +57,7 @@ def parse_waypoints(text: str, source: str = "<text>") -> Mission:
         FileFormatError: Bad header, field count, number or index order; names the
             line.
     """
+    check_structure(text, source, "text")
     lines = text.removeprefix("\ufeff").splitlines()
     header_line = 0
     for header_line, raw in enumerate(lines, start=1):

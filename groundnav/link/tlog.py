@@ -16,6 +16,8 @@ import threading
 import time
 from pathlib import Path
 
+from groundnav.formats.files import MAX_LOG_BYTES, read_bytes
+
 _TIMESTAMP = struct.Struct(">Q")
 _LINK_BITS = 3
 
@@ -74,7 +76,7 @@ def read_tlog(path: Path) -> list[tuple[float, bytes]]:
 
     Frames are delimited by their MAVLink length byte; a truncated tail is ignored.
     """
-    data = Path(path).read_bytes()
+    data = read_bytes(path, MAX_LOG_BYTES)
     out = []
     i = 0
     while i + 8 + 3 <= len(data):

@@ -8,7 +8,7 @@ import stat
 
 import pytest
 
-from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.files import write_text_atomic
 from groundnav.formats.errors import FileFormatError
 from groundnav.formats.mission_file import load_mission, save_mission
 from groundnav.model.mission import Mission, planned_home, waypoint

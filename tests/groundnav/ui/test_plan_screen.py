@@ -123,6 +123,19 @@ async def test_unreadable_file_reports_the_error_and_keeps_the_plan(tmp_path: Pa
         assert "cannot open" in str(app.query_one("#plan-error").render())
 
 
+async def test_crafted_plan_is_an_error_line_not_an_exit(tmp_path: Path):
+    deep = tmp_path / "deep.plan"
+    deep.write_text("[" * 100_000 + "]" * 100_000)  # RecursionError ended the TUI (issue 21)
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a")
+        app.run_command_line(f"wp load {deep}")
+        await pilot.pause()
+        assert app.is_running and len(plan.editor.items) == 1
+        assert "nested deeper than 64 levels" in str(app.query_one("#plan-error").render())
+
+
 async def test_range_altitude_by_keys():
     app = planner_app()
     async with app.run_test(size=SIZE) as pilot:
