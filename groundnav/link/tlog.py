@@ -5,7 +5,9 @@ frame an 8-byte big-endian count of microseconds since the Unix epoch, then the
 raw frame. The two low bits of the timestamp carry the link number in
 mavutil's reader; we always write link 0. Files are named
 ``YYYYmmdd-HHMMSS-<command>.tlog`` in the log directory (``logs/`` under the
-current directory by default), like MAVProxy writes its log where it runs.
+current directory by default), like MAVProxy writes its log where it runs. A log is
+created exclusively, never opened over another: when two commands start in the same
+second the second gets ``...-<command>-2.tlog``.
 """
 
 from __future__ import annotations
@@ -35,18 +37,33 @@ def tlog_path(log_dir: Path, command: str, t_unix_s: float | None = None) -> Pat
     return Path(log_dir) / f"{stamp}-{safe}.tlog"
 
 
+#: Names tried (``name.tlog``, ``name-2.tlog``, ...) before giving up.
+_MAX_NAME_TRIES = 1000
+
+
 class TlogWriter:
     """Appends timestamped frames to a ``.tlog`` file; safe to call from several threads."""
 
     def __init__(self, path: Path) -> None:
-        """Create the file (and its directory).
+        """Create a new file at `path` (and its directory), or at ``<stem>-N.tlog`` if taken.
+
+        Attributes:
+            path: the file actually created.
 
         Raises:
             OSError: the file cannot be created.
         """
-        self.path = Path(path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
+        wanted = Path(path)
+        wanted.parent.mkdir(parents=True, exist_ok=True)
+        for n in range(1, _MAX_NAME_TRIES + 1):
+            self.path = wanted if n == 1 else wanted.with_name(f"{wanted.stem}-{n}{wanted.suffix}")
+            try:
+                self._file = open(self.path, "xb")  # noqa: SIM115 - closed by close()
+                break
+            except FileExistsError:
+                continue
+        else:
+            raise FileExistsError(f"{wanted}: this name and {_MAX_NAME_TRIES - 1} numbered ones are taken")
         self._lock = threading.Lock()
         self.frames_written = 0
 

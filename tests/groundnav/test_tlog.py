@@ -59,3 +59,16 @@ def test_link_records_every_frame_in_and_out(tmp_path):
     stamps = [t for _, _, t in got]
     assert max(a - b for a, b in zip(stamps, stamps[1:])) < 0.05  # in/out threads interleave, in time order
     assert abs(stamps[0] - time.time()) < 60
+
+
+def test_two_sessions_started_in_the_same_second_get_two_logs(tmp_path):
+    first = TlogWriter(tlog_path(tmp_path, "status", t_unix_s=0.0))
+    first.write(b"\xfe\x00\x00\x01\x01\x00\x00\x00", 1.0)
+    first.flush()
+    second = TlogWriter(tlog_path(tmp_path, "status", t_unix_s=0.0))  # truncated the first before issue 21
+    third = TlogWriter(tlog_path(tmp_path, "status", t_unix_s=0.0))
+    for writer in (first, second, third):
+        writer.close()
+    assert len({first.path, second.path, third.path}) == 3
+    assert second.path.name == first.path.stem + "-2.tlog" and third.path.name == first.path.stem + "-3.tlog"
+    assert len(read_tlog(first.path)) == 1
