@@ -35,6 +35,13 @@ GPS_FIX_NAMES = ("NO_GPS", "NO_FIX", "2D_FIX", "3D_FIX", "DGPS", "RTK_FLOAT", "R
 ESTIMATOR_RATIO_FIELDS = ("vel_ratio", "pos_horiz_ratio", "pos_vert_ratio", "mag_ratio", "hagl_ratio", "tas_ratio")
 
 _STATUSTEXT_CHUNK_LEN = 50
+#: Chunks of one text kept at most (MAVLink's chunk_seq is a uint8).
+_STATUSTEXT_MAX_CHUNKS = 256
+#: Unfinished long texts kept per vehicle; a new one beyond this shows the oldest as received.
+STATUSTEXT_PENDING_MAX = 4
+#: An unfinished long text is shown as received this long after its first chunk (PX4
+#: sends a text's chunks back to back), so a lost last chunk costs no text.
+STATUSTEXT_TIMEOUT_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -252,7 +259,8 @@ class _Vehicle:
         self.counts: dict[str, int] = {}
         self.history: dict[str, deque] = {}
         self.statustexts: deque[StatusText] = deque(maxlen=config.statustext_len)
-        self.chunks: dict[int, list[str]] = {}
+        #: (component id, text id) -> (first chunk's time, severity, chunks), oldest first.
+        self.chunks: dict[tuple[int, int], tuple[float, int, list[str]]] = {}
         self.named: dict[str, float] = {}
         self.reached_seq: int | None = None
 
@@ -341,16 +349,33 @@ class TelemetryStore:
         return True
 
     def _on_statustext(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
+        # Reassembly is bounded: STATUSTEXT_PENDING_MAX texts per vehicle, each at most
+        # _STATUSTEXT_MAX_CHUNKS chunks and STATUSTEXT_TIMEOUT_S old (hostile chunks with
+        # fresh ids were all kept before).
+        chunks = vehicle.chunks
+        for key, (first_s, _, _) in list(chunks.items()):
+            if now_s - first_s > STATUSTEXT_TIMEOUT_S:
+                self._flush_statustext(vehicle, key, now_s)
         text = _text(msg.text)
         chunk_id = getattr(msg, "id", 0)
-        if chunk_id:
-            parts = vehicle.chunks.setdefault(chunk_id, [])
-            parts.append(text)
-            if len(text) >= _STATUSTEXT_CHUNK_LEN and len(parts) < 256:
-                return True
-            text = "".join(vehicle.chunks.pop(chunk_id))
-        vehicle.statustexts.append(StatusText(now_s, int(msg.severity), text))
+        if not chunk_id:
+            vehicle.statustexts.append(StatusText(now_s, int(msg.severity), text))
+            return True
+        key = (msg.get_srcComponent(), chunk_id)
+        if key not in chunks:
+            if len(chunks) >= STATUSTEXT_PENDING_MAX:
+                self._flush_statustext(vehicle, next(iter(chunks)), now_s)
+            chunks[key] = (now_s, int(msg.severity), [])
+        parts = chunks[key][2]
+        parts.append(text)
+        if len(text) < _STATUSTEXT_CHUNK_LEN or len(parts) >= _STATUSTEXT_MAX_CHUNKS:
+            self._flush_statustext(vehicle, key, now_s)
         return True
+
+    @staticmethod
+    def _flush_statustext(vehicle: _Vehicle, key: tuple[int, int], now_s: float) -> None:
+        _, severity, parts = vehicle.chunks.pop(key)
+        vehicle.statustexts.append(StatusText(now_s, severity, "".join(parts)))
 
     def _on_named_value(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
         name = _text(msg.name)

@@ -154,3 +154,31 @@ def test_non_finite_values_never_enter_histories_or_named_values():
     assert list(store.history(1, "baro_tr")[1]) == pytest.approx([0.3])
     assert store.history(1, "roll_rad")[0].size == 0
     assert "baro_tr" not in store.snapshot(1, 0.2).named_values
+
+
+def test_statustext_reassembly_is_bounded_per_vehicle():
+    from groundnav.model.telemetry import STATUSTEXT_PENDING_MAX
+
+    store = TelemetryStore()
+    feed = Feed(store)
+    for chunk_id in range(1, 2001):  # hostile: first chunks only, each with a fresh id (all kept before)
+        feed("STATUSTEXT", 1.0, severity=6, text="h" * 50, id=chunk_id, chunk_seq=0)
+    assert len(store._vehicles[1].chunks) == STATUSTEXT_PENDING_MAX
+    # evicted texts are shown as received, not silently dropped; the log itself stays bounded
+    texts = store.snapshot(1, 1.0).statustexts
+    assert len(texts) == store.config.statustext_len and texts[-1].text == "h" * 50
+
+
+def test_unfinished_statustext_is_shown_after_the_timeout_and_components_do_not_mix():
+    from groundnav.model.telemetry import STATUSTEXT_TIMEOUT_S
+
+    store = TelemetryStore()
+    autopilot, camera = Feed(store, compid=1), Feed(store, compid=100)
+    autopilot("STATUSTEXT", 1.0, severity=2, text="a" * 50, id=9, chunk_seq=0)
+    camera("STATUSTEXT", 1.0, severity=6, text="c" * 50, id=9, chunk_seq=0)
+    camera("STATUSTEXT", 1.1, severity=6, text="end", id=9, chunk_seq=1)
+    assert [t.text for t in store.snapshot(1, 1.2).statustexts] == ["c" * 50 + "end"]
+    autopilot("STATUSTEXT", 1.0 + STATUSTEXT_TIMEOUT_S + 0.1, severity=6, text="next")  # the last chunk was lost
+    texts = store.snapshot(1, 9.0).statustexts
+    assert [(t.severity_name, t.text) for t in texts[1:]] == [("CRITICAL", "a" * 50), ("INFO", "next")]
+    assert store._vehicles[1].chunks == {}
