@@ -19,9 +19,9 @@ import statistics
 import sys
 import time
 from collections.abc import Callable
-from pathlib import Path
-
 import numpy as np
+
+from vehicle_sim.files import write_text_atomic
 
 Figures = dict[str, float | dict[str, float]]
 
@@ -128,8 +128,5 @@ def main(json_path: str | None, long: bool) -> int:
     result = run_bench(repeats, progress)
     print(format_table(result))
     if json_path:
-        path = Path(json_path)
-        tmp = path.with_name(path.name + ".tmp")
-        tmp.write_text(json.dumps(result, indent=2) + "\n")
-        tmp.replace(path)
+        write_text_atomic(json_path, json.dumps(result, indent=2) + "\n")
     return 0

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_sim.files import MAX_SETTINGS_BYTES, check_structure, read_text
 from vehicle_sim.nav.config import NavConfig
 
 
@@ -282,8 +283,16 @@ class ParamStore:
         return problems
 
     def load_file(self, path: str | Path) -> list[str]:
-        """Apply a parameter file from disk; returns the reasons of refused lines."""
-        return self.load_text(Path(path).read_text())
+        """Apply a parameter file from disk; returns the reasons of refused lines.
+
+        Raises:
+            ValueError: not a regular file, larger than 1 MiB, not UTF-8, a number of
+                more than 100 digits, or a line that is neither form (`parse_param_text`).
+            OSError: the file cannot be read.
+        """
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "text")
+        return self.load_text(text)
 
 
 def parse_param_text(text: str) -> dict[str, float]:

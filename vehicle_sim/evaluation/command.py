@@ -16,6 +16,8 @@ from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from vehicle_sim.files import write_text_atomic
+
 if TYPE_CHECKING:
     from vehicle_sim.evaluation.runner import EvalRun
     from vehicle_sim.evaluation.scenarios import EvalScenario
@@ -80,9 +82,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def _write_json(path: Path, payload: object) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(payload, indent=2, allow_nan=False) + "\n")
 
 
 def _fail(message: str) -> int:

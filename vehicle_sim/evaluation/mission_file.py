@@ -12,8 +12,10 @@ import json
 import math
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Literal
 
 from vehicle_sim.autopilot.mission import POSITION_FRAMES, MissionItem
+from vehicle_sim.files import MAX_MISSION_BYTES, UnreadableFile, check_structure, read_text
 from vehicle_sim.geodesy import Home
 
 
@@ -60,12 +62,20 @@ def _home(lat: float, lon: float, alt: float, source: str) -> Home:
         raise MissionFileError(f"{source}: bad home position: {exc}") from None
 
 
+def _check(text: str, source: str, syntax: Literal["text", "json"]) -> None:
+    try:
+        check_structure(text, source, syntax)
+    except UnreadableFile as exc:
+        raise MissionFileError(str(exc)) from None
+
+
 def parse_waypoints(text: str, source: str = "<text>") -> MissionFile:
     """Parse QGC WPL 110 text; the first row is home, the rest the mission.
 
     Raises:
         MissionFileError: naming the line that is wrong.
     """
+    _check(text, source, "text")
     lines = [ln for ln in text.splitlines() if ln.strip()]
     if not lines or not lines[0].startswith("QGC WPL 110"):
         raise MissionFileError(f"{source}: not a QGC WPL 110 file (first line must be 'QGC WPL 110')")
@@ -97,6 +107,7 @@ def parse_plan(text: str, source: str = "<text>") -> MissionFile:
     Raises:
         MissionFileError: naming the item or key that is wrong.
     """
+    _check(text, source, "json")
     try:
         doc = json.loads(text)
     except json.JSONDecodeError as exc:
@@ -148,7 +159,9 @@ def read_mission_file(path: str | Path) -> MissionFile:
     if path.suffix not in parsers:
         raise MissionFileError(f"{path}: unknown mission file type (expected .plan or .waypoints)")
     try:
-        text = path.read_text()
+        text = read_text(path, MAX_MISSION_BYTES)
     except OSError as exc:
         raise MissionFileError(f"{path}: cannot read: {exc}") from None
+    except UnreadableFile as exc:
+        raise MissionFileError(str(exc)) from None
     return parsers[path.suffix](text, str(path))

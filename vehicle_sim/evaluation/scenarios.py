@@ -44,6 +44,7 @@ from vehicle_sim.autopilot.mission import MavCmd, MissionItem
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.evaluation.mission_file import MissionFileError, read_mission_file
 from vehicle_sim.evaluation.recorder import HarnessDisturbance
+from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
 from vehicle_sim.geodesy import Home
 from vehicle_sim.scenario import Faults, Scenario, WindConfig
 from vehicle_sim.simulate import Action, ScheduledCommand
@@ -146,9 +147,13 @@ def load_scenario_file(path: str | Path) -> EvalScenario:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "toml")
+        data = tomllib.loads(text)
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from None
+    except UnreadableFile as exc:
+        raise ConfigError(str(exc)) from None
     params = data.pop("params", {})
     if not isinstance(params, dict) or not all(
         isinstance(v, (int, float)) and not isinstance(v, bool) for v in params.values()

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_sim.files import MAX_LOG_BYTES, UnreadableFile, read_bytes
 from vehicle_sim.replay import build
 from vehicle_sim.replay.logdata import (
     LogData,
@@ -120,9 +121,11 @@ class _Messages:
         from pymavlink import DFReader
 
         try:
-            self._blob = path.read_bytes()
+            self._blob = read_bytes(path, MAX_LOG_BYTES)
         except OSError as exc:
             raise LogReadError(f"{path}: cannot read the file ({exc.strerror})") from None
+        except UnreadableFile as exc:
+            raise LogReadError(str(exc)) from None
         try:
             with _captured_output() as chatter:
                 reader = DFReader.DFReader_binary(str(path), zero_time_base=True)

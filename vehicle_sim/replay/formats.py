@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from vehicle_sim.files import MAX_LOG_BYTES, UnreadableFile, read_bytes
 from vehicle_sim.replay.logdata import LogData, LogReadError
 
 ULOG_MAGIC = b"ULog\x01\x12\x35"
@@ -27,8 +28,9 @@ def detect_format(path: str | Path) -> str:
     """
     path = Path(path)
     try:
-        with path.open("rb") as f:
-            head = f.read(64)
+        head = read_bytes(path, MAX_LOG_BYTES, head_bytes=64)
+    except UnreadableFile as exc:
+        raise LogReadError(str(exc)) from None
     except FileNotFoundError:
         raise LogReadError(f"{path}: no such file") from None
     except IsADirectoryError:

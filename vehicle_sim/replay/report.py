@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_sim.files import atomic_writer, write_text_atomic
 from vehicle_sim.replay.logdata import LogData
 from vehicle_sim.replay.metrics import Comparison
 from vehicle_sim.replay.run import AID_SOURCES, VALID_FLAGS, ReplayResult
@@ -52,15 +53,12 @@ def write_csv(path: str | Path, result: ReplayResult) -> None:
     ])
     # inf (accuracy before the first fix) is "unknown" too: keep every cell a plain number
     table[~np.isfinite(table)] = np.nan
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    with tmp.open("w", newline="") as f:
+    with atomic_writer(path, newline="") as f:
         f.write(csv_header() + "\n")
         # np.savetxt's text (`fmt % row` per row), formatted a block of rows per % operation
         for start in range(0, len(table), _CSV_BLOCK_ROWS):
             block = table[start:start + _CSV_BLOCK_ROWS]
             f.write(_ROW_FORMAT * len(block) % tuple(block.ravel().tolist()))
-    tmp.replace(path)
 
 
 def _number(x: float) -> float | None:
@@ -108,11 +106,8 @@ def write_json(path: str | Path, summaries: Sequence[dict], as_list: bool) -> No
     Raises:
         OSError: the file cannot be written.
     """
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
     payload = list(summaries) if as_list else summaries[0]
-    tmp.write_text(json.dumps(payload, indent=2, allow_nan=False) + "\n")
-    tmp.replace(path)
+    write_text_atomic(path, json.dumps(payload, indent=2, allow_nan=False) + "\n")
 
 
 def _cell(x: float | None, digits: int) -> str:

@@ -30,6 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vehicle_sim.files import MAX_LOG_BYTES, UnreadableFile, read_bytes
 from vehicle_sim.replay import build
 from vehicle_sim.replay.logdata import (
     LogData,
@@ -77,9 +78,11 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     path = Path(path)
     warnings: list[str] = []
     try:
-        blob = path.read_bytes()
+        blob = read_bytes(path, MAX_LOG_BYTES)
     except OSError as exc:
         raise LogReadError(f"{path}: cannot read the file ({exc.strerror})") from None
+    except UnreadableFile as exc:
+        raise LogReadError(str(exc)) from None
     if len(blob) < _HEADER_BYTES:
         raise LogReadError(
             f"{path.name}: truncated ULog: {len(blob)} bytes, shorter than its 16-byte header"

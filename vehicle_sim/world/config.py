@@ -16,6 +16,8 @@ import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
+from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
+
 T = TypeVar("T")
 
 
@@ -46,9 +48,13 @@ def load_toml(cls: type[T], path: str | Path, table: str | None = None) -> T:
     """
     path = Path(path)
     try:
-        data = tomllib.loads(path.read_text())
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "toml")
+        data = tomllib.loads(text)
     except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from exc
+    except UnreadableFile as exc:
+        raise ConfigError(str(exc)) from None
     prefix = ""
     if table is not None:
         if table not in data or not isinstance(data[table], dict):
