@@ -136,14 +136,14 @@ class EstimatorState:
         t_s: arrival time (link clock), s.
         flags: ESTIMATOR_STATUS_FLAGS bits.
         ratios: test ratio per field name (`ESTIMATOR_RATIO_FIELDS`), NaN omitted.
-        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma position accuracy, m.
+        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma position accuracy, m (None if not finite).
     """
 
     t_s: float
     flags: int
     ratios: MappingProxyType
-    pos_horiz_accuracy_m: float
-    pos_vert_accuracy_m: float
+    pos_horiz_accuracy_m: float | None
+    pos_vert_accuracy_m: float | None
 
 
 @dataclass(frozen=True)
@@ -393,6 +393,8 @@ class TelemetryStore:
         return True
 
     def _on_vibration(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
+        if not all(map(math.isfinite, (msg.vibration_x, msg.vibration_y, msg.vibration_z))):
+            return False  # corrupt: the last good levels stay
         self._push(vehicle, "vibration_x_mps2", now_s, msg.vibration_x)
         self._push(vehicle, "vibration_y_mps2", now_s, msg.vibration_y)
         self._push(vehicle, "vibration_z_mps2", now_s, msg.vibration_z)
@@ -585,8 +587,8 @@ def _estimator(msg: Any | None, t_s: float | None) -> EstimatorState | None:
         t_s=t_s,
         flags=int(msg.flags),
         ratios=MappingProxyType(ratios),
-        pos_horiz_accuracy_m=float(msg.pos_horiz_accuracy),
-        pos_vert_accuracy_m=float(msg.pos_vert_accuracy),
+        pos_horiz_accuracy_m=_finite(msg.pos_horiz_accuracy),
+        pos_vert_accuracy_m=_finite(msg.pos_vert_accuracy),
     )
 
 
