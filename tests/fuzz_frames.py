@@ -62,12 +62,17 @@ def _field(type_name: str, length: int) -> st.SearchStrategy[Any]:
     return st.lists(one, min_size=length, max_size=length) if length else one
 
 
+def _fixed(value: Any) -> st.SearchStrategy[Any]:
+    return value if isinstance(value, st.SearchStrategy) else st.just(value)
+
+
 def message(name: str, **fixed: Any) -> st.SearchStrategy[Any]:
-    """A pymavlink message of type `name` with every field drawn, except those in `fixed`."""
+    """A pymavlink message of type `name` with every field drawn, except those in `fixed`
+    (a value, or a strategy to draw that field from)."""
     cls = getattr(mavlink, f"MAVLink_{name.lower()}_message")
     lengths = dict(zip(cls.ordered_fieldnames, cls.array_lengths))  # array_lengths is in wire order
     fields = {
-        field: st.just(fixed[field]) if field in fixed else _field(type_name, lengths[field])
+        field: _fixed(fixed[field]) if field in fixed else _field(type_name, lengths[field])
         for field, type_name in zip(cls.fieldnames, cls.fieldtypes)
     }
     return st.fixed_dictionaries(fields).map(lambda values: cls(**values))

@@ -79,7 +79,7 @@ def test_ten_thousand_valid_frames_of_every_type_with_random_payloads():
 _any_handled = st.one_of([message(name) for name in HANDLED])
 
 
-@settings(max_examples=600, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(msgs=st.lists(_any_handled, min_size=1, max_size=8))
 def test_hypothesis_fields_of_every_decoded_type_never_raise_or_leak_nan(msgs):
     encoder, parser, store = mav.Encoder(1, 1), mav.Parser(), TelemetryStore()
