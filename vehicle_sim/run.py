@@ -16,6 +16,8 @@ import sys
 import threading
 from pathlib import Path
 
+from vehicle_sim.signing_options import add_signing_options
+
 
 def _home(text: str) -> tuple[float, float, float]:
     parts = text.split(",")
@@ -74,6 +76,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="scenario TOML: wind and scheduled faults")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
                    help="parameter file (QGC .params or NAME VALUE lines) applied at boot")
+    add_signing_options(p)
     p.set_defaults(func=run)
 
 
@@ -116,19 +119,31 @@ def run(args: argparse.Namespace) -> int:
         if path is not None and not path.is_file():
             print(f"vehicle-sim run: {what} file {path} not found", file=sys.stderr)
             return 2
+    from vehicle_sim.signing_options import policy_from_args
+
+    try:
+        signing = policy_from_args(args)
+    except ValueError as exc:
+        print(f"vehicle-sim run: {exc}", file=sys.stderr)
+        return 2
+    links: list[Link] = []
     try:
         urls = [parse_url(args.api), parse_url(args.gcs)]
-        links = [Link(url) for url in urls]
+        for url in urls:
+            links.append(Link(url))
     except (ValueError, OSError) as exc:
+        for link in links:
+            link.close()
         print(f"vehicle-sim run: {exc}", file=sys.stderr)
         return 2
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:
         api, gcs = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
-        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}", flush=True)
+        signed = "signed" if signing.key is not None else "unsigned"
+        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}; {signed}", flush=True)
         try:
-            vehicle = boot(links, lambda: _build(args), stop)
+            vehicle = boot(links, lambda: _build(args), stop, signing=signing)
         except BootFailed as exc:
             print(f"vehicle-sim run: cannot build the vehicle: {exc}", file=sys.stderr)
             return 1
@@ -137,7 +152,7 @@ def run(args: argparse.Namespace) -> int:
         from vehicle_sim.mavlink.runner import Runner, SimulationFailed
         from vehicle_sim.mavlink.streams import LinkKind
 
-        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout)
+        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing)
         try:
             runner.run(stop)
         except SimulationFailed as exc:

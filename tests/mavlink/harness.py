@@ -6,6 +6,7 @@ from collections.abc import Sequence
 
 from tests.mavlink.scripted_vehicle import ScriptedVehicle
 from vehicle_sim.mavlink.endpoint import Endpoint
+from vehicle_sim.mavlink.signing import SigningPolicy
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.wire import Decoder, Encoder, Message, mav
 
@@ -16,9 +17,14 @@ API, GCS = 0, 1
 class Harness:
     """Drives an `Endpoint` over links ``(API, GCS)`` with a fake clock."""
 
-    def __init__(self, links: Sequence[LinkKind] = (LinkKind.API, LinkKind.GCS)) -> None:
+    def __init__(
+        self,
+        links: Sequence[LinkKind] = (LinkKind.API, LinkKind.GCS),
+        signing: SigningPolicy | None = None,
+        trusted: Sequence[bool] | None = None,
+    ) -> None:
         self.vehicle = ScriptedVehicle()
-        self.endpoint = Endpoint(self.vehicle, links)
+        self.endpoint = Endpoint(self.vehicle, links, signing, trusted)
         self.now_s = 0.0
         self.client = Encoder(CLIENT_SYS, CLIENT_COMP)
         self._decoders = [Decoder() for _ in links]

@@ -3,7 +3,7 @@ import time
 
 import pytest
 
-from vehicle_sim.mavlink.transport import Link, parse_url
+from vehicle_sim.mavlink.transport import MAX_PEERS, MAX_TCP_CLIENTS, PEER_TIMEOUT_S, Link, parse_url
 
 
 def test_parse_url_accepts_pymavlink_forms_and_names_the_bad_ones():
@@ -19,12 +19,12 @@ def _read_all(link: Link, timeout_s: float = 1.0):
     deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline and not out:
         for sock in link.sockets():
-            out.extend(link.read(sock))
+            out.extend((r.data, r.stream) for r in link.read(sock))
         time.sleep(0.01)
     return out
 
 
-def test_udpout_pushes_to_its_target_and_also_answers_whoever_talks_to_it():
+def test_udpout_pushes_to_its_target_and_also_answers_a_peer_once_it_sent_mavlink():
     target = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     target.bind(("127.0.0.1", 0))
     target.settimeout(1.0)
@@ -37,6 +37,8 @@ def test_udpout_pushes_to_its_target_and_also_answers_whoever_talks_to_it():
         assert target.recv(100) == b"hello"
         other.sendto(b"hi", ("127.0.0.1", link.local_port))
         assert _read_all(link) == [(b"hi", None)]
+        assert link.peers == ()  # bytes alone do not make a peer: the endpoint vouches for them
+        link.add_peer(other.getsockname(), time.monotonic())
         link.send(b"both")
         assert target.recv(100) == b"both" and other.recv(100) == b"both"
     finally:
@@ -68,7 +70,7 @@ def test_tcpin_keeps_each_client_a_separate_stream():
         deadline = time.monotonic() + 1.0
         while len(chunks) < 2 and time.monotonic() < deadline:
             for sock in link.sockets():
-                chunks.extend(link.read(sock))
+                chunks.extend((r.data, r.stream) for r in link.read(sock))
         assert {data for data, _ in chunks} == {b"from-a", b"from-b"}
         assert len({stream for _, stream in chunks}) == 2
         link.send(b"to-all")
@@ -78,4 +80,72 @@ def test_tcpin_keeps_each_client_a_separate_stream():
     finally:
         a.close()
         b.close()
+        link.close()
+
+
+def test_an_empty_host_and_a_loopback_udpout_target_bind_localhost_only():
+    assert parse_url("udpin::14550").host == "127.0.0.1"
+    link = Link(parse_url("udpout:127.0.0.1:9"))
+    try:
+        assert link.local_address[0] == "127.0.0.1"  # was 0.0.0.0: answered the external address too
+    finally:
+        link.close()
+
+
+def test_a_second_listener_on_a_udpin_port_is_a_clear_error():
+    first = Link(parse_url("udpin:127.0.0.1:0"))
+    try:
+        with pytest.raises(OSError, match=f"port {first.local_port} is already in use"):
+            Link(parse_url(f"udpin:127.0.0.1:{first.local_port}"))
+        thief = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        thief.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # what mavutil does
+        try:
+            with pytest.raises(OSError):
+                thief.bind(("127.0.0.1", first.local_port))
+        finally:
+            thief.close()
+    finally:
+        first.close()
+
+
+def test_a_tcpin_port_in_use_is_a_clear_error():
+    first = Link(parse_url("tcpin:127.0.0.1:0"))
+    try:
+        with pytest.raises(OSError, match="already in use"):
+            Link(parse_url(f"tcpin:127.0.0.1:{first.local_port}"))
+    finally:
+        first.close()
+
+
+def test_the_peer_table_is_bounded_keeps_the_latest_and_expires():
+    link = Link(parse_url("udpin:127.0.0.1:0"))
+    try:
+        for port in range(1000):
+            link.add_peer(("127.0.0.1", 20000 + port), float(port) * 0.001)
+        assert len(link.peers) == MAX_PEERS
+        assert ("127.0.0.1", 20999) in link.peers and ("127.0.0.1", 20000) not in link.peers
+        link.send(b"x", 1.0 + PEER_TIMEOUT_S + 0.5)
+        assert link.peers == ()
+    finally:
+        link.close()
+
+
+def test_tcpin_serves_a_bounded_number_of_clients_and_reports_the_closed_ones():
+    link = Link(parse_url("tcpin:127.0.0.1:0"))
+    clients = []
+    try:
+        for _ in range(MAX_TCP_CLIENTS + 3):
+            clients.append(socket.create_connection(("127.0.0.1", link.local_port), timeout=2.0))
+            _read_all(link, 0.05)  # accepts
+        assert len(link.sockets()) == 1 + MAX_TCP_CLIENTS
+        for c in clients:
+            c.close()
+        deadline = time.monotonic() + 2.0
+        closed: list[int] = []
+        while len(closed) < MAX_TCP_CLIENTS and time.monotonic() < deadline:
+            for sock in link.sockets():
+                link.read(sock)
+            closed += link.drain_closed_streams()
+        assert len(set(closed)) == MAX_TCP_CLIENTS and link.sockets() == link.sockets()[:1]
+    finally:
         link.close()

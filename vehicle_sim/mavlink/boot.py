@@ -14,8 +14,9 @@ from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 from vehicle_sim.mavlink.heartbeat import build_boot_heartbeat
+from vehicle_sim.mavlink.signing import SigningPolicy
 from vehicle_sim.mavlink.transport import Link
-from vehicle_sim.mavlink.wire import Encoder
+from vehicle_sim.mavlink.wire import Decoder, Encoder
 
 T = TypeVar("T")
 
@@ -29,6 +30,7 @@ def boot(
     build: Callable[[], T],
     stop: threading.Event,
     period_s: float = 1.0,
+    signing: SigningPolicy | None = None,
 ) -> T | None:
     """Build the vehicle in a worker thread while heartbeating MAV_STATE_BOOT.
 
@@ -37,6 +39,7 @@ def boot(
         build: constructs (and warms up) the vehicle.
         stop: set to abandon booting.
         period_s: heartbeat period, s.
+        signing: signs the heartbeats when it holds a key.
 
     Returns:
         The vehicle, or None if ``stop`` was set first.
@@ -55,6 +58,10 @@ def boot(
     worker = threading.Thread(target=work, name="vehicle-build", daemon=True)
     worker.start()
     encoders = [Encoder(1, 1) for _ in links]
+    if signing is not None:
+        for link_id, encoder in enumerate(encoders):
+            encoder.set_signing(signing.key, link_id, signing.now_ticks)
+    decoder = Decoder()
     next_beat = time.monotonic()
     while worker.is_alive() and not stop.is_set():
         now = time.monotonic()
@@ -64,10 +71,12 @@ def boot(
             next_beat = now + period_s
         socks = [s for link in links for s in link.sockets()]
         readable, _, _ = select.select(socks, [], [], min(0.05, max(0.0, next_beat - now)))
-        for sock in readable:  # keep peers known and buffers empty; requests wait
+        for sock in readable:  # learn peers and keep buffers empty; requests wait
             for link in links:
                 if sock in link.sockets():
-                    link.read(sock, now)
+                    for chunk in link.read(sock):
+                        if chunk.addr is not None and decoder.decode_datagram(chunk.data):
+                            link.add_peer(chunk.addr, now)
     if stop.is_set():
         return None
     if "error" in result:

@@ -11,6 +11,7 @@ choked on are dropped and counted in :attr:`Endpoint.stats`.
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -21,6 +22,7 @@ from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Out, Sender, addressed_to_us
+from vehicle_sim.mavlink.signing import Drop, SigningPolicy, is_signed
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
 from vehicle_sim.mavlink.telemetry import BUILDERS
@@ -58,6 +60,8 @@ class EndpointStats:
         handler_errors: messages whose handler raised (a bug; logged).
         encode_errors: outgoing messages that could not be packed (a bug; logged).
         sent: messages queued for sending.
+        signing_dropped: messages refused by the signing policy (per reason in
+            :attr:`Endpoint.signing`'s ``dropped``).
     """
 
     frames_ok: int = 0
@@ -67,6 +71,7 @@ class EndpointStats:
     handler_errors: int = 0
     encode_errors: int = 0
     sent: int = 0
+    signing_dropped: int = 0
 
 
 class Endpoint:
@@ -76,15 +81,28 @@ class Endpoint:
         vehicle: the flight computer behind the narrow interface.
         link_kinds: one entry per link, its default stream set; links are
             addressed by index.
+        signing: the signing policy (default: no key, Unix wall clock).
+        trusted: per link, whether only this machine can reach it (where an
+            unsigned SETUP_SIGNING may install the first key); default none.
     """
 
-    def __init__(self, vehicle: Vehicle, link_kinds: Sequence[LinkKind]) -> None:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        link_kinds: Sequence[LinkKind],
+        signing: SigningPolicy | None = None,
+        trusted: Sequence[bool] | None = None,
+    ) -> None:
         self.vehicle = vehicle
         self.stats = EndpointStats()
         n = len(link_kinds)
+        self.signing = signing if signing is not None else SigningPolicy(None, time.time)
+        self._trusted = list(trusted) if trusted is not None else [False] * n
+        self._reported: set[Drop] = set()
         self._decoders = [Decoder() for _ in range(n)]
         self._streams: dict[tuple[int, int], Decoder] = {}
         self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
+        self._apply_key()
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
         self._text = StatusTextService()
         self._heartbeat = HeartbeatService()
@@ -97,7 +115,7 @@ class Endpoint:
 
     # ----- I/O boundary ---------------------------------------------------
 
-    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> None:
+    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> bool:
         """Process bytes received on ``link``.
 
         Args:
@@ -106,6 +124,10 @@ class Endpoint:
             now_s: wall clock, s.
             stream: None for a datagram, else an id of the byte stream (one per
                 TCP client) so interleaved clients never share a parser.
+
+        Returns:
+            True when ``data`` held at least one message we accepted, so its
+            sender may be answered as a peer.
         """
         if stream is None:
             decoder = self._decoders[link]
@@ -115,12 +137,23 @@ class Endpoint:
         msgs = decoder.decode_datagram(data) if stream is None else decoder.decode_stream(data)
         self.stats.frames_bad += decoder.stats.frames_bad - bad_before
         self.stats.frames_ok += len(msgs)
+        accepted = False
         for msg in msgs:
             try:
-                self._dispatch(msg, link, now_s)
+                accepted = self._dispatch(msg, link, now_s) or accepted
             except Exception:  # a handler bug must not take the link down
                 self.stats.handler_errors += 1
                 log.exception("handler failed on %s", msg.get_type())
+        return accepted
+
+    @property
+    def open_streams(self) -> int:
+        """Byte-stream parsers held (one per live TCP client)."""
+        return len(self._streams)
+
+    def close_stream(self, link: int, stream: int) -> None:
+        """Free the parser of a byte stream whose connection closed."""
+        self._streams.pop((link, stream), None)
 
     def drain(self) -> list[tuple[int, bytes]]:
         """(link, frame bytes) queued since the last call."""
@@ -147,16 +180,25 @@ class Endpoint:
                 self._out.append((target, frame))
                 self.stats.sent += 1
 
+    def _apply_key(self) -> None:
+        for link_id, encoder in enumerate(self._encoders):
+            encoder.set_signing(self.signing.key, link_id, self.signing.now_ticks)
+
     def _broadcast(self, msgs: Sequence[Message]) -> None:
         self._queue([Out(m, broadcast=True) for m in msgs], 0)
 
     # ----- receive --------------------------------------------------------
 
-    def _dispatch(self, msg: Message, link: int, now_s: float) -> None:
+    def _dispatch(self, msg: Message, link: int, now_s: float) -> bool:
+        """Handle one message; False when it was dropped as not from a peer."""
+        refused = self.signing.check(msg)
+        if refused is not None:
+            self._refuse(msg, refused)
+            return False
         sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent())
         if sender.system_id == OWN_SYSTEM_ID:
             self.stats.own_echo += 1
-            return
+            return False
         kind = msg.get_type()
         if kind not in ("PING", "SET_MODE") and hasattr(msg, "target_system"):
             extra = _MISSION_EXTRA_COMPONENTS if kind in _MISSION_TYPES else ()
@@ -164,9 +206,12 @@ class Endpoint:
             target_component = getattr(msg, "target_component", 0)
             if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
-                return
+                return True
         if kind == "HEARTBEAT":
-            self._heartbeat.on_heartbeat(msg, sender, now_s)
+            if self.signing.key is None or is_signed(msg):  # unsigned ones never hold off the failsafe
+                self._heartbeat.on_heartbeat(msg, sender, now_s)
+        elif kind == "SETUP_SIGNING":
+            self._on_setup_signing(msg, link)
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._queue(self._commands.on_message(msg, sender, now_s), link)
         elif kind in _MISSION_TYPES:
@@ -179,6 +224,26 @@ class Endpoint:
             self._queue(on_ping(msg, sender), link)
         elif kind == "SET_MODE":
             self._on_set_mode(msg)
+        return True
+
+    def _refuse(self, msg: Message, reason: Drop) -> None:
+        """Count a frame the signing policy refused; say so once per reason."""
+        self.stats.signing_dropped += 1
+        if reason in self._reported:
+            return
+        self._reported.add(reason)
+        text = f"Signing: dropped {reason.value} {msg.get_type()} from {msg.get_srcSystem()}/{msg.get_srcComponent()}"
+        self._broadcast(self._text.build(mav.MAV_SEVERITY_WARNING, text))
+
+    def _on_setup_signing(self, msg: Message, link: int) -> None:
+        change = self.signing.on_setup_signing(msg, self._trusted[link])
+        severity = mav.MAV_SEVERITY_NOTICE if change.accepted else mav.MAV_SEVERITY_WARNING
+        if change.accepted:
+            self._reported.clear()
+        # Said under the old key, so the client that asked can still read the answer...
+        self._broadcast(self._text.build(severity, change.text))
+        if change.accepted:
+            self._apply_key()  # ...and everything after under the new one
 
     def _on_set_mode(self, msg: Message) -> None:
         """SET_MODE (legacy, no ACK): the custom mode packs PX4 main/sub."""

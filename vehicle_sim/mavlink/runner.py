@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Protocol, TextIO
 
 from vehicle_sim.mavlink.endpoint import Endpoint
+from vehicle_sim.mavlink.signing import SigningPolicy
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.transport import Link
 from vehicle_sim.mavlink.vehicle import Vehicle
@@ -61,6 +62,7 @@ class Runner:
         kinds: each link's default stream set.
         speed: simulation seconds per wall second.
         out: where the ready line and status lines go.
+        signing: the signing policy (None: no key).
     """
 
     def __init__(
@@ -70,10 +72,11 @@ class Runner:
         kinds: Sequence[LinkKind],
         speed: float,
         out: TextIO,
+        signing: SigningPolicy | None = None,
     ) -> None:
         self.vehicle = vehicle
         self.links = list(links)
-        self.endpoint = Endpoint(vehicle, kinds)
+        self.endpoint = Endpoint(vehicle, kinds, signing, [link.trusted for link in links])
         self.speed = speed
         self.out = out
         self._sock_link: dict[socket.socket, int] = {}
@@ -140,6 +143,7 @@ class Runner:
             f" {snap.mode.name} {'ARMED' if snap.armed else 'disarmed'}"
             f" alt={snap.alt_rel_m:5.1f}m item={snap.mission_seq} {snap.mission_state.name}"
             f" gcs_hb={gcs} rx={stats.frames_ok} bad={stats.frames_bad} tx={stats.sent}"
+            + ("" if self.endpoint.signing.key is None else f" signed refused={stats.signing_dropped}")
         )
 
     def _receive(self, now_s: float) -> None:
@@ -163,8 +167,13 @@ class Runner:
             index = self._sock_link.get(sock)
             if index is None:
                 continue
-            for data, stream in self.links[index].read(sock, now_s):
-                self.endpoint.receive(index, data, now_s, stream)
+            link = self.links[index]
+            for chunk in link.read(sock):
+                accepted = self.endpoint.receive(index, chunk.data, now_s, chunk.stream)
+                if accepted and chunk.addr is not None:
+                    link.add_peer(chunk.addr, now_s)
+            for stream in link.drain_closed_streams():
+                self.endpoint.close_stream(index, stream)
 
     def _send(self, now_s: float) -> None:
         for index, frame in self.endpoint.drain():

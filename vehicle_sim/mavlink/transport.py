@@ -1,21 +1,38 @@
 """Sockets for the endpoint, opened from pymavlink-style URL strings.
 
-``udpout:HOST:PORT`` pushes to HOST:PORT from an ephemeral local port (as PX4
-SITL pushes to 14550/14540); ``udpin:HOST:PORT`` listens; ``tcpin:HOST:PORT``
-accepts any number of TCP clients. Every link also answers whoever talks to
-it: a UDP peer that sends us MAVLink is sent everything the link sends until
-it has been silent for :data:`PEER_TIMEOUT_S`. All sockets are non-blocking;
-socket errors (a peer's port closed, a client gone) never propagate.
+``udpout:HOST:PORT`` pushes to HOST:PORT (as PX4 SITL pushes to 14550/14540)
+from an ephemeral port bound to the one local address that routes to HOST
+(127.0.0.1 for a loopback target, so nobody else on the network can talk to
+it); ``udpin:HOST:PORT`` listens; ``tcpin:HOST:PORT`` accepts up to
+:data:`MAX_TCP_CLIENTS` TCP clients. A host left empty means 127.0.0.1: only
+an address the user names exposes the vehicle. Listening UDP ports are bound
+without SO_REUSEADDR, so a second program on the same port is an error, not a
+silent share of the vehicle's traffic.
+
+Every link also answers its *peers*: an address becomes one when the caller
+says it sent valid MAVLink (:meth:`Link.add_peer`), never for mere bytes, and
+stays one until silent for :data:`PEER_TIMEOUT_S`. The table holds at most
+:data:`MAX_PEERS` (the least recently heard goes first), so no number of
+source ports can multiply what each frame costs to send. All sockets are
+non-blocking; socket errors (a peer's port closed, a client gone) never
+propagate.
 """
 
 from __future__ import annotations
 
+import errno
+import itertools
 import socket
 import time
 from dataclasses import dataclass
 
 PEER_TIMEOUT_S = 10.0
+#: Peers one UDP link sends to besides its fixed target (PX4 serves a handful per instance).
+MAX_PEERS = 16
+#: TCP clients one tcpin link serves at once; further connections are closed at once.
+MAX_TCP_CLIENTS = 8
 _MAX_DATAGRAM = 65535
+_LOCALHOST = "127.0.0.1"
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,7 +54,7 @@ class LinkUrl:
 
 
 def parse_url(url: str) -> LinkUrl:
-    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT``.
+    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT`` (empty HOST: 127.0.0.1).
 
     Raises:
         ValueError: naming the URL and what is wrong with it.
@@ -52,7 +69,46 @@ def parse_url(url: str) -> LinkUrl:
         raise ValueError(f"link URL {url!r}: port {port_text!r} is not a number") from None
     if not 0 <= port <= 65535 or (scheme == "udpout" and port == 0):
         raise ValueError(f"link URL {url!r}: port {port} out of range")
-    return LinkUrl(scheme, host or "0.0.0.0", port)
+    return LinkUrl(scheme, host or _LOCALHOST, port)
+
+
+@dataclass(frozen=True, slots=True)
+class Received:
+    """One chunk read from a link.
+
+    Attributes:
+        data: a UDP datagram or a piece of a TCP stream.
+        stream: None for UDP, else the id of the TCP client it came from.
+        addr: the UDP sender (a peer candidate), None for TCP.
+    """
+
+    data: bytes
+    stream: int | None
+    addr: tuple[str, int] | None
+
+
+def _bind(sock: socket.socket, url: LinkUrl, address: tuple[str, int]) -> None:
+    """Bind, turning "in use" into an error that says what to do."""
+    try:
+        sock.bind(address)
+    except OSError as exc:
+        sock.close()
+        if exc.errno == errno.EADDRINUSE:
+            raise OSError(
+                f"link {url}: port {address[1]} is already in use on {address[0]} "
+                "(another vehicle-sim or ground station?); choose another port"
+            ) from None
+        raise OSError(f"link {url}: cannot bind {address[0]}:{address[1]}: {exc.strerror}") from None
+
+
+def _source_address(host: str, port: int) -> str:
+    """The local address the kernel would send to ``host`` from (127.0.0.1 for a loopback host)."""
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.connect((host, port))  # UDP connect: a route lookup, nothing is sent
+        return probe.getsockname()[0]
+    finally:
+        probe.close()
 
 
 class Link:
@@ -62,56 +118,77 @@ class Link:
         """Open the link's sockets.
 
         Raises:
-            OSError: the address cannot be bound (port in use, bad host).
+            OSError: the address cannot be bound (the message names the port and
+                says when it is in use), or the udpout host cannot be resolved.
         """
         self.url = url
         self._peers: dict[tuple[str, int], float] = {}
         self._fixed: tuple[str, int] | None = None
-        self._clients: list[socket.socket] = []
+        self._clients: dict[socket.socket, int] = {}
+        self._stream_ids = itertools.count(1)
+        self._closed_streams: list[int] = []
         self._listener: socket.socket | None = None
         self._udp: socket.socket | None = None
+        self._next_expiry_s = 0.0
         if url.scheme == "tcpin":
             self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+            # TCP only: lets a restart bind while old connections sit in TIME_WAIT; on
+            # Linux it never lets a second listener share the port.
             self._listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self._listener.bind((url.host, url.port))
-            self._listener.listen(4)
+            _bind(self._listener, url, (url.host, url.port))
+            self._listener.listen(MAX_TCP_CLIENTS)
             self._listener.setblocking(False)
             return
         self._udp = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._udp.setsockopt(socket.SOL_SOCKET, socket.SO_SNDBUF, 1 << 20)
+        self._udp.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 1 << 20)  # room for a burst
         if url.scheme == "udpin":
-            self._udp.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-            self._udp.bind((url.host, url.port))
+            _bind(self._udp, url, (url.host, url.port))
         else:
-            self._udp.bind(("0.0.0.0", 0))
-            self._fixed = (socket.gethostbyname(url.host), url.port)
+            try:
+                target = (socket.gethostbyname(url.host), url.port)
+                source = _source_address(*target)
+            except OSError as exc:
+                self._udp.close()
+                raise OSError(f"link {url}: cannot reach {url.host}: {exc.strerror or exc}") from None
+            _bind(self._udp, url, (source, 0))
+            self._fixed = target
         self._udp.setblocking(False)
 
     @property
     def local_port(self) -> int:
         """The port we receive on (ephemeral for udpout)."""
+        return self.local_address[1]
+
+    @property
+    def local_address(self) -> tuple[str, int]:
+        """The (address, port) we receive on."""
         sock = self._listener or self._udp
         assert sock is not None
-        return sock.getsockname()[1]
+        return sock.getsockname()[:2]
+
+    @property
+    def trusted(self) -> bool:
+        """Only this machine can reach the link (bound to a loopback address)."""
+        return self.local_address[0].startswith("127.")
+
+    @property
+    def peers(self) -> tuple[tuple[str, int], ...]:
+        """UDP peers currently answered (besides the udpout target)."""
+        return tuple(self._peers)
 
     def sockets(self) -> list[socket.socket]:
         """Sockets to wait on for reading."""
         socks = [s for s in (self._listener, self._udp) if s is not None]
-        return socks + self._clients
+        return socks + list(self._clients)
 
-    def read(self, sock: socket.socket, now_s: float | None = None) -> list[tuple[bytes, int | None]]:
-        """Drain one readable socket.
+    def read(self, sock: socket.socket) -> list[Received]:
+        """Drain one readable socket (one of :meth:`sockets`).
 
-        Args:
-            sock: one of :meth:`sockets`.
-            now_s: wall clock for peer bookkeeping (default ``time.monotonic()``).
-
-        Returns:
-            (data, stream) chunks: stream None for a UDP datagram, else the id
-            of the TCP client the bytes came from.
+        A TCP client that closed is dropped; its stream id comes out of
+        :meth:`drain_closed_streams` so the caller can free its parser.
         """
-        now_s = time.monotonic() if now_s is None else now_s
-        out: list[tuple[bytes, int | None]] = []
+        out: list[Received] = []
         if sock is self._listener:
             self._accept()
             return out
@@ -123,8 +200,10 @@ class Link:
                     break
                 except OSError:  # ICMP port unreachable from a vanished peer
                     continue
-                self._peers[addr[:2]] = now_s
-                out.append((data, None))
+                out.append(Received(data, None, addr[:2]))
+            return out
+        stream = self._clients.get(sock)
+        if stream is None:
             return out
         try:
             data = sock.recv(_MAX_DATAGRAM)
@@ -133,10 +212,24 @@ class Link:
         except OSError:
             data = b""
         if data:
-            out.append((data, id(sock)))
+            out.append(Received(data, stream, None))
         else:
             self._drop_client(sock)
         return out
+
+    def add_peer(self, addr: tuple[str, int], now_s: float) -> None:
+        """Answer ``addr`` from now on: it sent valid MAVLink at ``now_s`` (wall clock, s)."""
+        if addr == self._fixed:
+            return
+        self._peers.pop(addr, None)  # re-insert: the dict stays ordered by last heard
+        self._peers[addr] = now_s
+        if len(self._peers) > MAX_PEERS:
+            del self._peers[next(iter(self._peers))]
+
+    def drain_closed_streams(self) -> list[int]:
+        """Stream ids of TCP clients gone since the last call."""
+        closed, self._closed_streams = self._closed_streams, []
+        return closed
 
     def _accept(self) -> None:
         assert self._listener is not None
@@ -145,25 +238,35 @@ class Link:
                 client, _ = self._listener.accept()
             except (BlockingIOError, InterruptedError, OSError):
                 return
+            if len(self._clients) >= MAX_TCP_CLIENTS:
+                client.close()
+                continue
             client.setblocking(False)
             client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
-            self._clients.append(client)
+            self._clients[client] = next(self._stream_ids)
 
     def _drop_client(self, client: socket.socket) -> None:
-        if client in self._clients:
-            self._clients.remove(client)
+        stream = self._clients.pop(client, None)
+        if stream is not None:
+            self._closed_streams.append(stream)
         client.close()
+
+    def _expire(self, now_s: float) -> None:
+        """Forget peers silent for :data:`PEER_TIMEOUT_S` (checked once a second)."""
+        if now_s < self._next_expiry_s:
+            return
+        self._next_expiry_s = now_s + 1.0
+        for addr in [a for a, t in self._peers.items() if now_s - t > PEER_TIMEOUT_S]:
+            del self._peers[addr]
 
     def send(self, data: bytes, now_s: float | None = None) -> None:
         """Send one frame to every current peer (dropped silently on socket errors)."""
         now_s = time.monotonic() if now_s is None else now_s
         if self._udp is not None:
-            stale = [a for a, t in self._peers.items() if now_s - t > PEER_TIMEOUT_S]
-            for addr in stale:
-                del self._peers[addr]
-            targets = set(self._peers)
+            self._expire(now_s)
+            targets = list(self._peers)
             if self._fixed is not None:
-                targets.add(self._fixed)
+                targets.append(self._fixed)
             for addr in targets:
                 try:
                     self._udp.sendto(data, addr)

@@ -9,6 +9,7 @@ and enums through :data:`mav`.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from pymavlink.dialects.v20 import common as mav
@@ -32,9 +33,29 @@ class Encoder:
         component_id: our component id (1, MAV_COMP_ID_AUTOPILOT1).
         """
         self._mav = mav.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
+        self._now_ticks: Callable[[], int] = lambda: 0
+
+    def set_signing(self, key: bytes | None, link_id: int, now_ticks: Callable[[], int]) -> None:
+        """Sign every frame from now on with ``key`` (None: stop signing).
+
+        Args:
+            key: 32-byte secret.
+            link_id: the signature's link id (one per link, so each link's
+                timestamps rise on their own).
+            now_ticks: the wall clock as a signing timestamp; each frame carries
+                the later of it and the previous frame's + 1.
+        """
+        signing = self._mav.signing
+        signing.secret_key = key
+        signing.sign_outgoing = key is not None
+        signing.link_id = link_id
+        self._now_ticks = now_ticks
 
     def pack(self, msg: Message) -> bytes:
         """The wire bytes of ``msg`` (advances this link's sequence number)."""
+        signing = self._mav.signing
+        if signing.sign_outgoing:
+            signing.timestamp = max(signing.timestamp, self._now_ticks())
         return bytes(msg.pack(self._mav))
 
 
