@@ -25,7 +25,9 @@ class LinkConfig:
 
     Attributes:
         url: pymavlink connection string (``udpin:HOST:PORT``, ``udpout:``, ``tcp:``,
-            ``tcpin:``, or a serial device path, optionally ``DEVICE,BAUD``).
+            ``tcpin:``, or a serial device path, optionally ``DEVICE,BAUD``). The default
+            listens on localhost only; ``udpin:0.0.0.0:14550`` accepts any host that can
+            reach the machine (and answers it with commands and heartbeats).
         source_system: our MAVLink system id (GCS convention 255).
         source_component: our component id (190 = MAV_COMP_ID_MISSIONPLANNER, as QGC).
         mavlink2: send MAVLink 2 frames (receiving accepts both versions).
@@ -33,9 +35,12 @@ class LinkConfig:
         heartbeat_period_s: period of our GCS HEARTBEAT.
         heartbeat_timeout_s: a vehicle is "link lost" this long after its last HEARTBEAT.
         rate_window_s: window over which message rates are measured.
+        signing_key: MAVLink 2 signing key file ("" = no signing): its first line is the
+            passphrase, the key its SHA-256 (as MAVProxy's ``signing setup``); it must
+            not be readable by group or others.
     """
 
-    url: str = "udpin:0.0.0.0:14550"
+    url: str = "udpin:127.0.0.1:14550"
     source_system: int = 255
     source_component: int = 190
     mavlink2: bool = True
@@ -43,9 +48,11 @@ class LinkConfig:
     heartbeat_period_s: float = 1.0
     heartbeat_timeout_s: float = 3.0
     rate_window_s: float = 1.0
+    signing_key: str = ""
 
     def __post_init__(self) -> None:
         _require(bool(self.url.strip()), "link.url", "must not be empty")
+        _require(self.mavlink2 or not self.signing_key, "link.signing_key", "needs mavlink2 = true")
         _require(1 <= self.source_system <= 255, "link.source_system", "must be 1-255")
         _require(0 <= self.source_component <= 255, "link.source_component", "must be 0-255")
         _require(self.baud > 0, "link.baud", "must be > 0")

@@ -1,7 +1,7 @@
 """Options and plumbing every `groundnav` command that talks to a vehicle shares.
 
 `add_link_options` gives a subparser ``--connect``, ``--sysid``, ``--wait``,
-``--log-dir``, ``--no-log`` and ``--config``; `connect` turns the parsed
+``--log-dir``, ``--no-log``, ``--config`` and ``--signing-key``; `connect` turns the parsed
 arguments into an open `Station` and the vehicle's system id, printing progress
 on stderr so stdout stays clean for results and ``--json``.
 """
@@ -42,6 +42,9 @@ def add_link_options(parser: argparse.ArgumentParser) -> None:
     group.add_argument("--sysid", type=int, metavar="N", help="vehicle system id (default: the first heard)")
     group.add_argument("--wait", type=float, metavar="S", help="seconds to wait for the vehicle (default 10)")
     group.add_argument("--config", type=Path, metavar="FILE", help="TOML configuration file")
+    group.add_argument("--signing-key", type=Path, metavar="FILE",
+                       help="sign the link (MAVLink 2): FILE's first line is the passphrase, the key its "
+                            "SHA-256 as MAVProxy's 'signing setup'; FILE must be chmod 600")
     logs = parser.add_argument_group("telemetry log")
     logs.add_argument("--log-dir", type=Path, metavar="DIR",
                       help="where to write YYYYmmdd-HHMMSS-<command>.tlog (default ./logs)")
@@ -61,6 +64,8 @@ def config_from_args(args: argparse.Namespace) -> Config:
         command: dict = {}
         if args.connect:
             link["url"] = args.connect
+        if getattr(args, "signing_key", None) is not None:
+            link["signing_key"] = str(args.signing_key)
         if args.log_dir is not None:
             log["log_dir"] = str(args.log_dir)
         if args.no_log:
@@ -105,7 +110,13 @@ def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, 
         if sysid is None:
             who = "a vehicle" if args.sysid is None else f"vehicle {args.sysid}"
             raise CommandFailed(f"no heartbeat from {who} on {config.link.url} within {wait_s:.0f} s")
-        progress(f"connected to vehicle {sysid}")
+        if not station.link.signing.may_send:
+            raise CommandFailed(
+                f"vehicle {sysid} signs its messages and we have no key: pass --signing-key FILE "
+                "(nothing was sent to it)"
+            )
+        signed = "signed" if station.link.signing.key is not None and station.link.signing.signs(sysid) else "UNSIGNED"
+        progress(f"connected to vehicle {sysid} ({signed})")
         yield station, sysid
     finally:
         unsubscribe()

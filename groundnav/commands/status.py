@@ -1,7 +1,7 @@
 """`groundnav status [--json]`: wait for the vehicle, print one telemetry snapshot, exit.
 
 With ``--json`` stdout carries only one JSON object whose fixed keys are
-``sysid mode armed landed_state lat_deg lon_deg alt_rel_m battery{voltage_v,
+``sysid mode armed signing landed_state lat_deg lon_deg alt_rel_m battery{voltage_v,
 remaining_pct} gps{fix_type, satellites} estimator{grade, ratios, findings}``
 (more keys are added; unknown values are null).
 """
@@ -69,6 +69,7 @@ def status_dict(snap: VehicleSnapshot, health: VehicleHealth, stats: LinkStats |
         "sysid": snap.sysid,
         "mode": snap.mode,
         "armed": snap.armed,
+        "signing": snap.signing,
         "landed_state": snap.landed_state_name,
         "lat_deg": snap.lat_deg,
         "lon_deg": snap.lon_deg,
@@ -138,7 +139,7 @@ def format_status(data: dict[str, Any]) -> str:
     gps, bat, est = data["gps"], data["battery"], data["estimator"]
     lines = [
         f"vehicle {data['sysid']}: {data['mode'] or '?'}  {'ARMED' if data['armed'] else 'disarmed'}  "
-        f"{data['landed_state']}",
+        f"{data['landed_state']}  link {data.get('signing', 'UNSIGNED')}",
         f"position  {num(data['lat_deg'], '.7f')} {num(data['lon_deg'], '.7f')}  "
         f"alt {num(data['alt_rel_m'], '.1f', ' m')} rel / {num(data['alt_amsl_m'], '.1f', ' m')} AMSL",
         f"gps       {gps['fix_name'] or '?'}  {num(gps['satellites'], 'd')} sats",

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import contextlib
 import logging
+import os
 import socket
 import sys
 import threading
@@ -24,6 +25,7 @@ from typing import Any
 from groundnav.config import LinkConfig
 from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind, LinkMonitor, LinkStats
+from groundnav.link.signing import LinkSigning, SigningKeyError, load_key
 from groundnav.link.tlog import TlogWriter
 
 logger = logging.getLogger(__name__)
@@ -37,6 +39,12 @@ _SELECT_TIMEOUT_S = 0.05
 _MAX_READS_PER_TICK = 64
 _UDP_RCVBUF_BYTES = 1 << 20
 _NETWORK_PREFIXES = ("udpin:", "udpout:", "udp:", "udpbcast:", "tcp:", "tcpin:")
+#: Peers a listening UDP link answers at most, and how long a silent one is kept, s.
+MAX_PEERS = 16
+PEER_TIMEOUT_S = 10.0
+#: Our signature link id: per process, so two groundnav processes with the same ids keep
+#: separate timestamp streams at the vehicle.
+_LINK_ID = os.getpid() & 0xFF
 
 
 class LinkError(OSError):
@@ -61,8 +69,14 @@ def open_link(
     Raises:
         LinkError: malformed URL, port in use, host unreachable, device missing.
     """
+    key = None
+    if config.signing_key:
+        try:
+            key = load_key(config.signing_key)
+        except SigningKeyError as exc:
+            raise LinkError(str(exc)) from None
     conn = _open_transport(config)
-    link = MavlinkLink(conn, config, tlog=tlog, clock=clock)
+    link = MavlinkLink(conn, config, tlog=tlog, clock=clock, key=key)
     link.start()
     return link
 
@@ -71,13 +85,18 @@ def _open_transport(config: LinkConfig) -> Any:
     from pymavlink import mavutil  # deferred: mavutil's import has side effects of its own
 
     url = config.url.strip()
+    if url.startswith(("udpin::", "udp::", "tcpin::")):  # an empty host means localhost, not every interface
+        scheme, _, port = url.split(":", 2)
+        url = f"{scheme}:127.0.0.1:{port}"
     if url.startswith(_NETWORK_PREFIXES):
         host_port = url.split(":", 1)[1]
         host, _, port = host_port.rpartition(":")
         if not host or not port.isdigit() or not 0 <= int(port) <= 65535:
-            raise LinkError(f"bad connection URL {url!r}: expected PREFIX:HOST:PORT, e.g. udpin:0.0.0.0:14550")
-    if url.startswith("udpin:"):
-        _check_udp_port_free(url)
+            raise LinkError(f"bad connection URL {url!r}: expected PREFIX:HOST:PORT, e.g. udpin:127.0.0.1:14550")
+    if url.startswith(("udpin:", "udp:")):
+        _check_port_free(url, socket.SOCK_DGRAM)
+    elif url.startswith("tcpin:"):
+        _check_port_free(url, socket.SOCK_STREAM)
     try:
         # mavutil prints retry chatter on stdout; keep stdout clean for --json output.
         with contextlib.redirect_stdout(sys.stderr):
@@ -95,6 +114,12 @@ def _open_transport(config: LinkConfig) -> Any:
         # Room for bursts (a mission download, a telemetry spike) while the thread is descheduled.
         with contextlib.suppress(OSError):
             sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, _UDP_RCVBUF_BYTES)
+        if url.startswith("udpout:"):
+            _bind_source(conn, sock, url)
+        else:
+            # mavutil binds with SO_REUSEADDR; clearing it now makes any later bind of
+            # this port fail instead of sharing (or stealing) the vehicle's datagrams.
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 0)
     # pymavlink's own parser is never used: stop it switching versions via os.environ.
     conn.first_byte = False
     # TCP end-of-file handlers print on stdout; the receive loop handles EOF itself.
@@ -103,20 +128,39 @@ def _open_transport(config: LinkConfig) -> Any:
     return conn
 
 
-def _check_udp_port_free(url: str) -> None:
-    """Refuse a udpin: port another program already listens on.
+def _bind_source(conn: Any, sock: socket.socket, url: str) -> None:
+    """Bind a udpout socket to the one local address that routes to its target.
 
-    mavutil binds with SO_REUSEADDR, so a second listener would succeed and then
+    Unbound, the first send binds 0.0.0.0 and anyone who can reach any of the
+    machine's addresses can talk to the link; for a loopback target this binds
+    127.0.0.1.
+    """
+    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    try:
+        probe.connect(conn.destination_addr)  # a route lookup; nothing is sent
+        sock.bind((probe.getsockname()[0], 0))
+    except OSError as exc:
+        conn.close()
+        raise LinkError(f"cannot open {url!r}: cannot bind towards {conn.destination_addr[0]} ({exc})") from None
+    finally:
+        probe.close()
+
+
+def _check_port_free(url: str, kind: socket.SocketKind) -> None:
+    """Refuse a listening port another program already holds.
+
+    mavutil binds with SO_REUSEADDR, so a second UDP listener would succeed and then
     silently share (or steal) the vehicle's datagrams; a probe bind without it fails
     when the port is taken.
     """
     host, _, port = url.split(":", 1)[1].rpartition(":")
-    probe = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    what = "UDP" if kind == socket.SOCK_DGRAM else "TCP"
+    probe = socket.socket(socket.AF_INET, kind)
     try:
         probe.bind((host, int(port)))
     except OSError as exc:
         raise LinkError(
-            f"cannot open {url!r}: UDP port {port} is already in use ({exc.strerror}); is another ground "
+            f"cannot open {url!r}: {what} port {port} is already in use ({exc.strerror}); is another ground "
             "station listening? Use another port, or udpout:/tcp: to reach the vehicle"
         ) from None
     finally:
@@ -136,15 +180,26 @@ class MavlinkLink:
         config: LinkConfig,
         tlog: TlogWriter | None = None,
         clock: Callable[[], float] = time.monotonic,
+        key: bytes | None = None,
+        wall_clock: Callable[[], float] = time.time,
     ) -> None:
-        """Wrap an opened mavutil connection; call `start` to run it (`open_link` does both)."""
+        """Wrap an opened mavutil connection; call `start` to run it (`open_link` does both).
+
+        ``key`` signs everything we send and checks what we receive (`groundnav.link.signing`).
+        """
         self.config = config
         self.tlog = tlog
         self._conn = conn
         self._clock = clock
+        self.signing = LinkSigning(key, wall_clock)
         self._encoder = mav.Encoder(config.source_system, config.source_component, config.mavlink2)
+        self._encoder.set_signing(key, _LINK_ID, self.signing.now_ticks)
+        self.unsigned_refused = 0
+        """Messages not sent because the vehicle signs and we have no key."""
         self._parser = mav.Parser()
         self._datagrams = config.url.strip().startswith(("udp", "mcast:"))
+        self._udp_server = bool(getattr(conn, "udp_server", False)) and isinstance(getattr(conn, "port", None), socket.socket)
+        self._peers: dict[tuple[str, int], float] = {}
         self._monitor = LinkMonitor(config.heartbeat_timeout_s, config.rate_window_s)
         self._send_lock = threading.Lock()
         self._state_lock = threading.Lock()
@@ -186,9 +241,21 @@ class MavlinkLink:
 
     # -- sending -----------------------------------------------------------------------------
 
+    def set_key(self, key: bytes | None) -> None:
+        """Sign and check with ``key`` from the next frame on (after SETUP_SIGNING)."""
+        with self._send_lock, self._state_lock:
+            self._encoder.set_signing(key, _LINK_ID, self.signing.now_ticks)
+            self.signing.set_key(key)
+
     def send(self, msg: Any) -> None:
-        """Encode and transmit one message (also recorded in the tlog)."""
+        """Encode and transmit one message (also recorded in the tlog).
+
+        Nothing is sent, not even a heartbeat, to a vehicle that signs when we have no key.
+        """
         with self._send_lock:
+            if not self.signing.may_send:
+                self.unsigned_refused += 1
+                return
             frame = self._encoder.encode(msg)
             try:
                 self._conn.write(frame)
@@ -315,9 +382,7 @@ class MavlinkLink:
         events: list[LinkEvent] = []
         now = self._clock()
         for i in range(_MAX_READS_PER_TICK if readable else 0):
-            data = self._conn.recv(_RECV_CHUNK_BYTES)
-            if isinstance(data, str):  # mavutil returns "" when nothing is waiting
-                data = data.encode("latin-1")
+            data, addr = self._recv()
             if not data:
                 if i == 0:
                     self._on_empty_read()
@@ -326,11 +391,50 @@ class MavlinkLink:
             msgs = self._parser.feed(bytes(data))
             if self._datagrams:
                 self._parser.end_datagram()
+            with self._state_lock:
+                msgs = [m for m in msgs if self.signing.accept(m)]
             if msgs:
+                if addr is not None:
+                    self._add_peer(addr, now)
                 self._dispatch(msgs, now, time.time(), events)
+        if self._udp_server:
+            self._expire_peers(now)
         with self._state_lock:
             events.extend(self._monitor.on_tick(now))
         self._emit(events)
+
+    def _recv(self) -> tuple[bytes, tuple[str, int] | None]:
+        """One read: (bytes, sender) — the sender only for a listening UDP link."""
+        if not self._udp_server:
+            data = self._conn.recv(_RECV_CHUNK_BYTES)
+            if isinstance(data, str):  # mavutil returns "" when nothing is waiting
+                data = data.encode("latin-1")
+            return data, None
+        try:
+            data, addr = self._conn.port.recvfrom(_RECV_CHUNK_BYTES)
+        except OSError:  # nothing waiting, or an ICMP error from a vanished peer
+            return b"", None
+        return data, addr[:2]
+
+    @property
+    def peers(self) -> tuple[tuple[str, int], ...]:
+        """Who a listening UDP link sends to: senders of valid MAVLink heard in the last 10 s."""
+        return tuple(self._peers)
+
+    def _add_peer(self, addr: tuple[str, int], now: float) -> None:
+        """Answer ``addr``, which sent valid MAVLink (mavutil would answer any datagram, forever)."""
+        self._peers.pop(addr, None)
+        self._peers[addr] = now
+        if len(self._peers) > MAX_PEERS:
+            del self._peers[next(iter(self._peers))]
+        self._conn.clients = set(self._peers)  # what mavutil's write sends to
+
+    def _expire_peers(self, now: float) -> None:
+        stale = [a for a, t in self._peers.items() if now - t > PEER_TIMEOUT_S]
+        for addr in stale:
+            del self._peers[addr]
+        if stale:
+            self._conn.clients = set(self._peers)
 
     def _on_empty_read(self) -> None:
         """Readable but no bytes: a TCP peer closed (or a UDP error); never busy-loop."""

@@ -17,6 +17,7 @@ Typical use::
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from types import MappingProxyType
 from typing import Any
 
@@ -121,6 +122,24 @@ class Encoder:
             raise ValueError(f"bad source ids {source_system}/{source_component}")
         self._mav = _dialect.MAVLink(None, srcSystem=source_system, srcComponent=source_component)
         self._force_mavlink1 = not mavlink2
+        self._now_ticks: Callable[[], int] = lambda: 0
+
+    def set_signing(self, key: bytes | None, link_id: int, now_ticks: Callable[[], int]) -> None:
+        """Sign every MAVLink 2 frame with ``key`` from now on (None: stop).
+
+        Each frame's timestamp is the later of ``now_ticks()`` (the wall clock in
+        signing units) and the previous frame's + 1; ``link_id`` names our stream.
+        """
+        signing = self._mav.signing
+        signing.secret_key = key
+        signing.sign_outgoing = key is not None
+        signing.link_id = link_id
+        self._now_ticks = now_ticks
+
+    @property
+    def signing(self) -> bool:
+        """Frames are signed."""
+        return bool(self._mav.signing.sign_outgoing)
 
     @property
     def source_system(self) -> int:
@@ -134,6 +153,9 @@ class Encoder:
 
     def encode(self, msg: MAVLinkMessage) -> bytes:
         """One complete frame for `msg`, advancing the sequence number."""
+        signing = self._mav.signing
+        if signing.sign_outgoing:
+            signing.timestamp = max(signing.timestamp, self._now_ticks())
         frame = msg.pack(self._mav, force_mavlink1=self._force_mavlink1)
         self._mav.seq = (self._mav.seq + 1) % 256
         return bytes(frame)

@@ -20,6 +20,7 @@ import numpy as np
 
 from groundnav.config import TelemetryConfig
 from groundnav.link.monitor import is_vehicle_heartbeat
+from groundnav.link.signing import UNSIGNED, signing_state
 from groundnav.model.modes import mode_name
 
 _UINT16_MAX = 65535
@@ -196,6 +197,8 @@ class VehicleSnapshot:
         statustexts: the STATUSTEXT log, oldest first.
         message_counts: messages ingested per name.
         message_age_s: seconds since the last message of each name.
+        signing: ``"signed"`` (its latest HEARTBEAT carried our key's signature),
+            ``"UNSIGNED"``, or ``"signed: no key"`` (it signs and we cannot check).
     """
 
     sysid: int
@@ -233,6 +236,7 @@ class VehicleSnapshot:
     statustexts: tuple[StatusText, ...]
     message_counts: MappingProxyType
     message_age_s: MappingProxyType
+    signing: str = UNSIGNED
 
     @property
     def landed_state_name(self) -> str:
@@ -460,6 +464,7 @@ def _decode(
         system_status=None if hb is None else hb.system_status,
         mode=None if hb is None else mode_name(hb.autopilot, hb.base_mode, hb.custom_mode),
         armed=hb is not None and bool(hb.base_mode & _MAV_MODE_FLAG_SAFETY_ARMED),
+        signing=signing_state(hb),
         landed_state=0 if ext is None else int(ext.landed_state),
         roll_rad=None if att is None else _finite(att.roll),
         pitch_rad=None if att is None else _finite(att.pitch),

@@ -174,6 +174,7 @@ class LiveSession:
             wp_total=snap.mission.total or 0,
             wp_dist_m=self._wp_distance(snap),
             flight_time_s=_whole(self._flight_time_s),
+            signing=snap.signing,
         )
         self._collect_texts(snap)
         return Snapshot(

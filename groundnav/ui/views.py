@@ -37,6 +37,7 @@ class StatusView:
     wp_total: int = 0
     wp_dist_m: float = float("nan")
     flight_time_s: float = 0.0
+    signing: str = "UNSIGNED"  # "signed" | "UNSIGNED" | "signed: no key" (groundnav.link.signing)
 
 
 @dataclass(frozen=True)

@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -16,12 +17,14 @@ REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.e2e
 
 
-@pytest.fixture(scope="module")
-def sim_url():
+@contextmanager
+def simulator(*extra: str):
+    """Run ``vehicle-sim run`` with ``extra`` options; yields a groundnav URL to its GCS link."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "vehicle_sim", "run", "--gcs", "udpin:127.0.0.1:0", "--api", "udpin:127.0.0.1:0"],
+        [sys.executable, "-m", "vehicle_sim", "run", "--gcs", "udpin:127.0.0.1:0", "--api", "udpin:127.0.0.1:0",
+         *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
-    )
+    )  # fmt: skip
     try:
         port = None
         deadline = time.monotonic() + 60.0
@@ -40,6 +43,12 @@ def sim_url():
         except subprocess.TimeoutExpired:
             proc.kill()
             proc.wait()
+
+
+@pytest.fixture(scope="module")
+def sim_url():
+    with simulator() as url:
+        yield url
 
 
 def run(capsys, *argv):
@@ -76,3 +85,9 @@ def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tm
     assert run(capsys, "mission", "clear", "--connect", sim_url)[0] == 0
     code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "2")
     assert json.loads(out)["mission"]["state"] == "NO_MISSION"
+
+
+def test_status_says_unsigned_without_a_key(capsys, sim_url):
+    code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "1")
+    assert code == 0, err
+    assert json.loads(out)["signing"] == "UNSIGNED"

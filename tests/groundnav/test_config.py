@@ -7,7 +7,7 @@ from groundnav.config import Config, ConfigError, LinkConfig, config_from_dict, 
 
 def test_defaults_match_the_conventions():
     config = load_config()
-    assert config.link.url == "udpin:0.0.0.0:14550"
+    assert config.link.url == "udpin:127.0.0.1:14550"  # localhost only (was 0.0.0.0: every interface)
     assert config.link.source_system == 255 and config.link.mavlink2
     assert config.link.heartbeat_period_s == 1.0 and config.link.heartbeat_timeout_s == 3.0
     assert config.log.enabled and config.log.log_dir == "logs"

@@ -168,3 +168,61 @@ def test_only_mavlink_io_imports_mavutil():
                 if any(n.startswith("pymavlink.mavutil") for n in names):
                     importers.add(path.relative_to(root).as_posix())
     assert importers == {"link/mavlink_io.py"}
+
+
+def test_a_udpin_port_is_not_shareable_after_we_bind_it():
+    with open_link(LinkConfig(url="udpin:127.0.0.1:0")) as link:
+        thief = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        thief.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as mavutil and many tools do
+        try:
+            with pytest.raises(OSError):
+                thief.bind(("127.0.0.1", link.local_address[1]))
+        finally:
+            thief.close()
+
+
+def test_udpout_to_a_loopback_target_binds_localhost_only():
+    target = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    target.bind(("127.0.0.1", 0))
+    try:
+        with open_link(LinkConfig(url=f"udpout:127.0.0.1:{target.getsockname()[1]}")) as link:
+            assert link.local_address[0] == "127.0.0.1"  # was 0.0.0.0 after the first send
+    finally:
+        target.close()
+
+
+def test_an_empty_host_listens_on_localhost_and_a_tcpin_port_in_use_is_refused():
+    with open_link(LinkConfig(url="udpin::0")) as link:
+        assert link.local_address[0] == "127.0.0.1"
+    holder = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+    holder.bind(("127.0.0.1", 0))
+    holder.listen(1)
+    try:
+        with pytest.raises(LinkError, match=f"TCP port {holder.getsockname()[1]} is already in use"):
+            open_link(LinkConfig(url=f"tcpin:127.0.0.1:{holder.getsockname()[1]}"))
+    finally:
+        holder.close()
+
+
+def test_udpin_answers_only_senders_of_valid_mavlink_at_most_max_peers():
+    from groundnav.link.mavlink_io import MAX_PEERS
+
+    heartbeat = mav.make("HEARTBEAT", type=2, autopilot=12, base_mode=1, custom_mode=0, system_status=3,
+                         mavlink_version=3)
+    strangers = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(200)]
+    talkers = [socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for _ in range(MAX_PEERS + 4)]
+    try:
+        with open_link(LinkConfig(url="udpin:127.0.0.1:0")) as link:
+            address = link.local_address
+            for s in strangers:
+                s.sendto(b"\x00", address)
+            time.sleep(0.3)
+            assert link.peers == ()  # mavutil answered every one of them, forever
+            for i, s in enumerate(talkers):
+                s.sendto(mav.Encoder(10 + i, 1).encode(heartbeat), address)
+                time.sleep(0.01)
+            time.sleep(0.3)
+            assert len(link.peers) == MAX_PEERS and ("127.0.0.1", talkers[-1].getsockname()[1]) in link.peers
+    finally:
+        for s in strangers + talkers:
+            s.close()

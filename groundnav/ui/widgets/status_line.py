@@ -26,8 +26,9 @@ def format_flight_time(seconds: float) -> str:
     return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
 
 
-def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
-    """(text, style) per field, in priority order; `short` drops the labels a reader can do without."""
+def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, str]]:
+    """(text, style) per field, in priority order; `short` drops the labels a reader can do without,
+    `sign` False the link's signing state (the last thing given up for room)."""
     if v.link_state == LINK_OK:
         loss = f"LINK {v.link_loss_pct:.0f}%" + ("" if short else " loss")
         link = (loss, "green" if v.link_loss_pct < 10 else "yellow")
@@ -44,8 +45,10 @@ def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
     if short:  # "15.9V 71%" says what it is; an unknown battery still needs its label
         bat = bat.removeprefix("BAT ") if math.isfinite(v.battery_v) else "BAT -"
     wp = f"WP {v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}" if v.wp_total > 0 and v.wp_current >= 0 else "WP -"
+    signing = [(v.signing, "green" if v.signing == "signed" else "bold yellow")] if v.link_state == LINK_OK and sign else []
     return [
         link,
+        *signing,
         (v.mode, "bold"),
         ("ARMED", "bold red") if v.armed else ("disarmed", "green"),
         (gps, "green" if v.gps_fix_type >= 3 else "yellow"),
@@ -69,8 +72,8 @@ def status_text(v: StatusView, width: int = 0, mission_note: str = "") -> Text:
     """Render a status view as one line that fits `width` cells when it can.
 
     The full wording is used when it fits; otherwise labels shorten ("GPS 3D(14)"
-    for "GPS 3D 14 sats") and the separators narrow, so no field is lost at 80
-    columns. `mission_note` ("not uploaded"...) is added last, only if there is room.
+    for "GPS 3D 14 sats"), the separators narrow and, last, the signing state
+    ("signed"/"UNSIGNED") goes, so no flight field is lost at 80 columns. `mission_note` ("not uploaded"...) is added last, only if there is room.
 
     Args:
         v: The vehicle state.
@@ -78,9 +81,10 @@ def status_text(v: StatusView, width: int = 0, mission_note: str = "") -> Text:
         mission_note: The planner's mission state, "" for none.
     """
     note = [(f"● {mission_note}", "bold yellow")] if mission_note else []
-    attempts = [(short, sep, extra) for extra in (note, []) for short, sep in ((False, " | "), (True, " | "), (True, "  "))]
-    for short, sep, extra in attempts:
-        text = _join(_fields(v, short) + extra, sep)
+    forms = ((False, " | ", True), (True, " | ", True), (True, "  ", True), (True, "  ", False))
+    attempts = [(short, sep, sign, extra) for extra in (note, []) for short, sep, sign in forms]
+    for short, sep, sign, extra in attempts:
+        text = _join(_fields(v, short, sign) + extra, sep)
         if not width or text.cell_len <= width:
             return text
     return text

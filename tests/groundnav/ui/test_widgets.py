@@ -81,8 +81,8 @@ def test_status_line_shortens_its_labels_to_fit_80_columns_and_adds_the_mission_
     v = StatusView(link_state="ok", link_loss_pct=1.2, mode="MISSION", armed=True, gps_fix_type=3, satellites=14,
                    battery_v=15.9, battery_pct=71, estimator_grade="amber", wp_current=3, wp_total=6, wp_dist_m=14.6,
                    flight_time_s=83)
-    wide = status_text(v, 118, "not uploaded").plain
-    assert "GPS 3D 14 sats" in wide and wide.endswith("● not uploaded")
+    wide = status_text(v, 130, "not uploaded").plain
+    assert "GPS 3D 14 sats" in wide and "| UNSIGNED |" in wide and wide.endswith("● not uploaded")
     narrow = status_text(v, 78, "not uploaded").plain
     assert len(narrow) <= 78 and "●" not in narrow
     for part in ("LINK 1%", "MISSION", "ARMED", "GPS 3D(14)", "15.9V 71%", "EST amber", "WP 3/6 15m", "1:23"):
