@@ -151,11 +151,13 @@ def _check_port_free(url: str, kind: socket.SocketKind) -> None:
 
     mavutil binds with SO_REUSEADDR, so a second UDP listener would succeed and then
     silently share (or steal) the vehicle's datagrams; a probe bind without it fails
-    when the port is taken.
+    when the port is taken. (For TCP the option never lets two listeners share a port.)
     """
     host, _, port = url.split(":", 1)[1].rpartition(":")
     what = "UDP" if kind == socket.SOCK_DGRAM else "TCP"
     probe = socket.socket(socket.AF_INET, kind)
+    if kind == socket.SOCK_STREAM:  # as mavutil binds it: TIME_WAIT leftovers are no conflict
+        probe.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
     try:
         probe.bind((host, int(port)))
     except OSError as exc:
