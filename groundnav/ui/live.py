@@ -179,6 +179,7 @@ class LiveSession:
             wp_dist_m=self._wp_distance(snap),
             flight_time_s=_whole(self._flight_time_s),
             booting=snap.booting,
+            signing=snap.signing,
         )
         self._collect_texts(snap)
         return Snapshot(

@@ -39,6 +39,7 @@ class StatusView:
     flight_time_s: float = 0.0
     #: The vehicle is still starting (HEARTBEAT MAV_STATE_BOOT): nothing else in the view means anything yet.
     booting: bool = False
+    signing: str = "UNSIGNED"  # "signed" | "UNSIGNED" | "signed: no key" (groundnav.link.signing)
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from enum import IntEnum
 
-from vehicle_sim.mavlink.routing import Out, Sender
+from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.wire import Message, mav
 
 HEADER = struct.Struct("<HBBBBBBI")
@@ -189,7 +189,7 @@ class FtpService:
         msg = mav.MAVLink_file_transfer_protocol_message(
             0, sender.system_id, sender.component_id, packet.to_payload()
         )
-        return Out(msg)
+        return reply(msg, sender)
 
     def _answer(self, req: Packet, peer: tuple[int, int, int]) -> list[Packet]:
         op = req.opcode
