@@ -386,6 +386,7 @@ class LiveSession:
             1,
             on_progress=lambda n, total: progress(n / max(total, 1)),
             own_system=self.config.link.source_system,
+            own_component=self.config.link.source_component,
         )
 
         def work() -> None:
@@ -411,6 +412,7 @@ class LiveSession:
             1,
             on_progress=lambda n, total: progress(n / max(total, 1)),
             own_system=self.config.link.source_system,
+            own_component=self.config.link.source_component,
         )
 
         def work() -> None:
