@@ -87,8 +87,10 @@ def claim_component(preferred: int, lock_dir: Path | None = None) -> ComponentCl
         The claim; unclaimed with ``preferred`` when locks are unavailable or
         every id is taken.
     """
+    if fcntl is None:
+        return ComponentClaim(preferred, None)
     directory = default_lock_dir() if lock_dir is None else lock_dir
-    if fcntl is None or not _private_dir(directory):
+    if not _private_dir(directory):
         return ComponentClaim(preferred, None)
     for component_id in (preferred, *(c for c in SPARE_COMPONENT_IDS if c != preferred)):
         fd = _lock(directory, component_id)
