@@ -97,6 +97,9 @@ def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, 
         raise CommandFailed(str(exc)) from None
     unsubscribe = station.link.subscribe_events(_report_link_event)
     try:
+        wanted, used = config.link.source_component, station.config.link.source_component
+        if used != wanted:
+            progress(f"component id {wanted} is in use by another groundnav here: using {used}")
         if station.tlog_path is not None:
             progress(f"recording {station.tlog_path}")
         wait_s = config.command.vehicle_wait_s

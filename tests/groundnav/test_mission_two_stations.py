@@ -107,5 +107,6 @@ def test_two_cli_uploads_at_once_one_exits_nonzero_saying_why(vehicle, tmp_path,
     assert sorted(codes) == [0, 1], (codes, out, err)
     assert out.count(f"vehicle accepted {N_ITEMS} items") == 1, out
     assert "another ground station is transferring a mission" in out
+    assert "is in use by another groundnav here" in err  # at most one of the two got 190
     winner = _items(0.0) if codes[0] == 0 else _items(1e-4)
     assert _mission_lats_lons(scripted) == _file_lats_lons(winner)
