@@ -333,7 +333,6 @@ class Estimator:
 
     def _reset_to_gps(self, pos: np.ndarray, vel: np.ndarray, s: GpsSample, why: str) -> None:
         delta_down_m = self.gps.reset(self.filt, pos, vel, s, self.t_s, why)
-        self.baro.on_height_reset(delta_down_m)
         self.range.on_height_reset(delta_down_m)
         self._buffer.clear()
 

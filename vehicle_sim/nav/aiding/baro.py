@@ -51,7 +51,9 @@ class BaroAiding(AidingSource):
     """The barometer: its datum (the offset) and its fusion.
 
     Starting condition: a datum, from the mean of the last 50 samples before
-    alignment or, without any, the first sample after it.
+    alignment or, without any, the first sample after it. A reset of the
+    estimate's height (GPS) leaves the datum alone: the barometer still measures
+    the same altitude, so it fuses again at once and pulls the estimate with GPS.
     """
 
     def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
@@ -87,8 +89,3 @@ class BaroAiding(AidingSource):
         """Re-reference the datum slowly to the fused height while GPS height is fused."""
         if gps_height_fused:
             self.offset_m = updated_offset_m(self.offset_m, alt_m, height_est_m, 0.02, self.cfg)
-
-    def on_height_reset(self, delta_down_m: float) -> None:
-        """The estimate's height was reset by ``delta_down_m`` (down positive)."""
-        if math.isfinite(self.offset_m):
-            self.offset_m += delta_down_m

@@ -1,0 +1,52 @@
+"""Behaviour of the aiding sources on synthetic flights that provoke it (GPS resets, gating)."""
+
+import numpy as np
+import pytest
+
+from tests.nav.synth import SynthOptions, make_flight
+from vehicle_sim.nav import state as st
+from vehicle_sim.nav.estimator import Estimator
+from vehicle_sim.samples import BaroSample, GpsSample
+
+
+@pytest.fixture(scope="module")
+def hover_flight():
+    """30 s: 6 s still, take-off to 5 m, circling; no flow (height from baro and GPS only)."""
+    return make_flight(SynthOptions(duration_s=30.0, seed=4, flow=False))
+
+
+def _fly_with_position_error(flight, kind: str, t_kick_s: float, error_ned_m: tuple[float, float, float]):
+    """Run the flight, pushing the estimate's position by ``error_ned_m`` at ``t_kick_s``.
+
+    Returns the estimator, the baro datum just before the GPS reset and after it,
+    and the (t, fused) baro record after the reset.
+    """
+    est = Estimator(kind=kind)
+    kicked = False
+    reset_t = None
+    offset_before = offset_after = float("nan")
+    baro_after: list[tuple[float, bool]] = []
+    for s in flight.samples:
+        if not kicked and s.t_s >= t_kick_s and est.aligned:
+            x = est.filt.x.copy()
+            x[st.POS] += error_ned_m
+            est.filt.x = x
+            kicked = True
+        offset = est.baro.offset_m
+        est.handle(s)
+        if isinstance(s, GpsSample) and reset_t is None and "reset (rejected too long)" in est.aid["gps_p"].reason:
+            reset_t, offset_before, offset_after = s.t_s, offset, est.baro.offset_m
+        if isinstance(s, BaroSample) and reset_t is not None:
+            baro_after.append((s.t_s, est.aid["baro"].fused))
+    return est, reset_t, offset_before, offset_after, baro_after
+
+
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+def test_a_gps_height_reset_moves_the_estimate_not_the_baro_datum(hover_flight, kind):
+    est, reset_t, before, after, baro = _fly_with_position_error(hover_flight, kind, 9.0, (30.0, 0.0, 15.0))
+    assert reset_t is not None, "the 30 m / 15 m position error never made GPS reset"
+    assert after == before  # the baro still measures the same height: its datum stays
+    fused = np.array([f for t, f in baro if t > reset_t + 1.0])
+    assert fused.size > 50 and fused.mean() > 0.9  # so the baro fuses again right after the reset
+    k = np.searchsorted(hover_flight.t_s, est.t_s)
+    assert abs(est.filt.x[st.I_POS + 2] - hover_flight.pos_ned_m[k, 2]) < 1.5  # origin: a noisy fix
