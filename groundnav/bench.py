@@ -12,7 +12,8 @@ realistic PX4 stream mix on one core; target >= 20,000), ``mission_upload_500_s`
 ``link_mission_upload_500_s`` (the same upload through the full link, station and
 telemetry path the CLI uses, against a vehicle thread streaming telemetry) and
 ``link_ingest_msgs_per_s`` (datagrams over loopback UDP into the link's receive
-thread and the telemetry store, wall clock).
+thread and the telemetry store, wall clock) and ``ui_idle_cpu_fraction`` (the TUI
+on a vehicle idling on the ground, fraction of one core; target < 0.05).
 """
 
 from __future__ import annotations
@@ -35,6 +36,7 @@ PROVIDERS: list[tuple[str, str]] = [
     ("link", "groundnav.bench:measure_link_mission_upload"),
     ("link", "groundnav.bench:measure_link_ingest"),
     ("ui", "groundnav.ui.bench:measure_ui_responsiveness"),
+    ("ui", "groundnav.ui.bench:measure_ui_idle"),
 ]
 
 _INGEST_MESSAGES = 20_000

@@ -7,6 +7,8 @@ ground-station core; tests build them by hand.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 #: Link states shown in the status line.
@@ -17,6 +19,15 @@ LINK_LOST = "lost"
 
 #: MAV_SEVERITY names, indexed by value (0 = EMERGENCY ... 7 = DEBUG).
 SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+
+
+def quantized(value: float, ndigits: int) -> float:
+    """A value rounded to what a widget shows; every non-finite value is the one `math.nan`.
+
+    Widgets store their views rounded this way, so sensor noise below the display's
+    resolution compares equal and costs no repaint (and NaN equals NaN: it is one object).
+    """
+    return round(value, ndigits) + 0.0 if math.isfinite(value) else math.nan  # + 0.0: no "-0.0"
 
 
 @dataclass(frozen=True)

@@ -8,13 +8,17 @@ from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from groundnav.ui.views import AttitudeView
+from groundnav.ui.views import AttitudeView, quantized
 
 SKY = "on dodger_blue3"
 GROUND = "on dark_orange3"
 #: Pitch scale of the horizon, rows per degree of pitch.
 ROWS_PER_DEG = 0.15
 _CARDINALS = {0: "N", 45: "NE", 90: "E", 135: "SE", 180: "S", 225: "SW", 270: "W", 315: "NW"}
+
+
+def _tenth_degree(angle_rad: float) -> float:
+    return math.radians(quantized(math.degrees(angle_rad), 1)) if math.isfinite(angle_rad) else math.nan
 
 
 def _deg(angle_rad: float, fmt: str) -> str:
@@ -89,6 +93,10 @@ class AttitudeIndicator(Widget):
     """
 
     attitude: reactive[AttitudeView] = reactive(AttitudeView)
+
+    def validate_attitude(self, a: AttitudeView) -> AttitudeView:
+        """Keep the attitude to the 0.1 degree shown: jitter below it repaints nothing."""
+        return AttitudeView(*(_tenth_degree(v) for v in (a.roll_rad, a.pitch_rad, a.yaw_rad)))
 
     def render(self) -> Text:
         """Draw horizon, figures and tape to fit the widget."""

@@ -8,7 +8,7 @@ from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from groundnav.ui.views import FlightView
+from groundnav.ui.views import FlightView, quantized
 
 
 def _f(value: float, fmt: str) -> str:
@@ -43,6 +43,12 @@ class FlightPanel(Widget):
     """
 
     flight: reactive[FlightView] = reactive(FlightView)
+
+    def validate_flight(self, v: FlightView) -> FlightView:
+        """Keep the figures to the digits shown: noise below them repaints nothing."""
+        return FlightView(quantized(v.lat_deg, 7), quantized(v.lon_deg, 7), quantized(v.alt_rel_m, 1),
+                          quantized(v.alt_amsl_m, 1), quantized(v.groundspeed_mps, 1), quantized(v.climb_mps, 1),
+                          v.landed_state)
 
     def render(self) -> Text:
         """Draw the figures."""

@@ -3,13 +3,14 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
 from groundnav.ui.braille import Canvas
-from groundnav.ui.views import MapView
+from groundnav.ui.views import MapView, quantized
 
 #: A character cell is about twice as tall as wide: dots per metre are kept equal on both axes.
 _MIN_SPAN_M = 20.0
@@ -80,6 +81,11 @@ class LocalMap(Widget):
     """
 
     view: reactive[MapView] = reactive(MapView)
+
+    def validate_view(self, view: MapView) -> MapView:
+        """Vehicle position to 0.1 m and heading to 1 degree: hovering noise repaints nothing."""
+        vehicle = None if view.vehicle_ne_m is None else (quantized(view.vehicle_ne_m[0], 1), quantized(view.vehicle_ne_m[1], 1))
+        return replace(view, vehicle_ne_m=vehicle, heading_rad=math.radians(quantized(math.degrees(view.heading_rad), 0)))
 
     def render(self) -> Text:
         """Draw the map to fit the widget."""

@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from groundnav.ui.views import LINK_LOST, LINK_OK, LINK_WAITING, StatusView
+from groundnav.ui.views import LINK_LOST, LINK_OK, LINK_WAITING, StatusView, quantized
 
 GRADE_STYLE = {"green": "bold green", "amber": "bold yellow", "red": "bold red"}
 GPS_FIX_NAMES = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
@@ -99,6 +100,12 @@ class StatusLine(Widget):
     """
 
     status: reactive[StatusView] = reactive(StatusView)
+
+    def validate_status(self, v: StatusView) -> StatusView:
+        """Keep only what the line shows (the heartbeat age is the banner's; figures to their digits)."""
+        return replace(v, heartbeat_age_s=math.nan, link_loss_pct=quantized(v.link_loss_pct, 0),
+                       battery_v=quantized(v.battery_v, 1), battery_pct=quantized(v.battery_pct, 0),
+                       wp_dist_m=quantized(v.wp_dist_m, 0))
     #: The planner's mission state ("not uploaded", "modified since upload"), "" when in step.
     mission_note: reactive[str] = reactive("")
 

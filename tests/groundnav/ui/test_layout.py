@@ -134,3 +134,40 @@ async def test_a_starting_vehicle_shows_why_and_blank_values_never_nan(screen, s
         assert "vehicle starting (compiling, first run only)" in text
         for never in ("nan", "UNKNOWN", "????", "HDG ?"):
             assert never not in text, f"{never!r} on the {screen} screen:\n{text}"
+
+
+async def test_an_idle_vehicle_repaints_nothing_when_nothing_shown_changes():
+    """Noise below the digits shown (a vehicle at rest) must not redraw the fly screen every poll."""
+    import random
+
+    from groundnav.ui.widgets.attitude import AttitudeIndicator
+    from groundnav.ui.widgets.local_map import LocalMap
+    from groundnav.ui.widgets.status_line import StatusLine
+
+    rng = random.Random(1)
+
+    class Jittering(ScriptedSession):
+        def snapshot(self):
+            s = self.snap
+            e = lambda: rng.uniform(-1e-5, 1e-5)  # noqa: E731 - far below 0.1 deg, 1 cm, 1e-7 deg
+            return replace(
+                s,
+                status=replace(s.status, heartbeat_age_s=rng.uniform(0.0, 0.9), battery_v=s.status.battery_v + e()),
+                attitude=replace(s.attitude, roll_rad=s.attitude.roll_rad + e(), yaw_rad=s.attitude.yaw_rad + e()),
+                flight=replace(s.flight, alt_rel_m=s.flight.alt_rel_m + e(), climb_mps=e()),
+                map=replace(s.map, vehicle_ne_m=(30.0 + e(), 15.4 + e())),
+            )
+
+    app = GroundnavApp(session=Jittering(flying_snapshot()), mission=loop_mission(), refresh_period_s=3600.0)
+    async with app.run_test(size=(120, 40)) as pilot:
+        app.poll()
+        await pilot.pause(0.2)
+        widgets = [app.query_one(AttitudeIndicator), app.query_one(FlightPanel), app.query_one(StatusLine), app.query_one(LocalMap)]
+        painted: list[str] = []
+        for w in widgets:
+            render = w.render
+            w.render = lambda w=w, render=render: (painted.append(type(w).__name__), render())[1]
+        for _ in range(10):
+            app.poll()
+            await pilot.pause(0.02)
+        assert painted == []
