@@ -88,7 +88,8 @@ def test_csv_has_the_exact_header_and_only_numeric_cells(fixture_run):
 def test_plots_are_written_as_png(fixture_run):
     _, out = fixture_run
     for name in ("attitude.png", "position.png", "velocity.png", "test_ratios.png"):
-        assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        path = out / "plots" / f"{FIXTURE.stem}_{name}"  # named after the log: the next replay keeps them
+        assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 
 
 @pytest.mark.parametrize("attitude", ["error15", "additive16"])

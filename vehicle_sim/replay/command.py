@@ -69,7 +69,7 @@ def main(args: argparse.Namespace) -> int:
     from vehicle_sim.replay.logdata import LogReadError
     from vehicle_sim.replay.metrics import compare
     from vehicle_sim.replay.plots import PlotsUnavailable, write_plots
-    from vehicle_sim.replay.run import replay
+    from vehicle_sim.replay.run import replay, warm_up
 
     try:
         runs = _runs(args.estimator, args.attitude)
@@ -84,6 +84,7 @@ def main(args: argparse.Namespace) -> int:
     for kind, attitude in runs:
         print(f"replaying with {kind} ({attitude}) ...", file=sys.stderr, flush=True)
         try:
+            warm_up(log, kind, attitude)  # so x_realtime holds no kernel compilation
             result = replay(log, kind, attitude, args.t_from_s, args.t_to_s)
         except LogReadError as exc:
             return _error(str(exc))

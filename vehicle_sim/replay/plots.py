@@ -2,8 +2,11 @@
 
 The only matplotlib importer of the replay; it is an optional dependency
 (``pip install groundnav[plots]``), imported when plots are asked for. Figures
-are built with the object API (no pyplot state), one PNG each:
-``attitude.png``, ``position.png``, ``velocity.png``, ``test_ratios.png``.
+are built with the object API (no pyplot state), one PNG each, named after the
+log so the next replay does not overwrite them: ``<log>_attitude.png``,
+``<log>_position.png``, ``<log>_velocity.png``, ``<log>_test_ratios.png``. Time
+runs from the log's first sample; the SR-CDKF is drawn over the EKF; a test-ratio
+panel is drawn only for a source that was fused or rejected at least once.
 """
 
 from __future__ import annotations
@@ -18,6 +21,9 @@ from vehicle_sim.replay.metrics import yaw_rad
 from vehicle_sim.replay.run import AID_SOURCES, ReplayResult
 
 INSTALL_HINT = "plots need matplotlib: pip install groundnav[plots]"
+TIME_LABEL = "time from the start of the log (s)"
+#: Drawing order: the paper's filter on top of the baseline.
+_ZORDER = {"srcdkf": 3, "ekf": 2}
 
 
 class PlotsUnavailable(Exception):
@@ -36,32 +42,42 @@ def write_plots(directory: str | Path, log: LogData, results: Sequence[ReplayRes
 
     Args:
         directory: output folder.
-        log: the log (for the onboard estimate and the time origin).
+        log: the log (for the onboard estimate, the time origin and the file names).
         results: one replay per estimator.
 
     Returns:
-        The PNG files written.
+        The PNG files written, ``<log stem>_<figure>.png``.
 
     Raises:
         PlotsUnavailable: matplotlib is missing.
         OSError: the folder or a file cannot be written.
+    """
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(log.path).stem
+    written = []
+    for name, fig in figures(log, results):
+        fig.tight_layout()
+        path = out / f"{stem}_{name}"
+        fig.savefig(path, dpi=110)
+        written.append(path)
+    return written
+
+
+def figures(log: LogData, results: Sequence[ReplayResult]) -> list[tuple[str, object]]:
+    """The replay figures as (file name, matplotlib Figure), not yet saved.
+
+    Raises:
+        PlotsUnavailable: matplotlib is missing.
     """
     try:
         from matplotlib.figure import Figure
     except ImportError:
         raise PlotsUnavailable(INSTALL_HINT) from None
 
-    out = Path(directory)
-    out.mkdir(parents=True, exist_ok=True)
-    t0 = log.imu_span_s[0]
+    t0 = log.samples[0].t_s if log.samples else log.imu_span_s[0]
     ob = log.onboard
-    written = []
-
-    def save(fig, name: str) -> None:
-        fig.tight_layout()
-        path = out / name
-        fig.savefig(path, dpi=110)
-        written.append(path)
+    made = []
 
     fig = Figure(figsize=(10, 8))
     axes = fig.subplots(3, 1, sharex=True)
@@ -71,12 +87,13 @@ def write_plots(directory: str | Path, log: LogData, results: Sequence[ReplayRes
         if ob_euler is not None:
             ax.plot(ob.t_s - t0, ob_euler[:, i], "k-", lw=1.2, label=f"onboard ({ob.source})")
         for r in results:
-            ax.plot(r.t_s - t0, _euler_deg(r.q_wxyz)[:, i], lw=0.9, label=f"{r.estimator} {r.attitude}")
+            ax.plot(r.t_s - t0, _euler_deg(r.q_wxyz)[:, i], lw=0.9, label=f"{r.estimator} {r.attitude}",
+                    zorder=_ZORDER.get(r.estimator, 2))
         ax.set_ylabel(f"{label} (deg)")
         ax.grid(alpha=0.3)
     axes[0].legend(loc="best", fontsize=8)
-    axes[-1].set_xlabel(f"time since {t0:.3f} s (s)")
-    save(fig, "attitude.png")
+    axes[-1].set_xlabel(TIME_LABEL)
+    made.append(("attitude.png", fig))
 
     for name, attr, labels, unit in (
         ("position.png", "pos_ned_m", ("north", "east", "down"), "m"),
@@ -98,26 +115,32 @@ def write_plots(directory: str | Path, log: LogData, results: Sequence[ReplayRes
                     if np.isfinite(d).any():
                         shift = float(np.nanmean(d))
                         note = f" (offset {shift:+.2f} {unit} removed)"
-                ax.plot(r.t_s - t0, values - shift, lw=0.9, label=f"{r.estimator}{note}")
+                ax.plot(r.t_s - t0, values - shift, lw=0.9, label=f"{r.estimator}{note}",
+                        zorder=_ZORDER.get(r.estimator, 2))
             ax.set_ylabel(f"{label} ({unit})")
             ax.grid(alpha=0.3)
             ax.legend(loc="best", fontsize=7)
-        axes[-1].set_xlabel(f"time since {t0:.3f} s (s)")
-        save(fig, name)
+        axes[-1].set_xlabel(TIME_LABEL)
+        made.append((name, fig))
 
-    fig = Figure(figsize=(10, 2.0 * len(AID_SOURCES)))
-    axes = fig.subplots(len(AID_SOURCES), 1, sharex=True)
-    for ax, src in zip(axes, AID_SOURCES):
-        for r in results:
-            ev = r.events[src]
-            if ev.t_s.size:
-                ax.plot(ev.t_s - t0, ev.test_ratio, ".", ms=2, label=f"{r.estimator}")
-        ax.axhline(1.0, color="r", lw=0.8)
-        ax.axhline(0.5, color="orange", lw=0.6, ls="--")
-        ax.set_ylabel(f"{src}\ntest ratio")
-        ax.grid(alpha=0.3)
-        if ax.get_legend_handles_labels()[0]:
+    sources = [src for src in AID_SOURCES if any(r.events[src].t_s.size for r in results)]
+    if sources:
+        fig = Figure(figsize=(10, 2.0 * len(sources) + 0.6))
+        axes = np.atleast_1d(fig.subplots(len(sources), 1, sharex=True, squeeze=False)[:, 0])
+        for ax, src in zip(axes, sources):
+            for r in results:
+                ev = r.events[src]
+                if ev.t_s.size:
+                    srcdkf = r.estimator == "srcdkf"
+                    # small solid dots over larger hollow rings, so neither hides the other
+                    ax.plot(ev.t_s - t0, ev.test_ratio, "." if srcdkf else "o", ms=2.5 if srcdkf else 4,
+                            mfc=None if srcdkf else "none", mew=0.6, alpha=1.0 if srcdkf else 0.6,
+                            label=r.estimator, zorder=_ZORDER.get(r.estimator, 2))
+            ax.axhline(1.0, color="r", lw=0.8)
+            ax.axhline(0.5, color="orange", lw=0.6, ls="--")
+            ax.set_ylabel(f"{src}\ntest ratio")
+            ax.grid(alpha=0.3)
             ax.legend(loc="upper right", fontsize=7)
-    axes[-1].set_xlabel(f"time since {t0:.3f} s (s)")
-    save(fig, "test_ratios.png")
-    return written
+        axes[-1].set_xlabel(TIME_LABEL)
+        made.append(("test_ratios.png", fig))
+    return made

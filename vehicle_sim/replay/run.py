@@ -138,6 +138,29 @@ def nav_config(log: LogData):
     return dataclasses.replace(cfg, declination_default_rad=declination_rad, field_date=date)
 
 
+#: Log time the untimed warm-up replays, s: alignment plus every source's first fusions.
+WARMUP_LOG_S = 20.0
+_warm: set[tuple[str, str]] = set()
+
+
+def warm_up(log: LogData, estimator: str = "srcdkf", attitude: str = "error15") -> None:
+    """Replay a short stretch of the log untimed, once per filter kind and process.
+
+    numba compiles a kernel on its first call (tens of seconds on a fresh install):
+    without this the first run's ``x_realtime`` counted the compilation (0.6 for the
+    EKF where it runs at 40x). The stretch starts 5 s before the first GPS fix, so the
+    filter aligns and fuses GPS, magnetometer and baro (flow and range if logged).
+    """
+    if (estimator, attitude) in _warm:
+        return
+    start = log.imu_span_s[0] if log.first_fix is None else max(log.imu_span_s[0], log.first_fix.t_s - 5.0)
+    try:
+        replay(log, estimator, attitude, start, start + WARMUP_LOG_S)
+    except LogReadError:  # no IMU in that stretch: the timed run compiles, nothing worse
+        return
+    _warm.add((estimator, attitude))
+
+
 def replay(
     log: LogData,
     estimator: str = "srcdkf",
