@@ -2,7 +2,14 @@
 
 PX4 packs ``custom_mode = main << 16 | sub << 24``. Names follow MAVSDK's
 ``Telemetry.FlightMode`` (HOLD, MISSION, ...) except ``RTL``; `mode_from_name`
-also accepts PX4's ``AUTO.LOITER`` style and the common aliases.
+also accepts PX4's ``AUTO.LOITER`` style and the common aliases, pymavlink's and
+MAVProxy's (LOITER, FOLLOWME) among them.
+
+Why not pymavlink's ``mavutil.px4_map`` / ``interpret_px4_mode``: they know 13 of
+the 20 modes here (no READY, ORBIT, POSCTL.SLOW, PRECLAND, VTOL_TAKEOFF, SIMPLE,
+TERMINATION), call HOLD "LOITER", answer "UNKNOWN" without the numbers, and
+importing ``mavutil`` outside `groundnav.link` would give the model its import-time
+side effects. A test checks this table against theirs instead.
 """
 
 from __future__ import annotations
@@ -65,6 +72,7 @@ _ALIASES = {
     "RETURN": "RTL",
     "RETURN_TO_LAUNCH": "RTL",
     "STABILIZE": "STABILIZED",
+    "FOLLOWME": "FOLLOW_ME",  # pymavlink's px4_map / MAVProxy name
 }
 _BY_NAME = {m.name: m for m in PX4_MODES} | {m.px4_name: m for m in PX4_MODES}
 _BY_NAME |= {alias: _BY_NAME[target] for alias, target in _ALIASES.items()}

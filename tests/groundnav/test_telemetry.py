@@ -58,6 +58,21 @@ def test_every_px4_mode_round_trips_through_custom_mode(mode):
     assert modes.mode_from_name(mode.px4_name) == mode
 
 
+def test_the_mode_table_agrees_with_pymavlinks_px4_map_and_interpret_px4_mode():
+    """pymavlink's table is the cross-check (13 of our 20 modes, so it cannot replace ours)."""
+    from pymavlink import mavutil
+
+    for name, (_, main, sub) in mavutil.px4_map.items():
+        if name == "RTGS":  # AUTO.RTGS (sub 7) left PX4 long ago
+            continue
+        mode = modes.mode_from_name(name)  # MAVProxy's names (LOITER, FOLLOWME) work too
+        assert (mode.main, mode.sub) == (main, sub), name
+    for mode in modes.PX4_MODES:
+        theirs = mavutil.interpret_px4_mode(0, mode.custom_mode)
+        if theirs != "UNKNOWN" and (mode.main, mode.sub) != (3, 1) and (mode.main, mode.sub) != (3, 2):
+            assert modes.mode_from_name(theirs) == mode, (mode, theirs)
+
+
 def test_mode_aliases_and_unknown_mode():
     assert modes.mode_from_name("auto.loiter").name == "HOLD"
     assert modes.mode_from_name("return").name == "RTL"
