@@ -14,6 +14,8 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 from groundnav.model.mission import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     GLOBAL_FRAMES,
@@ -25,9 +27,8 @@ from groundnav.model.mission import (
     find_problems,
     waypoint,
 )
-
-#: Mean Earth radius, m: the planner's local map and distances use a flat-Earth tangent plane.
-EARTH_RADIUS_M = 6_371_000.0
+from groundnav.model.geodesy import geodetic_to_local_ne  # noqa: F401  (ui/live.py's map imports it from here)
+from groundnav.model.geodesy import geodetic_to_local_ne_many, local_ne_to_geodetic
 #: Distance between a new waypoint and the one it follows, m (north).
 NEW_WAYPOINT_STEP_M = 10.0
 #: Altitude of the first waypoint of an empty plan, m above home.
@@ -129,23 +130,6 @@ COLUMNS: tuple[Column, ...] = (
     Column("param4", "yaw deg (p4)", _parse_float, _fmt(".0f")),
 )
 COLUMN_BY_FIELD = {c.field: c for c in COLUMNS}
-
-
-def geodetic_to_local_ne(lat_deg: float, lon_deg: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
-    """North/east metres of a point from a reference, on a local tangent plane.
-
-    Accurate to well under a metre over the few hundred metres a mission spans.
-    """
-    north_m = math.radians(lat_deg - lat0_deg) * EARTH_RADIUS_M
-    east_m = math.radians(lon_deg - lon0_deg) * EARTH_RADIUS_M * math.cos(math.radians(lat0_deg))
-    return north_m, east_m
-
-
-def local_ne_to_geodetic(north_m: float, east_m: float, lat0_deg: float, lon0_deg: float) -> tuple[float, float]:
-    """Latitude/longitude, deg, of a point north/east metres from a reference."""
-    lat = lat0_deg + math.degrees(north_m / EARTH_RADIUS_M)
-    lon = lon0_deg + math.degrees(east_m / (EARTH_RADIUS_M * math.cos(math.radians(lat0_deg))))
-    return lat, lon
 
 
 def has_altitude(item: MissionItem) -> bool:
@@ -309,7 +293,8 @@ class MissionEditor:
         """Path length from home through the positional items, and the estimated time."""
         speed_mps = self.mission.meta.hover_speed_mps
         home = self.mission.planned_home
-        prev = (home.lat_deg, home.lon_deg) if home is not None else None
+        points = [(home.lat_deg, home.lon_deg)] if home is not None else []
+        speeds = []  # the speed each positional item is flown to at
         distance_m = time_s = 0.0
         for item in self.items:
             if item.command == MavCmd.DO_CHANGE_SPEED and math.isfinite(item.param2) and item.param2 > 0:
@@ -317,14 +302,16 @@ class MissionEditor:
             if item.command == MavCmd.NAV_LOITER_TIME or item.command == MavCmd.NAV_WAYPOINT:
                 if math.isfinite(item.param1) and item.param1 > 0:
                     time_s += item.param1
-            if not is_positional(item):
-                continue
-            if prev is not None:
-                n, e = geodetic_to_local_ne(item.lat_deg, item.lon_deg, *prev)
-                leg_m = math.hypot(n, e)
-                distance_m += leg_m
-                time_s += leg_m / max(speed_mps, 0.1)
-            prev = (item.lat_deg, item.lon_deg)
+            if is_positional(item):
+                points.append((item.lat_deg, item.lon_deg))
+                speeds.append(speed_mps)
+        if len(points) >= 2:
+            lat, lon = np.array(points).T
+            ne = geodetic_to_local_ne_many(lat, lon, lat[0], lon[0])
+            legs_m = np.hypot(*np.diff(ne, axis=0).T)
+            distance_m = float(legs_m.sum())
+            leg_speeds = np.maximum(np.array(speeds[-len(legs_m):]), 0.1)
+            time_s += float((legs_m / leg_speeds).sum())
         return MissionStats(distance_m, time_s)
 
     def local_waypoints(
@@ -348,7 +335,8 @@ class MissionEditor:
             ref_deg = (positional[0].lat_deg, positional[0].lon_deg)
         if ref_deg is None:
             return (), ()
-        pts = tuple(geodetic_to_local_ne(it.lat_deg, it.lon_deg, *ref_deg) for it in positional)
+        ne = geodetic_to_local_ne_many([it.lat_deg for it in positional], [it.lon_deg for it in positional], *ref_deg)
+        pts = tuple((float(n), float(e)) for n, e in ne)
         radii = tuple(_acceptance_radius_m(it) for it in positional)
         return pts, radii
 

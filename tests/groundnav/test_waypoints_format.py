@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 from hypothesis import assume, given, settings
@@ -224,3 +225,20 @@ def test_nan_and_large_values_survive_as_text():
     text = format_waypoints(Mission(items=(item,)))
     assert "\tnan\t1e+20\t-0.5\t1e-09\t" in text
     assert parse_waypoints(text).items == (item,)
+
+
+@pytest.mark.parametrize("name", ["loop.waypoints", "hover.waypoints"])
+def test_the_shipped_files_read_as_pymavlinks_mavwp_reads_them(name):
+    """mavwp is the cross-check, not the reader: it has no line numbers or field names in its errors."""
+    from pymavlink import mavwp
+
+    path = Path(__file__).resolve().parents[2] / "missions" / name
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(path))
+    theirs = [loader.wp(i) for i in range(loader.count())]
+    mission = read_waypoints(path)
+    assert mission.planned_home is not None and len(theirs) == len(mission.items) + 1  # row 0 is home
+    for ours, wp in zip(mission.items, theirs[1:]):
+        assert (ours.command, ours.frame, ours.autocontinue) == (wp.command, wp.frame, bool(wp.autocontinue))
+        assert ours.params == pytest.approx((wp.param1, wp.param2, wp.param3, wp.param4, wp.x, wp.y, wp.z),
+                                            nan_ok=True)
