@@ -35,6 +35,9 @@ class FakeVehicle:
         estimator_flags: int = 831,
         gps_test_ratio: float = 0.2,
         stream_home: bool = True,
+        params: dict[str, float] | None = None,
+        refusal_texts: dict[int, str] | None = None,
+        greeting_text: str | None = None,
     ) -> None:
         self.sysid = sysid
         self.heartbeat_hz = heartbeat_hz
@@ -45,6 +48,9 @@ class FakeVehicle:
         self.estimator_flags = estimator_flags
         self.gps_test_ratio = gps_test_ratio
         self.stream_home = stream_home
+        self.params = params or {}
+        self.refusal_texts = refusal_texts or {}
+        self.greeting_text = greeting_text  # a STATUSTEXT sent when the ground station is first heard
         self.heartbeats_enabled = threading.Event()
         self.heartbeats_enabled.set()
         self.received: list[Any] = []
@@ -119,6 +125,8 @@ class FakeVehicle:
                      pos_horiz_accuracy=0.4, pos_vert_accuracy=0.6),
             mav.make("NAMED_VALUE_FLOAT", time_boot_ms=1000, name="gps_p_tr", value=self.gps_test_ratio),
             mav.make("EXTENDED_SYS_STATE", vtol_state=0, landed_state=1),
+            mav.make("VIBRATION", time_usec=1, vibration_x=3.5, vibration_y=4.0, vibration_z=6.5,
+                     clipping_0=0, clipping_1=2, clipping_2=0),
         ]
 
     def _run(self) -> None:
@@ -146,6 +154,9 @@ class FakeVehicle:
 
     def _handle(self, msg: Any, now: float) -> None:
         kind = msg.get_type()
+        if kind == "HEARTBEAT" and self.greeting_text is not None:
+            self.send(mav.make("STATUSTEXT", severity=6, text=self.greeting_text))
+            self.greeting_text = None
         if kind == "COMMAND_LONG" and msg.target_system == self.sysid:
             self.commands_seen.append(msg)
             if len(self.commands_seen) <= self.drop_first_commands:
@@ -155,6 +166,13 @@ class FakeVehicle:
                 self._apply(msg)
             self.send(mav.make("COMMAND_ACK", command=msg.command, result=result, progress=0, result_param2=0,
                                target_system=msg.get_srcSystem(), target_component=msg.get_srcComponent()))
+            if result != 0 and msg.command in self.refusal_texts:
+                self.send(mav.make("STATUSTEXT", severity=4, text=self.refusal_texts[msg.command]))
+        elif kind == "PARAM_REQUEST_READ" and msg.target_system == self.sysid:
+            name = msg.param_id.decode() if isinstance(msg.param_id, bytes) else msg.param_id
+            if name in self.params:
+                self.send(mav.make("PARAM_VALUE", param_id=name, param_value=self.params[name], param_type=9,
+                                   param_count=len(self.params), param_index=list(self.params).index(name)))
         elif kind.startswith("MISSION_") and self.mission_server is not None:
             for out in self.mission_server.on_message(msg, now):
                 self.send(out)

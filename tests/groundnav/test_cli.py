@@ -43,6 +43,23 @@ def test_status_json_prints_only_the_documented_object(capsys, in_tmp):
     assert "waiting for vehicle" in err
 
 
+def test_status_json_fills_sensors_vibration_and_names_the_estimator_flags(capsys):
+    with FakeVehicle(estimator_flags=631) as vehicle:
+        code, out, _ = run(capsys, "status", "--json", "--connect", vehicle.url, "--settle", "2", "--no-log")
+    assert code == 0
+    data = json.loads(out)
+    est = data["estimator"]
+    assert est["flags"] == 631  # 1 + 2 + 4 + 16 + 32 + 64 + 512
+    assert est["flag_names"] == ["ATTITUDE", "VELOCITY_HORIZ", "VELOCITY_VERT", "POS_HORIZ_ABS", "POS_VERT_ABS",
+                                 "POS_VERT_AGL", "PRED_POS_HORIZ_ABS"]
+    sensors = data["sensors"]
+    assert sensors["health"]["3D_GYRO"] == "ok" and sensors["health"]["GPS"] == "ok"
+    assert sensors["present"] == 0x1220FC2F
+    vib = data["vibration"]
+    assert vib["vibration_mps2"] == {"x": 3.5, "y": 4.0, "z": 6.5} and vib["clipping"] == [0, 2, 0]
+    assert "Accelerometer 1 clipped 2 times" in vib["findings"]
+
+
 def test_status_human_readable(capsys):
     with FakeVehicle() as vehicle:
         code, out, _ = run(capsys, "status", "--connect", vehicle.url, "--no-log", "--settle", "2")
@@ -56,8 +73,8 @@ def test_status_without_vehicle_fails_with_message(capsys):
         port = vehicle.port
     code, out, err = run(capsys, "status", "--json", "--connect", f"udpout:127.0.0.1:{port}", "--wait", "0.5",
                          "--no-log")
-    assert code == 1 and out == ""
-    assert "no heartbeat from a vehicle" in err
+    assert code == 1 and "no heartbeat from a vehicle" in err
+    assert "no heartbeat from a vehicle" in json.loads(out)["error"]
 
 
 def test_every_command_records_a_tlog_in_logs_by_default(capsys, in_tmp):
@@ -96,6 +113,14 @@ def test_rejected_command_exits_nonzero(capsys):
     assert code == 1 and "TEMPORARILY_REJECTED" in out
 
 
+def test_a_refusal_reason_is_printed_once_and_older_texts_are_not(capsys):
+    with FakeVehicle(command_results={400: 1}, refusal_texts={400: "Disarming denied: not landed"},
+                     greeting_text="Takeoff to 5.0 m") as vehicle:
+        code, out, err = run(capsys, "disarm", "--connect", vehicle.url, "--no-log")
+    assert code == 1 and "TEMPORARILY_REJECTED" in out
+    assert err.count("Disarming denied") == 1 and "Takeoff to" not in err
+
+
 def test_lost_command_is_resent(capsys):
     with FakeVehicle(drop_first_commands=1) as vehicle:
         code, out, err = run(capsys, "land", "--connect", vehicle.url, "--no-log")
@@ -124,6 +149,18 @@ def test_bad_arguments_fail_cleanly(capsys):
     assert code == 1 and "unknown flight mode" in err
     code, _, err = run(capsys, "status", "--connect", "udpin:nonsense", "--no-log")
     assert code == 1 and "bad connection URL" in err
+
+
+@pytest.mark.parametrize(("url", "problem"), [
+    ("bogus:xyz", "unknown connection type 'bogus:'"),
+    ("udpin:127.0.0.1:99999", "port 99999 is outside 0..65535"),
+    ("udpout:127.0.0.1:abc", "port 'abc' is not a number"),
+])
+def test_a_bad_connect_url_says_what_is_wrong_and_what_is_accepted(capsys, url, problem):
+    code, _, err = run(capsys, "status", "--connect", url, "--no-log", "--wait", "0.1")
+    assert code == 1 and problem in err
+    assert "expected udpin:HOST:PORT" in err and "serial DEVICE" in err
+    assert "invalid literal" not in err and err.count("0..65535") <= 1
 
 
 @pytest.mark.parametrize("argv", [

@@ -57,6 +57,9 @@ def test_status_json_from_the_simulator(capsys, sim_url):
     assert data["gps"]["fix_type"] >= 3 and data["battery"]["voltage_v"] > 10
     assert data["estimator"]["grade"] in ("green", "amber", "red")
     assert any(name.endswith("_tr") for name in data["estimator"]["ratios"])
+    assert "ATTITUDE" in data["estimator"]["flag_names"] and data["sensors"]["health"]["3D_GYRO"] == "ok"
+    if data["vibration"]["vibration_mps2"] is not None:  # VIBRATION is slow on the GCS link
+        assert data["vibration"]["vibration_mps2"]["z"] >= 0.0 and len(data["vibration"]["clipping"]) == 3
 
 
 def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tmp_path):
@@ -68,10 +71,10 @@ def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tm
     code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
     assert code == 0, err
     got = load_mission(back)
-    assert [i.command for i in got.items] == [i.command for i in sent.items]
+    assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in sent.items]  # 3 stays 3
     for a, b in zip(sent.items, got.items):
-        if a.lat_deg == a.lat_deg and a.lat_deg != 0:
-            assert abs(a.lat_deg - b.lat_deg) < 1e-7 and abs(a.lon_deg - b.lon_deg) < 1e-7
+        assert b.params == pytest.approx(a.params, abs=1e-6, nan_ok=True)
+    assert (got.meta.cruise_speed_mps, got.meta.hover_speed_mps) == (2.0, 2.0)  # loop.plan's 2/2, not 15/5
     assert got.planned_home is not None
     assert run(capsys, "mission", "clear", "--connect", sim_url)[0] == 0
     code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "2")

@@ -64,6 +64,7 @@ def flying():
     run(12.0)
     record["air"] = vehicle.snapshot()
     record["vehicle"] = vehicle
+    record["loop"] = loop
     return record
 
 
@@ -101,6 +102,21 @@ def test_arm_and_takeoff_reach_mis_takeoff_alt_and_hold(flying):
     assert any("Armed" in t for t in texts)
     beats = of_type(flying["msgs"], "HEARTBEAT")
     assert beats[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+
+
+def test_a_refused_disarm_is_said_once_in_the_autopilots_words(flying):
+    loop = flying["loop"]
+    client = Encoder(255, 190)
+    disarm = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, 0, 0, 0, 0, 0, 0)
+    loop.endpoint.receive(0, client.pack(disarm), loop.wall.t)
+    start = len(loop.msgs)
+    for _, data in loop.endpoint.drain():
+        loop.msgs.extend(Decoder().decode_datagram(data))
+    loop.run(0.5)
+    (ack,) = of_type(loop.msgs[start:], "COMMAND_ACK")
+    assert ack.result == mav.MAV_RESULT_TEMPORARILY_REJECTED
+    texts = [m.text for m in of_type(loop.msgs[start:], "STATUSTEXT") if "isarm" in m.text]
+    assert texts == ["Disarming denied: not landed"]
 
 
 def test_modes_the_autopilot_does_not_fly_are_rejected(flying):
@@ -151,3 +167,26 @@ def _fly_without_gcs(heard_gcs: bool) -> Px4Mode:
 def test_link_loss_failsafe_counts_from_the_last_gcs_heartbeat_and_only_after_one():
     assert _fly_without_gcs(heard_gcs=True) in (Px4Mode.AUTO_RTL, Px4Mode.AUTO_LAND)
     assert _fly_without_gcs(heard_gcs=False) is Px4Mode.AUTO_LOITER
+
+
+def test_at_speed_4_a_mode_change_3_wall_seconds_after_arming_still_flies():
+    """COM_DISARM_PRFLT (10 s) is a pilot's time to act: wall seconds, not 4x-fast simulated ones."""
+    loop = Loop(seed=3)
+    loop.run(3.0)
+    start_sim, start_wall = loop.vehicle.t_s, loop.wall.t
+    speed = 4.0
+
+    def run_at_speed(seconds_sim: float) -> None:
+        end = loop.vehicle.t_s + seconds_sim
+        while loop.vehicle.t_s < end:
+            loop.vehicle.step()
+            loop.wall.t = start_wall + (loop.vehicle.t_s - start_sim) / speed
+
+    assert loop.vehicle.arm(False).accepted
+    run_at_speed(3.0 * speed)  # 12 simulated s, 3 wall s: past 10 s of simulated time
+    snap = loop.vehicle.snapshot()
+    assert snap.armed, "auto-disarmed on simulated time"
+    assert loop.vehicle.set_mode(Px4Mode.AUTO_TAKEOFF).accepted
+    run_at_speed(10.0)
+    snap = loop.vehicle.snapshot()
+    assert snap.armed and snap.alt_rel_m > 3.0

@@ -142,6 +142,7 @@ PARAMS: tuple[Param, ...] = (
     Param("COM_LOW_BAT_ACT", _I, 3, 0, 3, "", "battery: 0 warn, 2 land, 3 return (critical)"),
     Param("BAT_LOW_THR", _F, 0.15, 0.12, 0.5, "", "low battery, remaining fraction (warn)"),
     Param("BAT_CRIT_THR", _F, 0.07, 0.05, 0.25, "", "critical battery: COM_LOW_BAT_ACT"),
+    Param("BAT1_N_CELLS", _I, 4, 1, 14, "", "battery cells in series (BATTERY_STATUS cell voltages)"),
     Param("BAT_EMERGEN_THR", _F, 0.05, 0.03, 0.1, "", "emergency battery: land"),
     # --- estimator: EKF2_GPS_DELAY (PX4 name) and the SR-CDKF's own tuning (CDKF_*,
     # the fields of nav.config.NavConfig named in NAV_CONFIG_FIELDS; defaults are its) ---
@@ -166,6 +167,12 @@ PARAMS: tuple[Param, ...] = (
     Param("CDKF_FLOW_N_MIN", _F, _NAV.flow_noise_min_rad_s, 0.01, 2.0, "rad/s", "flow noise, best"),
     Param("CDKF_FLOW_N_MAX", _F, _NAV.flow_noise_max_rad_s, 0.01, 5.0, "rad/s", "flow noise, worst"),
     Param("CDKF_FLOW_GATE", _F, _NAV.flow_gate_sigma, 1.0, 20.0, "SD", "optical flow gate"),
+    # --- feasibility (appended: indices above are stable) ---
+    Param(
+        "MIS_DIST_1WP", _F, 900.0, 0.0, 10_000.0, "m",
+        "refuse a first waypoint or a leg (or DO_REPOSITION) farther than this; 0 = no limit",
+    ),
+    Param("GF_MAX_VER_DIST", _F, 150.0, 10.0, 10_000.0, "m", "ceiling: highest point above home flown to"),
 )
 
 _BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}
@@ -185,6 +192,17 @@ class SetResult:
     ok: bool
     value: float
     reason: str = ""
+
+
+def _in_range(p: Param, v: float) -> bool:
+    """``min <= v <= max`` in the parameter's own precision.
+
+    A REAL32 value is float32, so its documented limits are too: 0.1 as float32
+    (0.10000000149...) must pass ``max = 0.1``, as PARAM_SET of 0.1 carries it.
+    """
+    if p.type == ParamType.REAL32:
+        return bool(np.float32(p.min) <= np.float32(v) <= np.float32(p.max))
+    return p.min <= v <= p.max
 
 
 def _canonical(p: Param, value: float) -> float | int | None:
@@ -258,8 +276,9 @@ class ParamStore:
         v = _canonical(p, value)
         if v is None:
             return SetResult(False, old, f"{name}: {value!r} is not a valid {p.type.name}")
-        if not p.min <= v <= p.max:
-            return SetResult(False, old, f"{name}: {v} outside [{p.min}, {p.max}] {p.unit}")
+        if not _in_range(p, v):
+            shown = f"{np.float32(v)}" if p.type == ParamType.REAL32 else f"{v}"
+            return SetResult(False, old, f"{name}: {shown} outside [{p.min}, {p.max}] {p.unit}")
         if v != old:
             self._values[name] = v
             self.version += 1

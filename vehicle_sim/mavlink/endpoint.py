@@ -3,7 +3,9 @@
 Feed it received bytes per link with :meth:`Endpoint.receive`, call
 :meth:`Endpoint.tick` often (it reads one vehicle snapshot and runs every
 timer on the wall clock you pass), and send what :meth:`Endpoint.drain`
-returns. Nothing a peer sends can raise out of :meth:`receive`: undecodable
+returns (or :meth:`Endpoint.drain_routed`, for a transport that can address
+one peer of a link: a reply meant for one ground station then reaches it alone).
+Nothing a peer sends can raise out of :meth:`receive`: undecodable
 frames, messages for another system or component, and messages a handler
 choked on are dropped and counted in :attr:`Endpoint.stats`.
 """
@@ -11,12 +13,15 @@ choked on are dropped and counted in :attr:`Endpoint.stats`.
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
+from vehicle_sim.mavlink.budget import RequestBudget
 from vehicle_sim.mavlink.commands import CommandService
+from vehicle_sim.mavlink.ftp import FtpService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
+from vehicle_sim.mavlink.metadata import ftp_files
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -40,6 +45,11 @@ _MISSION_TYPES = frozenset(
     }
 )  # fmt: skip
 _PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+#: Requests that cost a peer budget (answers within a transfer, heartbeats and the like do not).
+_REQUESTS = _PARAM_TYPES | {
+    "COMMAND_LONG", "COMMAND_INT", "MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_CLEAR_ALL",
+    "MISSION_SET_CURRENT", "TIMESYNC", "PING", "SET_MODE",
+}  # fmt: skip
 #: Commands PX4 also accepts addressed to every system (target_system 0).
 _BROADCAST_COMMANDS = frozenset(
     {mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION}
@@ -55,6 +65,7 @@ class EndpointStats:
         frames_bad: frames dropped by the decoder (bad CRC, unknown id, truncated).
         own_echo: messages carrying our own system id (a loop or an impostor).
         wrong_target: messages addressed to another system or component.
+        over_budget: requests dropped because their peer spent its budget.
         handler_errors: messages whose handler raised (a bug; logged).
         encode_errors: outgoing messages that could not be packed (a bug; logged).
         sent: messages queued for sending.
@@ -64,6 +75,7 @@ class EndpointStats:
     frames_bad: int = 0
     own_echo: int = 0
     wrong_target: int = 0
+    over_budget: int = 0
     handler_errors: int = 0
     encode_errors: int = 0
     sent: int = 0
@@ -86,18 +98,27 @@ class Endpoint:
         self._streams: dict[tuple[int, int], Decoder] = {}
         self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
+        self._budget = RequestBudget()
         self._text = StatusTextService()
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
         self._params = ParamService(vehicle.params, self._text)
+        self._ftp = FtpService(ftp_files())
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
-        self._out: list[tuple[int, bytes]] = []
+        self._out: list[tuple[int, bytes, Hashable | None]] = []
 
     # ----- I/O boundary ---------------------------------------------------
 
-    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> None:
+    def receive(
+        self,
+        link: int,
+        data: bytes,
+        now_s: float,
+        stream: int | None = None,
+        peer: Hashable | None = None,
+    ) -> None:
         """Process bytes received on ``link``.
 
         Args:
@@ -106,6 +127,8 @@ class Endpoint:
             now_s: wall clock, s.
             stream: None for a datagram, else an id of the byte stream (one per
                 TCP client) so interleaved clients never share a parser.
+            peer: who sent it on that link (a UDP source address); a stream is
+                its own peer. Services tell partners apart by it.
         """
         if stream is None:
             decoder = self._decoders[link]
@@ -115,15 +138,21 @@ class Endpoint:
         msgs = decoder.decode_datagram(data) if stream is None else decoder.decode_stream(data)
         self.stats.frames_bad += decoder.stats.frames_bad - bad_before
         self.stats.frames_ok += len(msgs)
+        if peer is None:
+            peer = stream
         for msg in msgs:
             try:
-                self._dispatch(msg, link, now_s)
+                self._dispatch(msg, link, peer, now_s)
             except Exception:  # a handler bug must not take the link down
                 self.stats.handler_errors += 1
                 log.exception("handler failed on %s", msg.get_type())
 
     def drain(self) -> list[tuple[int, bytes]]:
-        """(link, frame bytes) queued since the last call."""
+        """(link, frame bytes) queued since the last call, for every peer of the link."""
+        return [(link, frame) for link, frame, _ in self.drain_routed()]
+
+    def drain_routed(self) -> list[tuple[int, bytes, Hashable | None]]:
+        """(link, frame bytes, peer) queued since the last call; peer None = every peer."""
         out, self._out = self._out, []
         return out
 
@@ -144,7 +173,7 @@ class Endpoint:
                     self.stats.encode_errors += 1
                     log.exception("cannot encode %s", out.msg.get_type())
                     continue
-                self._out.append((target, frame))
+                self._out.append((target, frame, None if out.broadcast else out.peer))
                 self.stats.sent += 1
 
     def _broadcast(self, msgs: Sequence[Message]) -> None:
@@ -152,8 +181,8 @@ class Endpoint:
 
     # ----- receive --------------------------------------------------------
 
-    def _dispatch(self, msg: Message, link: int, now_s: float) -> None:
-        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent())
+    def _dispatch(self, msg: Message, link: int, peer: Hashable | None, now_s: float) -> None:
+        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent(), peer)
         if sender.system_id == OWN_SYSTEM_ID:
             self.stats.own_echo += 1
             return
@@ -165,6 +194,12 @@ class Endpoint:
             if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
                 return
+        if kind in _REQUESTS:
+            # A peer the transport names is one budget whatever ids it claims.
+            peer = (link, sender.peer) if sender.peer is not None else (link, sender.system_id, sender.component_id)
+            if not self._budget.allow(peer, now_s):
+                self.stats.over_budget += 1
+                return
         if kind == "HEARTBEAT":
             self._heartbeat.on_heartbeat(msg, sender, now_s)
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
@@ -173,6 +208,8 @@ class Endpoint:
             self._queue(self._mission.on_message(msg, sender, now_s), link)
         elif kind in _PARAM_TYPES:
             self._queue(self._params.on_message(msg, sender, now_s), link)
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            self._queue(self._ftp.on_message(msg, sender, now_s), link)
         elif kind == "TIMESYNC":
             self._queue(on_timesync(msg, self.vehicle.snapshot().t_boot_s), link)
         elif kind == "PING":
@@ -208,7 +245,7 @@ class Endpoint:
     # ----- periodic -------------------------------------------------------
 
     def tick(self, now_s: float) -> None:
-        """Run timers: heartbeat, events, mission protocol, telemetry streams.
+        """Run timers: heartbeat, events, mission protocol, parameter lists, telemetry streams.
 
         Args:
             now_s: wall clock, s.
@@ -225,6 +262,7 @@ class Endpoint:
         if heartbeat is not None:
             self._broadcast([heartbeat])
         self._queue(self._mission.on_tick(snap, now_s), 0)
+        self._queue(self._params.on_tick(now_s), 0)
         for link, scheduler in self._schedulers.items():
             for msg_id in scheduler.due(now_s):
                 try:

@@ -71,7 +71,8 @@ class FlightVehicle:
 
     Args:
         sim: the closed loop, already built.
-        wall_clock: monotonic clock for the snapshot cache, s.
+        wall_clock: monotonic clock for the snapshot cache and the autopilot's
+            auto-disarm timers (a pilot's reaction time does not scale with ``--speed``), s.
     """
 
     step_s = TICK_S
@@ -79,17 +80,10 @@ class FlightVehicle:
     def __init__(self, sim: Simulation, wall_clock: Callable[[], float] = time.monotonic) -> None:
         self.sim = sim
         self._clock = wall_clock
+        sim.autopilot.set_wall_clock(wall_clock)
         self._last: dict[type, object] = {}
-        fc = sim.fc
-        handle = fc.handle
-
-        # Tap the samples the flight computer receives (HIGHRES_IMU, flow, range
-        # need the latest of each; the flight computer keeps only IMU and GPS).
-        def tapped(sample: object) -> None:
-            self._last[type(sample)] = sample
-            handle(sample)
-
-        fc.handle = tapped  # type: ignore[method-assign]
+        # HIGHRES_IMU, flow and range need the latest of each; the board keeps only IMU and GPS.
+        sim.fc.add_sample_listener(self._remember)
         self._event_cursor = sim.autopilot.event_count
         self._snap: VehicleSnapshot | None = None
         self._t_snap_wall = -math.inf
@@ -98,13 +92,15 @@ class FlightVehicle:
         self._origin_key: tuple[float, float, float] | None = None
         self._origin: geodesy.Home | None = None
         self._first_fix_home: HomePosition | None = None
-        self._cells = sim.world.config.battery.cells
         self._consumed_mah = 0.0
         self._t_consumed_s = 0.0
         self._accel_mean = np.zeros(3)
         self._accel_var = np.zeros(3)
         self._clipping = 0
         self._t_imu_s = -1.0
+
+    def _remember(self, sample: object) -> None:
+        self._last[type(sample)] = sample
 
     # ----- stepping -------------------------------------------------------
 
@@ -253,7 +249,7 @@ class FlightVehicle:
             estimator=self._estimator_health(now),
             battery=Battery(
                 battery.voltage_v if battery else math.nan,
-                self._cells,
+                int(fc.params["BAT1_N_CELLS"]),
                 battery.current_a if battery else -1.0,
                 self._consumed_mah,
                 int(round(100 * battery.remaining)) if battery else -1,
@@ -292,7 +288,8 @@ class FlightVehicle:
         for ev in events:
             if ev.kind is EventKind.ITEM_REACHED and ev.seq >= 0:
                 out.append(ItemReached(ev.seq))
-            out.append(StatusMessage(int(ev.severity), ev.text))
+            if ev.kind is not EventKind.COMMAND_REFUSED:  # the command's answer says it, once
+                out.append(StatusMessage(int(ev.severity), ev.text))
         if events:
             self._invalidate()
         return out
@@ -319,7 +316,7 @@ class FlightVehicle:
         """Switch to a PX4 mode the autopilot flies (HOLD, TAKEOFF, MISSION, RTL, LAND)."""
         flight_mode = FlightMode.from_px4(mode.main, mode.sub)
         if flight_mode is None:
-            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"mode {mode.name} not available")
+            return CommandResult(MavResult.TEMPORARILY_REJECTED, f"{mode.name} denied: mode not available")
         return self._do(self.sim.autopilot.set_mode(flight_mode))
 
     def start_mission(self, first_seq: int | None) -> CommandResult:

@@ -28,21 +28,71 @@ _SIGN_EVIDENCE = 0.5
 _SIGN_MIN_SAMPLES = 50
 
 
+#: A stream this long whose every reading is identical is a stuck sensor (a real one
+#: always shows noise; the real 20150331_83 flight logs its compass offsets, nothing else).
+_STUCK_MIN_READINGS = 200
+#: Longest step between IMU samples that is still one window (the estimator
+#: accepts windows up to 0.1 s); a longer one is a hole in the log.
+IMU_GAP_S = 0.1
+
+
 @dataclass(frozen=True, slots=True)
 class Built:
-    """Samples of one sensor, with the count of rows that were unusable."""
+    """Samples of one sensor, with the count of rows that were unusable.
+
+    Attributes:
+        samples: the usable samples, in time order.
+        dropped: rows left out, whatever the reason.
+        backwards: of those, rows whose time repeats or goes back (the rest
+            had a missing or non-finite value).
+        absent: why a sensor the log names holds nothing usable (every row
+            invalid, or every reading zero), or None when it has samples.
+        gaps: (last time before, length) of each hole in the stream longer
+            than `IMU_GAP_S`, s (IMU only).
+    """
 
     samples: list
     dropped: int
+    backwards: int = 0
+    absent: str | None = None
+    gaps: tuple[tuple[float, float], ...] = ()
+
+
+def _finite_rows(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
+    """Rows whose time and every value are finite (an empty stream has none)."""
+    keep = np.isfinite(t_s)
+    if t_s.size == 0:
+        return keep
+    for col in columns:
+        keep &= np.all(np.isfinite(np.asarray(col, dtype=float).reshape(t_s.size, -1)), axis=1)
+    return keep
 
 
 def _keep(t_s: np.ndarray, *columns: np.ndarray) -> np.ndarray:
-    keep = np.isfinite(t_s)
-    for col in columns:
-        col = np.asarray(col, dtype=float)
-        keep &= np.all(np.isfinite(col.reshape(len(t_s), -1)), axis=1)
-    masked_t = np.where(keep, t_s, np.nan)
-    return keep & increasing_mask(masked_t)
+    keep = _finite_rows(t_s, *columns)
+    return keep & increasing_mask(np.where(keep, t_s, np.nan))
+
+
+def _dead(*readings: np.ndarray) -> str | None:
+    """"zero" or "the same" when a stream's readings never change (a dead or stuck sensor), else None."""
+    if not readings[0].size:
+        return None
+    if not any(np.any(r) for r in readings):
+        return "zero"
+    if len(readings[0]) >= _STUCK_MIN_READINGS and all(np.ptp(r, axis=0).max(initial=0.0) == 0.0 for r in readings):
+        return "the same"
+    return None
+
+
+def _built(samples: list, t_s: np.ndarray, finite: np.ndarray, what: str, dead: str | None = None) -> Built:
+    """Package samples with their drop counts; no samples, or readings that never change, is an absent sensor."""
+    dropped = int(t_s.size - len(samples))
+    backwards = int(finite.sum() - len(samples))
+    if t_s.size and not samples:
+        return Built([], dropped, backwards, f"all {t_s.size} {what} rows invalid")
+    if samples and dead:
+        return Built([], int(t_s.size), backwards, f"every one of its {len(samples)} {what} readings is {dead}")
+    return Built(samples, dropped, backwards, None if samples else f"no {what} rows")
 
 
 def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: np.ndarray) -> Built:
@@ -61,11 +111,17 @@ def imu(t_s: np.ndarray, dt_s: np.ndarray, gyro_rad_s: np.ndarray, accel_mps2: n
     steps = np.diff(t)
     nominal = float(np.median(steps)) if steps.size else 0.004
     gap = np.concatenate([[nominal], steps])
-    dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, gap)
+    # a step longer than IMU_GAP_S is a hole in the log, not a window: the sample
+    # after it stands for one ordinary period
+    dt = np.where(np.isfinite(dt) & (dt > 0.0) & (dt < 1.0), dt, np.where(gap <= IMU_GAP_S, gap, nominal))
     gyro = readonly(np.asarray(gyro_rad_s)[keep])
     accel = readonly(np.asarray(accel_mps2)[keep])
     samples = [ImuSample(*row) for row in zip(t.tolist(), dt.tolist(), gyro, accel)]
-    return Built(samples, int(t_s.size - t.size))
+    zero = "zero" if gyro.size and not np.any(gyro) and not np.any(accel) else None
+    built = _built(samples, t_s, _finite_rows(t_s, gyro_rad_s, accel_mps2), "IMU", zero)
+    holes = np.flatnonzero(steps > IMU_GAP_S)
+    gaps = tuple((float(t[i]), float(steps[i])) for i in holes)
+    return Built(built.samples, built.dropped, built.backwards, built.absent, gaps)
 
 
 def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
@@ -75,7 +131,7 @@ def mag(t_s: np.ndarray, field_body_gauss: np.ndarray) -> Built:
     fields = readonly(np.asarray(field_body_gauss)[keep])
     t = t_s[keep]
     samples = [MagSample(*row) for row in zip(t.tolist(), fields)]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, _finite_rows(t_s, field_body_gauss), "magnetometer", _dead(fields))
 
 
 def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperature_c: np.ndarray) -> Built:
@@ -90,7 +146,8 @@ def baro(t_s: np.ndarray, alt_m: np.ndarray, pressure_pa: np.ndarray, temperatur
     samples = [
         BaroSample(*row) for row in zip(t.tolist(), alt.tolist(), press.tolist(), temp.tolist())
     ]
-    return Built(samples, int(t_s.size - t.size))
+    dead = "zero" if press.size and not np.any(press) else _dead(alt, press)
+    return _built(samples, t_s, _finite_rows(t_s, alt_m, pressure_pa), "barometer", dead)
 
 
 def gps(
@@ -130,8 +187,8 @@ def gps(
     # a fix without a velocity keeps its position, flagged by an unusable speed accuracy
     no_vel = ~np.all(np.isfinite(vel), axis=1)
     vel = np.where(has_position[:, None] & ~no_vel[:, None], vel, 0.0)
-    keep = _keep(t_s, lat, lon, alt)
-    keep &= (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
+    valid = _finite_rows(t_s, lat, lon, alt) & (np.abs(lat) <= 90.0) & (np.abs(lon) <= 180.0)
+    keep = valid & increasing_mask(np.where(valid, t_s, np.nan))
     epoch = t_s - delay_s
     vel = readonly(vel[keep])
     sats = np.nan_to_num(np.asarray(satellites, dtype=float), nan=0.0).astype(int)
@@ -151,7 +208,8 @@ def gps(
             sats.tolist(), eph.tolist(), epv.tolist(), sacc.tolist(),
         )
     ]
-    return Built(samples, int(t_s.size - t.size))
+    zero = not np.any(lat) and not np.any(lon)  # never a position: a receiver that never had a fix
+    return _built(samples, t_s, valid, "GPS", "zero" if zero and not np.any(fix >= 2) else None)
 
 
 def flow(
@@ -175,8 +233,8 @@ def flow(
     """
     t_s = np.asarray(t_s, dtype=float)
     dt = np.asarray(integration_time_s, dtype=float)
-    keep = _keep(t_s, integrated_flow_rad, dt) & (dt > 0.0) & (dt < 1.0)
-    keep &= increasing_mask(np.where(keep, t_s, np.nan))
+    valid = _finite_rows(t_s, integrated_flow_rad, dt) & (dt > 0.0) & (dt < 1.0)
+    keep = valid & increasing_mask(np.where(valid, t_s, np.nan))
     flows = readonly(np.asarray(integrated_flow_rad)[keep])
     gyros = np.asarray(integrated_gyro_rad, dtype=float)[keep]
     has_gyro = np.all(np.isfinite(gyros), axis=1)
@@ -191,7 +249,7 @@ def flow(
             t.tolist(), dt.tolist(), flows, gyros, has_gyro.tolist(), qual.tolist(), dist.tolist()
         )
     ]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, valid, "optical-flow")
 
 
 def range_finder(
@@ -216,7 +274,7 @@ def range_finder(
         RangeSample(*row)
         for row in zip(t.tolist(), d.tolist(), lo.tolist(), hi.tolist(), valid.tolist())
     ]
-    return Built(samples, int(t_s.size - t.size))
+    return _built(samples, t_s, _finite_rows(t_s), "range-finder")
 
 
 def flow_sign_vs_imu(

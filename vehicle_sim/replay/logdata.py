@@ -30,6 +30,10 @@ class LogReadError(Exception):
     """A log that cannot be replayed; the message says what is wrong or missing."""
 
 
+class NothingToEstimate(LogReadError):
+    """A readable log from which nothing at all can be estimated (no usable IMU data)."""
+
+
 @dataclass(frozen=True, slots=True)
 class OnboardEstimate:
     """The autopilot's own estimate as logged, on the attitude topic's time base.
@@ -43,6 +47,8 @@ class OnboardEstimate:
         vel_ned_mps: velocity NED, m/s, shape (N, 3); NaN likewise.
         source: the topics / messages these came from, e.g.
             ``"vehicle_attitude+vehicle_local_position"``; empty when absent.
+        reference: which onboard estimator that is, e.g. ``"EKF2"``,
+            ``"EKF1 (EKF)"``, ``"ATT (DCM)"``; empty when absent.
     """
 
     t_s: np.ndarray
@@ -50,6 +56,7 @@ class OnboardEstimate:
     pos_ned_m: np.ndarray
     vel_ned_mps: np.ndarray
     source: str = ""
+    reference: str = ""
 
     @property
     def empty(self) -> bool:
@@ -81,9 +88,18 @@ class LogData:
         first_fix: the first GPS sample with a 3D fix, or None.
         sources: sensor kind (``"imu"``, ``"mag"``, ``"baro"``, ``"gps"``,
             ``"flow"``, ``"range"``) -> the topic or message it was read from.
+        absent: sensor kind -> why the replay has none of it (``"not in the
+            log"``, or the stream and why none of its rows is usable); only
+            the expected sensors (`EXPECTED_SENSORS`) and streams the log
+            names but leaves empty are listed.
         warnings: things the reader worked around (truncated tail, dropped
             out-of-order samples, sign conventions fixed), one line each.
         utc_date: the flight's UTC date from GPS time, or None.
+        second_opinion: another onboard attitude to compare with (ArduPilot's
+            DCM ``ATT`` when the EKF is the reference), or None.
+        gps_accuracy: how the GPS samples' eph / epv / sAcc were made when the
+            receiver reports none (empty when it does); the replay then makes
+            no accuracy check on them, as the autopilot does not.
     """
 
     path: str
@@ -95,8 +111,11 @@ class LogData:
     gps_delay_source: str
     first_fix: GpsSample | None
     sources: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
+    absent: Mapping[str, str] = field(default_factory=lambda: MappingProxyType({}))
     warnings: tuple[str, ...] = ()
     utc_date: dt.date | None = None
+    second_opinion: OnboardEstimate | None = None
+    gps_accuracy: str = ""
 
     @property
     def imu_span_s(self) -> tuple[float, float]:
@@ -271,6 +290,7 @@ def onboard_estimate(
     t_att_s: np.ndarray | None, q_wxyz: np.ndarray | None,
     t_pos_s: np.ndarray | None, pos_ned_m: np.ndarray | None, vel_ned_mps: np.ndarray | None,
     source: str,
+    reference: str = "",
 ) -> OnboardEstimate:
     """Put a log's attitude and position streams on one time base (the attitude's).
 
@@ -279,6 +299,7 @@ def onboard_estimate(
         t_pos_s, pos_ned_m, vel_ned_mps: position/velocity times (s) and
             values (M, 3), or None.
         source: the topics / messages they came from.
+        reference: which onboard estimator that is (`OnboardEstimate.reference`).
 
     Returns:
         The estimate; position and velocity interpolated at the attitude times
@@ -291,21 +312,29 @@ def onboard_estimate(
     keep = increasing_mask(t_att_s)
     t, q = t_att_s[keep], q_wxyz[keep]
     if pos_ned_m is None:
-        return OnboardEstimate(t, q, np.full((t.size, 3), np.nan), np.full((t.size, 3), np.nan), source)
+        nan = np.full((t.size, 3), np.nan)
+        return OnboardEstimate(t, q, nan, nan.copy(), source, reference)
     keep_p = increasing_mask(t_pos_s)
     pos = interp_columns(t, t_pos_s[keep_p], pos_ned_m[keep_p])
     vel = interp_columns(t, t_pos_s[keep_p], vel_ned_mps[keep_p])
-    return OnboardEstimate(t, q, pos, vel, source)
+    return OnboardEstimate(t, q, pos, vel, source, reference)
 
 
 #: Order of the sensor kinds in `LogData.sources` and in tie-breaking.
 SENSOR_KINDS = ("imu", "mag", "baro", "gps", "flow", "range")
+#: An IMU hole longer than this and the filter's state is no longer the vehicle's: the
+#: replay starts a fresh estimator (and baseline) after it, s.
+RESTART_AFTER_GAP_S = 1.0
+#: Sensors a flight log normally has: their absence is worth a line (flow and range are extras).
+EXPECTED_SENSORS = ("imu", "mag", "baro", "gps")
 
 
 def assemble(
     path, log_format: str, built: Mapping, onboard: OnboardEstimate, params: Mapping[str, float],
     gps_delay_s: float, gps_delay_source: str, sources: Mapping[str, str], warnings: list[str],
     utc_date: dt.date | None = None,
+    second_opinion: OnboardEstimate | None = None,
+    gps_accuracy: str = "",
 ) -> LogData:
     """Build the `LogData` both readers return from their per-sensor samples.
 
@@ -319,16 +348,33 @@ def assemble(
         sources: sensor kind -> topic / message read.
         warnings: the reader's notes; dropped-row counts are appended here.
         utc_date: the flight's UTC date, or None.
+        second_opinion, gps_accuracy: as in `LogData`.
     """
-    streams = []
+    streams, absent = [], {}
+    sources = dict(sources)
     for kind in SENSOR_KINDS:
         b = built.get(kind)
         if b is None:
+            if kind in EXPECTED_SENSORS:
+                absent[kind] = "not in the log"
             continue
-        if b.dropped:
-            warnings.append(f"{kind}: dropped {b.dropped} unusable or out-of-order rows")
+        if b.absent is not None:
+            absent[kind] = f"{sources.pop(kind, kind)}: {b.absent}"
+            continue
+        invalid = b.dropped - b.backwards
+        if b.backwards:
+            warnings.append(f"{kind}: dropped {b.backwards} rows with a duplicated or backwards timestamp")
+        if invalid:
+            warnings.append(f"{kind}: dropped {invalid} rows with a missing or invalid value")
+        if b.gaps:
+            longest = sorted(b.gaps, key=lambda g: -g[1])[:3]
+            warnings.append(
+                f"{kind}: {len(b.gaps)} holes in the data, longest "
+                + ", ".join(f"{length:.1f} s after {t:.1f} s" for t, length in longest)
+                + f"; the replay restarts the filter after any longer than {RESTART_AFTER_GAP_S:g} s"
+            )
         streams.append(b.samples)
-    gps = built.get("gps")
+    gps = built.get("gps") if "gps" not in absent else None
     first_fix = next((g for g in gps.samples if g.fix_type >= 3), None) if gps else None
     return LogData(
         path=str(path),
@@ -340,8 +386,11 @@ def assemble(
         gps_delay_source=gps_delay_source,
         first_fix=first_fix,
         sources=MappingProxyType({k: sources[k] for k in SENSOR_KINDS if k in sources}),
+        absent=MappingProxyType(absent),
         warnings=tuple(warnings),
         utc_date=utc_date,
+        second_opinion=second_opinion,
+        gps_accuracy=gps_accuracy if gps is not None else "",
     )
 
 

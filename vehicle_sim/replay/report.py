@@ -65,13 +65,23 @@ def _number(x: float) -> float | None:
     return None if x is None or not math.isfinite(x) else round(float(x), 6)
 
 
-def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
+def summary(log: LogData, result: ReplayResult, comparison: Comparison,
+            second: Comparison | None = None, tuning=None, baseline=None) -> dict:
     """The JSON summary of one estimator's replay.
 
     Keys: log, duration_s, estimator, tilt_rmse_deg, yaw_rmse_deg, hpos_rmse_m,
     vpos_rmse_m, vel_rmse_mps, rejected, origin, plus attitude, fused,
     yaw_offset_deg, onboard, gps_delay_ms, gps_delay_source, realtime_factor,
-    refused and resets. Unknown metrics are null.
+    refused, resets, restarts (fresh filters after holes in the IMU data),
+    aligned_at_s (when the filter aligned, s from the
+    log's first IMU sample; null if it never did), aligned_fraction (of the
+    rows, those with an attitude: the figures are over these), reference (the onboard
+    estimator compared with), second_opinion (attitude against another onboard
+    estimate, ArduPilot's DCM, or null), profile (the noise profile run, why,
+    and the autopilot's figures applied; null when not given) and baseline (a
+    Madgwick MARG filter's tilt and yaw on the same samples, over the rows
+    where this filter had an attitude; null without the ahrs package).
+    Unknown metrics are null.
     """
     origin = None
     if result.origin is not None:
@@ -97,7 +107,42 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison) -> dict:
         "realtime_factor": _number(result.duration_s / result.wall_s) if result.wall_s > 0 else None,
         "refused": dict(result.refused),
         "resets": result.resets,
+        "restarts": result.restarts,
+        "aligned_at_s": _number(aligned_at_s(log, result)),
+        "aligned_fraction": _number(float(np.mean(np.all(np.isfinite(result.q_wxyz), axis=1)))
+                                    if result.t_s.size else 0.0),
+        "reference": log.onboard.reference or None,
+        "second_opinion": None if second is None or log.second_opinion is None else {
+            "reference": log.second_opinion.reference,
+            "tilt_rmse_deg": _number(second.tilt_rmse_deg),
+            "yaw_rmse_deg": _number(second.yaw_rmse_deg),
+        },
+        "baseline": _baseline(log, result, baseline),
+        "profile": None if tuning is None else {
+            "name": tuning.profile, "requested": tuning.requested, "reason": tuning.reason,
+            "vibration_mps2_rthz": _number(tuning.vibration_mps2_rthz),
+            "from_autopilot": {k: {"value": _number(v), "parameter": n} for k, (v, n) in tuning.from_autopilot.items()},
+        },
     }
+
+
+def _baseline(log: LogData, result: ReplayResult, baseline) -> dict | None:
+    if baseline is None:
+        return None
+    from vehicle_sim.replay.metrics import attitude_rmse
+
+    q = baseline.q_wxyz
+    aligned = np.all(np.isfinite(result.q_wxyz), axis=1)
+    if aligned.any() and result.t_s.size == baseline.t_s.size:
+        q = np.where(aligned[:, None], q, np.nan)  # the same rows as the filter's figures
+    tilt, yaw, _, _ = attitude_rmse(baseline.t_s, q, log.onboard)
+    return {"filter": baseline.name, "tilt_rmse_deg": _number(tilt), "yaw_rmse_deg": _number(yaw)}
+
+
+def aligned_at_s(log: LogData, result: ReplayResult) -> float | None:
+    """When the filter first had an attitude, s from the log's first IMU sample; None if never."""
+    rows = np.flatnonzero(np.all(np.isfinite(result.q_wxyz), axis=1))
+    return float(result.t_s[rows[0]] - log.imu_span_s[0]) if rows.size else None
 
 
 def write_json(path: str | Path, summaries: Sequence[dict], as_list: bool) -> None:
@@ -124,10 +169,16 @@ def format_table(summaries: Sequence[dict]) -> str:
             _cell(s["hpos_rmse_m"], 3), _cell(s["vpos_rmse_m"], 3), _cell(s["vel_rmse_mps"], 3),
             str(sum(s["rejected"].values())), _cell(s["realtime_factor"], 1),
         ))
+        if s.get("baseline"):
+            b = s["baseline"]
+            rows.append((f"  {b['filter']}", "marg", _cell(b["tilt_rmse_deg"], 2), _cell(b["yaw_rmse_deg"], 2),
+                         "-", "-", "-", "-", "-"))
     widths = [max(len(r[i]) for r in rows) for i in range(len(head))]
     lines = ["  ".join(c.ljust(w) if i < 2 else c.rjust(w) for i, (c, w) in enumerate(zip(r, widths))) for r in rows]
     lines.insert(1, "  ".join("-" * w for w in widths))
-    return "\n".join(lines) + "\n(RMSE against the onboard estimate; yaw and position after removing a constant offset)"
+    return "\n".join(lines) + (
+        "\n(RMSE against the onboard estimate; yaw and position after removing a constant offset;"
+        " madgwick: the baseline on the same samples and rows)")
 
 
 def describe_log(log: LogData) -> str:
@@ -151,6 +202,13 @@ def describe_log(log: LogData) -> str:
         lines.append(f"first 3D fix: {f.lat_deg:.7f}, {f.lon_deg:.7f}, {f.alt_amsl_m:.1f} m at {f.t_s:.3f} s")
     else:
         lines.append("no 3D GPS fix: declination 0")
-    lines.append(f"onboard estimate: {log.onboard.source or 'none in the log (no comparison)'}")
+    if log.absent:
+        lines.append("absent: " + "; ".join(f"{kind} ({why})" for kind, why in log.absent.items()))
+    onboard = f"{log.onboard.reference} from {log.onboard.source}" if log.onboard.source else ""
+    if log.second_opinion is not None:
+        onboard += f"; second opinion {log.second_opinion.reference}"
+    lines.append(f"onboard estimate: {onboard or 'none in the log (no comparison)'}")
+    if log.gps_accuracy:
+        lines.append(f"gps accuracy: {log.gps_accuracy}")
     lines.extend(f"warning: {w}" for w in log.warnings)
     return "\n".join(lines)

@@ -35,6 +35,7 @@ from vehicle_sim.replay import build
 from vehicle_sim.replay.logdata import (
     LogData,
     LogReadError,
+    NothingToEstimate,
     OnboardEstimate,
     alt_to_pressure_pa,
     assemble,
@@ -90,7 +91,7 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     ulog = _parse(path.name, blob)
     cut_at = _cut_offset(blob)
     if not ulog.data_list and cut_at is not None:
-        raise LogReadError(
+        raise NothingToEstimate(
             f"{path.name}: truncated ULog: the file ends at byte {len(blob)}, before any"
             " logged data"
         )
@@ -109,9 +110,9 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
     imu_t, imu_gyro, imu_built = _imu(topics, sources)
     if not imu_built.samples:
         damage = "; the file is corrupt" if ulog.file_corruption else ""
-        raise LogReadError(
-            f"{path.name}: no IMU data (no usable sensor_combined or vehicle_imu rows;"
-            f" topics read: {', '.join(topics.names) or 'none'}){damage}"
+        why = f"{sources['imu']}: {imu_built.absent}" if "imu" in sources else "no usable sensor_combined or vehicle_imu rows"
+        raise NothingToEstimate(
+            f"{path.name}: no IMU data ({why}; topics read: {', '.join(topics.names) or 'none'}){damage}"
         )
     qnh_pa = 100.0 * float(params.get("SENS_BARO_QNH", 1013.25))
     built = {
@@ -122,12 +123,17 @@ def read_ulog(path: str | Path, gps_delay_ms: float | None = None) -> LogData:
         "flow": _flow(topics, imu_t, imu_gyro, sources, warnings),
         "range": _range(topics, sources),
     }
+    for kind, source in sources.items():
+        topic = source.split(".")[0]
+        if len(topics.instances(topic)) > 1:
+            warnings.append(f"{kind}: {len(topics.instances(topic))} {topic} instances; the first is used")
     gps_cols = topics.get(sources.get("gps", ""))
     utc_date = None
     if gps_cols is not None and "time_utc_usec" in gps_cols:
         utc_date = date_from_unix_us(gps_cols["time_utc_usec"])
+    estimator = "EKF2" if any(k.startswith("EKF2_") for k in params) else "onboard"
     return assemble(
-        path, "ulog", built, _onboard(topics), params, delay_s, delay_source, sources, warnings,
+        path, "ulog", built, _onboard(topics, estimator), params, delay_s, delay_source, sources, warnings,
         utc_date,
     )
 
@@ -253,6 +259,12 @@ def _relative_stream(sc: Columns, rel_name: str) -> tuple[np.ndarray, np.ndarray
     return t[rows], rows
 
 
+def _never_valid(sc: Columns, rel_name: str) -> build.Built:
+    """A sensor embedded in sensor_combined whose relative timestamp is never set: absent."""
+    n = len(sc["timestamp"])
+    return build.Built([], n, 0, f"every one of its {n} {rel_name} is invalid (INT32_MAX)")
+
+
 def _mag(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
     vm = topics.get("vehicle_magnetometer")
     if vm is not None and (field := _vec(vm, "magnetometer_ga")) is not None:
@@ -268,7 +280,7 @@ def _mag(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
         sources["mag"] = "sensor_combined.magnetometer_ga"
         if "magnetometer_timestamp_relative" in sc:
             t, rows = _relative_stream(sc, "magnetometer_timestamp_relative")
-            return build.mag(t, field[rows])
+            return build.mag(t, field[rows]) if rows.size else _never_valid(sc, "magnetometer_timestamp_relative")
         return build.mag(_sample_time_s(sc), field)
     return None
 
@@ -296,6 +308,8 @@ def _baro(topics: _Topics, qnh_pa: float, sources: dict[str, str]) -> build.Buil
         sources["baro"] = "sensor_combined.baro_alt_meter"
         if "baro_timestamp_relative" in sc:
             t, rows = _relative_stream(sc, "baro_timestamp_relative")
+            if not rows.size:
+                return _never_valid(sc, "baro_timestamp_relative")
         else:
             t, rows = _sample_time_s(sc), np.arange(len(sc["timestamp"]))
         alt = _col(sc, "baro_alt_meter")[rows]
@@ -407,7 +421,8 @@ def _range(topics: _Topics, sources: dict[str, str]) -> build.Built | None:
     return None
 
 
-def _onboard(topics: _Topics) -> OnboardEstimate:
+def _onboard(topics: _Topics, estimator: str) -> OnboardEstimate:
+    """The onboard estimate; `estimator` names its filter (EKF2 when the log has its parameters)."""
     att = topics.get("vehicle_attitude")
     lp = topics.get("vehicle_local_position")
     gp = topics.get("vehicle_global_position")
@@ -436,4 +451,4 @@ def _onboard(topics: _Topics) -> OnboardEstimate:
             pos = geodetic_to_ned_m(lat, lon, alt, lat[ok[0]], lon[ok[0]], alt[ok[0]])
         vel = np.full_like(pos, np.nan)
         parts.append("vehicle_global_position")
-    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts))
+    return onboard_estimate(t_att, q, t_pos, pos, vel, "+".join(parts), f"{estimator} ({'+'.join(parts)})" if parts else "")

@@ -21,11 +21,14 @@ from groundnav.model.mission import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
     Mission,
     MissionItem,
+    MissionValidationError,
     planned_home,
 )
-from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor
+from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor, column_label
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
+from groundnav.ui.widgets.confirm import ConfirmDialog
+from groundnav.ui.widgets.edit_field import EditField
 from groundnav.ui.widgets.file_picker import FilePicker
 from groundnav.ui.widgets.local_map import LocalMap
 from groundnav.ui.widgets.mission_table import MissionTable
@@ -74,9 +77,12 @@ class PlanPane(Vertical):
     def __init__(self, start_dir: Path | None = None, **kwargs) -> None:
         super().__init__(**kwargs)
         self.editor = MissionEditor()
-        self.path: Path | None = None
         self.start_dir = start_dir or Path.cwd()
-        self.dirty = False
+        #: The mission as each file (None: the unsaved plan) was last read or written: the plan
+        #: is dirty when it differs from its file's.
+        self._on_disk: dict[Path | None, Mission] = {None: self.editor.mission}
+        #: Where this session last saved, the save dialog's default; None until a save.
+        self.saved_to: Path | None = None
         #: (row, field) -> (text the user typed that is not a value, why).
         self.rejected: dict[tuple[int, str], tuple[str, str]] = {}
         self.range_anchor: int | None = None
@@ -100,7 +106,7 @@ class PlanPane(Vertical):
             yield MissionTable(id="plan-table")
             yield LocalMap(id="plan-map")
         yield Static(id="plan-error")
-        yield Input(id="plan-edit", classes="hidden")
+        yield EditField(id="plan-edit", classes="hidden")
         with Horizontal(id="plan-transfer"):
             yield ProgressBar(total=1.0, show_eta=False, id="plan-progress")
             yield Label("no transfer yet", id="plan-result")
@@ -108,6 +114,16 @@ class PlanPane(Vertical):
     def on_mount(self) -> None:
         """Draw the empty plan."""
         self.refresh_view()
+
+    @property
+    def path(self) -> Path | None:
+        """The file the plan belongs to (None: not saved yet); undo restores it with the items."""
+        return self.editor.source
+
+    @property
+    def dirty(self) -> bool:
+        """True when the plan differs from what its file holds (always, for an unsaved non-empty plan)."""
+        return self._on_disk.get(self.path) != self.editor.mission
 
     # ----- drawing -------------------------------------------------------------
 
@@ -153,13 +169,29 @@ class PlanPane(Vertical):
         self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii)
         self.query_one("#plan-summary", Static).update(self.summary_text())
         error = self.query_one("#plan-error", Static)
-        lines = [f"item {row}, {COLUMN_BY_FIELD[field].label}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
-        lines += [str(p) for p in problems]
+        lines = self.problem_lines(problems)
         if lines:
             more = f" (+{len(lines) - 3} more)" if len(lines) > 3 else ""
             error.update(Text(f"{len(lines)} problem(s): " + "; ".join(lines[:3]) + more, "bold red"))
         else:
             error.update(Text("mission valid", "green"))
+
+    def problem_lines(self, problems: list[MissionValidationError] | None = None) -> list[str]:
+        """Every reason the plan cannot be saved or uploaded: cells holding text that is not a
+        value (the mission still has the old value there), then the mission's validation problems."""
+        lines = [f"item {row}, {self._field_label(row, field)}: {reason}" for (row, field), (_, reason) in self.rejected.items()]
+        return lines + [str(p) for p in (self.editor.problems() if problems is None else problems)]
+
+    def _field_label(self, row: int, field: str) -> str:
+        command = self.editor.items[row].command if 0 <= row < len(self.editor.items) else None
+        return column_label(command, field)
+
+    def _refuse_if_invalid(self, what: str) -> bool:
+        """Report and return True when the plan has problems: an invalid plan is never saved or sent."""
+        lines = self.problem_lines()
+        if lines:
+            self._error(f"not {what}: fix {len(lines)} problem(s) first - {lines[0]}")
+        return bool(lines)
 
     def show_vehicle_item(self, seq: int) -> None:
         """Mark the item the vehicle is flying to (from the poll); redraws only on change."""
@@ -185,12 +217,17 @@ class PlanPane(Vertical):
             out.append("  home: not set (H)", "yellow")
         else:
             out.append(f"  home {home.lat_deg:.7f} {home.lon_deg:.7f} {home.alt_m:.1f} m AMSL")
-        out.append(f"  {len(m.items)} items  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {m.meta.hover_speed_mps:g} m/s")
+        out.append(f"  {len(m.items)} items")
+        if stats.bad_item is not None:
+            out.append(f"  distance and time: item {stats.bad_item} is not on Earth (fix its lat/lon)", "bold red")
+        else:
+            lo, hi = stats.speeds_mps
+            speed = f"{m.meta.hover_speed_mps:g}" if not math.isfinite(lo) else f"{lo:g}" if lo == hi else f"{lo:g}-{hi:g}"
+            out.append(f"  {stats.distance_m:.0f} m  ~{format_flight_time(stats.time_s)} at {speed} m/s")
         out.append(f"  default accept {DEFAULT_ACCEPTANCE_RADIUS_M:g} m")
         return out
 
     def _after_edit(self, cursor_row: int | None = None) -> None:
-        self.dirty = True
         self.refresh_view()
         if cursor_row is not None and self.editor.items:
             self.table.move_cursor(row=cursor_row)
@@ -198,10 +235,10 @@ class PlanPane(Vertical):
     # ----- mission replacement (files, downloads) -------------------------------
 
     def set_mission(self, mission: Mission, path: Path | None, dirty: bool = False) -> None:
-        """Show a mission from a file or the vehicle (undoable)."""
-        self.editor.load(mission)
-        self.path = path
-        self.dirty = dirty
+        """Show a mission from a file or the vehicle (undoable: undo brings back the previous file too)."""
+        self.editor.load(mission, path)
+        if not dirty:
+            self._on_disk[path] = mission
         self.rejected.clear()
         self.range_anchor = None
         self.refresh_view()
@@ -218,14 +255,17 @@ class PlanPane(Vertical):
         return True
 
     def save_path(self, path: Path) -> bool:
-        """Save the planner's mission to a file (.plan or .waypoints by suffix)."""
+        """Save the planner's mission to a file (.plan or .waypoints by suffix); refused while it has problems."""
+        if self._refuse_if_invalid("saved"):
+            return False
         try:
             save_mission(self.editor.mission, path)
         except (OSError, ValueError) as exc:
             self._error(f"cannot save {path}: {exc}")
             return False
-        self.path = path
-        self.dirty = False
+        self.editor.rename(path)
+        self._on_disk[path] = self.editor.mission
+        self.saved_to = path
         self.refresh_view()
         self.app.notify(f"saved {path}")
         return True
@@ -284,8 +324,10 @@ class PlanPane(Vertical):
         self.refresh_view()
 
     def on_data_table_cell_highlighted(self, event: MissionTable.CellHighlighted) -> None:
-        """Keep the range highlight following the cursor."""
-        if self.selected_range() != self._shown_range:
+        """Keep the range highlight and the column labels following the cursor."""
+        items = self.editor.items
+        command = items[event.coordinate.row].command if 0 <= event.coordinate.row < len(items) else None
+        if self.selected_range() != self._shown_range or command != self.table.header_command:
             self.refresh_view()
 
     def _open_editor(self, kind: str, row: int, field: str, prompt: str, value: str) -> None:
@@ -307,7 +349,7 @@ class PlanPane(Vertical):
         column = COLUMN_BY_FIELD[event.field]
         rejected = self.rejected.get((event.row, event.field))
         current = rejected[0] if rejected else column.fmt(getattr(self.editor.items[event.row], event.field))
-        self._open_editor("cell", event.row, event.field, f"item {event.row} {column.label} (Enter to set, Esc to cancel)", current)
+        self._open_editor("cell", event.row, event.field, f"item {event.row} {self._field_label(event.row, event.field)} (Enter to set, Esc to cancel)", current)
 
     def action_change_alt(self) -> None:
         """Ask for an altitude for the selected range (or the cursor row)."""
@@ -370,8 +412,23 @@ class PlanPane(Vertical):
             self.editor.set_home(planned_home(lat, lon, alt))
             self._after_edit()
 
+    def discard_question(self) -> str:
+        """What unsaved edits an action would throw away ("" when none)."""
+        if not self.dirty or not (self.editor.items or self.path):
+            return ""
+        return f"the unsaved edits to {self.path.name if self.path else 'the plan'}"
+
     def action_open(self) -> None:
-        """Pick a mission file to open."""
+        """Pick a mission file to open (asking first when that would discard unsaved edits)."""
+        unsaved = self.discard_question()
+        if unsaved:
+            self.app.push_screen(
+                ConfirmDialog(f"Open another mission and discard {unsaved}", "ctrl+s saves them first."),
+                lambda yes: self._pick_to_open() if yes else None)
+        else:
+            self._pick_to_open()
+
+    def _pick_to_open(self) -> None:
         start = self.path.parent if self.path else self.start_dir
         self.app.push_screen(FilePicker("Open mission", start, MISSION_SUFFIXES), self._opened)
 
@@ -379,23 +436,40 @@ class PlanPane(Vertical):
         if path is not None:
             self.open_path(path)
 
+    def default_save_path(self) -> Path:
+        """The save dialog's proposal: where this session last saved this plan, else a new file.
+
+        Never an existing file the user did not save to: an opened file (a shipped example,
+        another mission) is only overwritten by typing its name.
+        """
+        if self.saved_to is not None and self.saved_to == self.path:
+            return self.saved_to
+        folder = self.saved_to.parent if self.saved_to is not None else self.start_dir
+        stem, suffix = (self.path.stem, self.path.suffix) if self.path else ("mission", ".plan")
+        candidate, n = folder / f"{stem}{suffix}", 2
+        while candidate.exists():
+            candidate, n = folder / f"{stem}-{n}{suffix}", n + 1
+        return candidate
+
     def action_save(self) -> None:
         """Pick a file name to save to (.plan or .waypoints)."""
-        start = self.path.parent if self.path else self.start_dir
-        name = self.path.name if self.path else "mission.plan"
-        self.app.push_screen(FilePicker("Save mission as", start, MISSION_SUFFIXES, name), self._saved)
+        proposal = self.default_save_path()
+        self.app.push_screen(FilePicker("Save mission as", proposal.parent, MISSION_SUFFIXES, proposal.name), self._saved)
 
     def _saved(self, path: Path | None) -> None:
-        if path is not None:
+        if path is None:
+            return
+        if path.exists() and path != self.saved_to:
+            self.app.push_screen(ConfirmDialog(f"Overwrite {path}", "The file exists; Esc keeps it."),
+                                 lambda yes: self.save_path(path) if yes else None)
+        else:
             self.save_path(path)
 
     # ----- transfers ---------------------------------------------------------------
 
     def action_upload(self) -> None:
         """Send the mission to the vehicle (refused while the plan has problems)."""
-        problems = self.editor.problems()
-        if problems:
-            self._error(f"not uploaded: fix {len(problems)} problem(s) first - {problems[0]}")
+        if self._refuse_if_invalid("uploaded"):
             return
         if not self.editor.items:
             self._error("not uploaded: the plan is empty (use wp clear to clear the vehicle)")
