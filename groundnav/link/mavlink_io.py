@@ -7,7 +7,9 @@ wire version is the `LinkConfig.mavlink2` argument and no environment variable i
 read. `open_link` returns a started `MavlinkLink`: a receive thread that never
 raises (corrupt frames are dropped and counted), a 1 Hz GCS heartbeat, per-vehicle
 link quality (`groundnav.link.monitor`), subscriber callbacks and a tlog of every
-frame in and out.
+frame in and out. With a key it signs and checks frames (`groundnav.link.signing`).
+Sockets bind localhost unless the URL names another address; a listening UDP link
+answers at most `MAX_PEERS` senders of valid MAVLink, not whoever sent a datagram.
 """
 
 from __future__ import annotations
@@ -200,7 +202,7 @@ class MavlinkLink:
         """Messages not sent because the vehicle signs and we have no key."""
         self._parser = mav.Parser()
         self._datagrams = config.url.strip().startswith(("udp", "mcast:"))
-        self._udp_server = bool(getattr(conn, "udp_server", False)) and isinstance(getattr(conn, "port", None), socket.socket)
+        self._udp_server = getattr(conn, "udp_server", False) is True and isinstance(conn.port, socket.socket)
         self._peers: dict[tuple[str, int], float] = {}
         self._monitor = LinkMonitor(config.heartbeat_timeout_s, config.rate_window_s)
         self._send_lock = threading.Lock()

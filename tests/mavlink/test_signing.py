@@ -235,6 +235,7 @@ def test_without_a_key_unsigned_and_signed_frames_both_get_in():
     h = Harness()
     _deliver(h, _client(None), command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1, 21196))
     assert h.vehicle.armed
-    out = _deliver(h, _client(key_from_passphrase("whatever")), command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196))
+    disarm = command_long(mav.MAV_CMD_COMPONENT_ARM_DISARM, 0, 21196)
+    out = _deliver(h, _client(key_from_passphrase("whatever")), disarm)
     assert not h.vehicle.armed and not any(f[2] & mav.MAVLINK_IFLAG_SIGNED for _, f in h.raw)
     assert Decoder().decode_datagram(h.raw[-1][1]) and of_type(out, "COMMAND_ACK")

@@ -5,7 +5,10 @@ Feed it received bytes per link with :meth:`Endpoint.receive`, call
 timer on the wall clock you pass), and send what :meth:`Endpoint.drain`
 returns. Nothing a peer sends can raise out of :meth:`receive`: undecodable
 frames, messages for another system or component, and messages a handler
-choked on are dropped and counted in :attr:`Endpoint.stats`.
+choked on are dropped and counted in :attr:`Endpoint.stats`. With a signing
+key (:mod:`vehicle_sim.mavlink.signing`) every frame sent is signed and
+:meth:`receive` lets in only what the signing policy accepts; SETUP_SIGNING
+changes the key.
 """
 
 from __future__ import annotations

@@ -45,7 +45,8 @@ def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, st
     if short:  # "15.9V 71%" says what it is; an unknown battery still needs its label
         bat = bat.removeprefix("BAT ") if math.isfinite(v.battery_v) else "BAT -"
     wp = f"WP {v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}" if v.wp_total > 0 and v.wp_current >= 0 else "WP -"
-    signing = [(v.signing, "green" if v.signing == "signed" else "bold yellow")] if v.link_state == LINK_OK and sign else []
+    signed = (v.signing, "green" if v.signing == "signed" else "bold yellow")
+    signing = [signed] if v.link_state == LINK_OK and sign else []
     return [
         link,
         *signing,
