@@ -7,7 +7,10 @@ returns (or :meth:`Endpoint.drain_routed`, for a transport that can address
 one peer of a link: a reply meant for one ground station then reaches it alone).
 Nothing a peer sends can raise out of :meth:`receive`: undecodable
 frames, messages for another system or component, and messages a handler
-choked on are dropped and counted in :attr:`Endpoint.stats`.
+choked on are dropped and counted in :attr:`Endpoint.stats`. With a signing
+key (:mod:`vehicle_sim.mavlink.signing`) every frame sent is signed and
+:meth:`receive` lets in only what the signing policy accepts; SETUP_SIGNING
+changes the key.
 """
 
 from __future__ import annotations
