@@ -33,6 +33,10 @@ PROVIDERS: list[tuple[str, str]] = [
     ("control", "vehicle_sim.control.bench:measure"),
     ("mavlink", "vehicle_sim.mavlink.bench:measure"),
 ]
+#: Providers too slow to repeat (minutes each): measured once, after the rounds, with --long only.
+LONG_PROVIDERS: list[tuple[str, str]] = [
+    ("campaign", "vehicle_sim.campaign.bench:measure"),
+]
 
 
 def reference_workload_us() -> float:
@@ -74,8 +78,13 @@ def _nest(flat: dict[tuple[str, ...], float]) -> Figures:
     return out
 
 
-def run_bench(repeats: int, progress: Callable[[str], None] | None = None) -> dict:
+def run_bench(repeats: int, progress: Callable[[str], None] | None = None, once: bool = False) -> dict:
     """Run every provider `repeats` times, interleaved, and summarise.
+
+    Args:
+        repeats: rounds of `PROVIDERS`.
+        progress: called with a line per provider call.
+        once: also measure each of `LONG_PROVIDERS` once after the rounds (spread 0).
 
     Returns:
         The medians at top level (the documented keys), plus ``"spread"``
@@ -90,6 +99,11 @@ def run_bench(repeats: int, progress: Callable[[str], None] | None = None) -> di
                 progress(f"round {r + 1}/{repeats}: {name}")
             for key, value in _flatten(measure()).items():
                 samples.setdefault(key, []).append(value)
+    for name, spec in LONG_PROVIDERS if once else ():
+        if progress:
+            progress(f"once: {name}")
+        for key, value in _flatten(_load(spec)()).items():
+            samples[key] = [value]
     medians = {k: statistics.median(v) for k, v in samples.items()}
     spread = {k: max(v) - min(v) for k, v in samples.items()}
     result = _nest(medians)
@@ -114,7 +128,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register `vehicle-sim bench`."""
     p = sub.add_parser("bench", help="speed figures: medians over interleaved repeats")
     p.add_argument("--json", metavar="PATH", help="also write the figures as JSON to PATH")
-    p.add_argument("--long", action="store_true", help="more repeats (slower, tighter)")
+    p.add_argument("--long", action="store_true",
+                   help="more repeats (slower, tighter), and the campaign figures (minutes of flying)")
     p.set_defaults(func=lambda args: main(args.json, args.long))
 
 
@@ -125,7 +140,7 @@ def main(json_path: str | None, long: bool) -> int:
     def progress(msg: str) -> None:
         print(f"bench: {msg}", file=sys.stderr, flush=True)
 
-    result = run_bench(repeats, progress)
+    result = run_bench(repeats, progress, once=long)
     print(format_table(result))
     if json_path:
         path = Path(json_path)

@@ -17,6 +17,8 @@ from vehicle_sim.campaign import engine, spec
 from vehicle_sim.campaign.results import RUNS_FILE, ResultsError, is_timing
 
 RUNS = 4
+#: One xdist worker flies the module: its tests share the 2-worker campaign.
+pytestmark = pytest.mark.xdist_group("campaign")
 
 
 @pytest.fixture(scope="module")

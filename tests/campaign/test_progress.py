@@ -30,3 +30,14 @@ def test_progress_counts_done_failed_remaining_and_the_rate():
     assert "2 done, 1 failed, 7 remaining, 3.0 runs/min, 2m20s left" in line
     p.close()
     assert out.text.count("\n") == 2  # one logged line per 30 s into a file, and the last
+
+
+def test_the_last_line_is_not_repeated():
+    now = [0.0]
+    out = _Stream()
+    p = Progress(2, "c", out, clock=lambda: now[0])
+    now[0] = 31.0
+    p.update(done=2)
+    now[0] = 32.0
+    p.close()
+    assert out.text.count("\n") == 1 and "2 done" in out.text

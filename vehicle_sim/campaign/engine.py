@@ -11,6 +11,7 @@ error. Ctrl-C keeps every finished run; ``resume`` then flies only the rest.
 from __future__ import annotations
 
 import contextlib
+import importlib.util
 import json
 import logging
 import os
@@ -64,7 +65,7 @@ def client_for(scheduler: str | None, workers: int | None) -> Iterator[object]:
     Raises:
         EngineError: the scheduler does not answer, or the cluster cannot start.
     """
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     if scheduler:
         try:
@@ -74,19 +75,32 @@ def client_for(scheduler: str | None, workers: int | None) -> Iterator[object]:
         with client:
             yield client
         return
-    n = workers or os.cpu_count() or 1
-    try:
-        cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
-                               dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
-    except (OSError, RuntimeError) as exc:
-        raise EngineError(f"cannot start a local Dask cluster of {n} workers: {exc}") from None
-    with cluster, Client(cluster) as client:
+    with local_cluster(workers) as cluster, Client(cluster) as client:
         yield client
 
 
+def local_cluster(workers: int | None) -> object:
+    """A LocalCluster of `workers` (None: one per core) single-threaded worker processes, on localhost only.
+
+    Raises:
+        EngineError: it cannot start.
+    """
+    from distributed import LocalCluster
+
+    n = workers or os.cpu_count() or 1
+    try:
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True, host="127.0.0.1",
+                            dashboard_address="127.0.0.1:0", silence_logs=logging.ERROR)
+    except (OSError, RuntimeError) as exc:
+        raise EngineError(f"cannot start a local Dask cluster of {n} workers: {exc}") from None
+
+
 def _dashboard(client: object) -> str:
-    services = client.scheduler_info().get("services", {})
-    return client.dashboard_link if "dashboard" in services else "no dashboard (pip install bokeh for one)"
+    """The dashboard's address; its live plots need bokeh where the scheduler runs (not a dependency)."""
+    if "dashboard" not in client.scheduler_info().get("services", {}):
+        return "none"
+    hint = "" if importlib.util.find_spec("bokeh") else " (its plots need bokeh: pip install bokeh)"
+    return client.dashboard_link + hint
 
 
 def _error_rows(campaign: Campaign, run: int, spec: RunSpec | None, error: str) -> list[dict]:

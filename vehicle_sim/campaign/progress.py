@@ -43,6 +43,7 @@ class Progress:
         self._t0 = clock()
         self._tty = self._stream.isatty()
         self._last = -float("inf")
+        self._shown: tuple[int, int] | None = None
 
     def line(self) -> str:
         """The current progress text."""
@@ -64,12 +65,14 @@ class Progress:
             self._last = now
 
     def close(self) -> None:
-        """The final line."""
-        self._show()
+        """The final line (unless it is already showing)."""
+        if self._shown != (self.done, self.failed):
+            self._show()
         if self._tty:
             self._stream.write("\n")
         self._stream.flush()
 
     def _show(self) -> None:
+        self._shown = (self.done, self.failed)
         self._stream.write(("\r\x1b[K" if self._tty else "") + self.line() + ("" if self._tty else "\n"))
         self._stream.flush()
