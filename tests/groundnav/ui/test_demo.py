@@ -12,7 +12,8 @@ from groundnav.ui.screens.plan import PlanPane
 from groundnav.ui.widgets.link_banner import LinkBanner
 
 pytestmark = pytest.mark.e2e
-CONNECT_LIMIT_S = 15.0
+#: Boot (kernels compile on a first run) plus the first GPS fix; 15 s was too tight on a loaded 2-core machine.
+CONNECT_LIMIT_S = 40.0
 
 
 def simulators_for_port(port_arg: str) -> list[int]:
