@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import os
 
-from groundnav.formats.atomic import write_text_atomic
+from groundnav.formats.files import check_structure, write_text_atomic
 from groundnav.formats.common import format_number, map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
 from groundnav.model.mission import MavCmd, Mission, MissionItem
@@ -57,17 +57,18 @@ def parse_waypoints(text: str, source: str = "<text>") -> Mission:
         FileFormatError: Bad header, field count, number or index order; names the
             line.
     """
+    check_structure(text, source, "text")
     lines = text.removeprefix("\ufeff").splitlines()
     header_line = 0
     for header_line, raw in enumerate(lines, start=1):
         if raw.strip() and not raw.lstrip().startswith("#"):
             break
     else:
-        raise FileFormatError(source, "empty file: expected a 'QGC WPL 110' header", line=1)
+        raise FileFormatError(source, "empty file: expected a 'QGC WPL 110' or 'QGC WPL 120' header", line=1)
     header = " ".join(lines[header_line - 1].split())
     if header not in (HEADER_110, HEADER_120):
         raise FileFormatError(
-            source, f"expected header 'QGC WPL 110', found {header[:40]!r}", line=header_line
+            source, f"expected header 'QGC WPL 110' or 'QGC WPL 120', found {header[:40]!r}", line=header_line
         )
     has_home_row = header == HEADER_110
 

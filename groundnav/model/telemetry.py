@@ -20,6 +20,7 @@ import numpy as np
 
 from groundnav.config import TelemetryConfig
 from groundnav.link.monitor import is_vehicle_heartbeat
+from groundnav.link.signing import UNSIGNED, signing_state
 from groundnav.model.modes import mode_name
 
 _UINT16_MAX = 65535
@@ -27,6 +28,8 @@ _UINT8_MAX = 255
 _MAV_MODE_FLAG_SAFETY_ARMED = 128
 
 SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+#: HEARTBEAT system_status while a vehicle starts up.
+MAV_STATE_BOOT = 1
 LANDED_STATE_NAMES = ("UNDEFINED", "ON_GROUND", "IN_AIR", "TAKING_OFF", "LANDING")
 MISSION_STATE_NAMES = ("UNKNOWN", "NO_MISSION", "NOT_STARTED", "ACTIVE", "PAUSED", "COMPLETE")
 GPS_FIX_NAMES = ("NO_GPS", "NO_FIX", "2D_FIX", "3D_FIX", "DGPS", "RTK_FLOAT", "RTK_FIXED", "STATIC", "PPP")
@@ -35,6 +38,13 @@ GPS_FIX_NAMES = ("NO_GPS", "NO_FIX", "2D_FIX", "3D_FIX", "DGPS", "RTK_FLOAT", "R
 ESTIMATOR_RATIO_FIELDS = ("vel_ratio", "pos_horiz_ratio", "pos_vert_ratio", "mag_ratio", "hagl_ratio", "tas_ratio")
 
 _STATUSTEXT_CHUNK_LEN = 50
+#: Chunks of one text kept at most (MAVLink's chunk_seq is a uint8).
+_STATUSTEXT_MAX_CHUNKS = 256
+#: Unfinished long texts kept per vehicle; a new one beyond this shows the oldest as received.
+STATUSTEXT_PENDING_MAX = 4
+#: An unfinished long text is shown as received this long after its first chunk (PX4
+#: sends a text's chunks back to back), so a lost last chunk costs no text.
+STATUSTEXT_TIMEOUT_S = 2.0
 
 
 @dataclass(frozen=True)
@@ -129,14 +139,14 @@ class EstimatorState:
         t_s: arrival time (link clock), s.
         flags: ESTIMATOR_STATUS_FLAGS bits.
         ratios: test ratio per field name (`ESTIMATOR_RATIO_FIELDS`), NaN omitted.
-        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma position accuracy, m.
+        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma position accuracy, m (None if not finite).
     """
 
     t_s: float
     flags: int
     ratios: MappingProxyType
-    pos_horiz_accuracy_m: float
-    pos_vert_accuracy_m: float
+    pos_horiz_accuracy_m: float | None
+    pos_vert_accuracy_m: float | None
 
 
 @dataclass(frozen=True)
@@ -196,6 +206,8 @@ class VehicleSnapshot:
         statustexts: the STATUSTEXT log, oldest first.
         message_counts: messages ingested per name.
         message_age_s: seconds since the last message of each name.
+        signing: ``"signed"`` (its latest HEARTBEAT carried our key's signature),
+            ``"UNSIGNED"``, or ``"signed: no key"`` (it signs and we cannot check).
     """
 
     sysid: int
@@ -233,6 +245,12 @@ class VehicleSnapshot:
     statustexts: tuple[StatusText, ...]
     message_counts: MappingProxyType
     message_age_s: MappingProxyType
+    signing: str = UNSIGNED
+
+    @property
+    def booting(self) -> bool:
+        """True while the vehicle heartbeats MAV_STATE_BOOT (its flight computer is still being built)."""
+        return self.system_status == MAV_STATE_BOOT
 
     @property
     def landed_state_name(self) -> str:
@@ -252,7 +270,8 @@ class _Vehicle:
         self.counts: dict[str, int] = {}
         self.history: dict[str, deque] = {}
         self.statustexts: deque[StatusText] = deque(maxlen=config.statustext_len)
-        self.chunks: dict[int, list[str]] = {}
+        #: (component id, text id) -> (first chunk's time, severity, chunks), oldest first.
+        self.chunks: dict[tuple[int, int], tuple[float, int, list[str]]] = {}
         self.named: dict[str, float] = {}
         self.reached_seq: int | None = None
 
@@ -341,16 +360,33 @@ class TelemetryStore:
         return True
 
     def _on_statustext(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
+        # Reassembly is bounded: STATUSTEXT_PENDING_MAX texts per vehicle, each at most
+        # _STATUSTEXT_MAX_CHUNKS chunks and STATUSTEXT_TIMEOUT_S old (hostile chunks with
+        # fresh ids were all kept before).
+        chunks = vehicle.chunks
+        for key, (first_s, _, _) in list(chunks.items()):
+            if now_s - first_s > STATUSTEXT_TIMEOUT_S:
+                self._flush_statustext(vehicle, key, now_s)
         text = _text(msg.text)
         chunk_id = getattr(msg, "id", 0)
-        if chunk_id:
-            parts = vehicle.chunks.setdefault(chunk_id, [])
-            parts.append(text)
-            if len(text) >= _STATUSTEXT_CHUNK_LEN and len(parts) < 256:
-                return True
-            text = "".join(vehicle.chunks.pop(chunk_id))
-        vehicle.statustexts.append(StatusText(now_s, int(msg.severity), text))
+        if not chunk_id:
+            vehicle.statustexts.append(StatusText(now_s, int(msg.severity), text))
+            return True
+        key = (msg.get_srcComponent(), chunk_id)
+        if key not in chunks:
+            if len(chunks) >= STATUSTEXT_PENDING_MAX:
+                self._flush_statustext(vehicle, next(iter(chunks)), now_s)
+            chunks[key] = (now_s, int(msg.severity), [])
+        parts = chunks[key][2]
+        parts.append(text)
+        if len(text) < _STATUSTEXT_CHUNK_LEN or len(parts) >= _STATUSTEXT_MAX_CHUNKS:
+            self._flush_statustext(vehicle, key, now_s)
         return True
+
+    @staticmethod
+    def _flush_statustext(vehicle: _Vehicle, key: tuple[int, int], now_s: float) -> None:
+        _, severity, parts = vehicle.chunks.pop(key)
+        vehicle.statustexts.append(StatusText(now_s, severity, "".join(parts)))
 
     def _on_named_value(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
         name = _text(msg.name)
@@ -368,6 +404,8 @@ class TelemetryStore:
         return True
 
     def _on_vibration(self, vehicle: _Vehicle, msg: Any, now_s: float, sysid: int) -> bool:
+        if not all(map(math.isfinite, (msg.vibration_x, msg.vibration_y, msg.vibration_z))):
+            return False  # corrupt: the last good levels stay
         self._push(vehicle, "vibration_x_mps2", now_s, msg.vibration_x)
         self._push(vehicle, "vibration_y_mps2", now_s, msg.vibration_y)
         self._push(vehicle, "vibration_z_mps2", now_s, msg.vibration_z)
@@ -460,6 +498,7 @@ def _decode(
         system_status=None if hb is None else hb.system_status,
         mode=None if hb is None else mode_name(hb.autopilot, hb.base_mode, hb.custom_mode),
         armed=hb is not None and bool(hb.base_mode & _MAV_MODE_FLAG_SAFETY_ARMED),
+        signing=signing_state(hb),
         landed_state=0 if ext is None else int(ext.landed_state),
         roll_rad=None if att is None else _finite(att.roll),
         pitch_rad=None if att is None else _finite(att.pitch),
@@ -560,8 +599,8 @@ def _estimator(msg: Any | None, t_s: float | None) -> EstimatorState | None:
         t_s=t_s,
         flags=int(msg.flags),
         ratios=MappingProxyType(ratios),
-        pos_horiz_accuracy_m=float(msg.pos_horiz_accuracy),
-        pos_vert_accuracy_m=float(msg.pos_vert_accuracy),
+        pos_horiz_accuracy_m=_finite(msg.pos_horiz_accuracy),
+        pos_vert_accuracy_m=_finite(msg.pos_vert_accuracy),
     )
 
 

@@ -7,6 +7,8 @@ ground-station core; tests build them by hand.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass, field
 
 #: Link states shown in the status line.
@@ -17,6 +19,15 @@ LINK_LOST = "lost"
 
 #: MAV_SEVERITY names, indexed by value (0 = EMERGENCY ... 7 = DEBUG).
 SEVERITY_NAMES = ("EMERGENCY", "ALERT", "CRITICAL", "ERROR", "WARNING", "NOTICE", "INFO", "DEBUG")
+
+
+def quantized(value: float, ndigits: int) -> float:
+    """A value rounded to what a widget shows; every non-finite value is the one `math.nan`.
+
+    Widgets store their views rounded this way, so sensor noise below the display's
+    resolution compares equal and costs no repaint (and NaN equals NaN: it is one object).
+    """
+    return round(value, ndigits) + 0.0 if math.isfinite(value) else math.nan  # + 0.0: no "-0.0"
 
 
 @dataclass(frozen=True)
@@ -37,6 +48,9 @@ class StatusView:
     wp_total: int = 0
     wp_dist_m: float = float("nan")
     flight_time_s: float = 0.0
+    #: The vehicle is still starting (HEARTBEAT MAV_STATE_BOOT): nothing else in the view means anything yet.
+    booting: bool = False
+    signing: str = "UNSIGNED"  # "signed" | "UNSIGNED" | "signed: no key" (groundnav.link.signing)
 
 
 @dataclass(frozen=True)
@@ -87,10 +101,17 @@ class LogLine:
 
 @dataclass(frozen=True)
 class RatioView:
-    """One estimator test ratio (dimensionless, 1.0 is the gate)."""
+    """One aiding source's test ratio (dimensionless, 1.0 is the gate).
+
+    Attributes:
+        name: plain label ("Magnetometer").
+        value: the worst raw ratio behind it.
+        detail: the raw names and values ("mag_tr 0.40  mag_ratio 0.10"), "" when unknown.
+    """
 
     name: str
     value: float
+    detail: str = ""
 
 
 @dataclass(frozen=True)

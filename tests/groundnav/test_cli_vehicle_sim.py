@@ -5,6 +5,7 @@ import re
 import subprocess
 import sys
 import time
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
@@ -16,12 +17,14 @@ REPO = Path(__file__).resolve().parents[2]
 pytestmark = pytest.mark.e2e
 
 
-@pytest.fixture(scope="module")
-def sim_url():
+@contextmanager
+def simulator(*extra: str):
+    """Run ``vehicle-sim run`` with ``extra`` options; yields a groundnav URL to its GCS link."""
     proc = subprocess.Popen(
-        [sys.executable, "-m", "vehicle_sim", "run", "--gcs", "udpin:127.0.0.1:0", "--api", "udpin:127.0.0.1:0"],
+        [sys.executable, "-m", "vehicle_sim", "run", "--gcs", "udpin:127.0.0.1:0", "--api", "udpin:127.0.0.1:0",
+         *extra],
         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, cwd=REPO,
-    )
+    )  # fmt: skip
     try:
         port = None
         deadline = time.monotonic() + 60.0
@@ -42,6 +45,12 @@ def sim_url():
             proc.wait()
 
 
+@pytest.fixture(scope="module")
+def sim_url():
+    with simulator() as url:
+        yield url
+
+
 def run(capsys, *argv):
     code = cli.main([*argv, "--no-log"])
     out, err = capsys.readouterr()
@@ -57,6 +66,9 @@ def test_status_json_from_the_simulator(capsys, sim_url):
     assert data["gps"]["fix_type"] >= 3 and data["battery"]["voltage_v"] > 10
     assert data["estimator"]["grade"] in ("green", "amber", "red")
     assert any(name.endswith("_tr") for name in data["estimator"]["ratios"])
+    assert "ATTITUDE" in data["estimator"]["flag_names"] and data["sensors"]["health"]["3D_GYRO"] == "ok"
+    if data["vibration"]["vibration_mps2"] is not None:  # VIBRATION is slow on the GCS link
+        assert data["vibration"]["vibration_mps2"]["z"] >= 0.0 and len(data["vibration"]["clipping"]) == 3
 
 
 def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tmp_path):
@@ -68,11 +80,17 @@ def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tm
     code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
     assert code == 0, err
     got = load_mission(back)
-    assert [i.command for i in got.items] == [i.command for i in sent.items]
+    assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in sent.items]  # 3 stays 3
     for a, b in zip(sent.items, got.items):
-        if a.lat_deg == a.lat_deg and a.lat_deg != 0:
-            assert abs(a.lat_deg - b.lat_deg) < 1e-7 and abs(a.lon_deg - b.lon_deg) < 1e-7
+        assert b.params == pytest.approx(a.params, abs=1e-6, nan_ok=True)
+    assert (got.meta.cruise_speed_mps, got.meta.hover_speed_mps) == (2.0, 2.0)  # loop.plan's 2/2, not 15/5
     assert got.planned_home is not None
     assert run(capsys, "mission", "clear", "--connect", sim_url)[0] == 0
     code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "2")
     assert json.loads(out)["mission"]["state"] == "NO_MISSION"
+
+
+def test_status_says_unsigned_without_a_key(capsys, sim_url):
+    code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "1")
+    assert code == 0, err
+    assert json.loads(out)["signing"] == "UNSIGNED"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import pytest
 from hypothesis import assume, given, settings
@@ -181,9 +182,9 @@ def test_writing_a_mission_with_a_fence_is_refused(tmp_path):
 @pytest.mark.parametrize(
     ("text", "line", "fragment"),
     [
-        ("", 1, "empty file"),
+        ("", 1, "empty file: expected a 'QGC WPL 110' or 'QGC WPL 120' header"),
         ("# just a comment\n\n", 1, "empty file"),
-        ("QGC WPL 100\n0 1 0 16 0 0 0 0 0 0 0 1\n", 1, "expected header"),
+        ("QGC WPL 100\n0 1 0 16 0 0 0 0 0 0 0 1\n", 1, "expected header 'QGC WPL 110' or 'QGC WPL 120'"),
         ("\n\nwaypoints\n", 3, "expected header"),
         ("QGC WPL 110\n0 1 0 16 0 0 0 0 1 2 3\n", 2, "expected 12 fields, found 11"),
         ("QGC WPL 110\n0 1 0 16 0 0 0 0 1 2 3 1 9\n", 2, "expected 12 fields, found 13"),
@@ -224,3 +225,20 @@ def test_nan_and_large_values_survive_as_text():
     text = format_waypoints(Mission(items=(item,)))
     assert "\tnan\t1e+20\t-0.5\t1e-09\t" in text
     assert parse_waypoints(text).items == (item,)
+
+
+@pytest.mark.parametrize("name", ["loop.waypoints", "hover.waypoints"])
+def test_the_shipped_files_read_as_pymavlinks_mavwp_reads_them(name):
+    """mavwp is the cross-check, not the reader: it has no line numbers or field names in its errors."""
+    from pymavlink import mavwp
+
+    path = Path(__file__).resolve().parents[2] / "missions" / name
+    loader = mavwp.MAVWPLoader()
+    loader.load(str(path))
+    theirs = [loader.wp(i) for i in range(loader.count())]
+    mission = read_waypoints(path)
+    assert mission.planned_home is not None and len(theirs) == len(mission.items) + 1  # row 0 is home
+    for ours, wp in zip(mission.items, theirs[1:]):
+        assert (ours.command, ours.frame, ours.autocontinue) == (wp.command, wp.frame, bool(wp.autocontinue))
+        assert ours.params == pytest.approx((wp.param1, wp.param2, wp.param3, wp.param4, wp.x, wp.y, wp.z),
+                                            nan_ok=True)

@@ -3,24 +3,34 @@
 Feed it received bytes per link with :meth:`Endpoint.receive`, call
 :meth:`Endpoint.tick` often (it reads one vehicle snapshot and runs every
 timer on the wall clock you pass), and send what :meth:`Endpoint.drain`
-returns. Nothing a peer sends can raise out of :meth:`receive`: undecodable
+returns (or :meth:`Endpoint.drain_routed`, for a transport that can address
+one peer of a link: a reply meant for one ground station then reaches it alone).
+Nothing a peer sends can raise out of :meth:`receive`: undecodable
 frames, messages for another system or component, and messages a handler
-choked on are dropped and counted in :attr:`Endpoint.stats`.
+choked on are dropped and counted in :attr:`Endpoint.stats`. With a signing
+key (:mod:`vehicle_sim.mavlink.signing`) every frame sent is signed and
+:meth:`receive` lets in only what the signing policy accepts; SETUP_SIGNING
+changes the key.
 """
 
 from __future__ import annotations
 
 import logging
-from collections.abc import Sequence
+import time
+from collections.abc import Hashable, Sequence
 from dataclasses import dataclass
 
+from vehicle_sim.mavlink.budget import RequestBudget
 from vehicle_sim.mavlink.commands import CommandService
+from vehicle_sim.mavlink.ftp import FtpService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
+from vehicle_sim.mavlink.metadata import ftp_files
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Out, Sender, addressed_to_us
+from vehicle_sim.mavlink.signing import Drop, SigningPolicy, is_signed
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
 from vehicle_sim.mavlink.telemetry import BUILDERS
@@ -40,6 +50,11 @@ _MISSION_TYPES = frozenset(
     }
 )  # fmt: skip
 _PARAM_TYPES = frozenset({"PARAM_REQUEST_LIST", "PARAM_REQUEST_READ", "PARAM_SET"})
+#: Requests that cost a peer budget (answers within a transfer, heartbeats and the like do not).
+_REQUESTS = _PARAM_TYPES | {
+    "COMMAND_LONG", "COMMAND_INT", "MISSION_REQUEST_LIST", "MISSION_COUNT", "MISSION_CLEAR_ALL",
+    "MISSION_SET_CURRENT", "TIMESYNC", "PING", "SET_MODE",
+}  # fmt: skip
 #: Commands PX4 also accepts addressed to every system (target_system 0).
 _BROADCAST_COMMANDS = frozenset(
     {mav.MAV_CMD_REQUEST_AUTOPILOT_CAPABILITIES, mav.MAV_CMD_REQUEST_PROTOCOL_VERSION}
@@ -55,18 +70,23 @@ class EndpointStats:
         frames_bad: frames dropped by the decoder (bad CRC, unknown id, truncated).
         own_echo: messages carrying our own system id (a loop or an impostor).
         wrong_target: messages addressed to another system or component.
+        over_budget: requests dropped because their peer spent its budget.
         handler_errors: messages whose handler raised (a bug; logged).
         encode_errors: outgoing messages that could not be packed (a bug; logged).
         sent: messages queued for sending.
+        signing_dropped: messages refused by the signing policy (per reason in
+            :attr:`Endpoint.signing`'s ``dropped``).
     """
 
     frames_ok: int = 0
     frames_bad: int = 0
     own_echo: int = 0
     wrong_target: int = 0
+    over_budget: int = 0
     handler_errors: int = 0
     encode_errors: int = 0
     sent: int = 0
+    signing_dropped: int = 0
 
 
 class Endpoint:
@@ -76,28 +96,50 @@ class Endpoint:
         vehicle: the flight computer behind the narrow interface.
         link_kinds: one entry per link, its default stream set; links are
             addressed by index.
+        signing: the signing policy (default: no key, Unix wall clock).
+        trusted: per link, whether only this machine can reach it (where an
+            unsigned SETUP_SIGNING may install the first key); default none.
     """
 
-    def __init__(self, vehicle: Vehicle, link_kinds: Sequence[LinkKind]) -> None:
+    def __init__(
+        self,
+        vehicle: Vehicle,
+        link_kinds: Sequence[LinkKind],
+        signing: SigningPolicy | None = None,
+        trusted: Sequence[bool] | None = None,
+    ) -> None:
         self.vehicle = vehicle
         self.stats = EndpointStats()
         n = len(link_kinds)
+        self.signing = signing if signing is not None else SigningPolicy(None, time.time)
+        self._trusted = list(trusted) if trusted is not None else [False] * n
+        self._reported: set[Drop] = set()
         self._decoders = [Decoder() for _ in range(n)]
         self._streams: dict[tuple[int, int], Decoder] = {}
         self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
+        self._apply_key()
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
+        self._budget = RequestBudget()
         self._text = StatusTextService()
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
         self._params = ParamService(vehicle.params, self._text)
+        self._ftp = FtpService(ftp_files())
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
-        self._out: list[tuple[int, bytes]] = []
+        self._out: list[tuple[int, bytes, Hashable | None]] = []
 
     # ----- I/O boundary ---------------------------------------------------
 
-    def receive(self, link: int, data: bytes, now_s: float, stream: int | None = None) -> None:
+    def receive(
+        self,
+        link: int,
+        data: bytes,
+        now_s: float,
+        stream: int | None = None,
+        peer: Hashable | None = None,
+    ) -> bool:
         """Process bytes received on ``link``.
 
         Args:
@@ -106,6 +148,12 @@ class Endpoint:
             now_s: wall clock, s.
             stream: None for a datagram, else an id of the byte stream (one per
                 TCP client) so interleaved clients never share a parser.
+            peer: who sent it on that link (a UDP source address); a stream is
+                its own peer. Services tell partners apart by it.
+
+        Returns:
+            True when ``data`` held at least one message we accepted, so its
+            sender may be answered as a peer.
         """
         if stream is None:
             decoder = self._decoders[link]
@@ -115,15 +163,32 @@ class Endpoint:
         msgs = decoder.decode_datagram(data) if stream is None else decoder.decode_stream(data)
         self.stats.frames_bad += decoder.stats.frames_bad - bad_before
         self.stats.frames_ok += len(msgs)
+        if peer is None:
+            peer = stream
+        accepted = False
         for msg in msgs:
             try:
-                self._dispatch(msg, link, now_s)
+                accepted = self._dispatch(msg, link, peer, now_s) or accepted
             except Exception:  # a handler bug must not take the link down
                 self.stats.handler_errors += 1
                 log.exception("handler failed on %s", msg.get_type())
+        return accepted
+
+    @property
+    def open_streams(self) -> int:
+        """Byte-stream parsers held (one per live TCP client)."""
+        return len(self._streams)
+
+    def close_stream(self, link: int, stream: int) -> None:
+        """Free the parser of a byte stream whose connection closed."""
+        self._streams.pop((link, stream), None)
 
     def drain(self) -> list[tuple[int, bytes]]:
-        """(link, frame bytes) queued since the last call."""
+        """(link, frame bytes) queued since the last call, for every peer of the link."""
+        return [(link, frame) for link, frame, _ in self.drain_routed()]
+
+    def drain_routed(self) -> list[tuple[int, bytes, Hashable | None]]:
+        """(link, frame bytes, peer) queued since the last call; peer None = every peer."""
         out, self._out = self._out, []
         return out
 
@@ -144,19 +209,28 @@ class Endpoint:
                     self.stats.encode_errors += 1
                     log.exception("cannot encode %s", out.msg.get_type())
                     continue
-                self._out.append((target, frame))
+                self._out.append((target, frame, None if out.broadcast else out.peer))
                 self.stats.sent += 1
+
+    def _apply_key(self) -> None:
+        for link_id, encoder in enumerate(self._encoders):
+            encoder.set_signing(self.signing.key, link_id, self.signing.now_ticks)
 
     def _broadcast(self, msgs: Sequence[Message]) -> None:
         self._queue([Out(m, broadcast=True) for m in msgs], 0)
 
     # ----- receive --------------------------------------------------------
 
-    def _dispatch(self, msg: Message, link: int, now_s: float) -> None:
-        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent())
+    def _dispatch(self, msg: Message, link: int, peer: Hashable | None, now_s: float) -> bool:
+        """Handle one message; False when it was dropped as not from a peer."""
+        refused = self.signing.check(msg)
+        if refused is not None:
+            self._refuse(msg, refused)
+            return False
+        sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent(), peer)
         if sender.system_id == OWN_SYSTEM_ID:
             self.stats.own_echo += 1
-            return
+            return False
         kind = msg.get_type()
         if kind not in ("PING", "SET_MODE") and hasattr(msg, "target_system"):
             extra = _MISSION_EXTRA_COMPONENTS if kind in _MISSION_TYPES else ()
@@ -164,21 +238,52 @@ class Endpoint:
             target_component = getattr(msg, "target_component", 0)
             if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
-                return
+                return True
+        if kind in _REQUESTS:
+            # A peer the transport names is one budget whatever ids it claims.
+            budget_key = (link, sender.peer) if sender.peer is not None else (link, sender.system_id, sender.component_id)
+            if not self._budget.allow(budget_key, now_s):
+                self.stats.over_budget += 1
+                return True
         if kind == "HEARTBEAT":
-            self._heartbeat.on_heartbeat(msg, sender, now_s)
+            if self.signing.key is None or is_signed(msg):  # unsigned ones never hold off the failsafe
+                self._heartbeat.on_heartbeat(msg, sender, now_s)
+        elif kind == "SETUP_SIGNING":
+            self._on_setup_signing(msg, link)
         elif kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._queue(self._commands.on_message(msg, sender, now_s), link)
         elif kind in _MISSION_TYPES:
             self._queue(self._mission.on_message(msg, sender, now_s), link)
         elif kind in _PARAM_TYPES:
             self._queue(self._params.on_message(msg, sender, now_s), link)
+        elif kind == "FILE_TRANSFER_PROTOCOL":
+            self._queue(self._ftp.on_message(msg, sender, now_s), link)
         elif kind == "TIMESYNC":
             self._queue(on_timesync(msg, self.vehicle.snapshot().t_boot_s), link)
         elif kind == "PING":
             self._queue(on_ping(msg, sender), link)
         elif kind == "SET_MODE":
             self._on_set_mode(msg)
+        return True
+
+    def _refuse(self, msg: Message, reason: Drop) -> None:
+        """Count a frame the signing policy refused; say so once per reason."""
+        self.stats.signing_dropped += 1
+        if reason in self._reported:
+            return
+        self._reported.add(reason)
+        text = f"Signing: dropped {reason.value} {msg.get_type()} from {msg.get_srcSystem()}/{msg.get_srcComponent()}"
+        self._broadcast(self._text.build(mav.MAV_SEVERITY_WARNING, text))
+
+    def _on_setup_signing(self, msg: Message, link: int) -> None:
+        change = self.signing.on_setup_signing(msg, self._trusted[link])
+        severity = mav.MAV_SEVERITY_NOTICE if change.accepted else mav.MAV_SEVERITY_WARNING
+        if change.accepted:
+            self._reported.clear()
+        # Said under the old key, so the client that asked can still read the answer...
+        self._broadcast(self._text.build(severity, change.text))
+        if change.accepted:
+            self._apply_key()  # ...and everything after under the new one
 
     def _on_set_mode(self, msg: Message) -> None:
         """SET_MODE (legacy, no ACK): the custom mode packs PX4 main/sub."""
@@ -208,7 +313,7 @@ class Endpoint:
     # ----- periodic -------------------------------------------------------
 
     def tick(self, now_s: float) -> None:
-        """Run timers: heartbeat, events, mission protocol, telemetry streams.
+        """Run timers: heartbeat, events, mission protocol, parameter lists, telemetry streams.
 
         Args:
             now_s: wall clock, s.
@@ -225,6 +330,7 @@ class Endpoint:
         if heartbeat is not None:
             self._broadcast([heartbeat])
         self._queue(self._mission.on_tick(snap, now_s), 0)
+        self._queue(self._params.on_tick(now_s), 0)
         for link, scheduler in self._schedulers.items():
             for msg_id in scheduler.due(now_s):
                 try:

@@ -83,7 +83,7 @@ def main(args: argparse.Namespace) -> int:
     from vehicle_sim.replay.metrics import compare
     from vehicle_sim.replay.plots import PlotsUnavailable, write_plots
     from vehicle_sim.nav.profile import ProfileError
-    from vehicle_sim.replay.run import replay
+    from vehicle_sim.replay.run import replay, warm_up
     from vehicle_sim.replay.tuning import tune
 
     if args.estimator == "ekf" and args.attitude != "error15":
@@ -114,6 +114,7 @@ def main(args: argparse.Namespace) -> int:
     for kind, attitude in runs:
         print(f"replaying with {kind} ({attitude}) ...", file=sys.stderr, flush=True)
         try:
+            warm_up(log, kind, attitude)  # so x_realtime holds no kernel compilation
             result = replay(log, kind, attitude, args.t_from_s, args.t_to_s, tuning.config)
         except LogReadError as exc:
             return _error(str(exc))

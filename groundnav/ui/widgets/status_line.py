@@ -3,15 +3,19 @@
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 from rich.text import Text
 from textual.reactive import reactive
 from textual.widget import Widget
 
-from groundnav.ui.views import LINK_LOST, LINK_OK, LINK_WAITING, StatusView
+from groundnav.ui.views import LINK_LOST, LINK_OK, LINK_WAITING, StatusView, quantized
 
 GRADE_STYLE = {"green": "bold green", "amber": "bold yellow", "red": "bold red"}
 GPS_FIX_NAMES = {0: "no GPS", 1: "no fix", 2: "2D", 3: "3D", 4: "DGPS", 5: "RTK float", 6: "RTK fixed"}
+#: Shown instead of the vehicle's fields while it heartbeats MAV_STATE_BOOT (the simulator's
+#: first run compiles its kernels for about a minute; its mode, GPS and battery mean nothing yet).
+BOOTING_TEXT = "vehicle starting (compiling, first run only)"
 
 
 def _num(value: float, fmt: str, unit: str) -> str:
@@ -26,8 +30,9 @@ def format_flight_time(seconds: float) -> str:
     return f"{h}:{m:02d}:{sec:02d}" if h else f"{m}:{sec:02d}"
 
 
-def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
-    """(text, style) per field, in priority order; `short` drops the labels a reader can do without."""
+def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, str]]:
+    """(text, style) per field, in priority order; `short` drops the labels a reader can do without,
+    `sign` False the link's signing state (the last thing given up for room)."""
     if v.link_state == LINK_OK:
         loss = f"LINK {v.link_loss_pct:.0f}%" + ("" if short else " loss")
         link = (loss, "green" if v.link_loss_pct < 10 else "yellow")
@@ -37,6 +42,8 @@ def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
         link = ("LINK waiting", "yellow")
     else:
         link = ("OFFLINE" if short else "OFFLINE (planning)", "dim")
+    if v.booting:
+        return [link, (BOOTING_TEXT, "bold yellow")]
     fix = GPS_FIX_NAMES.get(v.gps_fix_type, str(v.gps_fix_type))
     gps = f"GPS {fix}({v.satellites})" if short else f"GPS {fix} {v.satellites} sats"
     low = math.isfinite(v.battery_pct) and v.battery_pct < 25
@@ -44,8 +51,11 @@ def _fields(v: StatusView, short: bool) -> list[tuple[str, str]]:
     if short:  # "15.9V 71%" says what it is; an unknown battery still needs its label
         bat = bat.removeprefix("BAT ") if math.isfinite(v.battery_v) else "BAT -"
     wp = f"WP {v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}" if v.wp_total > 0 and v.wp_current >= 0 else "WP -"
+    signed = (v.signing, "green" if v.signing == "signed" else "bold yellow")
+    signing = [signed] if v.link_state == LINK_OK and sign else []
     return [
         link,
+        *signing,
         (v.mode, "bold"),
         ("ARMED", "bold red") if v.armed else ("disarmed", "green"),
         (gps, "green" if v.gps_fix_type >= 3 else "yellow"),
@@ -69,8 +79,8 @@ def status_text(v: StatusView, width: int = 0, mission_note: str = "") -> Text:
     """Render a status view as one line that fits `width` cells when it can.
 
     The full wording is used when it fits; otherwise labels shorten ("GPS 3D(14)"
-    for "GPS 3D 14 sats") and the separators narrow, so no field is lost at 80
-    columns. `mission_note` ("not uploaded"...) is added last, only if there is room.
+    for "GPS 3D 14 sats"), the separators narrow and, last, the signing state
+    ("signed"/"UNSIGNED") goes, so no flight field is lost at 80 columns. `mission_note` ("not uploaded"...) is added last, only if there is room.
 
     Args:
         v: The vehicle state.
@@ -78,9 +88,10 @@ def status_text(v: StatusView, width: int = 0, mission_note: str = "") -> Text:
         mission_note: The planner's mission state, "" for none.
     """
     note = [(f"● {mission_note}", "bold yellow")] if mission_note else []
-    attempts = [(short, sep, extra) for extra in (note, []) for short, sep in ((False, " | "), (True, " | "), (True, "  "))]
-    for short, sep, extra in attempts:
-        text = _join(_fields(v, short) + extra, sep)
+    forms = ((False, " | ", True), (True, " | ", True), (True, "  ", True), (True, "  ", False))
+    attempts = [(short, sep, sign, extra) for extra in (note, []) for short, sep, sign in forms]
+    for short, sep, sign, extra in attempts:
+        text = _join(_fields(v, short, sign) + extra, sep)
         if not width or text.cell_len <= width:
             return text
     return text
@@ -94,6 +105,12 @@ class StatusLine(Widget):
     """
 
     status: reactive[StatusView] = reactive(StatusView)
+
+    def validate_status(self, v: StatusView) -> StatusView:
+        """Keep only what the line shows (the heartbeat age is the banner's; figures to their digits)."""
+        return replace(v, heartbeat_age_s=math.nan, link_loss_pct=quantized(v.link_loss_pct, 0),
+                       battery_v=quantized(v.battery_v, 1), battery_pct=quantized(v.battery_pct, 0),
+                       wp_dist_m=quantized(v.wp_dist_m, 0))
     #: The planner's mission state ("not uploaded", "modified since upload"), "" when in step.
     mission_note: reactive[str] = reactive("")
 

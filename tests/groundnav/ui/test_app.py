@@ -138,6 +138,9 @@ async def test_help_lists_every_binding_and_the_command_vocabulary():
         del text  # the tables render lazily; check the data the screen was built from
         keys = {desc for _, group in app.screen.key_groups for _, desc in group}
         assert {"Arm", "Add", "Undo", "Upload", "Search", "Quit", "Command"} <= keys
+        names = {key: desc for _, group in app.screen.key_groups for key, desc in group}
+        assert names[":"] == "Command" and names["? / f10"] == "Help" and names["/"] == "Search"
+        assert not [k for k in names if any(word in k for word in ("question_mark", "colon", "slash"))]
         await pilot.press("escape")
         assert not isinstance(app.screen, HelpScreen)
 
@@ -190,3 +193,19 @@ async def test_a_failing_snapshot_is_reported_once_and_the_app_keeps_running():
         assert app.messages_log.lines_added == 1
         await pilot.press("2")
         assert app.switcher.current == "plan"
+
+
+async def test_the_demo_quit_dialog_says_the_simulator_stops_with_the_vehicle_in_the_air():
+    from dataclasses import replace
+
+    from tests.groundnav.ui.frozen import flying_snapshot
+
+    for stops, says, never in ((True, "Quitting stops the simulator", "keeps flying"), (False, "keeps flying", "simulator")):
+        app = GroundnavApp(session=ScriptedSession(flying_snapshot()), quit_stops_vehicle=stops)
+        async with app.run_test(size=(80, 24)) as pilot:
+            await pilot.pause(0.15)
+            await pilot.press("ctrl+q")
+            detail = app.screen.detail
+            assert isinstance(app.screen, ConfirmDialog) and "ARMED at 5.0 m in MISSION" in detail
+            assert says in detail and never not in detail
+            await pilot.press("n")
