@@ -49,6 +49,9 @@ SEV_ERROR, SEV_WARNING, SEV_INFO = 3, 4, 6
 
 PANES = ("fly", "plan", "health", "params")
 
+#: NAV_DLL_ACT values (PX4): what the vehicle does when the ground station goes silent.
+_DLL_ACTIONS = {1: "holds", 2: "returns to launch", 3: "lands"}
+
 #: Confirmation questions for motor-moving commands.
 _QUESTIONS = {
     "arm": "ARM the motors",
@@ -375,13 +378,25 @@ class GroundnavApp(App[None]):
                              "flight ends where it is, nothing lands it. Land first (l on the fly screen) to end it on the ground.")
             else:
                 lines.append(f"The vehicle is ARMED{where} in {status.mode}: it keeps flying that mode without a "
-                             "ground station, until its data-link-loss failsafe (NAV_DLL_ACT) acts.")
+                             f"ground station, {self._link_loss_action()}.")
         if self.plan.transfer_busy:
             lines.append("A mission transfer is running: the vehicle keeps its old mission or a partial one.")
         unsaved = self.plan.discard_question()
         if unsaved:
             lines.append(f"Quitting discards {unsaved} (ctrl+s saves them).")
         return " ".join(lines)
+
+    def _link_loss_action(self) -> str:
+        """What the vehicle's link-loss failsafe will do, from its parameters when downloaded."""
+        params = {p.name: p.value for p in self.snapshot.params}
+        action = params.get("NAV_DLL_ACT")
+        if action is None:
+            return "until its data-link-loss failsafe (NAV_DLL_ACT) acts"
+        what = _DLL_ACTIONS.get(int(action), f"action {int(action)}")
+        if int(action) == 0:
+            return "for good: its link-loss failsafe is off (NAV_DLL_ACT 0)"
+        after = params.get("COM_DL_LOSS_T")
+        return f"then {what} after {after:g} s (NAV_DLL_ACT {int(action)})" if after is not None else f"then {what} (NAV_DLL_ACT {int(action)})"
 
     async def action_quit(self) -> None:
         """Quit (ctrl+q); asks first, saying what happens, while armed, transferring or with unsaved edits."""

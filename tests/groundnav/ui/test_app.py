@@ -209,3 +209,18 @@ async def test_the_demo_quit_dialog_says_the_simulator_stops_with_the_vehicle_in
             assert isinstance(app.screen, ConfirmDialog) and "ARMED at 5.0 m in MISSION" in detail
             assert says in detail and never not in detail
             await pilot.press("n")
+
+
+async def test_the_quit_dialog_names_the_vehicles_link_loss_action_when_its_parameters_are_known():
+    from dataclasses import replace
+
+    from groundnav.ui.views import ParamView
+    from tests.groundnav.ui.frozen import flying_snapshot
+
+    snap = flying_snapshot()
+    snap = replace(snap, params=(*snap.params, ParamView("NAV_DLL_ACT", 2.0, is_int=True), ParamView("COM_DL_LOSS_T", 10.0, is_int=True)))
+    app = GroundnavApp(session=ScriptedSession(snap))
+    async with app.run_test(size=(80, 24)) as pilot:
+        await pilot.pause(0.15)
+        await pilot.press("ctrl+q")
+        assert "then returns to launch after 10 s (NAV_DLL_ACT 2)" in app.screen.detail
