@@ -16,7 +16,7 @@ from groundnav.formats.params import ParamFileError, read_params, write_params
 from groundnav.ui.screens.param_diff import ParamChange, ParamDiffScreen
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import ParamView
-from groundnav.ui.widgets.edit_field import EditField
+from groundnav.ui.widgets.edit_field import EditField, KeysInOrder
 from groundnav.ui.widgets.file_picker import FilePicker
 
 PARAM_SUFFIXES = (".params", ".param", ".parm", ".txt")
@@ -45,6 +45,10 @@ def same_value(a: float, b: float) -> bool:
 
 def _fmt(p: ParamView) -> str:
     return str(int(p.value)) if p.is_int else f"{p.value:.6g}"
+
+
+class ParamsTable(KeysInOrder, DataTable):
+    """The parameter list; keys typed right after `e` reach the edit field it opens."""
 
 
 class ParamsPane(Vertical):
@@ -84,8 +88,8 @@ class ParamsPane(Vertical):
     def compose(self) -> ComposeResult:
         """Search field, table, edit field, status."""
         yield EditField(placeholder="/ search parameters (substring)", id="params-search")
-        yield DataTable(cursor_type="row", zebra_stripes=True, id="params-table")
-        yield EditField(id="params-edit", classes="hidden")
+        yield ParamsTable(cursor_type="row", zebra_stripes=True, id="params-table")
+        yield EditField(id="params-edit", classes="hidden", select_on_focus=False)
         yield Label(self._message, id="params-status")
 
     def on_mount(self) -> None:
@@ -156,9 +160,7 @@ class ParamsPane(Vertical):
         self._editing = name
         edit = self.query_one("#params-edit", Input)
         edit.border_title = f"{name} (Enter to send, Esc to cancel)"
-        edit.value = _fmt(self.params[name])
-        edit.remove_class("hidden")
-        edit.focus()
+        edit.open(_fmt(self.params[name]))
 
     def on_data_table_row_selected(self, event: DataTable.RowSelected) -> None:
         """Enter on a row edits it."""

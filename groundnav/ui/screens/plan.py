@@ -106,7 +106,7 @@ class PlanPane(Vertical):
             yield MissionTable(id="plan-table")
             yield LocalMap(id="plan-map")
         yield Static(id="plan-error")
-        yield EditField(id="plan-edit", classes="hidden")
+        yield EditField(id="plan-edit", classes="hidden", select_on_focus=False)
         with Horizontal(id="plan-transfer"):
             yield ProgressBar(total=1.0, show_eta=False, id="plan-progress")
             yield Label("no transfer yet", id="plan-result")
@@ -335,9 +335,7 @@ class PlanPane(Vertical):
         edit = self.query_one("#plan-edit", Input)
         edit.placeholder = prompt
         edit.border_title = prompt
-        edit.value = value
-        edit.remove_class("hidden")
-        edit.focus()
+        edit.open(value)
 
     def action_edit(self) -> None:
         """Edit the cell under the cursor."""

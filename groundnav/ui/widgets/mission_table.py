@@ -13,13 +13,14 @@ from textual.widgets import DataTable
 
 from groundnav.model.mission import MissionItem, MissionValidationError
 from groundnav.ui.mission_edit import COLUMNS, cell_text, column_label
+from groundnav.ui.widgets.edit_field import KeysInOrder
 
 #: Style of a cell holding an invalid value or rejected text.
 ERROR_STYLE = "bold white on red"
 RANGE_STYLE = "on grey30"
 
 
-class MissionTable(DataTable):
+class MissionTable(KeysInOrder, DataTable):
     """One row per mission item, one column per editable field.
 
     The table never edits the mission itself: Enter on a cell posts `EditRequested`

@@ -116,3 +116,12 @@ async def test_a_fast_burst_of_keys_edits_the_value_as_typed():
         await pilot.press("e")
         await send_burst(pilot, app, "end", "backspace", "backspace", "backspace", "6", ".", "5", "left", "left", "backspace", "1", "enter")
         assert session.param_sets[-1] == ("MIS_TAKEOFF_ALT", 1.5)
+
+
+async def test_keys_typed_with_the_edit_key_in_one_burst_reach_the_field():
+    """`e` and the value in one burst: the keys after `e` were already on their way to the table."""
+    app, session = params_app()
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.pause()
+        await send_burst(pilot, app, "e", "backspace", "7", ".", "5", "enter")
+        assert session.param_sets == [("MIS_TAKEOFF_ALT", 7.5)]

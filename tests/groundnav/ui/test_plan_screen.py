@@ -462,3 +462,14 @@ async def test_a_position_off_the_earth_is_pointed_at_not_measured():
         text = summary(app)
         assert "item 1 is not on Earth" in text and " m  ~" not in text
         assert plan.editor.stats().bad_item == 1
+
+
+async def test_a_cell_edit_typed_in_one_burst_is_applied_as_typed():
+    from tests.groundnav.ui.test_params_screen import send_burst
+
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "right", "right", "right")  # the alt column
+        await send_burst(pilot, app, "e", "backspace", "2", "2", ".", "5", "enter")
+        assert plan.editor.items[0].alt_m == 22.5
