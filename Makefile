@@ -5,7 +5,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: demo test bench clean
+.PHONY: demo test bench soak clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -21,6 +21,11 @@ test: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/vehicle-sim bench
+
+# One hour of `vehicle-sim run --speed 8` under a ground station (tests/soak.py): exits 1
+# if RSS grows 5 % or more, a heartbeat gap exceeds 1.5 s or a telemetry rate drifts > 10 %.
+soak: $(STAMP)
+	$(BIN)/python -m tests.soak --duration-s 3600 --speed 8 --json soak.json
 
 clean:
 	rm -rf $(VENV) build *.egg-info .pytest_cache
