@@ -32,7 +32,10 @@ import tempfile
 import threading
 import time
 from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
+from typing import IO
 
 from groundnav.config import load_config, with_overrides
 from groundnav.link import messages as mav
@@ -48,7 +51,7 @@ HEARTBEAT_GAP_MAX_S = 1.5
 RATE_DEVIATION_MAX = 0.10
 
 
-def _free_udp_port() -> int:
+def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
@@ -106,29 +109,50 @@ def _run_command(station: Station, request) -> bool:
     return result is not None and result.ok
 
 
+@contextmanager
+def vehicle_sim(*args: str) -> Iterator[tuple[subprocess.Popen, IO[bytes]]]:
+    """`vehicle-sim run ARGS` and its output file; stopped on exit with its process group
+    (so the child that compiles the kernels stops with it)."""
+    log = tempfile.TemporaryFile()
+    vehicle = subprocess.Popen([sys.executable, "-m", "vehicle_sim", "run", *args], stdin=subprocess.DEVNULL,
+                               stdout=log, stderr=subprocess.STDOUT, start_new_session=True)  # fmt: skip
+    try:
+        yield vehicle, log
+    finally:
+        os.killpg(vehicle.pid, signal.SIGTERM)
+        try:
+            vehicle.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            os.killpg(vehicle.pid, signal.SIGKILL)
+        log.close()
+
+
+def boot_error(station: Station, vehicle: subprocess.Popen, log: IO[bytes], timeout_s: float) -> str | None:
+    """None once the vehicle streams positions (the boot heartbeat comes first, telemetry once
+    the kernels are compiled); else what went wrong with the vehicle's last output."""
+    booted = station.wait_vehicle(180.0) == 1 and station.wait_for(
+        1, lambda snap: snap.lat_deg is not None, timeout_s) is not None  # fmt: skip
+    if booted and vehicle.poll() is None:
+        return None
+    log.seek(0)
+    return f"no telemetry within {timeout_s:.0f} s; vehicle-sim said: {log.read().decode()[-2000:]}"
+
+
 def soak(
     duration_s: float, speed: float, window_s: float, cycle_s: float, flood_hz: float, boot_timeout_s: float = 900.0
 ) -> dict:
     """Run the soak; returns the figures (see the module docstring)."""
-    gcs_port, api_port = _free_udp_port(), _free_udp_port()
-    command = [sys.executable, "-m", "vehicle_sim", "run", "--speed", str(speed),
-               "--gcs", f"udpout:127.0.0.1:{gcs_port}", "--api", f"udpin:127.0.0.1:{api_port}"]  # fmt: skip
-    log = tempfile.TemporaryFile()
-    # Its own process group, so its kernel-compiling child is stopped with it.
-    vehicle = subprocess.Popen(command, stdin=subprocess.DEVNULL, stdout=log, stderr=subprocess.STDOUT,
-                               start_new_session=True)  # fmt: skip
+    gcs_port, api_port = free_udp_port(), free_udp_port()
     config = with_overrides(load_config(None), link={"url": f"udpin:127.0.0.1:{gcs_port}"}, log={"enabled": False})
     stop = threading.Event()
     flood_sent = [0]
-    try:
-        with Station.open(config, log_name="soak") as station:
-            # The boot heartbeat comes first; telemetry once the kernels are compiled.
-            booted = station.wait_vehicle(180.0) == 1 and station.wait_for(
-                1, lambda snap: snap.lat_deg is not None, boot_timeout_s) is not None  # fmt: skip
-            if not booted or vehicle.poll() is not None:
-                log.seek(0)
-                return {"error": f"no telemetry within {boot_timeout_s:.0f} s",
-                        "vehicle_output": log.read().decode()[-2000:]}  # fmt: skip
+    with vehicle_sim("--speed", str(speed), "--gcs", f"udpout:127.0.0.1:{gcs_port}",
+                     "--api", f"udpin:127.0.0.1:{api_port}") as (vehicle, log), \
+            Station.open(config, log_name="soak") as station:  # fmt: skip
+        try:
+            error = boot_error(station, vehicle, log, boot_timeout_s)
+            if error is not None:
+                return {"error": error}
             recorder = _Recorder()
             station.link.subscribe(recorder)
             here = station.snapshot(1)
@@ -163,14 +187,8 @@ def soak(
                 time.sleep(min(0.2, max(0.0, min(next_window, next_cycle) - time.monotonic())))
             with recorder.lock:
                 beats = list(recorder.heartbeats)
-    finally:
-        stop.set()
-        os.killpg(vehicle.pid, signal.SIGTERM)
-        try:
-            vehicle.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(vehicle.pid, signal.SIGKILL)
-        log.close()
+        finally:
+            stop.set()
     gaps = [b - a for a, b in zip(beats, beats[1:])]
     rss = [w["rss_mb"] for w in windows if w["rss_mb"] is not None]
     steady = windows[1:]  # the first window holds the take-off and the mode changes
