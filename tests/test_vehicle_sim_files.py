@@ -120,3 +120,16 @@ def test_a_failed_write_keeps_the_old_file(tmp_path):
 def test_unreadable_file_is_a_value_error_naming_file_and_line():
     error = UnreadableFile("m.plan", "nested deeper than 64 levels", line=3)
     assert isinstance(error, ValueError) and str(error) == "m.plan:3: nested deeper than 64 levels"
+
+
+def test_campaign_and_nav_profile_files_are_bounded_too(tmp_path):
+    from vehicle_sim.campaign.spec import load as load_campaign
+    from vehicle_sim.nav.profile import ProfileError
+    from vehicle_sim.nav.profile import load as load_profile
+
+    deep = tmp_path / "deep.toml"
+    deep.write_text("a = " + DEEP)
+    with pytest.raises(ConfigError, match="nested deeper than 64 levels"):
+        load_campaign(deep)
+    with pytest.raises(ProfileError, match="not a regular file"):
+        load_profile(zero_link(tmp_path, "z.toml"))

@@ -38,6 +38,7 @@ import numpy as np
 
 from vehicle_sim.evaluation import runner, scenarios
 from vehicle_sim.evaluation.scenarios import EvalScenario
+from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
 from vehicle_sim.scenario import GpsJump, GpsLoss, GustEvent, MagDisturbance
 from vehicle_sim.world.config import ConfigError
 from vehicle_sim.world.world import WorldConfig
@@ -304,10 +305,13 @@ def load(path_or_name: str | Path) -> Campaign:
     if not path.suffix and not path.exists():
         path = CAMPAIGN_DIR / f"{path_or_name}.toml"
     try:
-        raw = path.read_bytes()
-        data = tomllib.loads(raw.decode())
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "toml")
+        data = tomllib.loads(text)
+    except (OSError, tomllib.TOMLDecodeError) as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from None
+    except UnreadableFile as exc:
+        raise ConfigError(str(exc)) from None
     where = str(path)
     unknown = sorted(set(data) - _KEYS)
     if unknown:
@@ -337,7 +341,7 @@ def load(path_or_name: str | Path) -> Campaign:
         name=str(data.get("name", path.stem)),
         description=str(data.get("description", "")),
         source=where,
-        digest=hashlib.sha256(raw).hexdigest(),
+        digest=hashlib.sha256(text.encode()).hexdigest(),
         scenario=scenario,
         seed=seed,
         runs=runs,

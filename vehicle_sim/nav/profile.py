@@ -29,6 +29,7 @@ from types import MappingProxyType
 
 import numpy as np
 
+from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
 from vehicle_sim.nav.config import NavConfig
 
 PROFILES_DIR = Path(__file__).with_name("profiles")
@@ -115,12 +116,15 @@ def load(name_or_path: str | Path) -> Profile:
         path = Path(name_or_path)
         name = path.stem
     try:
-        text = path.read_text()
+        text = read_text(path, MAX_SETTINGS_BYTES)
+        check_structure(text, str(path), "toml")
     except FileNotFoundError:
         known = ", ".join(BUILTIN)
         raise ProfileError(f"profile {name_or_path}: no such profile ({known}) or file") from None
-    except (OSError, UnicodeDecodeError) as exc:
+    except OSError as exc:
         raise ProfileError(f"profile {path}: cannot read it ({exc})") from None
+    except UnreadableFile as exc:
+        raise ProfileError(f"profile {exc}") from None
     return parse(text, name, str(path))
 
 
