@@ -104,6 +104,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sim-log", type=Path, default=Path("logs") / "demo-vehicle-sim.log", help="where the simulator's output goes")
     p.add_argument("--log-dir", type=Path, default=Path("logs"), help="tlog directory")
     p.add_argument("--no-log", action="store_true", help="record no tlog")
+    p.add_argument("--signing-key", type=Path, default=None, metavar="FILE",
+                   help="sign the link on both sides with this key file (see groundnav status --help)")
     p.add_argument("sim_args", nargs=argparse.REMAINDER, help="after --: more `vehicle-sim run` options (--wind, --seed ...)")
     p.set_defaults(func=run_demo)
 
@@ -118,6 +120,7 @@ def demo_app(
     sim_log: Path | None,
     log_enabled: bool,
     log_dir: Path,
+    signing_key: Path | None = None,
 ) -> Iterator[tuple[GroundnavApp, subprocess.Popen]]:
     """The simulator subprocess and a TUI connected to it; leaving stops both.
 
@@ -130,6 +133,7 @@ def demo_app(
         sim_log: File for the simulator's output (None: discarded).
         log_enabled: Record a tlog.
         log_dir: Where the tlog goes.
+        signing_key: Key file both sides sign with (None: no signing).
 
     Yields:
         (the app, not yet running; the simulator process).
@@ -149,9 +153,17 @@ def demo_app(
     mission = load_initial_mission(mission_path)
     config = with_overrides(
         load_config(None),
-        link={"url": f"udpin:127.0.0.1:{port}"},
+        link={"url": f"udpin:127.0.0.1:{port}", "signing_key": "" if signing_key is None else str(signing_key)},
         log={"enabled": log_enabled, "log_dir": str(log_dir)},
     )
+    if signing_key is not None:
+        from groundnav.link.signing import SigningKeyError, load_key
+
+        try:
+            load_key(signing_key)  # before the simulator starts, so the error is the key's
+        except SigningKeyError as exc:
+            raise CommandFailed(str(exc)) from None
+        sim_args = [*sim_args, "--signing-key", str(signing_key)]
     if sim_log is not None:
         sim_log.parent.mkdir(parents=True, exist_ok=True)
     # The simulator starts before any thread of ours exists (preexec_fn is only safe then).
@@ -175,7 +187,8 @@ def run_demo(args: argparse.Namespace) -> int:
     """Entry point of `groundnav demo`."""
     extra = [a for a in args.sim_args if a != "--"]
     mission_path = args.mission or find_loop_mission()
-    with demo_app(args.port, args.api_port, args.speed, mission_path, extra, args.sim_log, not args.no_log, args.log_dir) as (app, proc):
+    with demo_app(args.port, args.api_port, args.speed, mission_path, extra, args.sim_log, not args.no_log, args.log_dir,
+                  args.signing_key) as (app, proc):
         def on_signal(*_: object) -> None:
             # SIGTERM, or SIGHUP when the terminal closes: the simulator goes first, whatever
             # state the screen is in; a TUI that lost its terminal may never finish exiting.

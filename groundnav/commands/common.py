@@ -109,7 +109,13 @@ def connect(args: argparse.Namespace, log_name: str) -> Iterator[tuple[Station, 
         sysid = station.wait_vehicle(wait_s, args.sysid)
         if sysid is None:
             who = "a vehicle" if args.sysid is None else f"vehicle {args.sysid}"
-            raise CommandFailed(f"no heartbeat from {who} on {config.link.url} within {wait_s:.0f} s")
+            signing = station.link.signing
+            why = ""
+            if signing.rejected:
+                why = f"; {signing.rejected} frames failed the signature check: is --signing-key the vehicle's key?"
+            elif signing.key is not None:
+                why = "; a vehicle that signs with another key neither answers nor is heard"
+            raise CommandFailed(f"no heartbeat from {who} on {config.link.url} within {wait_s:.0f} s{why}")
         if not station.link.signing.may_send:
             raise CommandFailed(
                 f"vehicle {sysid} signs its messages and we have no key: pass --signing-key FILE "

@@ -87,3 +87,10 @@ def test_signing_setup_installs_a_key_the_state_dir_keeps(capsys, tmp_path):
         assert run(capsys, "status", "--connect", url, "--wait", "5")[0] == 1
         code, out, err = run(capsys, "status", "--json", "--connect", url, "--signing-key", str(key), "--settle", "1")
         assert code == 0 and json.loads(out)["signing"] == "signed"
+
+
+def test_with_another_key_the_vehicle_ignores_groundnav_and_groundnav_says_why(capsys, signed_sim, tmp_path):
+    url, _ = signed_sim
+    wrong = _key_file(tmp_path, "not the vehicle's passphrase")
+    code, _, err = run(capsys, "status", "--connect", url, "--signing-key", str(wrong), "--wait", "2")
+    assert code == 1 and "signs with another key" in err

@@ -171,3 +171,12 @@ def test_without_a_key_nothing_is_sent_to_a_vehicle_that_signs():
 def test_a_key_file_problem_is_a_link_error(tmp_path):
     with pytest.raises(LinkError, match="chmod 600"):
         open_link(LinkConfig(url="udpin:127.0.0.1:0", signing_key=str(_key_file(tmp_path, mode=0o644))))
+
+
+def test_every_link_command_takes_the_key_and_refuses_a_readable_one(tmp_path, capsys):
+    from groundnav import cli
+
+    bad = str(_key_file(tmp_path, mode=0o644))
+    for argv in (["status"], ["arm"], ["mission", "clear"], ["signing", "setup", "--key", bad], ["demo"]):
+        code = cli.main([*argv, "--signing-key", bad, "--no-log", *(["--port", "0"] if argv == ["demo"] else [])])
+        assert code == 1 and "chmod 600" in capsys.readouterr().err, argv

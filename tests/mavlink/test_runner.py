@@ -126,3 +126,18 @@ def test_run_refuses_a_port_in_use_and_a_key_file_others_can_read(tmp_path, caps
     key.chmod(0o644)
     assert main(["run", "--signing-key", str(key), "--gcs", "udpin:127.0.0.1:0"]) == 2
     assert "too open" in capsys.readouterr().err
+
+
+def test_status_line_says_signed_and_counts_refusals_per_reason():
+    from vehicle_sim.mavlink.signing import SigningPolicy, key_from_passphrase
+
+    link = _link()
+    runner = Runner(ScriptedVehicle(), [link], [LinkKind.GCS], 1.0, io.StringIO(),
+                    SigningPolicy(key_from_passphrase("p"), time.time))
+    arm = mav.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
+    try:
+        runner.endpoint.receive(0, Encoder(255, 190).pack(arm), 0.0)
+        line = runner.status_line(0.0)
+    finally:
+        link.close()
+    assert line.endswith(" signed refused=1 (1 unsigned)")

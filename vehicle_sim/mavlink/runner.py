@@ -143,8 +143,16 @@ class Runner:
             f" {snap.mode.name} {'ARMED' if snap.armed else 'disarmed'}"
             f" alt={snap.alt_rel_m:5.1f}m item={snap.mission_seq} {snap.mission_state.name}"
             f" gcs_hb={gcs} rx={stats.frames_ok} bad={stats.frames_bad} tx={stats.sent}"
-            + ("" if self.endpoint.signing.key is None else f" signed refused={stats.signing_dropped}")
+            + self._signing_status()
         )
+
+    def _signing_status(self) -> str:
+        """`` signed refused=N (n reason, ...)`` with a key, else nothing."""
+        signing = self.endpoint.signing
+        if signing.key is None:
+            return ""
+        reasons = ", ".join(f"{n} {reason.value}" for reason, n in signing.dropped.items() if n)
+        return f" signed refused={self.endpoint.stats.signing_dropped}" + (f" ({reasons})" if reasons else "")
 
     def _receive(self, now_s: float) -> None:
         socks = self._sockets()
