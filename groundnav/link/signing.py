@@ -54,7 +54,7 @@ def load_key(path: str | Path) -> bytes:
     """
     path = Path(path).expanduser()
     try:
-        fd = os.open(path, os.O_RDONLY)
+        fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK)  # a FIFO must not hang us
         try:
             info = os.fstat(fd)  # the file we read is the file we checked
             if not stat.S_ISREG(info.st_mode):

@@ -180,3 +180,12 @@ def test_every_link_command_takes_the_key_and_refuses_a_readable_one(tmp_path, c
     for argv in (["status"], ["arm"], ["mission", "clear"], ["signing", "setup", "--key", bad], ["demo"]):
         code = cli.main([*argv, "--signing-key", bad, "--no-log", *(["--port", "0"] if argv == ["demo"] else [])])
         assert code == 1 and "chmod 600" in capsys.readouterr().err, argv
+
+
+def test_a_fifo_named_as_the_key_is_refused_without_hanging(tmp_path):
+    import os
+
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo, 0o600)
+    with pytest.raises(SigningKeyError, match="not a regular file"):
+        load_key(fifo)

@@ -239,3 +239,11 @@ def test_without_a_key_unsigned_and_signed_frames_both_get_in():
     out = _deliver(h, _client(key_from_passphrase("whatever")), disarm)
     assert not h.vehicle.armed and not any(f[2] & mav.MAVLINK_IFLAG_SIGNED for _, f in h.raw)
     assert Decoder().decode_datagram(h.raw[-1][1]) and of_type(out, "COMMAND_ACK")
+
+
+def test_a_fifo_or_device_named_as_the_key_is_refused_without_hanging(tmp_path):
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo, 0o600)
+    for path in (fifo, tmp_path):
+        with pytest.raises(KeyFileError, match="not a regular file|Is a directory"):
+            read_key_file(path)

@@ -58,15 +58,16 @@ def read_key_file(path: Path) -> bytes:
         KeyFileError: missing, unreadable, readable by group or others (like ssh), or empty.
     """
     try:
-        info = path.stat()
-        if not stat.S_ISREG(info.st_mode):
-            raise KeyFileError(f"signing key {path}: not a regular file")
-        if info.st_mode & 0o077:
-            raise KeyFileError(
-                f"signing key {path}: permissions {stat.S_IMODE(info.st_mode):04o} are too open "
-                f"(readable by others); run chmod 600 {path}"
-            )
-        with path.open("rb") as f:
+        # O_NONBLOCK: a FIFO named as the key must not hang the start
+        with os.fdopen(os.open(path, os.O_RDONLY | os.O_NONBLOCK), "rb") as f:
+            info = os.fstat(f.fileno())  # the file checked is the file read
+            if not stat.S_ISREG(info.st_mode):
+                raise KeyFileError(f"signing key {path}: not a regular file")
+            if info.st_mode & 0o077:
+                raise KeyFileError(
+                    f"signing key {path}: permissions {stat.S_IMODE(info.st_mode):04o} are too open "
+                    f"(readable by others); run chmod 600 {path}"
+                )
             first = f.readline(4096)
     except OSError as exc:
         raise KeyFileError(f"signing key {path}: {exc.strerror}") from None
