@@ -1,8 +1,9 @@
 """The campaign end to end on LocalClusters: the table, the summary, determinism across worker counts, resume.
 
 One 4-run campaign of the smoke file cut to 10 simulated seconds is flown
-twice: on a 2-worker cluster in one go, and on a 1-worker cluster interrupted
-(Ctrl-C, as KeyboardInterrupt) after its first run and resumed.
+twice: on the engine's own 2-worker LocalCluster in one go, and on a running
+1-worker cluster reached by address (as ``--scheduler``), interrupted (Ctrl-C,
+as KeyboardInterrupt) after its first run and resumed.
 """
 
 from __future__ import annotations
@@ -81,13 +82,16 @@ def test_one_worker_interrupted_and_resumed_flies_each_run_once_and_matches_two_
     def stop(run):
         raise KeyboardInterrupt
 
-    first = engine.run_campaign(campaign, RUNS, tmp_path, workers=1, plots_wanted=False, on_result=stop)
-    assert first.interrupted and first.summary is None
-    kept = {(r["run"], r["estimator"]): r["wall_s"] for r in _rows(tmp_path)}
-    assert len(kept) == 2  # the one finished run, both estimators
-    with pytest.raises(ResultsError, match="--resume"):
-        engine.run_campaign(campaign, RUNS, tmp_path, workers=1, plots_wanted=False)
-    second = engine.run_campaign(campaign, RUNS, tmp_path, workers=1, resume=True, plots_wanted=False)
+    # A running 1-worker cluster reached by address, as with --scheduler (one start for both calls).
+    with engine.local_cluster(1) as cluster:
+        address = cluster.scheduler_address
+        first = engine.run_campaign(campaign, RUNS, tmp_path, address, plots_wanted=False, on_result=stop)
+        assert first.interrupted and first.summary is None
+        kept = {(r["run"], r["estimator"]): r["wall_s"] for r in _rows(tmp_path)}
+        assert len(kept) == 2  # the one finished run, both estimators
+        with pytest.raises(ResultsError, match="--resume"):
+            engine.run_campaign(campaign, RUNS, tmp_path, address, plots_wanted=False)
+        second = engine.run_campaign(campaign, RUNS, tmp_path, address, resume=True, plots_wanted=False)
     assert not second.interrupted
     done_first = {run for run, _ in kept}
     assert set(second.submitted) == set(range(RUNS)) - done_first
