@@ -74,3 +74,5 @@ def test_bad_top_level_values(tmp_path):
         _load(tmp_path, BASE + 'estimators = ["ukf"]\n')
     with pytest.raises(ConfigError, match="cannot read"):
         spec.load(tmp_path / "missing.toml")
+    with pytest.raises(ConfigError, match="shipped: hover, loop, smoke"):
+        spec.load("nosuch")

@@ -303,6 +303,10 @@ def load(path_or_name: str | Path) -> Campaign:
     path = Path(path_or_name)
     if not path.suffix and not path.exists():
         path = CAMPAIGN_DIR / f"{path_or_name}.toml"
+        if not path.is_file():
+            shipped = ", ".join(sorted(p.stem for p in CAMPAIGN_DIR.glob("*.toml")))
+            raise ConfigError(f"no campaign file {path_or_name!r} and no shipped campaign of that name "
+                              f"(shipped: {shipped or 'none, run from a source checkout'})")
     try:
         raw = path.read_bytes()
         data = tomllib.loads(raw.decode())
