@@ -31,6 +31,10 @@ CDF_FIGURES: dict[str, tuple[str, float | None]] = {
     "estimation.max_attitude_error_deg": ("max attitude error (°)", None),
 }
 
+#: Per-estimator line styles and markers: paired filters often overlap, so the second stays visible.
+_LINES = ("-", "--", ":", "-.")
+_MARKERS = ("o", "x", "+", "^")
+
 
 def _column(rows: Sequence[dict], name: str) -> np.ndarray:
     return np.array([float(r[name]) for r in rows if isinstance(r.get(name), (int, float)) and not isinstance(r.get(name), bool)])
@@ -77,10 +81,11 @@ def write_all(rows: Sequence[dict], summary: dict, campaign: Campaign, out_dir: 
         fig = Figure(figsize=(5.0 * len(present), 4.0), layout="constrained")
         for ax, col in zip(fig.subplots(1, len(present), squeeze=False)[0], present):
             label, limit = CDF_FIGURES[col]
-            for kind, kind_rows in flown.items():
+            for (kind, kind_rows), style in zip(flown.items(), _LINES):
                 v = np.sort(_column(kind_rows, col))
                 if len(v):
-                    ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", label=f"{kind} ({len(v)} runs)")
+                    ax.step(v, np.arange(1, len(v) + 1) / len(v), where="post", linestyle=style,
+                            label=f"{kind} ({len(v)} runs)")
             if limit is not None:
                 ax.axvline(limit, color="k", linestyle="--", linewidth=1, label=f"requirement < {limit:g}")
             ax.set_xlabel(label)
@@ -96,11 +101,11 @@ def write_all(rows: Sequence[dict], summary: dict, campaign: Campaign, out_dir: 
         param, rho = strongest
         fig = Figure(figsize=(6.5, 4.5), layout="constrained")
         ax = fig.subplots()
-        for kind, kind_rows in flown.items():
+        for (kind, kind_rows), marker in zip(flown.items(), _MARKERS):
             pts = [(r[param], r[headline]) for r in kind_rows if isinstance(r.get(headline), (int, float))]
             if pts:
                 x, y = np.array(pts).T
-                ax.scatter(x, y, s=12, alpha=0.7, label=kind)
+                ax.scatter(x, y, s=16, alpha=0.7, marker=marker, label=kind)
         ax.set_xlabel(param.removeprefix("param."))
         ax.set_ylabel(CDF_FIGURES[headline][0])
         ax.set_title(f"{campaign.name}: the parameter that moves it most (Spearman ρ = {rho:.2f})")
