@@ -1,5 +1,7 @@
 """Behaviour of the aiding sources on synthetic flights that provoke it (GPS resets, gating)."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -50,3 +52,43 @@ def test_a_gps_height_reset_moves_the_estimate_not_the_baro_datum(hover_flight, 
     assert fused.size > 50 and fused.mean() > 0.9  # so the baro fuses again right after the reset
     k = np.searchsorted(hover_flight.t_s, est.t_s)
     assert abs(est.filt.x[st.I_POS + 2] - hover_flight.pos_ned_m[k, 2]) < 1.5  # origin: a noisy fix
+
+
+def _run(samples, kind: str, kick_t_s: float | None = None, kick_ned_m=(0.0, 0.0, 0.0)):
+    """Feed samples; record (t, gps_p status) per fix and (t, estimated down) per IMU sample."""
+    est = Estimator(kind=kind)
+    fixes, downs = [], []
+    for s in samples:
+        if kick_t_s is not None and s.t_s >= kick_t_s and est.aligned:
+            x = est.filt.x.copy()
+            x[st.POS] += kick_ned_m
+            est.filt.x = x
+            kick_t_s = None
+        est.handle(s)
+        if isinstance(s, GpsSample) and est.aligned:
+            fixes.append((s.t_s, est.aid["gps_p"]))
+        elif est.aligned and type(s).__name__ == "ImuSample":
+            downs.append((s.t_s, float(est.filt.x[st.I_POS + 2])))
+    return est, fixes, np.array(downs)
+
+
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+def test_a_bad_height_keeps_the_horizontal_fix_and_gives_way_to_baro_and_gps(hover_flight, kind):
+    est, fixes, downs = _run(hover_flight.samples, kind, 9.0, (0.0, 0.0, 15.0))
+    after = [a for t, a in fixes if t > 9.3]
+    assert not any(a.rejected for a in after)  # the horizontal part is never lost to the down error
+    assert any("horizontal fused, down rejected" in a.reason for a in after)
+    truth_d = np.interp(downs[:, 0], hover_flight.t_s, hover_flight.pos_ned_m[:, 2])
+    late = downs[:, 0] > 9.0 + 3.0  # baro and GPS agreed against it: the height reset within 3 s
+    assert np.max(np.abs(downs[late, 1] - truth_d[late])) < 1.5
+
+
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+def test_a_gps_height_error_alone_does_not_move_the_estimate_off_the_baro(hover_flight, kind):
+    bad = [dataclasses.replace(s, alt_amsl_m=s.alt_amsl_m + 20.0) if isinstance(s, GpsSample)
+           and 12.0 <= s.t_pps_s < 16.0 else s for s in hover_flight.samples]
+    est, fixes, downs = _run(bad, kind)
+    during = [a for t, a in fixes if 12.2 <= t < 16.0]
+    assert during and all(a.fused and "down rejected" in a.reason for a in during)
+    truth_d = np.interp(downs[:, 0], hover_flight.t_s, hover_flight.pos_ned_m[:, 2])
+    assert np.max(np.abs(downs[:, 1] - truth_d)[downs[:, 0] > 8.0]) < 1.5  # the baro keeps the height

@@ -97,6 +97,9 @@ class NavConfig:
     gps_max_sacc_mps: float = 0.5
     gps_origin_checks: int = 5
     gps_reset_timeout_s: float = 7.0
+    # A down position rejected this long while the baro agrees with it against the
+    # estimate resets the height to the fix (alone, after gps_reset_timeout_s).
+    gps_height_reset_s: float = 1.0
     gps_max_delay_s: float = 0.5
     gps_delay_compensation: bool = True
     # Longest stretch of IMU windows a GPS replay integrates in one time update

@@ -33,6 +33,8 @@ from vehicle_sim.nav.ins import (
     SENSOR_BARO,
     SENSOR_FLOW,
     SENSOR_GPS_P,
+    SENSOR_GPS_PH,
+    SENSOR_GPS_PH_V,
     SENSOR_GPS_PV,
     SENSOR_GPS_V,
     SENSOR_HEADING,
@@ -139,6 +141,13 @@ def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -
     if sensor == SENSOR_GPS_V:
         for i in range(3):
             H[i, _IV + i] = 1.0
+        return H
+    if sensor == SENSOR_GPS_PH_V or sensor == SENSOR_GPS_PH:
+        H[0, _IP] = 1.0
+        H[1, _IP + 1] = 1.0
+        if sensor == SENSOR_GPS_PH_V:
+            for i in range(3):
+                H[2 + i, _IV + i] = 1.0
         return H
     if sensor == SENSOR_BARO:
         H[0, _IP + 2] = -1.0

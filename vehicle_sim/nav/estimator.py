@@ -213,7 +213,7 @@ class Estimator:
         self.flow.add_imu(s.t_s, gyro)
         if self.accel.due(s.t_s):
             prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)), float(norm(self._gyro_rate_lp)),
-                                 self._horizontally_aided(), s.t_s < self._impact_until_s, self.cfg)
+                                 self._recent("gps_p", "gps_v", "flow"), s.t_s < self._impact_until_s, self.cfg)
             t_s = s.t_s
             self._event(lambda: self.accel.fuse(self.filt, prep, t_s))
 
@@ -290,7 +290,7 @@ class Estimator:
         t_s = s.t_s
         self._event(lambda: self.baro.fuse(self.filt, prep, t_s))
         self.baro.learn_datum(s.alt_m, -float(self.filt.x[st.I_POS + 2]),
-                              self._recent(("gps_p",), self.cfg.no_aid_timeout_s))
+                              self._recent("gps_p"))
 
     def _on_flow(self, s: FlowSample) -> None:
         if self.filt is None:
@@ -309,7 +309,8 @@ class Estimator:
                 if self.filt is None:
                     self.alignment.declination_rad = declination_rad
                 else:
-                    self._reset_to_gps(np.zeros(3), np.asarray(s.vel_ned_mps, float), s, "origin set after alignment")
+                    vel = np.asarray(s.vel_ned_mps, float)
+                    self._after_reset(g.reset(self.filt, np.zeros(3), vel, s, self.t_s, "origin set after alignment"))
             return
         if self.filt is None:
             return
@@ -329,10 +330,12 @@ class Estimator:
             self.replayed_windows += n
             self._housekeeping()
         if g.reset_due(s.t_s):
-            self._reset_to_gps(obs.pos_ned_m, obs.vel_ned_mps, s, "rejected too long")
+            self._after_reset(g.reset(self.filt, obs.pos_ned_m, obs.vel_ned_mps, s, self.t_s, "rejected too long"))
+        elif g.height_reset_due(s.t_s, self.baro.agrees_against_estimate(obs.pos_ned_m[2], obs.pos_std_m[2])):
+            self._after_reset(g.reset_height(self.filt, obs, s, self.t_s))
 
-    def _reset_to_gps(self, pos: np.ndarray, vel: np.ndarray, s: GpsSample, why: str) -> None:
-        delta_down_m = self.gps.reset(self.filt, pos, vel, s, self.t_s, why)
+    def _after_reset(self, delta_down_m: float) -> None:
+        """A GPS reset moved the height by ``delta_down_m``: the ground follows, the stored past is void."""
         self.range.on_height_reset(delta_down_m)
         self._buffer.clear()
 
@@ -341,8 +344,6 @@ class Estimator:
         """Re-run the time updates of stored windows (``delay.replay_windows``)."""
         replay_windows(self.filt, slots, self.noise, self.cfg.gps_replay_window_s)
 
-    def _recent(self, names: tuple[str, ...], timeout_s: float) -> bool:
-        return any(self.t_s - self.aid[n].t_last_fuse_s <= timeout_s for n in names)
-
-    def _horizontally_aided(self) -> bool:
-        return self._recent(("gps_p", "gps_v", "flow"), self.cfg.no_aid_timeout_s)
+    def _recent(self, *names: str) -> bool:
+        """Any of these sources fused within ``no_aid_timeout_s``."""
+        return any(self.t_s - self.aid[n].t_last_fuse_s <= self.cfg.no_aid_timeout_s for n in names)

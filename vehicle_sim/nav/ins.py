@@ -40,7 +40,9 @@ SENSOR_GPS_P = 4
 SENSOR_GPS_V = 5
 SENSOR_BARO = 6
 SENSOR_FLOW = 7
-SENSOR_DIM = {0: 3, 1: 3, 2: 1, 3: 6, 4: 3, 5: 3, 6: 1, 7: 2}
+SENSOR_GPS_PH_V = 8  # horizontal position and velocity: a fix whose down position failed its gate
+SENSOR_GPS_PH = 9  # horizontal position alone
+SENSOR_DIM = {0: 3, 1: 3, 2: 1, 3: 6, 4: 3, 5: 3, 6: 1, 7: 2, 8: 5, 9: 2}
 
 _IP, _IV, _IQ, _IBA, _IBG = st.I_POS, st.I_VEL, st.I_QUAT, st.I_BA, st.I_BG
 
@@ -367,6 +369,13 @@ def observe(sensor: int, x: np.ndarray, par: np.ndarray, out: np.ndarray) -> Non
         for i in range(3):
             out[i] = x[_IV + i]
         return
+    if sensor == SENSOR_GPS_PH_V or sensor == SENSOR_GPS_PH:
+        out[0] = x[_IP]
+        out[1] = x[_IP + 1]
+        if sensor == SENSOR_GPS_PH_V:
+            for i in range(3):
+                out[2 + i] = x[_IV + i]
+        return
     if sensor == SENSOR_BARO:
         out[0] = -x[_IP + 2] + par[0]
         return
@@ -394,7 +403,9 @@ def last_observed_row(sensor: int, mode: int) -> int:
     att_end = st.IE_ATT + 2 if mode == st.MODE_ERROR15 else _IQ + 3
     if sensor == SENSOR_GPS_P or sensor == SENSOR_BARO:
         return _IP + 2
-    if sensor == SENSOR_GPS_PV or sensor == SENSOR_GPS_V:
+    if sensor == SENSOR_GPS_PH:
+        return _IP + 1
+    if sensor == SENSOR_GPS_PV or sensor == SENSOR_GPS_V or sensor == SENSOR_GPS_PH_V:
         return _IV + 2
     if sensor == SENSOR_ACCEL:
         return att_end + 3  # the accelerometer bias follows the attitude in both layouts

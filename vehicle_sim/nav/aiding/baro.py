@@ -60,6 +60,7 @@ class BaroAiding(AidingSource):
         super().__init__("baro", board, cfg)
         self.offset_m = float("nan")  # baro altitude at p_D = 0
         self._before_alignment_m: list[float] = []
+        self._last_alt_m = float("nan")
 
     def starting_conditions_passing(self) -> bool:
         """A datum to measure the height against."""
@@ -79,6 +80,7 @@ class BaroAiding(AidingSource):
         """The state-independent part of one sample; the first one sets a missing datum."""
         if not self.starting_conditions_passing():
             self.offset_m = alt_m + down_m
+        self._last_alt_m = alt_m
         return prepare_baro(alt_m, self.cfg)
 
     def fuse(self, filt, prep: tuple[np.ndarray, np.ndarray, np.ndarray], t_s: float) -> None:
@@ -89,3 +91,13 @@ class BaroAiding(AidingSource):
         """Re-reference the datum slowly to the fused height while GPS height is fused."""
         if gps_height_fused:
             self.offset_m = updated_offset_m(self.offset_m, alt_m, height_est_m, 0.02, self.cfg)
+
+    def agrees_against_estimate(self, down_m: float, std_m: float) -> bool:
+        """The baro is rejected, and its latest height agrees with a GPS down position of 1-sigma ``std_m``.
+
+        Agreement: within ``gps_pos_gate_sigma`` of their combined noise.
+        """
+        if not (self.status.rejected and math.isfinite(self._last_alt_m)):
+            return False
+        combined_m = math.hypot(float(std_m), self.cfg.baro_noise_m)
+        return abs((self.offset_m - self._last_alt_m) - float(down_m)) <= self.cfg.gps_pos_gate_sigma * combined_m

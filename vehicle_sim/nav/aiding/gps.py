@@ -6,8 +6,13 @@ eph/epv/sacc floored at ``gps_pos_noise_min_m`` / ``gps_vel_noise_min_mps``;
 horizontally only eph's white part, since the filter runs relative to the
 receiver's slow bias (``datum.py``). ``gps_updates_attitude=False`` zeroes the
 attitude rows of the gain (consider update).
-Position and velocity are gated separately (5 sigma): both pass -> one 6-dim
-update; one passes -> that half alone; none -> both rejected (GPS glitch).
+Horizontal position, down position and velocity are gated separately (5 sigma):
+all pass -> one 6-dim update; only the down position fails -> the horizontal
+position (and velocity) alone, so a bad height never costs a good horizontal fix;
+horizontal position fails -> a GPS glitch (position rejected, velocity alone if it
+passes). A down position rejected for ``gps_height_reset_s`` while the baro agrees
+with it against the estimate (or for ``gps_reset_timeout_s`` alone) resets the
+height to the fix: the estimate gives way to two sensors that agree.
 """
 
 from __future__ import annotations
@@ -23,7 +28,9 @@ from vehicle_sim.nav import state as st
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15
 from vehicle_sim.nav.datum import gps_white_std_m
-from vehicle_sim.nav.ins import SENSOR_GPS_P, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok
+from vehicle_sim.nav.ins import (
+    SENSOR_GPS_P, SENSOR_GPS_PH, SENSOR_GPS_PH_V, SENSOR_GPS_PV, SENSOR_GPS_V, UpdateCandidate, factor_ok,
+)
 from vehicle_sim.samples import GpsSample
 
 _NO_PAR = np.zeros(1)
@@ -85,7 +92,9 @@ def fuse_gps(
         return (skipped(prev_p, obs.pos_ned_m, obs.pos_std_m**2, "gps: non-finite update skipped"),
                 skipped(prev_v, obs.vel_ned_mps, obs.vel_std_mps**2, "gps: non-finite update skipped"))
     tr = np.concatenate([test_ratios(c, cfg.gps_pos_gate_sigma)[:3], test_ratios(c, cfg.gps_vel_gate_sigma)[3:]])
-    p_ok = bool(np.max(tr[:3]) <= 1.0)
+    ph_ok = bool(np.max(tr[:2]) <= 1.0)
+    pd_ok = bool(tr[2] <= 1.0)
+    p_ok = ph_ok and pd_ok
     v_ok = bool(np.max(tr[3:]) <= 1.0)
     var = sigma * sigma
     if p_ok and v_ok and np.all(c.innovation_var >= var * (1.0 - 1e-9)):
@@ -93,6 +102,8 @@ def fuse_gps(
         sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], True, t_s, prev_p, "gps_p: fused")
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], True, t_s, prev_v, "gps_v: fused")
         return sp, sv
+    if ph_ok and not pd_ok:
+        return _fuse_without_down(filt, c, obs, y, sigma, var, tr, v_ok, mask, t_s, prev_p, prev_v)
     if p_ok:
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
@@ -107,6 +118,29 @@ def fuse_gps(
     else:
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
+    return sp, sv
+
+
+def _fuse_without_down(
+    filt, c: UpdateCandidate, obs: GpsObservation, y: np.ndarray, sigma: np.ndarray, var: np.ndarray,
+    tr: np.ndarray, v_ok: bool, mask: np.ndarray | None, t_s: float, prev_p: AidStatus, prev_v: AidStatus,
+) -> tuple[AidStatus, AidStatus]:
+    """A fix whose down position failed its gate: fuse its horizontal position (and velocity if it passed).
+
+    The components kept passed their gates on the same prior, so the reduced
+    update needs no second gate. The position status counts as fused (the
+    horizontal part was); its test ratios show the rejected down component.
+    """
+    keep = [0, 1, 3, 4, 5] if v_ok else [0, 1]
+    r = filt.candidate(SENSOR_GPS_PH_V if v_ok else SENSOR_GPS_PH, y[keep], sigma[keep], _NO_PAR, mask)
+    if not (factor_ok(r.x, r.cov) and np.isfinite(r.nis)):
+        return (skipped(prev_p, obs.pos_ned_m, var[:3], "gps: non-finite update skipped"),
+                skipped(prev_v, obs.vel_ned_mps, var[3:], "gps: non-finite update skipped"))
+    filt.commit(r)
+    sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], True, t_s, prev_p,
+                f"gps_p: horizontal fused, down rejected (test ratio {tr[2]:.2f} > 1)")
+    v_reason = "gps_v: fused" if v_ok else f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1"
+    sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], v_ok, t_s, prev_v, v_reason)
     return sp, sv
 
 
@@ -136,6 +170,7 @@ class GpsAiding(AidingSource):
         self.origin: geodesy.Home | None = None
         self._origin_passes = 0
         self._reject_since_s: float | None = None
+        self._down_reject_since_s: float | None = None
 
     @property
     def vel_status(self) -> AidStatus:
@@ -193,6 +228,47 @@ class GpsAiding(AidingSource):
             self._reject_since_s = None
             return True
         return False
+
+    def height_reset_due(self, t_s: float, baro_agrees: bool) -> bool:
+        """True when the down position alone has been rejected long enough to reset the height.
+
+        Long enough: ``gps_height_reset_s`` when the baro agrees with the fix against the
+        estimate, else ``gps_reset_timeout_s``.
+        """
+        p = self.status
+        if not (p.fused and p.test_ratio.size == 3 and p.test_ratio[2] > 1.0):
+            self._down_reject_since_s = None
+            return False
+        if self._down_reject_since_s is None:
+            self._down_reject_since_s = t_s
+        waited = t_s - self._down_reject_since_s
+        if waited > self.cfg.gps_reset_timeout_s or (baro_agrees and waited >= self.cfg.gps_height_reset_s):
+            self._down_reject_since_s = None
+            return True
+        return False
+
+    def reset_height(self, filt: FilterCore, obs: GpsObservation, s: GpsSample, t_now_s: float) -> float:
+        """Reset the down position and velocity to a fix, propagated over its lag.
+
+        Returns:
+            The change of the down position, m.
+        """
+        lag = max(0.0, t_now_s - s.t_pps_s)
+        x = filt.x.copy()
+        old_down = float(x[st.I_POS + 2])
+        x[st.I_POS + 2] = obs.pos_ned_m[2] + obs.vel_ned_mps[2] * lag
+        x[st.I_VEL + 2] = obs.vel_ned_mps[2]
+        filt.x = x
+        P = covariance15(filt)
+        rows = [st.E_POS.start + 2, st.E_VEL.start + 2]
+        P[rows, :] = 0.0
+        P[:, rows] = 0.0
+        P[rows[0], rows[0]] = max(s.epv_m, self.cfg.gps_pos_noise_min_m) ** 2
+        P[rows[1], rows[1]] = max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps) ** 2
+        set_covariance15(filt, P)
+        p = self.status
+        self.status = skipped(p, p.observation, p.observation_var, "gps: height reset (down rejected)")
+        return float(x[st.I_POS + 2]) - old_down
 
     def reset(self, filt: FilterCore, pos: np.ndarray, vel: np.ndarray, s: GpsSample, t_now_s: float,
               why: str) -> float:
