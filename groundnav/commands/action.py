@@ -34,7 +34,7 @@ _REASON_WAIT_S = 0.5
 def add_parser(subparsers: argparse._SubParsersAction) -> None:
     """Register the action commands."""
     for name, text in _ACTIONS.items():
-        parser = subparsers.add_parser(name, help=text, description=text.capitalize() + ".")
+        parser = subparsers.add_parser(name, help=text, description=text[0].upper() + text[1:] + ".")
         if name == "takeoff":
             parser.add_argument("--alt", type=float, metavar="M", help="target altitude above home, m")
         if name == "disarm":

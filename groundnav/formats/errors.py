@@ -31,3 +31,16 @@ class FileFormatError(ValueError):
         else:
             where = source
         super().__init__(f"{where}: {reason}")
+
+
+def read_error_text(path: object, exc: Exception) -> str:
+    """One line for a file that could not be read, naming the file once.
+
+    A `FileFormatError` already starts with the file and the line; an `OSError` says
+    only what the system said ("No such file or directory"), so the path goes first.
+    """
+    if isinstance(exc, FileFormatError):
+        return str(exc)
+    if isinstance(exc, OSError):
+        return f"cannot open {path}: {exc.strerror or exc}"
+    return f"{path}: {exc}"

@@ -333,8 +333,7 @@ class GroundnavApp(App[None]):
         elif action == "help":
             self.action_help()
         elif action == "wp_load":
-            if plan.open_path(Path(command.path).expanduser()):
-                self.action_show_pane("plan")
+            plan.open_path_asking(Path(command.path).expanduser(), lambda: self.action_show_pane("plan"))
         elif action == "wp_save":
             plan.save_path(Path(command.path).expanduser())
         elif action == "wp_changealt":

@@ -26,6 +26,7 @@ def load_initial_mission(path: Path | None):
         CommandFailed: the file cannot be read (the message names the problem).
     """
     from groundnav.commands.common import CommandFailed
+    from groundnav.formats.errors import read_error_text
     from groundnav.formats.mission_file import load_mission
 
     if path is None:
@@ -33,7 +34,7 @@ def load_initial_mission(path: Path | None):
     try:
         return load_mission(path)
     except (OSError, ValueError) as exc:
-        raise CommandFailed(f"cannot open {path}: {exc}") from None
+        raise CommandFailed(read_error_text(path, exc)) from None
 
 
 def run_ui(args: argparse.Namespace) -> int:

@@ -20,14 +20,15 @@ from groundnav.config import Config
 from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind
 from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
-from groundnav.model.mission import Mission, MissionItem
+from groundnav.model.mission import MavCmd, Mission, MissionItem, downloaded_plan_meta
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
-from groundnav.protocol.params import ParamSet, decode_value, param_name
+from groundnav.protocol.params import ParamRead, ParamSet, decode_value, param_name
 from groundnav.station import Station
 from groundnav.ui.commands import Command
-from groundnav.ui.mission_edit import geodetic_to_local_ne, is_positional
+from groundnav.model.geodesy import geodetic_to_local_ne
+from groundnav.ui.mission_edit import is_positional
 from groundnav.ui.session import DoneCallback, DownloadCallback, Outcome, ProgressCallback, UrgentEvent
 from groundnav.ui.views import (
     LINK_LOST,
@@ -59,6 +60,9 @@ SEV_CRITICAL, SEV_NOTICE = 2, 5
 #: Words that mark a STATUSTEXT as an arming-check reason.
 _ARMING_WORDS = ("arm", "preflight", "pre-flight", "prearm")
 _INNOVATION_SUFFIX = "_inn"
+
+#: The vehicle's cruise speed parameter (PX4), which a downloaded plan's speeds come from.
+_CRUISE_PARAM = "MPC_XY_CRUISE"
 
 
 def _nan(value: float | None) -> float:
@@ -429,12 +433,29 @@ class LiveSession:
             except Exception as exc:  # noqa: BLE001
                 done(Outcome(False, f"failed: {exc}"), None)
                 return
-            mission = Mission(items=machine.items) if result.ok else None
-            if mission is not None:
-                self._mission = mission
+            mission = None
+            if result.ok:
+                meta = downloaded_plan_meta(machine.items, self._cruise_speed_mps(machine.items))
+                mission = self._mission = Mission(items=machine.items, meta=meta)
             done(Outcome(result.ok, str(result)), mission)
 
         self._spawn(work)
+
+    def _cruise_speed_mps(self, items: tuple[MissionItem, ...]) -> float | None:
+        """The vehicle's MPC_XY_CRUISE for a downloaded plan's speeds (QGC's rule), unless a
+        DO_CHANGE_SPEED sets them; from the fetched parameters, else read once (None if unread)."""
+        if any(item.command == MavCmd.DO_CHANGE_SPEED for item in items):
+            return None
+        with self._lock:
+            known = self._params.get(_CRUISE_PARAM)
+        if known is not None:
+            return known.value
+        read = ParamRead(_CRUISE_PARAM, target_system=self.sysid)
+        try:
+            result = self._run(read, timeout_s=read.timeout_s + 1.0)
+        except Exception:  # noqa: BLE001  (a failed read leaves the default speeds)
+            return None
+        return result.echoed if result is not None and result.ok else None
 
     def set_param(self, name: str, value: float, done: DoneCallback) -> None:
         """Set a parameter and wait for its echo."""

@@ -27,7 +27,6 @@ from groundnav.model.mission import (
     find_problems,
     waypoint,
 )
-from groundnav.model.geodesy import geodetic_to_local_ne  # noqa: F401  (ui/live.py's map imports it from here)
 from groundnav.model.geodesy import geodetic_to_local_ne_many, local_ne_to_geodetic
 #: Distance between a new waypoint and the one it follows, m (north).
 NEW_WAYPOINT_STEP_M = 10.0

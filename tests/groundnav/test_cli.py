@@ -193,3 +193,23 @@ def test_bench_writes_json(capsys, in_tmp, monkeypatch):
     assert set(figures["spread"]) == {"telemetry_ingest_msgs_per_s", "telemetry_ingest_wall_msgs_per_s",
                                       "telemetry_snapshot_us"}
     assert "telemetry_ingest_msgs_per_s" in out
+
+
+def test_action_help_keeps_px4_mode_names_capitalised(capsys):
+    with pytest.raises(SystemExit):
+        cli.main(["hold", "--help"])
+    assert "PX4 Hold / AUTO.LOITER" in capsys.readouterr().out
+
+
+def test_ui_start_with_a_bad_mission_names_the_file_once(tmp_path):
+    from groundnav.commands.common import CommandFailed
+    from groundnav.ui.cli import load_initial_mission
+
+    bad = tmp_path / "bad.plan"
+    bad.write_text('{"fileType": "Plan", "mission": ')
+    with pytest.raises(CommandFailed) as err:
+        load_initial_mission(bad)
+    assert str(err.value).count(str(bad)) == 1 and "invalid JSON" in str(err.value)
+    with pytest.raises(CommandFailed) as err:
+        load_initial_mission(tmp_path / "missing.plan")
+    assert str(err.value) == f"cannot open {tmp_path / 'missing.plan'}: No such file or directory"

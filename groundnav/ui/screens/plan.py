@@ -7,6 +7,7 @@ the map and the summary are redrawn from it after every edit.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from pathlib import Path
 
 from rich.text import Text
@@ -16,6 +17,7 @@ from textual.containers import Horizontal, Vertical
 from textual.message import Message
 from textual.widgets import Input, Label, ProgressBar, Static
 
+from groundnav.formats.errors import read_error_text
 from groundnav.formats.mission_file import load_mission, save_mission
 from groundnav.model.mission import (
     DEFAULT_ACCEPTANCE_RADIUS_M,
@@ -248,7 +250,7 @@ class PlanPane(Vertical):
         try:
             mission = load_mission(path)
         except (OSError, ValueError) as exc:
-            self._error(f"cannot open {path}: {exc}")
+            self._error(read_error_text(path, exc))
             return False
         self.set_mission(mission, path)
         self.app.notify(f"opened {path} ({len(mission.items)} items)")
@@ -425,6 +427,21 @@ class PlanPane(Vertical):
                 lambda yes: self._pick_to_open() if yes else None)
         else:
             self._pick_to_open()
+
+    def open_path_asking(self, path: Path, then: Callable[[], None] | None = None) -> None:
+        """Open a file named on the command line (`wp load`), asking first, as ctrl+o does, when
+        that would discard unsaved edits; ``then`` runs once it opened."""
+
+        def go(yes: bool | None = True) -> None:
+            if yes and self.open_path(path) and then is not None:
+                then()
+
+        unsaved = self.discard_question()
+        if unsaved:
+            self.app.push_screen(
+                ConfirmDialog(f"Open {path.name} and discard {unsaved}", "ctrl+s saves them first."), go)
+        else:
+            go()
 
     def _pick_to_open(self) -> None:
         start = self.path.parent if self.path else self.start_dir

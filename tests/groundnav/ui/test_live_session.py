@@ -136,3 +136,29 @@ def test_requests_without_a_vehicle_fail_with_a_reason():
             assert reply.done.wait(1) and not reply.outcome.ok and "no vehicle" in reply.outcome.text
         finally:
             session.close()
+
+
+def test_a_downloaded_mission_takes_its_plan_speeds_from_the_vehicle_cruise_speed():
+    from groundnav.model.mission import MavCmd, MissionItem, MissionType
+    from groundnav.protocol.mission_server import MissionServer
+
+    server = MissionServer()
+    server.lists[MissionType.MISSION] = tuple(
+        MissionItem(command=MavCmd.NAV_WAYPOINT, frame=3, lat_deg=47.3977 + 1e-4 * i, lon_deg=8.5456, alt_m=10.0)
+        for i in range(3)
+    )
+    with FakeVehicle(mission_server=server, params={"MPC_XY_CRUISE": 2.5}) as vehicle:
+        session = open_session(vehicle)
+        try:
+            assert wait_for(lambda: session.sysid is not None)
+            got = {}
+
+            def done(outcome, mission):
+                got["outcome"], got["mission"] = outcome, mission
+
+            session.download_mission(lambda fraction: None, done)
+            assert wait_for(lambda: "mission" in got, timeout_s=10.0)
+            meta = got["mission"].meta
+            assert got["outcome"].ok and (meta.cruise_speed_mps, meta.hover_speed_mps) == (2.5, 2.5)  # was 15 / 5
+        finally:
+            session.close()

@@ -5,7 +5,8 @@ import math
 import pytest
 
 from groundnav.model.mission import Mission, MavCmd, planned_home, waypoint
-from groundnav.ui.mission_edit import CellError, MissionEditor, geodetic_to_local_ne, local_ne_to_geodetic
+from groundnav.model.geodesy import geodetic_to_local_ne, local_ne_to_geodetic
+from groundnav.ui.mission_edit import CellError, MissionEditor
 
 HOME = planned_home(47.3977419, 8.5455938, 488.0)
 

@@ -2,6 +2,8 @@
 
 from pathlib import Path
 
+from textual.widgets import DirectoryTree
+
 from groundnav.formats.mission_file import load_mission
 from groundnav.model.mission import Mission, planned_home
 from groundnav.ui.app import GroundnavApp
@@ -85,6 +87,8 @@ async def test_saved_mission_reloads_identically(tmp_path: Path):
             await pilot.press("x", "x")
             app.run_command_line(f"wp load {path}")
             await pilot.pause()
+            await pilot.press("y")  # discard the two deletions (wp load asks, as ctrl+o does)
+            await pilot.pause()
             assert plan.editor.items == saved
             assert plan.editor.mission.planned_home == HOME
 
@@ -120,8 +124,11 @@ async def test_unreadable_file_reports_the_error_and_keeps_the_plan(tmp_path: Pa
         await pilot.press("a")
         app.run_command_line(f"wp load {bad}")
         await pilot.pause()
+        await pilot.press("y")
+        await pilot.pause()
         assert len(plan.editor.items) == 1
-        assert "cannot open" in str(app.query_one("#plan-error").render())
+        error = str(app.query_one("#plan-error").render())
+        assert error.count(str(bad)) == 1 and f"{bad}:2:" in error  # the file and line, said once
 
 
 async def test_crafted_plan_is_an_error_line_not_an_exit(tmp_path: Path):
@@ -132,6 +139,8 @@ async def test_crafted_plan_is_an_error_line_not_an_exit(tmp_path: Path):
         plan = app.query_one(PlanPane)
         await pilot.press("a")
         app.run_command_line(f"wp load {deep}")
+        await pilot.pause()
+        await pilot.press("y")  # discard the unsaved item
         await pilot.pause()
         assert app.is_running and len(plan.editor.items) == 1
         assert "nested deeper than 64 levels" in str(app.query_one("#plan-error").render())
@@ -255,6 +264,8 @@ async def test_loaded_file_is_not_uploaded_until_sent(tmp_path: Path):
         await pilot.press("x")
         app.run_command_line(f"wp load {path}")
         await pilot.pause()
+        await pilot.press("y")  # discard the deletion
+        await pilot.pause()
         assert "● modified since upload" in summary(app)
 
 
@@ -346,6 +357,8 @@ async def test_undo_after_opening_a_file_brings_back_the_previous_file_and_its_n
         await pilot.press("a")  # an unsaved edit to loop.plan
         app.run_command_line(f"wp load {hover}")
         await pilot.pause()
+        await pilot.press("y")  # discard it
+        await pilot.pause()
         assert plan.path == hover and len(plan.editor.items) == 2 and not plan.dirty
         await pilot.press("u")
         assert plan.path == loop and len(plan.editor.items) == 5
@@ -406,9 +419,22 @@ async def test_a_path_typed_while_the_tree_has_focus_is_the_one_opened(tmp_path:
         plan = app.query_one(PlanPane)
         plan.start_dir = tmp_path
         await pilot.press("ctrl+o")
-        await pilot.pause(0.3)
+        assert await until(pilot, lambda: isinstance(app.focused, DirectoryTree))  # the picker's tree has focus
         await send_burst(pilot, app, *"typed.plan", "enter")
+        assert await until(pilot, lambda: plan.path is not None)
         assert plan.path == tmp_path / "typed.plan" and len(plan.editor.items) == 2
+
+
+async def until(pilot, condition, timeout_s: float = 10.0) -> bool:
+    """Let the app run until ``condition()`` holds (a loaded machine lags screens and layouts)."""
+    import time
+
+    deadline = time.monotonic() + timeout_s
+    while not condition():
+        if time.monotonic() > deadline:
+            return False
+        await pilot.pause(0.05)
+    return True
 
 
 async def test_invalid_values_are_never_saved_or_uploaded(tmp_path: Path):
@@ -486,3 +512,24 @@ async def test_a_cell_edit_typed_in_one_burst_is_applied_as_typed():
         await pilot.press("a", "right", "right", "right")  # the alt column
         await send_burst(pilot, app, "e", "backspace", "2", "2", ".", "5", "enter")
         assert plan.editor.items[0].alt_m == 22.5
+
+
+async def test_wp_load_asks_before_discarding_unsaved_edits(tmp_path: Path):
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "a")
+        other = tmp_path / "other.plan"
+        app.run_command_line(f"wp save {other}")
+        await pilot.pause()
+        await pilot.press("a")  # an unsaved third item
+        app.run_command_line(f"wp load {other}")
+        await pilot.pause()
+        await pilot.press("n")
+        await pilot.pause()
+        assert len(plan.editor.items) == 3 and plan.dirty  # kept
+        app.run_command_line(f"wp load {other}")
+        await pilot.pause()
+        await pilot.press("y")
+        await pilot.pause()
+        assert len(plan.editor.items) == 2 and not plan.dirty
