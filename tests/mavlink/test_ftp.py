@@ -13,9 +13,9 @@ import pytest
 
 from tests.mavlink.harness import Harness, of_type
 from tests.mavlink.scripted_vehicle import ScriptedVehicle
-from vehicle_sim.autopilot.params import PARAMS
+from vehicle_sim.autopilot.params import PARAMS, Param, ParamType
 from vehicle_sim.mavlink.ftp import DATA_MAX, FtpService, Nak, Op, Packet, parse_payload
-from vehicle_sim.mavlink.metadata import PARAMETERS_PATH
+from vehicle_sim.mavlink.metadata import PARAMETERS_PATH, parameter_entry, parameters_json
 from vehicle_sim.mavlink.routing import Sender
 from vehicle_sim.mavlink.runner import Runner
 from vehicle_sim.mavlink.streams import LinkKind
@@ -169,3 +169,28 @@ def test_pymavlink_mavftp_lists_and_downloads_the_parameter_metadata(ftp_client)
     assert by_name["NAV_ACC_RAD"]["units"] == "m" and by_name["NAV_ACC_RAD"]["default"] == 3.0
     root = ftp_client.cmd_list(["/"])
     assert [(e.name, e.is_dir) for e in root.directory_listing] == [("etc", True)]
+
+
+def test_metadata_carries_enum_values_decimals_and_long_descriptions_from_the_table():
+    doc = parameters_json()
+    by_name = {p["name"]: p for p in doc["parameters"]}
+    dll = by_name["NAV_DLL_ACT"]
+    assert dll["type"] == "Int32" and dll["default"] == 2 and "decimalPlaces" not in dll
+    assert {v["value"]: v["description"] for v in dll["values"]} == {
+        0: "None", 1: "Hold", 2: "Return to launch", 3: "Land"
+    }
+    assert "COM_DL_LOSS_T" in dll["longDesc"]
+    assert [v["value"] for v in by_name["COM_LOW_BAT_ACT"]["values"]] == [0, 2, 3]
+    assert [v["value"] for v in by_name["MIS_RTL_AFTER"]["values"]] == [0, 1]
+    # REAL32: decimal places show the smallest of default/min with two significant digits
+    assert by_name["MPC_XY_CRUISE"]["decimalPlaces"] == 2 and by_name["NAV_ACC_RAD"]["decimalPlaces"] == 3
+    assert by_name["CDKF_GYR_NOISE"]["decimalPlaces"] == 7
+    # every enum value lies in the parameter's range, and every entry has a description
+    for p in PARAMS:
+        assert all(p.min <= v <= p.max for v, _ in p.values), p.name
+        assert by_name[p.name]["shortDesc"]
+
+
+def test_a_bitmask_parameter_lists_its_bits():
+    p = Param("X_MASK", ParamType.INT32, 0, 0, 3, "", "mask", bitmask=((0, "a"), (1, "b")))
+    assert parameter_entry(p)["bitmask"] == [{"index": 0, "description": "a"}, {"index": 1, "description": "b"}]

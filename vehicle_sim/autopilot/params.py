@@ -1,6 +1,9 @@
 """The vehicle parameter table: one list that control, autopilot, estimator and PARAM service read.
 
-Each entry is (name, type, default, min, max, unit, description). Names follow PX4
+Each entry is (name, type, default, min, max, unit, description) plus, where they
+apply, the enum `values`, `bitmask` bits, `decimals` shown and a `long_description`:
+the PARAM service and the metadata the vehicle serves over FTP
+(`vehicle_sim/mavlink/metadata.py`) both read this table. Names follow PX4
 where PX4 has a parameter for the same thing (so QGC, MAVProxy and MAVSDK find
 them, e.g. ``MIS_TAKEOFF_ALT``, ``NAV_ACC_RAD``); the defaults are this vehicle's
 and the paper's, not PX4's (``NAV_ACC_RAD`` is the paper's 3 m, not PX4's 10).
@@ -43,7 +46,10 @@ class Param:
         type: INT32 or REAL32.
         default, min, max: default value and inclusive range.
         unit: unit string ("" when dimensionless or an enum).
-        description: one line; enums list their values.
+        description: one line (PX4's ``shortDesc``).
+        values: (value, meaning) of each allowed value of an enum parameter.
+        bitmask: (bit index, meaning) of each bit of a bitmask parameter.
+        long_description: what a user needs beyond the one line ("" when nothing).
     """
 
     name: str
@@ -53,6 +59,21 @@ class Param:
     max: float
     unit: str
     description: str
+    values: tuple[tuple[int, str], ...] = ()
+    bitmask: tuple[tuple[int, str], ...] = ()
+    long_description: str = ""
+
+    @property
+    def decimals(self) -> int:
+        """Decimal places a ground station shows (PX4's ``decimalPlaces``): 0 for INT32; for
+        REAL32 enough that the smallest non-zero of default and min shows two significant
+        digits (``CDKF_GYR_NOISE``'s 1e-6 needs 7), at least 2."""
+        if self.type == ParamType.INT32:
+            return 0
+        small = [abs(v) for v in (self.default, self.min) if v != 0.0]
+        if not small:
+            return 2
+        return max(2, 1 - math.floor(math.log10(min(small))))
 
 
 _I, _F = ParamType.INT32, ParamType.REAL32
@@ -87,9 +108,16 @@ PARAMS: tuple[Param, ...] = (
     Param("SYS_AUTOSTART", _I, 4001, 0, 9_999_999, "", "airframe id (4001 generic quad X)"),
     # --- takeoff, landing, mission ---
     Param("MIS_TAKEOFF_ALT", _F, 5.0, 0.5, 100.0, "m", "takeoff altitude above home"),
-    Param("NAV_ACC_RAD", _F, 3.0, 0.05, 200.0, "m", "default acceptance radius (paper: 3 m)"),
+    Param(
+        "NAV_ACC_RAD", _F, 3.0, 0.05, 200.0, "m", "default acceptance radius (paper: 3 m)",
+        long_description="A waypoint counts as reached inside this horizontal distance, unless "
+        "the item carries its own acceptance radius (param2 of NAV_WAYPOINT).",
+    ),
     Param("NAV_MC_ALT_RAD", _F, 1.0, 0.05, 200.0, "m", "altitude acceptance for a waypoint"),
-    Param("MIS_RTL_AFTER", _I, 0, 0, 1, "", "after the last item: 0 hold, 1 return (RTL)"),
+    Param(
+        "MIS_RTL_AFTER", _I, 0, 0, 1, "", "what the vehicle does after the last mission item",
+        values=((0, "Hold at the last item"), (1, "Return to launch")),
+    ),
     Param("MPC_TKO_SPEED", _F, 1.0, 0.2, 5.0, "m/s", "takeoff climb rate (paper: 1 m/s)"),
     Param("MPC_LAND_SPEED", _F, 0.5, 0.2, 2.0, "m/s", "landing descent rate (paper: 0.5 m/s)"),
     Param("COM_DISARM_LAND", _F, 2.0, -1.0, 20.0, "s", "auto-disarm after landing (-1 never)"),
@@ -134,12 +162,24 @@ PARAMS: tuple[Param, ...] = (
     Param("MC_RATE_D_LPF", _F, 30.0, 5.0, 120.0, "Hz", "low-pass on the rate derivative"),
     # --- failsafes ---
     Param("COM_DL_LOSS_T", _I, 10, 1, 300, "s", "GCS heartbeat silence that counts as link lost"),
-    Param("NAV_DLL_ACT", _I, 2, 0, 3, "", "link-lost action: 0 none, 1 hold, 2 return, 3 land"),
+    Param(
+        "NAV_DLL_ACT", _I, 2, 0, 3, "", "action when the ground station link is lost",
+        values=((0, "None"), (1, "Hold"), (2, "Return to launch"), (3, "Land")),
+        long_description="Taken once no GCS heartbeat was heard for COM_DL_LOSS_T seconds.",
+    ),
     Param("COM_POS_FS_DELAY", _I, 1, 1, 100, "s", "GPS silence before the GPS-lost failsafe"),
     Param("COM_GPS_LOSS_T", _F, 30.0, 0.0, 600.0, "s", "GPS lost: hold on flow+baro this long, land"),
     Param("COM_EST_FS_T", _F, 1.0, 0.0, 30.0, "s", "estimator unhealthy this long: land"),
-    Param("COM_ARM_WO_GPS", _I, 0, 0, 1, "", "allow arming without a 3D GPS fix"),
-    Param("COM_LOW_BAT_ACT", _I, 3, 0, 3, "", "battery: 0 warn, 2 land, 3 return (critical)"),
+    Param(
+        "COM_ARM_WO_GPS", _I, 0, 0, 1, "", "allow arming without a 3D GPS fix",
+        values=((0, "Disabled"), (1, "Enabled")),
+    ),
+    Param(
+        "COM_LOW_BAT_ACT", _I, 3, 0, 3, "", "action at the critical battery level",
+        values=((0, "Warning only"), (2, "Land"), (3, "Return to launch")),
+        long_description="Below BAT_LOW_THR the vehicle warns; below BAT_CRIT_THR it takes this "
+        "action; below BAT_EMERGEN_THR it lands whatever this says.",
+    ),
     Param("BAT_LOW_THR", _F, 0.15, 0.12, 0.5, "", "low battery, remaining fraction (warn)"),
     Param("BAT_CRIT_THR", _F, 0.07, 0.05, 0.25, "", "critical battery: COM_LOW_BAT_ACT"),
     Param("BAT1_N_CELLS", _I, 4, 1, 14, "", "battery cells in series (BATTERY_STATUS cell voltages)"),
@@ -158,7 +198,10 @@ PARAMS: tuple[Param, ...] = (
     Param("CDKF_GPS_V_NOISE", _F, _NAV.gps_vel_noise_min_mps, 0.01, 5.0, "m/s", "GPS velocity noise floor"),
     Param("CDKF_GPS_P_GATE", _F, _NAV.gps_pos_gate_sigma, 1.0, 20.0, "SD", "GPS position gate"),
     Param("CDKF_GPS_V_GATE", _F, _NAV.gps_vel_gate_sigma, 1.0, 20.0, "SD", "GPS velocity gate"),
-    Param("CDKF_GPS_DLY_ON", _I, int(_NAV.gps_delay_compensation), 0, 1, "", "GPS delay compensation"),
+    Param(
+        "CDKF_GPS_DLY_ON", _I, int(_NAV.gps_delay_compensation), 0, 1, "", "GPS delay compensation",
+        values=((0, "Disabled"), (1, "Enabled")),
+    ),
     Param("CDKF_BARO_NOISE", _F, _NAV.baro_noise_m, 0.01, 10.0, "m", "baro noise"),
     Param("CDKF_BARO_GATE", _F, _NAV.baro_gate_sigma, 1.0, 20.0, "SD", "baro gate"),
     Param("CDKF_MAG_NOISE", _F, _NAV.mag_noise_gauss, 1e-4, 1.0, "gauss", "magnetometer noise"),

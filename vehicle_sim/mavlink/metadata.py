@@ -1,7 +1,7 @@
 """The vehicle's parameter metadata in PX4's JSON schema, and the files FTP serves.
 
-PX4 publishes `parameters.json` (name, type, default, min, max, units, short
-description, group) compressed with xz under `/etc/extras/`, listed by a
+PX4 publishes `parameters.json` (name, type, default, min, max, units, short and
+long description, decimal places, enum values, bitmask bits, group) compressed with xz under `/etc/extras/`, listed by a
 `component_general.json` that names each metadata file by an `mftp://` URI;
 QGroundControl and groundnav read ranges, units and descriptions from it. Both
 are derived from the one parameter table (`vehicle_sim/autopilot/params.py`),
@@ -39,6 +39,14 @@ def parameter_entry(p: Param) -> dict[str, object]:
     }
     if p.unit:
         entry["units"] = p.unit
+    if p.long_description:
+        entry["longDesc"] = p.long_description
+    if not is_int:
+        entry["decimalPlaces"] = p.decimals
+    if p.values:
+        entry["values"] = [{"value": v, "description": d} for v, d in p.values]
+    if p.bitmask:
+        entry["bitmask"] = [{"index": i, "description": d} for i, d in p.bitmask]
     return entry
 
 
