@@ -1,0 +1,236 @@
+"""Fetch a vehicle's parameters and their metadata, sans-IO (the `Station.run` machine shape).
+
+`ParamFetch` sends PARAM_REQUEST_LIST and collects the PARAM_VALUE stream by index;
+when the stream goes quiet it asks for each missing index with PARAM_REQUEST_READ
+(a few at a time, each retried), as QGC does, so a lossy link still ends with the
+whole table. `MetadataFetch` reads ``component_general.json.xz`` over FTP for the
+parameter metadata's path (falling back to PX4's ``/etc/extras/parameters.json.xz``)
+and then that file. Neither trusts a count from the wire beyond `MAX_PARAMS`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from groundnav.link import messages as mav
+from groundnav.model.param_meta import MetadataError, ParamMeta, parameter_uri, parse_metadata
+from groundnav.protocol.ftp import FtpRead
+from groundnav.protocol.params import decode_value, param_name
+
+#: Parameters a vehicle may claim (PX4 has about 1500).
+MAX_PARAMS = 10_000
+GENERAL_PATH = "/etc/extras/component_general.json.xz"
+PX4_PARAMETERS_PATH = "/etc/extras/parameters.json.xz"
+
+
+@dataclass(frozen=True)
+class ParamValue:
+    """One parameter's value as the vehicle reported it."""
+
+    name: str
+    value: float
+    is_int: bool
+    index: int
+
+
+@dataclass(frozen=True)
+class FetchResult:
+    """How a fetch ended.
+
+    Attributes:
+        ok: every index 0..count-1 arrived.
+        values: name -> value, in index order.
+        count: the vehicle's param_count.
+        text: one line for the user.
+    """
+
+    ok: bool
+    values: dict[str, ParamValue]
+    count: int
+    text: str
+
+
+class ParamFetch:
+    """Download the whole parameter table.
+
+    Args:
+        target_system, target_component: the vehicle.
+        quiet_s: after this long without a new value, ask for the missing ones, s.
+        resend_s: resend a PARAM_REQUEST_READ (or the list request) after this long, s.
+        retries: resends per missing index (and of the first list request).
+        batch: missing indices asked for at once.
+        on_progress: called with (received, count) as values arrive.
+    """
+
+    def __init__(
+        self,
+        target_system: int,
+        target_component: int = 1,
+        quiet_s: float = 0.3,
+        resend_s: float = 0.5,
+        retries: int = 5,
+        batch: int = 10,
+        on_progress: Callable[[int, int], None] | None = None,
+    ) -> None:
+        self.target_system = target_system
+        self.target_component = target_component
+        self.quiet_s = quiet_s
+        self.resend_s = resend_s
+        self.retries = retries
+        self.batch = batch
+        self.on_progress = on_progress
+        self.result: FetchResult | None = None
+        self.count = 0
+        self._by_index: dict[int, ParamValue] = {}
+        self._last_new_s = 0.0
+        self._asked: dict[int, tuple[float, int]] = {}  # index -> (resend at, tries)
+        self._list_tries = 0
+
+    @property
+    def done(self) -> bool:
+        """True once the table is complete or the fetch gave up."""
+        return self.result is not None
+
+    @property
+    def received(self) -> int:
+        """Distinct indices received so far."""
+        return len(self._by_index)
+
+    def _list_request(self) -> Any:
+        return mav.make("PARAM_REQUEST_LIST", target_system=self.target_system, target_component=self.target_component)
+
+    def _read_request(self, index: int) -> Any:
+        return mav.make("PARAM_REQUEST_READ", target_system=self.target_system,
+                        target_component=self.target_component, param_id="", param_index=index)  # fmt: skip
+
+    def start(self, now_s: float) -> list[Any]:
+        """Ask for the list."""
+        self._last_new_s = now_s
+        return [self._list_request()]
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Take a PARAM_VALUE from the vehicle."""
+        if self.done or msg.get_type() != "PARAM_VALUE" or msg.get_srcSystem() != self.target_system:
+            return []
+        if msg.get_srcComponent() != self.target_component:
+            return []
+        count, index = int(msg.param_count), int(msg.param_index)
+        if not 0 < count <= MAX_PARAMS or not 0 <= index < count:
+            return []  # a PARAM_VALUE answering a set by name may carry index 65535: not ours
+        if count != self.count:  # first value, or the vehicle's table changed: start over
+            self.count, self._by_index, self._asked = count, {}, {}
+        if index not in self._by_index:
+            value, is_int = decode_value(msg)
+            self._by_index[index] = ParamValue(param_name(msg), value, is_int, index)
+            self._asked.pop(index, None)
+            self._last_new_s = now_s
+            if self.on_progress is not None:
+                self.on_progress(len(self._by_index), count)
+        if len(self._by_index) == count:
+            self._finish(True, f"{count} parameters")
+        return []
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Ask again for the list (nothing came) or for the missing indices (the stream stopped)."""
+        if self.done:
+            return []
+        if not self.count:
+            if now_s - self._last_new_s < self.resend_s:
+                return []
+            if self._list_tries >= self.retries:
+                self._finish(False, f"no PARAM_VALUE from vehicle {self.target_system}")
+                return []
+            self._list_tries += 1
+            self._last_new_s = now_s
+            return [self._list_request()]
+        if now_s - self._last_new_s < self.quiet_s:
+            return []
+        out = []
+        for index, (due_s, tries) in list(self._asked.items()):
+            if now_s >= due_s:
+                if tries >= self.retries:
+                    missing = self.count - len(self._by_index)
+                    self._finish(False, f"{missing} of {self.count} parameters did not arrive (index {index} first)")
+                    return []
+                self._asked[index] = (now_s + self.resend_s, tries + 1)
+                out.append(self._read_request(index))
+        for index in range(self.count):
+            if len(self._asked) >= self.batch:
+                break
+            if index not in self._by_index and index not in self._asked:
+                self._asked[index] = (now_s + self.resend_s, 1)
+                out.append(self._read_request(index))
+        return out
+
+    def _finish(self, ok: bool, text: str) -> None:
+        values = {p.name: p for _, p in sorted(self._by_index.items())}
+        self.result = FetchResult(ok, values, self.count, text)
+
+
+@dataclass(frozen=True)
+class MetadataResult:
+    """The parameter metadata, or why there is none."""
+
+    ok: bool
+    text: str
+    params: dict[str, ParamMeta] = field(default_factory=dict)
+    raw: bytes = b""
+
+
+class MetadataFetch:
+    """Read the parameter metadata over FTP: the general file for its path, then the file.
+
+    Args:
+        target_system, target_component: the vehicle.
+        read: FtpRead keyword arguments (resend_s, retries).
+    """
+
+    def __init__(self, target_system: int, target_component: int = 1, **read: Any) -> None:
+        self.target_system = target_system
+        self.target_component = target_component
+        self._read_args = read
+        self._ftp = self._reader(GENERAL_PATH)
+        self._path = ""
+        self.result: MetadataResult | None = None
+
+    def _reader(self, path: str, seq: int | None = None) -> FtpRead:
+        return FtpRead(path, self.target_system, self.target_component, seq=seq, **self._read_args)
+
+    @property
+    def done(self) -> bool:
+        """True once the metadata was read or could not be."""
+        return self.result is not None
+
+    def start(self, now_s: float) -> list[Any]:
+        """Start reading the general metadata."""
+        return self._ftp.start(now_s)
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Pass FTP replies to the current read."""
+        return self._step(self._ftp.on_message(msg, now_s), now_s)
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Let the current read retry."""
+        return self._step(self._ftp.on_tick(now_s), now_s)
+
+    def _step(self, out: list[Any], now_s: float) -> list[Any]:
+        if self.done or not self._ftp.done:
+            return out
+        read = self._ftp.result
+        if not self._path:  # the general file was read (or is absent): now the parameter file
+            self._path = (parameter_uri(read.data) if read.ok else None) or PX4_PARAMETERS_PATH
+            self._ftp = self._reader(self._path, seq=self._ftp.seq + 1)
+            return out + self._ftp.start(now_s)
+        if not read.ok:
+            self.result = MetadataResult(False, read.text)
+            return out
+        try:
+            params = parse_metadata(read.data)
+        except MetadataError as exc:
+            self.result = MetadataResult(False, f"{self._path}: {exc}")
+            return out
+        self.result = MetadataResult(True, f"metadata for {len(params)} parameters", params, read.data)
+        return out

@@ -1,0 +1,147 @@
+"""groundnav's FTP client, parameter fetch and metadata fetch against the vehicle's own
+services (vehicle_sim's FtpService and ParamService), over a lossy in-memory link on a fake clock."""
+
+from __future__ import annotations
+
+import lzma
+import math
+
+import pytest
+
+from groundnav.model.param_meta import MetadataError, parse_metadata
+from groundnav.protocol.ftp import FtpList, FtpRead
+from groundnav.protocol.param_fetch import MetadataFetch, ParamFetch
+from tests.groundnav.mission_harness import LossyLink
+from vehicle_sim.autopilot.params import PARAMS, ParamStore
+from vehicle_sim.mavlink.ftp import FtpService
+from vehicle_sim.mavlink.metadata import ftp_files
+from vehicle_sim.mavlink.params import ParamService
+from vehicle_sim.mavlink.routing import Sender
+from vehicle_sim.mavlink.statustext import StatusTextService
+
+
+class Served:
+    """A vehicle_sim service behind the harness's server shape (messages in, messages out)."""
+
+    def __init__(self, service) -> None:
+        self.service = service
+
+    def on_message(self, msg, now_s):
+        sender = Sender(0, msg.get_srcSystem(), msg.get_srcComponent())
+        return [out.msg for out in self.service.on_message(msg, sender, now_s)]
+
+    def on_tick(self, now_s):
+        tick = getattr(self.service, "on_tick", None)
+        return [out.msg for out in tick(now_s)] if tick else []
+
+
+BLOB = bytes(range(256)) * 40  # 10240 bytes: 43 packets, three bursts
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.2])
+def test_burst_read_gets_the_whole_file_through_loss(loss):
+    link = LossyLink(loss=loss, seed=3)
+    server = Served(FtpService({"/d/blob.bin": BLOB}))
+    result = link.run(FtpRead("/d/blob.bin", 1), server, max_s=120)
+    assert result.ok, result.text
+    assert result.data == BLOB
+    if loss:
+        assert link.dropped["gcs"] + link.dropped["vehicle"] > 0
+    else:  # the last thing sent closes the session (delivered after the harness stopped)
+        for _, _, side, data in link._queue:
+            for msg in link.vehicle.receive(data) if side == "gcs" else []:
+                server.on_message(msg, link.now_s)
+        assert not server.service._sessions
+
+
+def test_missing_file_is_reported_by_name():
+    result = LossyLink().run(FtpRead("/nope.bin", 1), Served(FtpService({"/a": b"x"})))
+    assert not result.ok and "file not found" in result.text and "/nope.bin" in result.text
+
+
+def test_silent_vehicle_gives_up_after_the_retries():
+    class Silent:
+        def on_message(self, msg, now_s):
+            return []
+
+        def on_tick(self, now_s):
+            return []
+
+    link = LossyLink()
+    read = FtpRead("/x", 1, resend_s=0.5, retries=3)
+    result = link.run(read, Silent(), max_s=60)
+    assert not result.ok and "3 retries" in result.text
+    assert link.sent["gcs"] == 4 and link.now_s == pytest.approx(2.0, abs=0.05)
+
+
+def test_list_directory():
+    files = ftp_files()
+    result = LossyLink(loss=0.2, seed=1).run(FtpList("/etc/extras", 1), Served(FtpService(files)), max_s=60)
+    assert result.ok
+    assert {(k, n) for k, n, _ in result.entries} == {("F", "parameters.json.xz"), ("F", "component_general.json.xz")}
+    sizes = {n: s for _, n, s in result.entries}
+    assert sizes["parameters.json.xz"] == len(files["/etc/extras/parameters.json.xz"])
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.15])
+def test_metadata_fetch_follows_component_general_and_decodes_every_parameter(loss):
+    result = LossyLink(loss=loss, seed=5).run(MetadataFetch(1), Served(FtpService(ftp_files())), max_s=120)
+    assert result.ok, result.text
+    assert set(result.params) == {p.name for p in PARAMS}
+    for p in PARAMS:
+        meta = result.params[p.name]
+        assert (meta.min, meta.max, meta.units, meta.description) == (p.min, p.max, p.unit, p.description)
+        assert meta.is_int == (p.type == 6) and meta.values == p.values
+    acc = result.params["NAV_ACC_RAD"]
+    assert acc.check(-1) == "NAV_ACC_RAD: -1 is outside its range [0.05, 200] m"
+    assert acc.check(3.0) == ""
+    assert result.params["NAV_DLL_ACT"].value_name(2) == "Return to launch"
+
+
+def test_metadata_falls_back_to_px4_path_without_component_general():
+    files = {k: v for k, v in ftp_files().items() if "general" not in k}
+    result = LossyLink().run(MetadataFetch(1), Served(FtpService(files)))
+    assert result.ok and len(result.params) == len(PARAMS)
+
+
+def test_corrupt_or_oversized_metadata_is_an_error_not_a_crash():
+    with pytest.raises(MetadataError, match="not valid xz"):
+        parse_metadata(b"\xfd7zXZ\x00garbage")
+    bomb = lzma.compress(b" " * (9 << 20), format=lzma.FORMAT_XZ)
+    with pytest.raises(MetadataError, match="more than"):
+        parse_metadata(bomb)
+    meta = parse_metadata(b'{"parameters": [{"name": "A", "min": "x", "max": 1e999}, {"name": 5}, 7]}')
+    assert list(meta) == ["A"] and math.isnan(meta["A"].min)
+
+
+@pytest.mark.parametrize("loss", [0.0, 0.3])
+def test_param_fetch_completes_the_table_with_reads_by_index(loss):
+    store = ParamStore({"NAV_ACC_RAD": 4.5})
+    service = ParamService(store, StatusTextService())
+    seen = []
+    fetch = ParamFetch(1, on_progress=lambda got, count: seen.append((got, count)))
+    link = LossyLink(loss=loss, seed=11)
+    result = link.run(fetch, Served(service), max_s=120)
+    assert result.ok, result.text
+    assert result.count == len(PARAMS) and len(result.values) == len(PARAMS)
+    assert result.values["NAV_ACC_RAD"].value == 4.5
+    assert result.values["SYS_AUTOSTART"].value == 4001 and result.values["SYS_AUTOSTART"].is_int
+    assert seen[-1] == (len(PARAMS), len(PARAMS)) and [g for g, _ in seen] == sorted(g for g, _ in seen)
+
+
+def test_param_fetch_gives_up_naming_what_is_missing():
+    class Silent:
+        def on_message(self, msg, now_s):
+            return []
+
+        def on_tick(self, now_s):
+            return []
+
+    result = LossyLink().run(ParamFetch(1, retries=2), Silent(), max_s=60)
+    assert not result.ok and "no PARAM_VALUE" in result.text
+
+
+def test_a_second_transfer_from_the_same_peer_is_not_answered_by_the_replay_of_the_first():
+    server = Served(FtpService({"/a": b"first", "/b": b"second"}))
+    assert LossyLink().run(FtpRead("/a", 1), server).data == b"first"
+    assert LossyLink().run(FtpRead("/b", 1), server).data == b"second"
