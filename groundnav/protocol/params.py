@@ -3,7 +3,9 @@
 Integers travel bytewise (the int32 bit pattern in the float field), as PX4 and the
 simulator do. PARAM_SET is resent until a PARAM_VALUE with the same name comes back or the deadline
 passes; the echoed value decides: equal (to float32 precision) is confirmed, different
-means the vehicle refused or clamped it, and the echo is reported verbatim.
+means the vehicle refused or clamped it, and the echo is reported verbatim with the
+vehicle's reason: PX4 and vehicle-sim follow a refused set's PARAM_VALUE with a
+STATUSTEXT naming the parameter, which the set waits `REASON_WAIT_S` for.
 """
 
 from __future__ import annotations
@@ -20,6 +22,8 @@ PARAM_TYPE_INT32 = 6
 PARAM_TYPE_REAL32 = 9
 #: MAV_PARAM_TYPE values that are integers (UINT8 ... INT64).
 INTEGER_TYPES = frozenset(range(1, 9))
+#: After a refusing echo, how long to wait for the STATUSTEXT that says why, s.
+REASON_WAIT_S = 0.5
 
 
 def int32_to_wire(value: int) -> float:
@@ -139,6 +143,8 @@ class ParamSet(_AwaitParamValue):
         super().__init__(name, target_system, target_component, resend_s, timeout_s)
         self.value = value
         self.is_int = is_int
+        self._refused: ParamSetResult | None = None
+        self._reason_deadline_s = math.inf
 
     def _message(self) -> Any:
         return mav.make(
@@ -154,6 +160,30 @@ class ParamSet(_AwaitParamValue):
         if math.isclose(echoed, self.value, rel_tol=1e-6, abs_tol=1e-9):
             return ParamSetResult(True, echoed, f"confirmed: vehicle echoed {echoed:g}")
         return ParamSetResult(False, echoed, f"refused: vehicle kept {echoed:g} (asked {self.value:g})")
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Look for the echo, then (after a refusal) for the STATUSTEXT that gives the reason."""
+        if self._refused is None:
+            super().on_message(msg, now_s)
+            if self.result is not None and not self.result.ok:  # hold it back until the reason comes
+                self._refused, self.result = self.result, None
+                self._reason_deadline_s = now_s + REASON_WAIT_S
+            return []
+        if msg.get_type() == "STATUSTEXT" and msg.get_srcSystem() == self.target_system:
+            raw = msg.text
+            text = (raw.decode("utf-8", "replace") if isinstance(raw, (bytes, bytearray)) else str(raw)).split("\x00")[0]
+            if self.name in text:
+                r = self._refused
+                self.result = ParamSetResult(False, r.echoed, f"refused: {text.strip()} (vehicle kept {r.echoed:g})")
+        return []
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Resend; after a refusal without a reason, report it when the wait is over."""
+        if self._refused is not None:
+            if self.result is None and now_s >= self._reason_deadline_s:
+                self.result = self._refused
+            return []
+        return super().on_tick(now_s)
 
 
 class ParamRead(_AwaitParamValue):

@@ -24,6 +24,7 @@ def test_different_echo_is_a_refusal_naming_the_kept_value():
     p = ParamSet("NAV_ACC_RAD", 500.0, False, target_system=1)
     p.start(0.0)
     p.on_message(echo("NAV_ACC_RAD", 3.0), 0.2)
+    p.on_tick(1.0)  # no STATUSTEXT followed: the refusal stands without a reason
     assert not p.result.ok and "kept 3" in p.result.text
 
 
@@ -42,3 +43,28 @@ def test_integers_travel_bytewise():
     p.on_message(echo("SYS_AUTOSTART", int32_to_wire(4001), param_type=6), 0.1)
     assert p.result.ok
     assert decode_value(echo("SYS_AUTOSTART", int32_to_wire(-7), param_type=6)) == (-7.0, True)
+
+
+def statustext(text: str, sysid: int = 1):
+    msg = mav.make("STATUSTEXT", severity=4, text=text)
+    return mav.Parser().feed(mav.Encoder(sysid, 1).encode(msg))[0]
+
+
+def test_refusal_carries_the_vehicles_reason_from_its_statustext():
+    p = ParamSet("NAV_ACC_RAD", -1.0, False, target_system=1)
+    p.start(0.0)
+    p.on_message(echo("NAV_ACC_RAD", 3.0), 0.1)
+    assert not p.done  # waiting for the reason
+    p.on_message(statustext("something else"), 0.15)
+    p.on_message(statustext("NAV_ACC_RAD: -1.0 outside [0.05, 200.0] m"), 0.2)
+    assert p.done and not p.result.ok
+    assert p.result.text == "refused: NAV_ACC_RAD: -1.0 outside [0.05, 200.0] m (vehicle kept 3)"
+
+
+def test_refusal_without_a_reason_is_reported_after_the_wait():
+    p = ParamSet("NAV_ACC_RAD", -1.0, False, target_system=1)
+    p.start(0.0)
+    p.on_message(echo("NAV_ACC_RAD", 3.0), 0.1)
+    assert p.on_tick(0.3) == [] and not p.done
+    p.on_tick(0.7)
+    assert p.done and p.result.text == "refused: vehicle kept 3 (asked -1)"
