@@ -19,6 +19,7 @@ COMMAND_MODULES: list[str] = [
     "groundnav.commands.status",
     "groundnav.commands.action",
     "groundnav.commands.mission",
+    "groundnav.commands.param",
     "groundnav.commands.signing",
     "groundnav.bench",
     "groundnav.ui.cli",

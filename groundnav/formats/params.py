@@ -1,9 +1,10 @@
-"""Parameter files: read QGC `.params`, Mission Planner `.param` and MAVProxy layouts; write QGC's.
+"""Parameter files: read QGC `.params`, Mission Planner `.param` and MAVProxy layouts; write QGC's or MAVProxy's.
 
 Accepted lines (``#`` starts a comment, blank lines are skipped):
 ``VEHICLE COMPONENT NAME VALUE TYPE`` (QGC, tabs or spaces), ``NAME,VALUE`` (Mission
-Planner) and ``NAME VALUE`` (MAVProxy). Written files use QGC's tab-separated five
-columns, which QGC, MAVProxy and Mission Planner all read.
+Planner) and ``NAME VALUE`` (MAVProxy). A file whose name ends in ``.parm`` is written
+as MAVProxy's ``param save`` writes it (``NAME VALUE``, space-padded); any other name
+gets QGC's tab-separated five columns, which QGC, MAVProxy and Mission Planner all read.
 """
 
 from __future__ import annotations
@@ -90,6 +91,15 @@ def format_params(values: list[tuple[str, float, bool]], sysid: int = 1, compid:
     return "\n".join(lines) + "\n"
 
 
+def format_parm(values: list[tuple[str, float, bool]]) -> str:
+    """MAVProxy `.parm` text (``NAME VALUE`` lines, name padded to 16) for (name, value, is_int), sorted."""
+    lines = []
+    for name, value, is_int in sorted(values):
+        lines.append(f"{name:<16} {int(value) if is_int else repr(float(value))}")
+    return "\n".join(lines) + "\n"
+
+
 def write_params(path: str | os.PathLike[str], values: list[tuple[str, float, bool]], sysid: int = 1, compid: int = 1) -> None:
-    """Write a QGC `.params` file atomically."""
-    write_text_atomic(path, format_params(values, sysid, compid))
+    """Write a parameter file atomically: MAVProxy's layout for ``*.parm``, else QGC's `.params`."""
+    text = format_parm(values) if str(path).lower().endswith(".parm") else format_params(values, sysid, compid)
+    write_text_atomic(path, text)

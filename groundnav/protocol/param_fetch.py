@@ -1,11 +1,19 @@
 """Fetch a vehicle's parameters and their metadata, sans-IO (the `Station.run` machine shape).
 
-`ParamFetch` sends PARAM_REQUEST_LIST and collects the PARAM_VALUE stream by index;
+`VersionRequest` asks for AUTOPILOT_VERSION (the UID and firmware version that key
+the metadata cache). `ParamFetch` sends PARAM_REQUEST_LIST and collects the PARAM_VALUE stream by index;
 when the stream goes quiet it asks for each missing index with PARAM_REQUEST_READ
 (a few at a time, each retried), as QGC does, so a lossy link still ends with the
 whole table. `MetadataFetch` reads ``component_general.json.xz`` over FTP for the
 parameter metadata's path (falling back to PX4's ``/etc/extras/parameters.json.xz``)
 and then that file. Neither trusts a count from the wire beyond `MAX_PARAMS`.
+`fetch_vehicle_params` runs them in turn on a station (the one entry point the CLI
+and the TUI use, once per vehicle).
+
+Why FTP at the PX4 path rather than COMPONENT_METADATA: the installed pymavlink
+dialect has no COMPONENT_METADATA (id 397) and PX4 has deprecated it for
+COMPONENT_INFORMATION_BASIC plus the same ``mftp://`` files; QGC itself ends up
+reading ``component_general.json.xz`` over FTP, so groundnav does that directly.
 """
 
 from __future__ import annotations
@@ -16,7 +24,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from groundnav.link import messages as mav
-from groundnav.model.param_meta import MetadataError, ParamMeta, parameter_uri, parse_metadata
+from groundnav.model.param_meta import MetadataError, ParamMeta, decompress, parameter_uri, parse_metadata
 from groundnav.protocol.ftp import FtpRead
 from groundnav.protocol.params import decode_value, param_name
 
@@ -24,6 +32,72 @@ from groundnav.protocol.params import decode_value, param_name
 MAX_PARAMS = 10_000
 GENERAL_PATH = "/etc/extras/component_general.json.xz"
 PX4_PARAMETERS_PATH = "/etc/extras/parameters.json.xz"
+
+
+#: MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAV_CMD_REQUEST_MESSAGE.
+AUTOPILOT_VERSION_ID = 148
+MAV_CMD_REQUEST_MESSAGE = 512
+
+
+@dataclass(frozen=True)
+class VehicleVersion:
+    """What AUTOPILOT_VERSION identifies (zeros when the vehicle did not answer)."""
+
+    uid: int = 0
+    flight_sw_version: int = 0
+
+
+class VersionRequest:
+    """Ask for AUTOPILOT_VERSION (MAV_CMD_REQUEST_MESSAGE), resending; an unanswered ask ends with zeros.
+
+    Args:
+        target_system, target_component: the vehicle.
+        resend_s: resend period, s.
+        timeout_s: give up after this long, s.
+    """
+
+    def __init__(self, target_system: int, target_component: int = 1, resend_s: float = 0.5, timeout_s: float = 2.0) -> None:
+        self.target_system = target_system
+        self.target_component = target_component
+        self.resend_s = resend_s
+        self.timeout_s = timeout_s
+        self.result: VehicleVersion | None = None
+        self._next_s = math.inf
+        self._deadline_s = math.inf
+
+    @property
+    def done(self) -> bool:
+        """True once answered or timed out."""
+        return self.result is not None
+
+    def _request(self) -> Any:
+        return mav.make("COMMAND_LONG", target_system=self.target_system, target_component=self.target_component,
+                        command=MAV_CMD_REQUEST_MESSAGE, confirmation=0, param1=AUTOPILOT_VERSION_ID,
+                        param2=0, param3=0, param4=0, param5=0, param6=0, param7=0)  # fmt: skip
+
+    def start(self, now_s: float) -> list[Any]:
+        """Send the request."""
+        self._next_s, self._deadline_s = now_s + self.resend_s, now_s + self.timeout_s
+        return [self._request()]
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Take the AUTOPILOT_VERSION of the target."""
+        if not self.done and msg.get_type() == "AUTOPILOT_VERSION" and msg.get_srcSystem() == self.target_system:
+            uid = int(msg.uid) or int.from_bytes(bytes(msg.uid2)[:8], "little")
+            self.result = VehicleVersion(uid, int(msg.flight_sw_version))
+        return []
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Resend, or end without an identity."""
+        if self.done:
+            return []
+        if now_s >= self._deadline_s:
+            self.result = VehicleVersion()
+            return []
+        if now_s >= self._next_s:
+            self._next_s = now_s + self.resend_s
+            return [self._request()]
+        return []
 
 
 @dataclass(frozen=True)
@@ -177,7 +251,8 @@ class MetadataResult:
     ok: bool
     text: str
     params: dict[str, ParamMeta] = field(default_factory=dict)
-    raw: bytes = b""
+    #: The decompressed JSON document (what the cache keeps).
+    raw: str = ""
 
 
 class MetadataFetch:
@@ -232,5 +307,74 @@ class MetadataFetch:
         except MetadataError as exc:
             self.result = MetadataResult(False, f"{self._path}: {exc}")
             return out
-        self.result = MetadataResult(True, f"metadata for {len(params)} parameters", params, read.data)
+        json_text = (decompress(read.data) if read.data[:6] == b"\xfd7zXZ\x00" else read.data).decode()
+        self.result = MetadataResult(True, f"metadata for {len(params)} parameters", params, json_text)
         return out
+
+
+@dataclass(frozen=True)
+class VehicleParams:
+    """A vehicle's parameters with their metadata, as `fetch_vehicle_params` found them.
+
+    Attributes:
+        values: name -> value (empty when values were not asked for or did not arrive).
+        metadata: name -> metadata (empty when the vehicle serves none).
+        version: the vehicle's identity (zeros when unknown).
+        complete: every value arrived (True when values were not asked for).
+        text: one line per step for the user.
+    """
+
+    values: dict[str, ParamValue]
+    metadata: dict[str, ParamMeta]
+    version: VehicleVersion
+    complete: bool
+    text: tuple[str, ...]
+
+
+def fetch_vehicle_params(
+    station: Any,
+    sysid: int,
+    cache: Any | None = None,
+    values: bool = True,
+    on_progress: Callable[[int, int], None] | None = None,
+    compid: int = 1,
+    on_note: Callable[[str], None] | None = None,
+) -> VehicleParams:
+    """Identity, metadata (from `cache` when it has this vehicle's, else by FTP) and values.
+
+    Args:
+        station: anything with ``run(machine, timeout_s)`` (a `groundnav.station.Station`).
+        sysid, compid: the vehicle.
+        cache: a `groundnav.formats.param_cache.MetadataCache`, or None for no cache.
+        values: also fetch every value (PARAM_REQUEST_LIST, then reads by index).
+        on_progress: (received, count) while values arrive.
+        on_note: each step's one line as it ends (they are also in the result's ``text``).
+    """
+    from groundnav.formats.param_cache import vehicle_key
+
+    notes: list[str] = []
+
+    def note(line: str) -> None:
+        notes.append(line)
+        if on_note is not None:
+            on_note(line)
+
+    version = station.run(VersionRequest(sysid, compid), timeout_s=10.0)
+    key = vehicle_key(version.uid, version.flight_sw_version)
+    metadata = cache.load(key) if cache is not None and key is not None else None
+    if metadata is not None:
+        note(f"metadata for {len(metadata)} parameters from the cache ({key})")
+    else:
+        fetched = station.run(MetadataFetch(sysid, compid), timeout_s=60.0)
+        note(fetched.text if fetched.ok else f"no parameter metadata: {fetched.text}")
+        metadata = fetched.params
+        if fetched.ok and cache is not None and key is not None:
+            try:
+                cache.store(key, fetched.raw)
+            except OSError as exc:
+                note(f"cannot cache the metadata: {exc}")
+    if not values:
+        return VehicleParams({}, metadata, version, True, tuple(notes))
+    result = station.run(ParamFetch(sysid, compid, on_progress=on_progress), timeout_s=120.0)
+    note(result.text)
+    return VehicleParams(result.values, metadata, version, result.ok, tuple(notes))

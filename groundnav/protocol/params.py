@@ -75,6 +75,8 @@ class _AwaitParamValue:
         self.resend_s = resend_s
         self.timeout_s = timeout_s
         self.result: ParamSetResult | None = None
+        #: The MAV_PARAM_TYPE of the answer was an integer type (None before an answer).
+        self.answer_is_int: bool | None = None
         self._next_send_s = math.inf
         self._deadline_s = math.inf
 
@@ -101,7 +103,8 @@ class _AwaitParamValue:
             return []
         if msg.get_srcSystem() != self.target_system:
             return []
-        self.result = self._answered(decode_value(msg)[0])
+        value, self.answer_is_int = decode_value(msg)
+        self.result = self._answered(value)
         return []
 
     def on_tick(self, now_s: float) -> list[Any]:

@@ -31,3 +31,10 @@ def test_a_binary_file_is_refused_naming_the_file(tmp_path):
     path.write_bytes(b"\xff\xfe\x00garbage")
     with pytest.raises(ParamFileError, match="vehicle.params: not UTF-8"):
         read_params(path)
+
+
+def test_a_parm_file_is_written_in_mavproxys_layout_and_reads_back(tmp_path: Path):
+    path = tmp_path / "out.parm"
+    write_params(path, [("NAV_ACC_RAD", 0.1, False), ("SYS_AUTOSTART", 4001.0, True)])
+    assert path.read_text(encoding="utf-8") == "NAV_ACC_RAD      0.1\nSYS_AUTOSTART    4001\n"
+    assert [(e.name, e.value) for e in read_params(path)] == [("NAV_ACC_RAD", 0.1), ("SYS_AUTOSTART", 4001.0)]
