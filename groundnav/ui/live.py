@@ -10,6 +10,7 @@ urgent events.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import threading
 from collections import deque
@@ -17,13 +18,14 @@ from collections.abc import Callable
 from typing import Any
 
 from groundnav.config import Config
-from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind
 from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
 from groundnav.model.mission import Mission, MissionItem
+from groundnav.model.param_meta import ParamMeta
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
+from groundnav.protocol.param_fetch import fetch_vehicle_params
 from groundnav.protocol.params import ParamSet, decode_value, param_name
 from groundnav.station import Station
 from groundnav.ui.commands import Command
@@ -98,6 +100,9 @@ class LiveSession:
         self._params: dict[str, ParamView] = {}
         self._params_expected = 0
         self._params_tuple: tuple[ParamView, ...] = ()
+        self._param_meta: dict[str, ParamMeta] = {}
+        self._params_fetching = False
+        self._params_fetched_for: int | None = None
         self._log: deque[LogLine] = deque(maxlen=LOG_KEEP)
         self._log_total = 0
         self._last_text: Any = None
@@ -154,8 +159,11 @@ class LiveSession:
         return self._sysid
 
     def snapshot(self) -> Snapshot:
-        """Decode the telemetry into the screens' views."""
+        """Decode the telemetry into the screens' views (and fetch the parameters once a vehicle is heard)."""
         sysid = self.sysid
+        if sysid is not None and self._params_fetched_for != sysid:
+            self._params_fetched_for = sysid
+            self.fetch_params(sysid, lambda outcome: None)
         snap = None if sysid is None else self.station.snapshot(sysid)
         if snap is None:
             return Snapshot(status=StatusView(link_state=LINK_WAITING), params=self._param_views(), params_expected=self._params_expected)
@@ -296,8 +304,40 @@ class LiveSession:
     def _param_views(self) -> tuple[ParamView, ...]:
         with self._lock:
             if not self._params_tuple and self._params:
-                self._params_tuple = tuple(sorted(self._params.values(), key=lambda p: p.name))
+                self._params_tuple = tuple(
+                    _with_meta(p, self._param_meta.get(p.name)) for p in sorted(self._params.values(), key=lambda p: p.name)
+                )
             return self._params_tuple
+
+    def fetch_params(self, sysid: int, done: DoneCallback) -> None:
+        """Fetch metadata (cached per vehicle) and every value in a worker; the table fills as they arrive."""
+        from groundnav.formats.param_cache import MetadataCache
+
+        if self._params_fetching:
+            done(Outcome(False, "a parameter download is already running"))
+            return
+        self._params_fetching = True
+
+        def note(line: str) -> None:
+            self._note(SEV_NOTICE, f"params: {line}")
+
+        def work() -> None:
+            try:
+                result = fetch_vehicle_params(self.station, sysid, MetadataCache(), on_note=note)
+            except Exception as exc:  # noqa: BLE001 - reported, never raised into the UI
+                self._params_fetching = False
+                done(Outcome(False, f"parameter download failed: {exc}"))
+                return
+            with self._lock:
+                self._param_meta = result.metadata
+                self._params_tuple = ()
+            self._params_fetching = False
+            done(Outcome(result.complete, result.text[-1]))
+
+        self._spawn(work)
+
+    def _note(self, severity: int, text: str) -> None:
+        self._post(UrgentEvent("", LogLine(self.station.link.now_s() - self._t0_s, severity, text)))
 
     # ----- requests (worker threads) -------------------------------------------------
 
@@ -325,9 +365,8 @@ class LiveSession:
         except ValueError as exc:
             done(Outcome(False, str(exc)))
             return
-        if machine is None:  # param fetch: a request, answered by the stream of PARAM_VALUE
-            self.station.link.send(mav.make("PARAM_REQUEST_LIST", target_system=sysid, target_component=1))
-            done(Outcome(True, "parameter list requested"))
+        if machine is None:  # param fetch: metadata and the whole list, completed by index
+            self.fetch_params(sysid, done)
             return
 
         def work() -> None:
@@ -463,3 +502,13 @@ class LiveSession:
         self.station.close()
         for thread in self._workers:
             thread.join(timeout=1.0)
+
+
+def _with_meta(view: ParamView, meta: ParamMeta | None) -> ParamView:
+    """A parameter's view with what the vehicle's metadata says about it."""
+    if meta is None:
+        return view
+    return dataclasses.replace(
+        view, min_value=meta.min, max_value=meta.max, units=meta.units, description=meta.description,
+        long_description=meta.long_description, default=meta.default, decimals=meta.decimals, values=meta.values,
+    )  # fmt: skip

@@ -150,6 +150,14 @@ class ParamView:
     #: Allowed range when the session knows it (NaN = unknown).
     min_value: float = float("nan")
     max_value: float = float("nan")
+    #: From the vehicle's parameter metadata ("" / NaN / empty when it has none).
+    units: str = ""
+    description: str = ""
+    long_description: str = ""
+    default: float = float("nan")
+    decimals: int | None = None
+    #: (value, meaning) of an enum parameter.
+    values: tuple[tuple[int, str], ...] = ()
 
 
 @dataclass(frozen=True)

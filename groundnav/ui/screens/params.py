@@ -1,4 +1,10 @@
-"""The parameters screen: list with search, checked edits with echo confirmation, file load with diff, save."""
+"""The parameters screen: list with search, checked edits with echo confirmation, file load with diff, save.
+
+Each row shows what the vehicle's parameter metadata says (range, units, description,
+the meaning of an enum's value); the highlighted parameter's long description,
+default and enum values are shown under the table. A value outside the range is
+refused here, naming the range, before anything is sent.
+"""
 
 from __future__ import annotations
 
@@ -31,10 +37,10 @@ def check_value(param: ParamView, value: float) -> str:
         return f"{param.name}: value must be finite"
     if param.is_int and (value != int(value) or not INT32_MIN <= value <= INT32_MAX):
         return f"{param.name} is an integer parameter: {value:g} is not a 32-bit integer"
-    if math.isfinite(param.min_value) and value < param.min_value:
-        return f"{param.name}: {value:g} is below the minimum {param.min_value:g}"
-    if math.isfinite(param.max_value) and value > param.max_value:
-        return f"{param.name}: {value:g} is above the maximum {param.max_value:g}"
+    below = math.isfinite(param.min_value) and value < param.min_value
+    if below or (math.isfinite(param.max_value) and value > param.max_value):
+        units = f" {param.units}" if param.units else ""
+        return f"{param.name}: {value:g} is outside its range [{param.min_value:g}, {param.max_value:g}]{units}"
     return ""
 
 
@@ -44,7 +50,32 @@ def same_value(a: float, b: float) -> bool:
 
 
 def _fmt(p: ParamView) -> str:
-    return str(int(p.value)) if p.is_int else f"{p.value:.6g}"
+    if p.is_int:
+        return str(int(p.value))
+    return f"{p.value:.{p.decimals}f}" if p.decimals is not None else f"{p.value:.6g}"
+
+
+def _meaning(p: ParamView) -> str:
+    """The enum name of the value ("" when not an enum or not a listed value)."""
+    return dict(p.values).get(int(p.value), "") if p.values and p.value == int(p.value) else ""
+
+
+def _range(p: ParamView) -> str:
+    if not (math.isfinite(p.min_value) or math.isfinite(p.max_value)):
+        return ""
+    return f"{p.min_value:g}..{p.max_value:g}"
+
+
+def describe(p: ParamView) -> str:
+    """The detail line of one parameter: description, long description, default, enum values."""
+    parts = [f"{p.name}: {p.description or 'no description from the vehicle'}"]
+    if p.long_description:
+        parts.append(p.long_description)
+    if math.isfinite(p.default):
+        parts.append(f"default {int(p.default) if p.is_int else f'{p.default:g}'}{' ' + p.units if p.units else ''}")
+    if p.values:
+        parts.append("values: " + ", ".join(f"{v} {name}" for v, name in p.values))
+    return "  |  ".join(parts)
 
 
 class ParamsPane(Vertical):
@@ -85,6 +116,7 @@ class ParamsPane(Vertical):
         """Search field, table, edit field, status."""
         yield EditField(placeholder="/ search parameters (substring)", id="params-search")
         yield DataTable(cursor_type="row", zebra_stripes=True, id="params-table")
+        yield Label("", id="params-detail")
         yield EditField(id="params-edit", classes="hidden")
         yield Label(self._message, id="params-status")
 
@@ -95,6 +127,8 @@ class ParamsPane(Vertical):
         table.add_column("value", key="value")
         table.add_column("type", key="type")
         table.add_column("range", key="range")
+        table.add_column("units", key="units")
+        table.add_column("description", key="description")
 
     def show(self, params: tuple[ParamView, ...], expected: int) -> None:
         """Take the poll's parameters; redraw only when they or the filter changed."""
@@ -110,18 +144,29 @@ class ParamsPane(Vertical):
         for p in params:
             if pattern and pattern not in p.name:
                 continue
-            rng = ""
-            if math.isfinite(p.min_value) or math.isfinite(p.max_value):
-                rng = f"{p.min_value:g}..{p.max_value:g}"
             style = "bold yellow" if p.name in self.pending else ""
-            table.add_row(Text(p.name, style), Text(_fmt(p), style), "int" if p.is_int else "float", rng, key=p.name)
+            meaning = _meaning(p)
+            value = Text(_fmt(p) + (f" ({meaning})" if meaning else ""), style)
+            table.add_row(Text(p.name, style), value, "int" if p.is_int else "float", _range(p), p.units,
+                          p.description, key=p.name)  # fmt: skip
         if table.row_count:
             table.move_cursor(row=min(row, table.row_count - 1))
+            self._show_detail()
         if params:
             if self._message.startswith("no parameters yet"):
                 self._message = ""
             self._count_text = f"{len(params)}/{expected or len(params)} parameters"
             self._status(self._message, self._message_is_error, announce=False)
+
+    def _show_detail(self) -> None:
+        name = self._selected_name()
+        param = self.params.get(name) if name else None
+        self.query_one("#params-detail", Label).update(Text(describe(param), "dim") if param else "")
+
+    def on_data_table_row_highlighted(self, event: DataTable.RowHighlighted) -> None:
+        """Show the highlighted parameter's details."""
+        if event.data_table.id == "params-table":
+            self._show_detail()
 
     def search(self, pattern: str) -> None:
         """Filter the list to names containing `pattern` (case-insensitive)."""

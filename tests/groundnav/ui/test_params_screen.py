@@ -24,8 +24,8 @@ def params_app() -> tuple[GroundnavApp, ScriptedSession]:
 def test_values_are_checked_against_type_and_range():
     radius = ParamView("NAV_ACC_RAD", 3.0, min_value=0.5, max_value=50.0)
     assert check_value(radius, 10.0) == ""
-    assert "below the minimum" in check_value(radius, 0.1)
-    assert "above the maximum" in check_value(radius, 51.0)
+    assert check_value(radius, 0.1) == "NAV_ACC_RAD: 0.1 is outside its range [0.5, 50]"
+    assert "outside its range [0.5, 50]" in check_value(radius, 51.0)
     assert "integer" in check_value(ParamView("SYS_AUTOSTART", 4001.0, is_int=True), 2.5)
 
 
@@ -59,7 +59,7 @@ async def test_out_of_range_edit_is_refused_before_sending():
         await pilot.press("enter")
         await pilot.pause()
         assert session.param_sets == []
-        assert "above the maximum 20" in str(app.query_one("#params-status").render())
+        assert "MPC_XY_CRUISE: 99 is outside its range [0.5, 20]" in str(app.query_one("#params-status").render())
 
 
 async def test_param_file_load_shows_a_diff_and_sends_only_the_selection(tmp_path: Path):
@@ -116,3 +116,39 @@ async def test_a_fast_burst_of_keys_edits_the_value_as_typed():
         await pilot.press("e")
         await send_burst(pilot, app, "end", "backspace", "backspace", "backspace", "6", ".", "5", "left", "left", "backspace", "1", "enter")
         assert session.param_sets[-1] == ("MIS_TAKEOFF_ALT", 1.5)
+
+
+async def test_every_vehicle_parameter_shows_range_units_and_description_from_its_metadata():
+    # The vehicle's own metadata file, fetched by groundnav's FTP client and merged into the
+    # views as the live session does; the vehicle's own table is the truth to compare with.
+    from groundnav.protocol.param_fetch import MetadataFetch
+    from groundnav.ui.live import _with_meta
+    from groundnav.ui.views import Snapshot
+    from tests.groundnav.mission_harness import LossyLink
+    from tests.groundnav.test_param_fetch import Served
+    from vehicle_sim.autopilot.params import PARAMS, ParamStore
+    from vehicle_sim.mavlink.ftp import FtpService
+    from vehicle_sim.mavlink.metadata import ftp_files
+
+    meta = LossyLink().run(MetadataFetch(1), Served(FtpService(ftp_files()))).params
+    store = ParamStore()
+    views = tuple(sorted((_with_meta(ParamView(p.name, store[p.name], p.type == 6), meta.get(p.name)) for p in PARAMS),
+                         key=lambda v: v.name))
+    app = GroundnavApp(session=ScriptedSession(Snapshot(params=views, params_expected=len(views))), start_screen="params")
+    async with app.run_test(size=(160, 50)) as pilot:
+        await pilot.pause()
+        table = app.query_one("#params-table")
+        assert table.row_count == len(PARAMS)
+        for p in PARAMS:
+            row = [str(c) for c in table.get_row(p.name)]
+            assert row[3] == f"{p.min:g}..{p.max:g}", p.name
+            assert row[4] == p.unit and row[5] == p.description, p.name
+        assert str(table.get_row("NAV_DLL_ACT")[1]) == "2 (Return to launch)"
+        table.move_cursor(row=[v.name for v in views].index("NAV_DLL_ACT"))
+        await pilot.pause()
+        detail = str(app.query_one("#params-detail").render())
+        assert "COM_DL_LOSS_T" in detail and "values: 0 None, 1 Hold, 2 Return to launch, 3 Land" in detail
+        # an out-of-range edit names the vehicle's range and sends nothing
+        assert not app.query_one("#params").request_set("NAV_ACC_RAD", -1.0)
+        assert app.session.param_sets == []
+        assert "NAV_ACC_RAD: -1 is outside its range [0.05, 200] m" in str(app.query_one("#params-status").render())
