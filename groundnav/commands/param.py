@@ -79,9 +79,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _cache(args: argparse.Namespace) -> Any:
-    from groundnav.formats.param_cache import MetadataCache
+    from groundnav.formats.param_cache import ParamCache
 
-    return None if args.no_cache else MetadataCache(args.cache_dir)
+    return None if args.no_cache else ParamCache(args.cache_dir)
 
 
 def _fetch(args: argparse.Namespace, station: Any, sysid: int, values: bool) -> VehicleParams:

@@ -19,6 +19,8 @@ reading ``component_general.json.xz`` over FTP, so groundnav does that directly.
 from __future__ import annotations
 
 import math
+import struct
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
@@ -26,12 +28,26 @@ from typing import Any
 from groundnav.link import messages as mav
 from groundnav.model.param_meta import MetadataError, ParamMeta, decompress, parameter_uri, parse_metadata
 from groundnav.protocol.ftp import FtpRead
-from groundnav.protocol.params import decode_value, param_name
+from groundnav.protocol.params import ParamRead, decode_value, param_name
 
 #: Parameters a vehicle may claim (PX4 has about 1500).
 MAX_PARAMS = 10_000
 GENERAL_PATH = "/etc/extras/component_general.json.xz"
 PX4_PARAMETERS_PATH = "/etc/extras/parameters.json.xz"
+
+
+#: PX4's pseudo-parameter whose UINT32 value is the hash of the whole table.
+HASH_CHECK = "_HASH_CHECK"
+
+
+def table_hash(values: list[tuple[str, float, bool]]) -> int:
+    """CRC-32 over (name, value, is_int) in index order: the name's bytes, then the value's
+    four wire bytes (int32 or float32, little-endian), as the vehicle computes `_HASH_CHECK`."""
+    crc = 0
+    for name, value, is_int in values:
+        crc = zlib.crc32(name.encode("ascii", "replace"), crc)
+        crc = zlib.crc32(struct.pack("<i", int(value)) if is_int else struct.pack("<f", value), crc)
+    return crc
 
 
 #: MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAV_CMD_REQUEST_MESSAGE.
@@ -345,7 +361,9 @@ def fetch_vehicle_params(
     Args:
         station: anything with ``run(machine, timeout_s)`` (a `groundnav.station.Station`).
         sysid, compid: the vehicle.
-        cache: a `groundnav.formats.param_cache.MetadataCache`, or None for no cache.
+        cache: a `groundnav.formats.param_cache.ParamCache`, or None for no cache. Cached values
+            are used when the vehicle's ``_HASH_CHECK`` equals their hash; otherwise (or when the
+            vehicle does not answer it within a second) every value is fetched and cached.
         values: also fetch every value (PARAM_REQUEST_LIST, then reads by index).
         on_progress: (received, count) while values arrive.
         on_note: each step's one line as it ends (they are also in the result's ``text``).
@@ -375,6 +393,20 @@ def fetch_vehicle_params(
                 note(f"cannot cache the metadata: {exc}")
     if not values:
         return VehicleParams({}, metadata, version, True, tuple(notes))
+    cached = cache.load_values(key) if cache is not None and key is not None else None
+    if cached:
+        check = ParamRead(HASH_CHECK, sysid, compid, timeout_s=1.0)
+        answer = station.run(check, timeout_s=10.0)
+        # UINT32 travels bytewise; ParamRead decodes it as the signed int32 of the same bits
+        if answer.ok and int(answer.echoed) & 0xFFFFFFFF == table_hash(cached):
+            note(f"{len(cached)} parameters from the cache (the vehicle's {HASH_CHECK} matches)")
+            rows = {n: ParamValue(n, v, i, k) for k, (n, v, i) in enumerate(cached)}
+            return VehicleParams(rows, metadata, version, True, tuple(notes))
     result = station.run(ParamFetch(sysid, compid, on_progress=on_progress), timeout_s=120.0)
     note(result.text)
+    if result.ok and cache is not None and key is not None:
+        try:
+            cache.store_values(key, [(p.name, p.value, p.is_int) for p in result.values.values()])
+        except OSError as exc:
+            note(f"cannot cache the values: {exc}")
     return VehicleParams(result.values, metadata, version, result.ok, tuple(notes))

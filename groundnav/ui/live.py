@@ -25,7 +25,7 @@ from groundnav.model.param_meta import ParamMeta
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
-from groundnav.protocol.param_fetch import fetch_vehicle_params
+from groundnav.protocol.param_fetch import HASH_CHECK, fetch_vehicle_params
 from groundnav.protocol.params import ParamSet, decode_value, param_name
 from groundnav.station import Station
 from groundnav.ui.commands import Command
@@ -130,6 +130,8 @@ class LiveSession:
         if kind == "PARAM_VALUE":
             value, is_int = decode_value(msg)
             view = ParamView(param_name(msg), value, is_int)
+            if view.name == HASH_CHECK:  # the table's hash, not a parameter
+                return
             with self._lock:
                 self._params[view.name] = view
                 self._params_expected = int(msg.param_count)
@@ -311,7 +313,7 @@ class LiveSession:
 
     def fetch_params(self, sysid: int, done: DoneCallback) -> None:
         """Fetch metadata (cached per vehicle) and every value in a worker; the table fills as they arrive."""
-        from groundnav.formats.param_cache import MetadataCache
+        from groundnav.formats.param_cache import ParamCache
 
         if self._params_fetching:
             done(Outcome(False, "a parameter download is already running"))
@@ -323,13 +325,17 @@ class LiveSession:
 
         def work() -> None:
             try:
-                result = fetch_vehicle_params(self.station, sysid, MetadataCache(), on_note=note)
+                result = fetch_vehicle_params(self.station, sysid, ParamCache(), on_note=note)
             except Exception as exc:  # noqa: BLE001 - reported, never raised into the UI
                 self._params_fetching = False
                 done(Outcome(False, f"parameter download failed: {exc}"))
                 return
             with self._lock:
                 self._param_meta = result.metadata
+                for p in result.values.values():  # from the cache, no PARAM_VALUE stream came
+                    self._params.setdefault(p.name, ParamView(p.name, p.value, p.is_int))
+                if result.values:
+                    self._params_expected = len(result.values)
                 self._params_tuple = ()
             self._params_fetching = False
             done(Outcome(result.complete, result.text[-1]))

@@ -145,3 +145,60 @@ def test_a_second_transfer_from_the_same_peer_is_not_answered_by_the_replay_of_t
     server = Served(FtpService({"/a": b"first", "/b": b"second"}))
     assert LossyLink().run(FtpRead("/a", 1), server).data == b"first"
     assert LossyLink().run(FtpRead("/b", 1), server).data == b"second"
+
+
+class Vehicle:
+    """The vehicle's parameter, FTP and identity services behind one server."""
+
+    def __init__(self) -> None:
+        from vehicle_sim.mavlink.identity import build_autopilot_version
+
+        self.store = ParamStore()
+        self.params = Served(ParamService(self.store, StatusTextService()))
+        self.ftp = Served(FtpService(ftp_files()))
+        self.version = build_autopilot_version
+        self.seen: list[str] = []
+
+    def on_message(self, msg, now_s):
+        kind = msg.get_type()
+        self.seen.append(kind)
+        if kind == "FILE_TRANSFER_PROTOCOL":
+            return self.ftp.on_message(msg, now_s)
+        if kind == "COMMAND_LONG" and msg.command == 512 and msg.param1 == 148:
+            return [self.version()]
+        return self.params.on_message(msg, now_s)
+
+    def on_tick(self, now_s):
+        return self.params.on_tick(now_s)
+
+
+class HarnessStation:
+    """`Station.run` over the lossy in-memory link."""
+
+    def __init__(self, vehicle: Vehicle) -> None:
+        self.vehicle = vehicle
+
+    def run(self, machine, timeout_s):
+        return LossyLink(loss=0.05, seed=len(self.vehicle.seen)).run(machine, self.vehicle, max_s=timeout_s)
+
+
+def test_a_reconnect_takes_metadata_and_values_from_the_cache_while_the_hash_matches(tmp_path):
+    from groundnav.formats.param_cache import ParamCache
+    from groundnav.protocol.param_fetch import fetch_vehicle_params
+    from vehicle_sim.mavlink.identity import UID
+
+    vehicle, cache = Vehicle(), ParamCache(tmp_path)
+    first = fetch_vehicle_params(HarnessStation(vehicle), 1, cache)
+    assert first.complete and len(first.values) == len(PARAMS) and len(first.metadata) == len(PARAMS)
+    assert first.version.uid == UID
+
+    vehicle.seen.clear()
+    again = fetch_vehicle_params(HarnessStation(vehicle), 1, cache)
+    assert again.complete and "from the cache" in again.text[0] and "_HASH_CHECK matches" in again.text[1]
+    assert {k: v.value for k, v in again.values.items()} == {k: v.value for k, v in first.values.items()}
+    assert "FILE_TRANSFER_PROTOCOL" not in vehicle.seen and "PARAM_REQUEST_LIST" not in vehicle.seen
+
+    vehicle.store.set("NAV_ACC_RAD", 7.0)  # changed meanwhile (another ground station): the hash differs
+    vehicle.seen.clear()
+    changed = fetch_vehicle_params(HarnessStation(vehicle), 1, cache)
+    assert "PARAM_REQUEST_LIST" in vehicle.seen and changed.values["NAV_ACC_RAD"].value == 7.0

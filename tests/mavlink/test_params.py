@@ -91,3 +91,26 @@ def test_read_by_index_ignores_the_name():
     assert msg.param_index == 3 and msg.param_id == PARAMS[3].name
     assert PARAMS[3].type in (ParamType.INT32, ParamType.REAL32)
     assert of_type(Harness().send(_read("", 10_000)), "PARAM_VALUE") == []
+
+
+def _hash(h: Harness) -> int:
+    (msg,) = of_type(h.send(_read("_HASH_CHECK")), "PARAM_VALUE")
+    assert msg.param_id == "_HASH_CHECK" and msg.param_type == mav.MAV_PARAM_TYPE_UINT32
+    return wire_to_int32(msg.param_value) & 0xFFFFFFFF
+
+
+def test_hash_check_is_the_crc_of_the_table_and_changes_with_any_value():
+    import struct
+    import zlib
+
+    h = Harness()
+    crc = 0
+    for p in PARAMS:  # recomputed independently: name bytes, then the value's four wire bytes
+        wire = struct.pack("<i", int(p.default)) if p.type == ParamType.INT32 else struct.pack("<f", p.default)
+        crc = zlib.crc32(wire, zlib.crc32(p.name.encode(), crc))
+    before = _hash(h)
+    assert before == crc
+    h.send(_set("NAV_ACC_RAD", 4.0, mav.MAV_PARAM_TYPE_REAL32))
+    assert _hash(h) != before
+    h.send(_set("NAV_ACC_RAD", 3.0, mav.MAV_PARAM_TYPE_REAL32))
+    assert _hash(h) == before

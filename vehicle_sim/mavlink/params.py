@@ -7,6 +7,11 @@ PARAM_SET of the wrong type or out of range changes nothing and is answered
 with the stored value (MAVSDK then reports WRONG_TYPE / a failed set) plus a
 STATUSTEXT naming the reason. An unknown name gets no PARAM_VALUE, as PX4.
 
+PARAM_REQUEST_READ of ``_HASH_CHECK`` is answered, as PX4 answers it, with a
+PARAM_VALUE of that name whose UINT32 value (bytewise) is `table_hash`: a CRC-32
+over every parameter's name and wire value, so a ground station holding a cached
+copy of the table knows without fetching it whether the copy is still current.
+
 PARAM_REQUEST_LIST is answered to the requester alone and streamed from
 :meth:`ParamService.on_tick`, at most :data:`LIST_RATE_HZ` PARAM_VALUEs a
 second per link shared by its requesters (PX4 spreads the list over its send
@@ -18,6 +23,7 @@ from __future__ import annotations
 
 import math
 import struct
+import zlib
 from dataclasses import dataclass
 
 from vehicle_sim.autopilot.params import ParamStore, ParamType
@@ -61,6 +67,21 @@ def int32_to_wire(value: int) -> float:
 def wire_to_int32(value: float) -> int:
     """The int32 carried bytewise in a float param field."""
     return struct.unpack("<i", struct.pack("<f", value))[0]
+
+
+#: The pseudo-parameter whose value is the table's hash (PX4's name).
+HASH_CHECK = "_HASH_CHECK"
+
+
+def table_hash(values: list[tuple[str, float, bool]]) -> int:
+    """CRC-32 over each (name, value, is_int) in index order: the name's bytes, then the
+    value's four wire bytes (int32 or float32, little-endian). groundnav computes the same
+    over its cached copy (it cannot import this module)."""
+    crc = 0
+    for name, value, is_int in values:
+        crc = zlib.crc32(name.encode("ascii"), crc)
+        crc = zlib.crc32(struct.pack("<i", int(value)) if is_int else struct.pack("<f", value), crc)
+    return crc
 
 
 def _param_id(msg: Message) -> str:
@@ -130,12 +151,21 @@ class ParamService:
         return out
 
     def _on_read(self, msg: Message, sender: Sender) -> list[Out]:
+        if msg.param_index == -1 and _param_id(msg) == HASH_CHECK:
+            return [reply(self._hash_message(), sender)]
         if msg.param_index == -1:
             name = _param_id(msg)
             return [reply(self.value_message(name), sender)] if name in self._store else []
         if 0 <= msg.param_index < len(self._names):
             return [reply(self.value_message(self._names[msg.param_index]), sender)]
         return []
+
+    def _hash_message(self) -> Message:
+        values = [(n, self._store[n], self._store.spec(n).type == ParamType.INT32) for n in self._names]
+        wire = struct.unpack("<f", struct.pack("<I", table_hash(values)))[0]
+        return mav.MAVLink_param_value_message(
+            HASH_CHECK.encode("ascii"), wire, mav.MAV_PARAM_TYPE_UINT32, len(self._names), 65535
+        )
 
     def _on_set(self, msg: Message) -> list[Out]:
         name = _param_id(msg)
