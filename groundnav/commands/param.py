@@ -15,6 +15,7 @@ import argparse
 import fnmatch
 import json
 import math
+import struct
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -104,6 +105,16 @@ def _number(x: float) -> float | None:
     return None if math.isnan(x) else x
 
 
+def float32_text(value: float) -> float:
+    """The shortest decimal that is the same float32 (a REAL32 0.1 arrives as 0.10000000149...)."""
+    exact = struct.pack("<f", value)
+    for digits in range(1, 10):
+        shortest = float(f"{value:.{digits}g}")
+        if struct.pack("<f", shortest) == exact:
+            return shortest
+    return value
+
+
 def param_json(name: str, value: float, is_int: bool, meta: ParamMeta | None) -> dict[str, Any]:
     """One parameter as `JSON_KEYS` (the values of unknown metadata are null)."""
     from groundnav.model.param_meta import ParamMeta
@@ -111,7 +122,7 @@ def param_json(name: str, value: float, is_int: bool, meta: ParamMeta | None) ->
     meta = meta or ParamMeta(name)
     return {
         "name": name,
-        "value": int(value) if is_int else value,
+        "value": int(value) if is_int else float32_text(value),
         "type": "INT32" if is_int else "REAL32",
         "default": _number(meta.default),
         "min": _number(meta.min),
@@ -127,7 +138,7 @@ def _line(name: str, value: float, is_int: bool, meta: ParamMeta | None) -> str:
     elif meta is not None and meta.decimals is not None:
         shown = f"{value:.{meta.decimals}f}"
     else:
-        shown = f"{value:.6g}"
+        shown = f"{float32_text(value):g}"
     parts = [f"{name:<16} {shown:>12}"]
     if meta:
         label = meta.value_name(value)
@@ -148,6 +159,8 @@ def _show(args: argparse.Namespace) -> int:
         rows: list[tuple[str, float, bool]] = []
         if exact:  # by name: one PARAM_REQUEST_READ each, no full download
             for name in globs:
+                if fetched.metadata and name not in fetched.metadata:
+                    raise CommandFailed(f"{name} is not a parameter of vehicle {sysid} (not in its metadata)")
                 read = ParamRead(name, sysid)
                 result = station.run(read, timeout_s=10.0)
                 if not result.ok:
@@ -179,6 +192,8 @@ def _set(args: argparse.Namespace) -> int:
     with connect(args, "param-set") as (station, sysid):
         fetched = _fetch(args, station, sysid, values=False)
         meta = fetched.metadata.get(name)
+        if fetched.metadata and meta is None:
+            raise CommandFailed(f"{name} is not a parameter of vehicle {sysid} (not in its metadata): not sent")
         if meta is not None:
             problem = meta.check(value)
             if problem:

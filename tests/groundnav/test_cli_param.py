@@ -59,6 +59,11 @@ def test_get_json_has_exactly_the_issue_keys_from_the_vehicles_metadata(capsys, 
     code, out, err = run(capsys, tmp_path, "param", "get", "NAV_DLL_ACT", "--connect", sim_url)
     assert code == 0 and "from the cache" in err
     assert "(Return to launch)" in out and "[0..3]" in out
+    # a REAL32 value is printed as the shortest decimal of its float32 (0.1, not 0.10000000149)
+    code, out, err = run(capsys, tmp_path, "param", "get", "MPC_THR_MIN", "--json", "--connect", sim_url)
+    assert code == 0 and json.loads(out)["value"] == 0.1
+    code, out, err = run(capsys, tmp_path, "param", "get", "NO_SUCH_PARAM", "--connect", sim_url)
+    assert code == 1 and "NO_SUCH_PARAM is not a parameter of vehicle 1" in err
 
 
 def test_set_confirmed_then_list_with_a_glob(capsys, tmp_path, sim_url):
