@@ -102,3 +102,29 @@ def test_save_parm(capsys, tmp_path, sim_url):
     assert code == 0, err
     lines = path.read_text().splitlines()
     assert len(lines) == len(PARAMS) and any(line.split() == ["SYS_AUTOSTART", "4001"] for line in lines)
+
+
+def test_the_tui_session_fetches_every_parameter_with_its_metadata_on_connect(sim_url):
+    import time
+
+    from groundnav.config import load_config, with_overrides
+    from groundnav.station import Station
+    from groundnav.ui.live import LiveSession
+
+    config = with_overrides(load_config(None), link={"url": sim_url}, log={"enabled": False})
+    session = LiveSession(Station.open(config, log_name="test"))
+    try:
+        deadline = time.monotonic() + 30.0
+        while time.monotonic() < deadline:
+            snap = session.snapshot()  # the first snapshot with a vehicle starts the fetch
+            views = {p.name: p for p in snap.params}
+            if len(views) == len(PARAMS) and all(v.description for v in views.values()):
+                break
+            time.sleep(0.1)
+        assert set(views) == {p.name for p in PARAMS}
+        for p in PARAMS:
+            v = views[p.name]
+            assert (v.min_value, v.max_value, v.units, v.description) == (p.min, p.max, p.unit, p.description)
+        assert views["NAV_DLL_ACT"].values[2] == (2, "Return to launch")
+    finally:
+        session.close()
