@@ -133,3 +133,11 @@ def test_campaign_and_nav_profile_files_are_bounded_too(tmp_path):
         load_campaign(deep)
     with pytest.raises(ProfileError, match="not a regular file"):
         load_profile(zero_link(tmp_path, "z.toml"))
+
+
+def test_run_names_a_device_given_as_params_or_scenario(tmp_path, capsys):
+    from vehicle_sim.cli import main
+
+    for option in ("--params", "--scenario"):
+        assert main(["run", option, str(zero_link(tmp_path, f"z{option}"))]) == 2
+        assert "is not a regular file" in capsys.readouterr().err  # said "not found"

@@ -114,7 +114,8 @@ def run(args: argparse.Namespace) -> int:
 
     for path, what in ((args.scenario, "scenario"), (args.params, "params")):
         if path is not None and not path.is_file():
-            print(f"vehicle-sim run: {what} file {path} not found", file=sys.stderr)
+            why = "is not a regular file" if path.exists() else "not found"
+            print(f"vehicle-sim run: {what} file {path} {why}", file=sys.stderr)
             return 2
     try:
         urls = [parse_url(args.api), parse_url(args.gcs)]
