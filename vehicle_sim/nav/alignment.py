@@ -1,11 +1,17 @@
-"""Static alignment: the initial attitude, gyro bias and field reference from a still second (4.6).
+"""Static alignment: the initial attitude, gyro and accelerometer bias and field reference (4.6).
 
-After ``align_time_s`` of stationary IMU (| |f| - g | < ``align_accel_tol_mps2``,
-|w| < ``align_gyro_tol_rad_s``) with at least three magnetometer samples: roll and
-pitch from the mean specific force, gyro bias from the mean rate, yaw from the
+A window of ``align_time_s`` IMU samples with at least three magnetometer samples,
+judged on its means so that real vehicles align: a miscalibrated accelerometer
+(|mean f| within ``align_accel_scale_tol`` of 1 g; the offset along the measured
+vertical is the initial accelerometer bias) and motors running (each sample only
+within the ``align_*_vibration`` bounds) pass; the mean rate must stay below
+``align_gyro_tol_rad_s`` and the two halves' mean specific forces must agree within
+``align_accel_tol_mps2`` (no sustained acceleration). Then roll and pitch come from
+the mean specific force, gyro bias from the mean rate, yaw from the
 tilt-compensated mean field plus the declination at the origin (it waits up to
 ``align_wait_origin_s`` for the origin, else uses ``declination_default_rad``).
 The 3-axis field reference is the mean field rotated into NED with that attitude.
+Until it aligns, ``waiting_reason`` says precisely what it waits for.
 """
 
 from __future__ import annotations
@@ -29,7 +35,8 @@ class Alignment:
     """The result of an alignment.
 
     Attributes:
-        x: initial nominal state (16,): attitude and gyro bias set, the rest zero.
+        x: initial nominal state (16,): attitude and gyro bias set, the accelerometer
+            bias when |f| is off 1 g, the rest zero.
         P0_15: initial covariance in the error15 layout (15, 15).
         field_ref_ned_gauss: the expected magnetic field in NED (3,).
     """
@@ -61,6 +68,7 @@ class StaticAlignment:
         self._imu: deque[ImuSample] = deque()
         self._mag: deque[MagSample] = deque()
         self._t_first_imu_s: float | None = None
+        self.waiting_reason = "alignment: no IMU sample yet"
 
     def add_mag(self, s: MagSample) -> None:
         """Keep a magnetometer sample (the last 500) for the yaw."""
@@ -76,18 +84,29 @@ class StaticAlignment:
         self._imu.append(s)
         while self._imu and self._imu[0].t_s < s.t_s - c.align_time_s:
             self._imu.popleft()
-        still = (abs(float(norm(s.accel_mps2)) - GRAVITY_MPS2) < c.align_accel_tol_mps2
-                 and float(norm(s.gyro_rad_s)) < c.align_gyro_tol_rad_s)
-        if not still:
+        f_norm, w_norm = float(norm(s.accel_mps2)), float(norm(s.gyro_rad_s))
+        if not (abs(f_norm - GRAVITY_MPS2) < c.align_accel_vibration_mps2 and w_norm < c.align_gyro_vibration_rad_s):
             self._imu.clear()
+            self.waiting_reason = (f"alignment: moving (|f| {f_norm:.1f} m/s^2, |w| {w_norm:.2f} rad/s beyond the "
+                                   "vibration bounds)")
             return None
         span = self._imu[-1].t_s - self._imu[0].t_s + self._imu[0].dt_s
         mags = [m for m in self._mag if m.t_s >= self._imu[0].t_s - c.align_time_s]
-        waited = s.t_s - self._t_first_imu_s >= c.align_wait_origin_s
-        if span + 1e-9 < c.align_time_s or len(mags) < 3 or (not origin_set and not waited):
+        waited = s.t_s - self._t_first_imu_s
+        if span + 1e-9 < c.align_time_s:
+            self.waiting_reason = f"alignment: {span:.2f} s of steady IMU, needs {c.align_time_s:.1f} s"
+            return None
+        if len(mags) < 3:
+            self.waiting_reason = f"alignment: {len(mags)} magnetometer samples in the window, needs 3"
+            return None
+        if not origin_set and waited < c.align_wait_origin_s:
+            self.waiting_reason = (f"alignment: waiting for the GPS origin ({waited:.1f} of "
+                                   f"{c.align_wait_origin_s:.1f} s)")
             return None
         f = np.mean([m.accel_mps2 for m in self._imu], axis=0)
         w = np.mean([m.gyro_rad_s for m in self._imu], axis=0)
+        if not self._window_still(f, w):
+            return None
         mb = np.mean([m.field_body_gauss for m in mags], axis=0)
         roll = math.atan2(-f[1], -f[2])
         pitch = math.atan2(f[0], math.hypot(f[1], f[2]))
@@ -95,8 +114,34 @@ class StaticAlignment:
         x = np.zeros(st.N_STATES)
         x[st.QUAT] = quat_from_euler(roll, pitch, yaw)
         x[st.BG] = w
+        f_mean = float(norm(f))
+        if abs(f_mean - GRAVITY_MPS2) >= c.align_accel_tol_mps2:  # a scale error: start the bias on it
+            x[st.BA] = f * (1.0 - GRAVITY_MPS2 / f_mean)
         R = np.empty((3, 3))
         quat_to_dcm(x[st.QUAT], R)
         self._imu.clear()
         self._mag.clear()
+        self.waiting_reason = "aligned"
         return Alignment(x, initial_covariance15(c), R @ mb)
+
+    def _window_still(self, f_mean: np.ndarray, w_mean: np.ndarray) -> bool:
+        """The window's means pass (else ``waiting_reason`` says which test failed)."""
+        c = self.cfg
+        w = float(norm(w_mean))
+        if not w < c.align_gyro_tol_rad_s:
+            self.waiting_reason = f"alignment: turning, |mean rate| {w:.3f} rad/s > {c.align_gyro_tol_rad_s} rad/s"
+            return False
+        scale = abs(float(norm(f_mean)) / GRAVITY_MPS2 - 1.0)
+        if not scale < c.align_accel_scale_tol:
+            self.waiting_reason = (f"alignment: |mean specific force| {float(norm(f_mean)):.2f} m/s^2 is "
+                                   f"{100 * scale:.0f} % off 1 g (> {100 * c.align_accel_scale_tol:.0f} %)")
+            return False
+        n = len(self._imu) // 2
+        first = np.mean([m.accel_mps2 for m in list(self._imu)[:n]], axis=0) if n else f_mean
+        second = np.mean([m.accel_mps2 for m in list(self._imu)[n:]], axis=0)
+        drift = float(norm(second - first))
+        if not drift < c.align_accel_tol_mps2:
+            self.waiting_reason = (f"alignment: accelerating, the mean specific force changed {drift:.2f} m/s^2 "
+                                   f"within the window (> {c.align_accel_tol_mps2} m/s^2)")
+            return False
+        return True

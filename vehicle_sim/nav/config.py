@@ -61,6 +61,13 @@ class NavConfig:
     align_accel_tol_mps2: float = 0.49
     align_gyro_tol_rad_s: float = 0.05
     align_wait_origin_s: float = 5.0
+    # The still window is judged on its means, so a miscalibrated accelerometer (|f|
+    # off 1 g by up to align_accel_scale_tol, its offset taken as the initial bias) and
+    # motors running (vibration below the *_vibration bounds) still align; the window's
+    # two halves must agree within align_accel_tol_mps2 (no sustained acceleration).
+    align_accel_scale_tol: float = 0.15
+    align_accel_vibration_mps2: float = 5.0
+    align_gyro_vibration_rad_s: float = 1.0
     # Accelerometer gravity update (3.1): "always" (paper, gated), "unaided" (PX4), "off".
     accel_mode: str = "always"
     accel_noise_mps2: float = 0.5

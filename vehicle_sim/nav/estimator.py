@@ -258,6 +258,8 @@ class Estimator:
         if a is None:
             return
         self._P0 = a.P0_15
+        a_lim = max(self.cfg.accel_bias_limit_mps2, 1.5 * float(np.max(np.abs(a.x[st.BA]))))  # room for a scale error
+        self._bias_limits = (a_lim, self.cfg.gyro_bias_limit_rad_s)
         P = to_mode(a.P0_15, a.x[st.QUAT], self.mode)
         if self.kind == "srcdkf":
             self.filt = InsSrcdkf(a.x, P, self.mode, downdate=self.cfg.srcdkf_update == "downdate")
@@ -287,8 +289,7 @@ class Estimator:
             self.baro.add_before_alignment(s.alt_m)
             return
         prep = self.baro.prepare(s.alt_m, float(self.filt.x[st.I_POS + 2]))
-        t_s = s.t_s
-        self._event(lambda: self.baro.fuse(self.filt, prep, t_s))
+        self._event(lambda: self.baro.fuse(self.filt, prep, s.t_s))
         self.baro.learn_datum(s.alt_m, -float(self.filt.x[st.I_POS + 2]),
                               self._recent("gps_p"))
 
@@ -296,8 +297,7 @@ class Estimator:
         if self.filt is None:
             return
         prep = self.flow.prepare(self.filt, s, self.range.valid_since(s.t_s, self.cfg.range_max_age_s))
-        t_s = s.t_s
-        self._event(lambda: self.flow.fuse(self.filt, prep, t_s))
+        self._event(lambda: self.flow.fuse(self.filt, prep, s.t_s))
 
     def _on_gps(self, s: GpsSample) -> None:
         g = self.gps
