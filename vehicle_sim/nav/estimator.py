@@ -175,12 +175,11 @@ class Estimator:
                                                             self.mag.field_ref_ned_gauss)
 
     def reset_yaw(self, yaw_rad: float, yaw_std_rad: float) -> None:
-        """Set the yaw (keeping roll/pitch) and its 1-sigma, e.g. after a heading failure."""
+        """Set the yaw (keeping roll/pitch) and its 1-sigma; kept in the delay buffer, so GPS replays re-apply it."""
         if self.filt is None:
             raise RuntimeError("estimator not aligned yet")
         self._solution = None
-        self.mag.reset_yaw(self.filt, yaw_rad, yaw_std_rad)
-        self._buffer.clear()
+        self._event(lambda: self.mag.reset_yaw(self.filt, yaw_rad, yaw_std_rad))
 
     # ------------------------------------------------------------ time update
     def _on_imu(self, s: ImuSample) -> None:
