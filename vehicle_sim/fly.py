@@ -16,6 +16,8 @@ import argparse
 import math
 import time
 
+from vehicle_sim.profile_option import add_world_profile_option
+
 #: Loop side and height, m, and the state checks' period, s.
 SIDE_M = 10.0
 ALT_M = 5.0
@@ -27,25 +29,31 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fly", help="fly a small waypoint loop in the closed-loop simulation, printed live")
     p.add_argument("--seed", type=int, default=0, help="random seed of the world (default 0, as every command)")
     p.add_argument("--duration", type=float, default=120.0, help="simulated seconds at most (default 120)")
-    p.set_defaults(func=lambda args: main(args.seed, args.duration))
+    add_world_profile_option(p)
+    p.set_defaults(func=lambda args: main(args.seed, args.duration, args.world_profile or "paper"))
 
 
-def main(seed: int, duration_s: float) -> int:
+def main(seed: int, duration_s: float, world_profile: str = "paper") -> int:
     """Fly, print, and return the exit code (0 when the vehicle landed or the time ran out, 2 on bad input)."""
     import numpy as np
 
     from vehicle_sim.autopilot.mission import MavCmd, paper_loop
     from vehicle_sim.autopilot.status import EventKind, MissionState
     from vehicle_sim.geodesy import Home
+    from vehicle_sim.scenario import WORLD_PROFILES, Scenario
     from vehicle_sim.simulate import Simulation
 
     if not (math.isfinite(duration_s) and duration_s > 0.0):
         print(f"fly: --duration must be a positive number of seconds, got {duration_s}")
         return 2
+    if world_profile not in WORLD_PROFILES:
+        print(f"fly: unknown --world-profile {world_profile!r} (known: {', '.join(WORLD_PROFILES)})")
+        return 2
     wall0 = time.perf_counter()
     home = Home()
     mission = paper_loop(home.lat_deg, home.lon_deg, side_m=SIDE_M, alt_rel_m=ALT_M)
-    sim = Simulation(mission=mission, params={"RTL_RETURN_ALT": ALT_M}, seed=seed, home=home)
+    scenario = Scenario().with_profile(world_profile)
+    sim = Simulation(mission=mission, scenario=scenario, params={"RTL_RETURN_ALT": ALT_M}, seed=seed, home=home)
     ap = sim.autopilot
     waypoints = [it.seq for it in mission if it.command == MavCmd.NAV_WAYPOINT]
     print(

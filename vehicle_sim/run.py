@@ -16,6 +16,7 @@ import sys
 import threading
 from pathlib import Path
 
+from vehicle_sim.profile_option import add_world_profile_option
 from vehicle_sim.signing_options import add_signing_options
 
 
@@ -76,6 +77,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="scenario TOML: wind and scheduled faults")
     p.add_argument("--params", type=Path, default=None, metavar="FILE",
                    help="parameter file (QGC .params or NAME VALUE lines) applied at boot")
+    add_world_profile_option(p)
     add_signing_options(p)
     p.set_defaults(func=run)
 
@@ -93,7 +95,7 @@ def _build(args: argparse.Namespace):
     problem = warm_kernel_cache()  # compiles outside this process, so the boot heartbeat keeps going
     if problem:
         print(f"vehicle-sim: {problem}; compiling in-process", file=sys.stderr, flush=True)
-    scenario = load_scenario(args.scenario) if args.scenario else Scenario()
+    scenario = (load_scenario(args.scenario) if args.scenario else Scenario()).with_profile(args.world_profile)
     if args.wind is not None:
         speed, from_deg = args.wind
         wind = dataclasses.replace(scenario.wind, mean_speed_mps=speed, mean_from_deg=from_deg)
@@ -119,7 +121,13 @@ def run(args: argparse.Namespace) -> int:
         if path is not None and not path.is_file():
             print(f"vehicle-sim run: {what} file {path} not found", file=sys.stderr)
             return 2
+    from vehicle_sim.scenario import WORLD_PROFILES
     from vehicle_sim.signing_options import policy_from_args
+
+    if args.world_profile is not None and args.world_profile not in WORLD_PROFILES:
+        print(f"vehicle-sim run: unknown --world-profile {args.world_profile!r} (known: {', '.join(WORLD_PROFILES)})",
+              file=sys.stderr)  # fmt: skip
+        return 2
 
     try:
         signing = policy_from_args(args)

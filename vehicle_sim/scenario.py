@@ -14,6 +14,9 @@ A scenario file looks like this (every key optional; see the dataclasses)::
     duration_s = 2.0
     amplitude_mps = 1.5
 
+    [world]
+    profile = "paper"             # "paper" (the paper's clean sensors) | "realistic"
+
     [[faults.gps_loss]]
     t_start_s = 60.0
     t_end_s = 90.0
@@ -43,6 +46,7 @@ The world applies the faults (`vehicle_sim.world.world.World`).
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -59,12 +63,34 @@ __all__ = [
     "GustEvent",
     "MagDisturbance",
     "Scenario",
+    "ScenarioWorld",
     "WindConfig",
     "load_scenario",
     "shipped_scenarios",
 ]
 
 BODY_AXES = ("x", "y", "z")
+#: The world profiles (`vehicle_sim.world.world.WorldConfig.for_profile`): "paper" is the
+#: paper's sensors, "realistic" adds vibration, motor interference and a real receiver's GPS.
+WORLD_PROFILES = ("paper", "realistic")
+
+
+def check_world_profile(name: str) -> str:
+    """``name`` if it is a world profile, else `ConfigError` listing them."""
+    if name not in WORLD_PROFILES:
+        raise ConfigError(f"unknown world profile {name!r} (known: {', '.join(WORLD_PROFILES)})")
+    return name
+
+
+@dataclass(frozen=True, slots=True)
+class ScenarioWorld:
+    """The ``[world]`` table: which sensor world the scenario flies in."""
+
+    profile: str = "paper"
+
+    def __post_init__(self) -> None:
+        known = ", ".join(WORLD_PROFILES)
+        check(self.profile in WORLD_PROFILES, "profile", f"must be one of {known}, got {self.profile!r}")
 
 
 @dataclass(frozen=True, slots=True)
@@ -186,12 +212,20 @@ class Scenario:
         description: one line for reports.
         wind: mean wind, turbulence and gust events.
         faults: scheduled sensor faults.
+        world: the world profile (the sensor models `World` builds when given no config).
     """
 
     name: str = "calm"
     description: str = "still air, no faults"
     wind: WindConfig = field(default_factory=WindConfig)
     faults: Faults = field(default_factory=Faults)
+    world: ScenarioWorld = field(default_factory=ScenarioWorld)
+
+    def with_profile(self, profile: str | None) -> Scenario:
+        """This scenario in world profile ``profile`` (None: unchanged); `ConfigError` if unknown."""
+        if profile is None:
+            return self
+        return dataclasses.replace(self, world=ScenarioWorld(check_world_profile(profile)))
 
 
 #: Where the shipped scenario files live.

@@ -38,6 +38,8 @@ def test_eval_both_writes_two_reports_a_table_and_figures(tmp_path, capsys):
         (["eval", "hover", "--estimator", "ekf", "--attitude", "additive16"], "error15 only"),
         (["eval", "hover", "--duration", "-3"], "--duration"),
         (["eval", "no_such_file.plan"], "cannot read"),
+        (["eval", "hover", "--world-profile", "gritty"], "unknown world profile 'gritty'"),
+        (["eval", "calibration", "--world-profile", "gritty"], "unknown --world-profile 'gritty'"),
     ],
 )
 def test_eval_bad_input_exits_2_with_a_reason(argv, message, capsys):

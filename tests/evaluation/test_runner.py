@@ -14,7 +14,7 @@ ESTIMATION_KEYS = {"position_rmse_m", "velocity_rmse_mps", "attitude_rmse_deg", 
                    "nees_mean", "nees_band_fraction", "gps_raw_position_rmse_m"}
 MISSION_KEYS = {"waypoints_total", "waypoints_reached", "mean_track_deviation_m", "max_track_deviation_m",
                 "mean_track_deviation_true_m", "max_track_deviation_true_m", "lap_time_s", "landed"}
-TOP_KEYS = {"scenario", "estimator", "attitude_mode", "seed", "sim_duration_s", "wall_s", "realtime_factor",
+TOP_KEYS = {"scenario", "world_profile", "estimator", "attitude_mode", "seed", "sim_duration_s", "wall_s", "realtime_factor",
             "hover", "hover_true", "estimation", "mission", "faults", "estimator_cost_us"}
 
 

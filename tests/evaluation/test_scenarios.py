@@ -87,3 +87,42 @@ def test_bad_scenario_file_names_the_key(tmp_path, text, message):
     path.write_text(text)
     with pytest.raises(ConfigError, match=message):
         scenarios.resolve(str(path))
+
+
+def test_gps_outage_no_flow_loses_gps_and_flow_together_for_60_s_in_a_5_m_hover():
+    sc = scenarios.resolve("gps-outage-no-flow")
+    (gps,), (flow,) = sc.world.faults.gps_loss, sc.world.faults.flow_dropout
+    assert (gps.t_start_s, gps.t_end_s) == (flow.t_start_s, flow.t_end_s)
+    assert gps.t_end_s - gps.t_start_s == 60.0
+    assert sc.hover and sc.params["COM_GPS_LOSS_T"] > 60.0
+
+
+@pytest.mark.parametrize("name", scenarios.BUILTIN)
+def test_every_builtin_scenario_runs_on_either_profile(name):
+    paper = scenarios.resolve(name)
+    real = paper.with_profile("realistic")
+    assert paper.world_profile == "paper" and real.world_profile == "realistic"
+    assert real.with_profile("paper").world.world == paper.world.world
+    assert real.mission == paper.mission and real.world.faults == paper.world.faults
+
+
+def test_loop_flies_in_3_mps_gusty_wind_on_realistic_and_as_before_on_paper():
+    paper = scenarios.resolve("loop")
+    real = paper.with_profile("realistic")
+    assert paper.world.wind.mean_speed_mps == 2.0 and paper.world.wind.turbulence == "dryden"
+    hover = scenarios.resolve("hover").world.wind
+    assert real.world.wind.mean_speed_mps == 3.0
+    assert (real.world.wind.turbulence, real.world.wind.gm_sigma_horizontal_mps) == (
+        hover.turbulence, hover.gm_sigma_horizontal_mps)
+    assert real.world.wind.gusts == paper.world.wind.gusts
+
+
+def test_a_scenario_file_can_ask_for_the_realistic_profile(tmp_path):
+    f = tmp_path / "s.toml"
+    f.write_text('name = "s"\nduration_s = 10.0\n[world]\nprofile = "realistic"\n'
+                 '[realistic_wind]\nmean_speed_mps = 4.0\n')
+    sc = scenarios.resolve(str(f))
+    assert sc.world_profile == "realistic" and sc.world.wind.mean_speed_mps == 4.0
+    f.write_text('name = "s"\n[world]\nprofile = "gritty"\n')
+    with pytest.raises(ConfigError, match="profile"):
+        scenarios.resolve(str(f))

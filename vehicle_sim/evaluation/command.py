@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from vehicle_sim.files import write_text_atomic
+from vehicle_sim.profile_option import add_world_profile_option
 
 if TYPE_CHECKING:
     from vehicle_sim.evaluation.runner import EvalRun
@@ -61,8 +62,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "eval",
         help="fly one of the paper's experiments and score it against the paper",
         description="Fly a scenario headless and print the paper's figures beside ours. SCENARIO is "
-        "hover, loop, gps-outage, faults, agile, or a path to a .plan / .waypoints mission or a "
-        "scenario .toml (see missions/scenarios/).",
+        "hover, loop, gps-outage, gps-outage-no-flow, faults, agile, or a path to a .plan / .waypoints "
+        "mission or a scenario .toml (see missions/scenarios/). SCENARIO calibration compares the real "
+        "logs' vibration, heading scatter and GPS noise with a simulated hover on each world profile.",
     )
     p.add_argument("scenario", metavar="SCENARIO")
     p.add_argument("--estimator", choices=("srcdkf", "ekf", "both"), default="srcdkf",
@@ -78,6 +80,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", metavar="PATH", help="write the report JSON here (a list of two with both; "
                    "with --seeds an object of the per-seed reports and the monte_carlo summary)")
     p.add_argument("--plots", metavar="DIR", help="write PNG figures into DIR (with --seeds: the averaged NEES only)")
+    add_world_profile_option(p)
     p.set_defaults(func=main)
 
 
@@ -109,7 +112,8 @@ def _fly(scenario: EvalScenario, kind: str, mode: str, seed: int, label: str) ->
 
 
 def _label(scenario: EvalScenario, kind: str, mode: str) -> str:
-    return f"{scenario.name} / {kind}" + ("" if mode == "error15" else f" / {mode}")
+    profile = "" if scenario.world_profile == "paper" else f" / {scenario.world_profile}"
+    return f"{scenario.name} / {kind}" + ("" if mode == "error15" else f" / {mode}") + profile
 
 
 def _monte_carlo(args: argparse.Namespace, scenario: EvalScenario, kinds: list[tuple[str, str]]) -> int:
@@ -155,12 +159,16 @@ def main(args: argparse.Namespace) -> int:
     from vehicle_sim.evaluation import plots, report, runner, scenarios
     from vehicle_sim.world.config import ConfigError
 
+    if args.scenario == "calibration":
+        from vehicle_sim.evaluation import calibration
+
+        return calibration.main(args.world_profile, args.seed, args.json)
     kinds = [("srcdkf", args.attitude), ("ekf", "error15")] if args.estimator == "both" else [
         (args.estimator, args.attitude)]
     try:
         for kind, mode in kinds:
             runner.check_choice(kind, mode)
-        scenario = scenarios.resolve(args.scenario)
+        scenario = scenarios.resolve(args.scenario).with_profile(args.world_profile)
         if args.duration is not None:
             if not 0.0 < args.duration <= 7200.0:
                 return _fail(f"--duration must be in (0, 7200] s, got {args.duration}")

@@ -281,6 +281,7 @@ def score(scenario: EvalScenario, estimator: str, attitude_mode: str, seed: int,
         hover, hover_true, _ = hover_figures(result, offset)
     return {
         "scenario": scenario.name,
+        "world_profile": scenario.world_profile,
         "estimator": estimator,
         "attitude_mode": attitude_mode,
         "seed": int(seed),

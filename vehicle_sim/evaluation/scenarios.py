@@ -22,6 +22,10 @@ overrides, an optional operator script and harness-side disturbances::
     [[faults.gps_loss]]
     t_start_s = 60.0
     t_end_s = 120.0
+    [world]
+    profile = "paper"                # or "realistic"; `vehicle-sim eval --world-profile` overrides it
+    [realistic_wind]                 # the wind on the realistic profile (default: [wind])
+    mean_speed_mps = 3.0
 
 `resolve("hover")` finds ``missions/scenarios/hover.toml``; any other argument
 is a path to a scenario ``.toml`` or to a ``.plan`` / ``.waypoints`` mission,
@@ -46,12 +50,12 @@ from vehicle_sim.evaluation.mission_file import MissionFileError, read_mission_f
 from vehicle_sim.evaluation.recorder import HarnessDisturbance
 from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
 from vehicle_sim.geodesy import Home
-from vehicle_sim.scenario import Faults, Scenario, WindConfig
+from vehicle_sim.scenario import Faults, Scenario, ScenarioWorld, WindConfig
 from vehicle_sim.simulate import Action, ScheduledCommand
 from vehicle_sim.world.config import ConfigError, check, from_dict
 
 #: The built-in scenario names, in the order the README reports them.
-BUILTIN = ("hover", "loop", "gps-outage", "faults", "agile")
+BUILTIN = ("hover", "loop", "gps-outage", "gps-outage-no-flow", "faults", "agile")
 #: Where the built-in scenario files live (the repository's missions/scenarios/).
 SCENARIO_DIR = Path(__file__).resolve().parents[2] / "missions" / "scenarios"
 #: Wind for a bare mission file: the paper's light breeze.
@@ -88,6 +92,8 @@ class ScenarioFile:
     faults: Faults = field(default_factory=Faults)
     commands: tuple[CommandSpec, ...] = ()
     harness: HarnessDisturbance = field(default_factory=HarnessDisturbance)
+    world: ScenarioWorld = field(default_factory=ScenarioWorld)
+    realistic_wind: WindConfig | None = None
 
     def __post_init__(self) -> None:
         check(0.0 < self.duration_s <= 7200.0, "duration_s", "must be in (0, 7200] s")
@@ -109,6 +115,7 @@ class EvalScenario:
         commands: the operator script (None: the default of `simulate`).
         hover: score the hold against its setpoint (the paper's hover measure).
         harness: harness-side estimator disturbances.
+        realistic_wind: the wind on the realistic world profile (None: ``world.wind``).
     """
 
     name: str
@@ -122,6 +129,25 @@ class EvalScenario:
     commands: tuple[ScheduledCommand, ...] | None
     hover: bool
     harness: HarnessDisturbance
+    realistic_wind: WindConfig | None = None
+
+    @property
+    def world_profile(self) -> str:
+        """The world profile the scenario flies in."""
+        return self.world.world.profile
+
+    def with_profile(self, profile: str | None) -> EvalScenario:
+        """The scenario in world profile ``profile`` (None: unchanged), with that profile's wind.
+
+        Raises:
+            ConfigError: an unknown profile.
+        """
+        if profile is None:
+            return self
+        world = self.world.with_profile(profile)
+        if profile == "realistic" and self.realistic_wind is not None:
+            world = dataclasses.replace(world, wind=self.realistic_wind)
+        return dataclasses.replace(self, world=world)
 
     @property
     def gps_outages_s(self) -> tuple[tuple[float, float], ...]:
@@ -187,7 +213,8 @@ def load_scenario_file(path: str | Path) -> EvalScenario:
         commands=commands,
         hover=spec.hover,
         harness=spec.harness,
-    )
+        realistic_wind=spec.realistic_wind,
+    ).with_profile(spec.world.profile)
 
 
 def mission_duration_s(items: tuple[MissionItem, ...], home: Home | None, cruise_mps: float = 2.0) -> float:

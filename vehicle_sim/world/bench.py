@@ -12,6 +12,9 @@ the run, a figure less sensitive to other load on a shared machine.
 ``world_realtime_factor_cpu``: simulated seconds per second of this thread's CPU
 time over the whole run: what the world costs, whatever else the machine runs
 (on an idle machine it approaches ``world_realtime_factor``).
+
+``world_realtime_factor_realistic``: ``world_realtime_factor`` on the realistic
+world profile (vibration at the physics rate, the magnetometer residual).
 """
 
 from __future__ import annotations
@@ -27,12 +30,18 @@ WINDOW_TICKS = 100
 
 
 def measure() -> dict[str, float]:
-    """One repeat: build and warm a world, then time BENCH_SIM_S of hover."""
+    """One repeat: build and warm a world, then time BENCH_SIM_S of hover, on each profile."""
+    paper = _time_hover("paper")
+    realistic = _time_hover("realistic")
+    return {**paper, "world_realtime_factor_realistic": realistic["world_realtime_factor"]}
+
+
+def _time_hover(profile: str) -> dict[str, float]:
     from vehicle_sim.scenario import Scenario
     from vehicle_sim.world.wind import WindConfig
     from vehicle_sim.world.world import InitialState, World
 
-    scenario = Scenario(name="bench", wind=WindConfig(mean_speed_mps=2.0, turbulence="dryden"))
+    scenario = Scenario(name="bench", wind=WindConfig(mean_speed_mps=2.0, turbulence="dryden")).with_profile(profile)
     probe = World(seed=0)
     hover = probe.airframe.hover_omega_rad_s
     world = World(

@@ -51,6 +51,7 @@ STATE_LAYOUT = _offsets(
     battery=battery.N_STATE,
     power=power.N_STATE,
     wind=MAX_WIND_STATES,
+    imu_vib=imu.N_VIB_STATE,
 )
 PARAM_LAYOUT = _offsets(
     dyn=dynamics.N_PARAMS,
@@ -66,7 +67,7 @@ PARAM_LAYOUT = _offsets(
     field_ned=3,
     scalars=3,
 )
-N_STATE = STATE_LAYOUT["wind"][1]
+N_STATE = STATE_LAYOUT["imu_vib"][1]
 N_PARAM = PARAM_LAYOUT["scalars"][1]
 # Numba needs plain int globals.
 X0, X1 = STATE_LAYOUT["x"]
@@ -83,6 +84,7 @@ GPS0, GPS1 = STATE_LAYOUT["gps"]
 BAT0, BAT1 = STATE_LAYOUT["battery"]
 POW0, POW1 = STATE_LAYOUT["power"]
 W0, _ = STATE_LAYOUT["wind"]
+VIB0, VIB1 = STATE_LAYOUT["imu_vib"]
 PD0, PD1 = PARAM_LAYOUT["dyn"]
 PI0, PI1 = PARAM_LAYOUT["imu"]
 PM0, PM1 = PARAM_LAYOUT["mag"]
@@ -113,7 +115,7 @@ N_STREAMS = 8
 MAX_NOISE_PER_STEP = max(
     MAX_WIND_STATES,
     imu.N_NOISE,
-    mag.N_NOISE,
+    mag.N_NOISE + mag.N_RESIDUAL_NOISE,
     baro.N_NOISE,
     flow.N_NOISE,
     rangefinder.N_NOISE,
@@ -223,6 +225,7 @@ def _run(
     gps_s = st[GPS0:GPS1]
     bat_s = st[BAT0:BAT1]
     pow_s = st[POW0:POW1]
+    vib_s = st[VIB0:VIB1]
     n_wind = ist[I_N_WIND]
     wind_state = st[W0 : W0 + n_wind]
     dyn_p = par[PD0:PD1]
@@ -253,6 +256,10 @@ def _run(
     cmd_capped = np.empty(4)
     omega_max = dyn_p[dynamics.P_OMEGA_MAX]
     body = np.empty(3)
+    vibrating = imu_p[imu.P_VIB_ON] != 0.0
+    mag_residual = mag_p[mag.P_RES_DRIVE] > 0.0
+    imu_gyro_sum = st[IO0 : IO0 + 3]
+    imu_accel_sum = st[IF0 : IF0 + 3]
     row0 = ist[I_ROW0]
     rows = row0
     done = 0
@@ -281,9 +288,21 @@ def _run(
         k += 1
         ist[I_STEP] = k
         t = k * dt_s
-        for i in range(3):
-            st[IO0 + i] += x[dynamics.I_OMEGA + i]
-            st[IF0 + i] += force[i]
+        if vibrating:
+            imu.imu_vibrate(
+                x[dynamics.I_ROTOR : dynamics.I_ROTOR + 4],
+                dt_s,
+                vib_s,
+                imu_p,
+                x[dynamics.I_OMEGA : dynamics.I_OMEGA + 3],
+                force,
+                imu_gyro_sum,
+                imu_accel_sum,
+            )
+        else:
+            for i in range(3):
+                st[IO0 + i] += x[dynamics.I_OMEGA + i]
+                st[IF0 + i] += force[i]
         flow.flow_accumulate(x, cg_h, dt_s, flow_acc)
 
         if k % p_imu == 0:
@@ -305,6 +324,8 @@ def _run(
             b0, b1, b2 = dynamics.ned_to_body(x[Q0:Q1], field_ned[0], field_ned[1], field_ned[2])
             body[0], body[1], body[2] = b0, b1, b2
             _window_offset(mag_events, t, 3, tmp3)
+            if mag_residual:
+                mag.mag_residual_step(mag_s, mag_p, _take(noise, ist, STREAM_MAG, mag.N_RESIDUAL_NOISE), tmp3)
             row = out[rows]
             row[ROW_KIND] = KIND_MAG
             row[ROW_T] = t
@@ -394,7 +415,7 @@ def truth_extras(st: np.ndarray, par: np.ndarray, ist: np.ndarray, out: np.ndarr
     """Truth that is not a state: NED acceleration, current sensor biases, IMU temperature.
 
     Writes out (N_TRUTH,): accel NED (m/s^2), gyro bias (rad/s), accel bias (m/s^2),
-    mag bias (hard iron + motor current, gauss), IMU temperature (deg C), baro bias (m).
+    mag bias (hard iron + residual + motor current, gauss), IMU temperature (deg C), baro bias (m).
     """
     x = st[X0:X1]
     dyn_p = par[PD0:PD1]
@@ -409,7 +430,7 @@ def truth_extras(st: np.ndarray, par: np.ndarray, ist: np.ndarray, out: np.ndarr
     mag_p = par[PM0:PM1]
     current = st[BAT0 + battery.S_MOTOR_CURRENT]
     for i in range(3):
-        out[9 + i] = st[MAG0 + 9 + i] + mag_p[mag.P_KI] * current * mag_p[2 + i]
+        out[9 + i] = st[MAG0 + 9 + i] + st[MAG0 + 12 + i] + mag_p[mag.P_KI] * current * mag_p[2 + i]
     out[TRUTH_TEMP] = temp
     out[TRUTH_BARO_BIAS] = st[BARO0 + baro.S_OFFSET] + st[BARO0 + baro.S_DRIFT]
 

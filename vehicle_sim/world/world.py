@@ -3,6 +3,8 @@
 Contract (stable; the flight computer's simulation loop and the tests rely on it)::
 
     world = World(config=None, seed=0, scenario=None, home=None, initial=None)
+
+(no config: the sensor models of the scenario's world profile, `WorldConfig.for_profile`)
     samples = world.advance(t_end_s, motor_cmd_rad_s)
 
 - ``advance`` runs the physics at ``config.physics_rate_hz`` (1 kHz) with the
@@ -50,7 +52,7 @@ from vehicle_sim.samples import (
     RangeSample,
     Sample,
 )
-from vehicle_sim.scenario import Scenario
+from vehicle_sim.scenario import Scenario, check_world_profile
 from vehicle_sim.world import battery, dynamics, engine, wind
 from vehicle_sim.world.airframe import Airframe
 from vehicle_sim.world.battery import BatteryConfig
@@ -64,6 +66,8 @@ from vehicle_sim.world.sensors.mag import MagConfig
 from vehicle_sim.world.sensors.power import PowerModuleConfig
 from vehicle_sim.world.sensors.rangefinder import RangeFinderConfig
 
+#: Where the world profiles' sensor overrides live (`WorldConfig.for_profile`).
+PROFILE_DIR = Path(__file__).parent / "profiles"
 #: Length of each noise block, normals per stream.
 NOISE_BLOCK = 1 << 15
 #: Physics steps per kernel call at most (bounds the rows a call writes).
@@ -118,6 +122,18 @@ class WorldConfig:
         """
         return load_toml(cls, path)
 
+    @classmethod
+    def for_profile(cls, profile: str) -> WorldConfig:
+        """The sensor models of a world profile: "paper" is the defaults, "realistic" the
+        overrides in ``vehicle_sim/world/profiles/realistic.toml``.
+
+        Raises:
+            ConfigError: an unknown profile (the message lists the known ones).
+        """
+        if check_world_profile(profile) == "paper":
+            return cls()
+        return load_toml(cls, PROFILE_DIR / f"{profile}.toml")
+
     def period_steps(self, rate_hz: float) -> int:
         """Physics steps per sample at ``rate_hz``."""
         return int(round(self.physics_rate_hz / rate_hz))
@@ -157,7 +173,7 @@ class TruthState:
         wind_ned_mps: wind at the vehicle, NED, (3,).
         gyro_bias_rad_s, accel_bias_mps2: the IMU's current additive bias, FRD, (3,).
         imu_temperature_c: IMU temperature, deg C.
-        mag_bias_body_gauss: hard iron + motor-current field, FRD, gauss (3,).
+        mag_bias_body_gauss: hard iron + residual + motor-current field, FRD, gauss (3,).
         baro_bias_m: baro datum offset + drift, m.
         gps_bias_ned_m: GPS Gauss-Markov position bias, NED, m (3,).
         battery_voltage_v, battery_current_a, battery_remaining: pack state (remaining 0-1).
@@ -213,8 +229,8 @@ class World:
         home: Home | None = None,
         initial: InitialState | None = None,
     ) -> None:
-        self.config = config if config is not None else WorldConfig()
         self.scenario = scenario if scenario is not None else Scenario()
+        self.config = config if config is not None else WorldConfig.for_profile(self.scenario.world.profile)
         self.home = home if home is not None else Home()
         self.magnetic_field: MagneticField = geodesy.home_magnetic_field(self.home)
         self.seed = seed

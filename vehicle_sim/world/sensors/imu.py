@@ -12,6 +12,14 @@ Per axis, after averaging the truth over the sample window (integrate-and-dump):
   scale factor, misalignment = I + random off-diagonals);
 - temperature T(t) = T_ambient + rise (1 - exp(-t / tau)), a warm-up.
 
+Vibration (off by default, the ``realistic`` world profile turns it on): each
+rotor shakes the board at its blade-pass frequency 2 Omega / 2 pi (two blades,
+about 134 Hz in hover) and the second harmonic, with an amplitude growing with
+Omega^2 (the rotor's force), given at a reference rotor speed. `imu_vibrate`
+adds it to the truth at the physics rate and clips at the sensor's range
+*before* the integrate-and-dump average, so it aliases (134 Hz -> 116 Hz,
+268 Hz -> 18 Hz at 250 Hz) and clips as on a real board.
+
 Defaults: MPU-6000 class (the paper's era) after a ground calibration.
 """
 
@@ -43,7 +51,14 @@ N_NOISE = 18
 # Parameter layout (see `imu_params`).
 P_DT, P_SIG_G, P_SIG_A, P_PHI_G, P_GM_G, P_PHI_A, P_GM_A, P_RW_G, P_RW_A = 0, 1, 2, 3, 4, 5, 6, 7, 8
 P_T0, P_TAMB, P_TRISE, P_TTAU, P_RANGE_G, P_RANGE_A = 9, 10, 11, 12, 13, 14
-N_PARAMS = 15
+P_VIB_ON, P_VIB_G, P_VIB_A, P_VIB_HARMONIC, P_VIB_REF = 15, 16, 17, 18, 19
+P_VIB_AXES_G, P_VIB_AXES_A = slice(20, 23), slice(23, 26)  # per-axis weights
+N_PARAMS = 26
+#: Vibration state: the four rotors' angles, rad.
+N_VIB_STATE = 4
+#: Fixed phase of each rotor's shake on each axis (rotor-major), rad: a property
+#: of the frame, not random, so turning vibration on draws no noise.
+VIB_PHASE = np.array([(2.399963 * (3 * r + j)) % (2.0 * math.pi) for r in range(4) for j in range(3)])
 
 
 @dataclass(frozen=True, slots=True)
@@ -64,6 +79,11 @@ class ImuConfig:
         temp_ambient_c: temperature at power-on.
         temp_warmup_rise_c, temp_warmup_tau_s: warm-up rise and its time constant.
         temp_calibration_c: T_0, the temperature the biases were calibrated at.
+        vibration_gyro_rad_s, vibration_accel_mps2: each rotor's blade-pass shake,
+            amplitude per axis at vibration_ref_rotor_rad_s (0: no vibration).
+        vibration_harmonic_ratio: second-harmonic amplitude / blade-pass amplitude.
+        vibration_ref_rotor_rad_s: rotor speed of those amplitudes (hover), rad/s.
+        vibration_axes_gyro, vibration_axes_accel: per-axis (FRD) weights of the shake.
     """
 
     rate_hz: float = 250.0
@@ -89,6 +109,12 @@ class ImuConfig:
     temp_warmup_rise_c: float = 20.0
     temp_warmup_tau_s: float = 180.0
     temp_calibration_c: float = 25.0
+    vibration_gyro_rad_s: float = 0.0
+    vibration_accel_mps2: float = 0.0
+    vibration_harmonic_ratio: float = 0.5
+    vibration_ref_rotor_rad_s: float = 420.0
+    vibration_axes_gyro: tuple[float, float, float] = (1.0, 1.0, 0.5)
+    vibration_axes_accel: tuple[float, float, float] = (0.6, 0.6, 1.0)
 
     def __post_init__(self) -> None:
         check(self.rate_hz > 0.0, "rate_hz", f"must be > 0, got {self.rate_hz}")
@@ -107,6 +133,9 @@ class ImuConfig:
             "accel_temp_coeff_std_mps2_per_c",
             "accel_scale_std",
             "accel_misalignment_std",
+            "vibration_gyro_rad_s",
+            "vibration_accel_mps2",
+            "vibration_harmonic_ratio",
         ):
             check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
         for name in (
@@ -115,6 +144,7 @@ class ImuConfig:
             "temp_warmup_tau_s",
             "gyro_range_rad_s",
             "accel_range_mps2",
+            "vibration_ref_rotor_rad_s",
         ):
             check(getattr(self, name) > 0.0, name, f"must be > 0, got {getattr(self, name)}")
 
@@ -148,6 +178,13 @@ def imu_params(cfg: ImuConfig) -> np.ndarray:
     p[P_TTAU] = cfg.temp_warmup_tau_s
     p[P_RANGE_G] = cfg.gyro_range_rad_s
     p[P_RANGE_A] = cfg.accel_range_mps2
+    p[P_VIB_ON] = 1.0 if cfg.vibration_gyro_rad_s > 0.0 or cfg.vibration_accel_mps2 > 0.0 else 0.0
+    p[P_VIB_G] = cfg.vibration_gyro_rad_s
+    p[P_VIB_A] = cfg.vibration_accel_mps2
+    p[P_VIB_HARMONIC] = cfg.vibration_harmonic_ratio
+    p[P_VIB_REF] = cfg.vibration_ref_rotor_rad_s
+    p[P_VIB_AXES_G] = cfg.vibration_axes_gyro
+    p[P_VIB_AXES_A] = cfg.vibration_axes_accel
     return p
 
 
@@ -222,6 +259,43 @@ def imu_measure(
         s[33 + i] = p[P_PHI_A] * s[33 + i] + p[P_GM_A] * xi[9 + i]
         s[36 + i] += p[P_RW_G] * xi[12 + i]
         s[39 + i] += p[P_RW_A] * xi[15 + i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def imu_vibrate(
+    rotor_rad_s: np.ndarray,
+    dt_s: float,
+    angle: np.ndarray,
+    p: np.ndarray,
+    omega: np.ndarray,
+    force: np.ndarray,
+    gyro_sum: np.ndarray,
+    accel_sum: np.ndarray,
+) -> None:
+    """One physics step of the shaking, clipped sensor: add truth + vibration to the window sums.
+
+    Args:
+        rotor_rad_s: the four rotor speeds, rad/s.
+        dt_s: physics step, s.
+        angle: the rotors' angles (N_VIB_STATE), rad, advanced in place.
+        p: `imu_params` (vibration on).
+        omega, force: true body rate (rad/s) and specific force (m/s^2), FRD (3,).
+        gyro_sum, accel_sum: the integrate-and-dump sums (3,), added to.
+    """
+    two_pi = 2.0 * math.pi
+    for r in range(4):
+        angle[r] = (angle[r] + rotor_rad_s[r] * dt_s) % two_pi
+    h = p[P_VIB_HARMONIC]
+    for j in range(3):
+        shake = 0.0
+        for r in range(4):
+            s = rotor_rad_s[r] / p[P_VIB_REF]
+            th = 2.0 * angle[r] + VIB_PHASE[3 * r + j]  # two blades: twice a turn
+            shake += s * s * (math.sin(th) + h * math.sin(2.0 * th + VIB_PHASE[11 - 3 * r - j]))
+        g = omega[j] + p[P_VIB_G] * p[20 + j] * shake
+        a = force[j] + p[P_VIB_A] * p[23 + j] * shake
+        gyro_sum[j] += min(max(g, -p[P_RANGE_G]), p[P_RANGE_G])
+        accel_sum[j] += min(max(a, -p[P_RANGE_A]), p[P_RANGE_A])
 
 
 @numba.njit(cache=True, error_model="numpy")

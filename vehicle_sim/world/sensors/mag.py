@@ -7,7 +7,10 @@
   (defaults are the residuals after the paper's multi-position calibration);
 - k_I I_motor d_I: motor-current interference along a fixed body direction;
 - d(t): scheduled disturbance events (a field step along a body axis);
-- n: white noise, sigma per sample (the Allan deviation at 1 s is sigma / sqrt(f_s)).
+- n: white noise, sigma per sample (the Allan deviation at 1 s is sigma / sqrt(f_s));
+- r(t) (off by default; the realistic profile): a Gauss-Markov residual per body
+  axis for the interference no calibration removes (ESC and wiring currents that
+  do not follow the total current, nearby structures), `mag_residual_step`.
 
 Defaults: HMC5883L class (2013 era).
 """
@@ -24,11 +27,14 @@ from vehicle_sim.world.config import check
 
 S_SOFT_IRON = slice(0, 9)  # W, row-major
 S_HARD_IRON = slice(9, 12)
-N_STATE = 12
+S_RESIDUAL = slice(12, 15)
+N_STATE = 15
 N_NOISE = 3
+#: Extra standard normals per sample when the residual is on.
+N_RESIDUAL_NOISE = 3
 
-P_SIG, P_KI, P_DIR = 0, 1, slice(2, 5)
-N_PARAMS = 5
+P_SIG, P_KI, P_DIR, P_RES_PHI, P_RES_DRIVE = 0, 1, slice(2, 5), 5, 6
+N_PARAMS = 7
 
 
 @dataclass(frozen=True, slots=True)
@@ -43,6 +49,8 @@ class MagConfig:
         soft_iron_offdiag_std: soft-iron off-diagonal terms, 1 sigma (W symmetric).
         current_coeff_gauss_per_a: motor-current interference k_I, gauss per ampere.
         current_direction_body: body direction of that interference (normalised), FRD.
+        residual_std_gauss: Gauss-Markov interference residual per axis, 1 sigma (0: none).
+        residual_tau_s: its correlation time, s.
     """
 
     rate_hz: float = 50.0
@@ -52,10 +60,14 @@ class MagConfig:
     soft_iron_offdiag_std: float = 0.003
     current_coeff_gauss_per_a: float = 0.001
     current_direction_body: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    residual_std_gauss: float = 0.0
+    residual_tau_s: float = 2.0
 
     def __post_init__(self) -> None:
         check(self.rate_hz > 0.0, "rate_hz", f"must be > 0, got {self.rate_hz}")
-        for name in ("noise_std_gauss", "hard_iron_std_gauss", "soft_iron_diag_std", "soft_iron_offdiag_std"):
+        check(self.residual_tau_s > 0.0, "residual_tau_s", f"must be > 0, got {self.residual_tau_s}")
+        for name in ("noise_std_gauss", "hard_iron_std_gauss", "soft_iron_diag_std", "soft_iron_offdiag_std",
+                     "residual_std_gauss"):  # fmt: skip
             check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
         check(
             math.hypot(*self.current_direction_body) > 0.0,
@@ -71,11 +83,14 @@ def mag_params(cfg: MagConfig) -> np.ndarray:
     p[P_KI] = cfg.current_coeff_gauss_per_a
     d = np.asarray(cfg.current_direction_body, float)
     p[P_DIR] = d / np.linalg.norm(d)
+    phi = math.exp(-1.0 / (cfg.rate_hz * cfg.residual_tau_s))
+    p[P_RES_PHI] = phi
+    p[P_RES_DRIVE] = cfg.residual_std_gauss * math.sqrt(1.0 - phi * phi)
     return p
 
 
 def mag_init_state(cfg: MagConfig, rng: np.random.Generator) -> np.ndarray:
-    """Draw the per-run soft- and hard-iron errors."""
+    """Draw the per-run soft- and hard-iron errors (and the residual's stationary start)."""
     off = cfg.soft_iron_offdiag_std * rng.standard_normal(3)
     w = np.diag(1.0 + cfg.soft_iron_diag_std * rng.standard_normal(3))
     w[0, 1] = w[1, 0] = off[0]
@@ -84,7 +99,17 @@ def mag_init_state(cfg: MagConfig, rng: np.random.Generator) -> np.ndarray:
     s = np.zeros(N_STATE)
     s[S_SOFT_IRON] = w.ravel()
     s[S_HARD_IRON] = cfg.hard_iron_std_gauss * rng.standard_normal(3)
+    if cfg.residual_std_gauss > 0.0:  # drawn only when on, so the paper world's draws stay as they were
+        s[S_RESIDUAL] = cfg.residual_std_gauss * rng.standard_normal(3)
     return s
+
+
+@numba.njit(cache=True, error_model="numpy")
+def mag_residual_step(s: np.ndarray, p: np.ndarray, xi: np.ndarray, disturbance_body: np.ndarray) -> None:
+    """Step the Gauss-Markov residual with N_RESIDUAL_NOISE normals, then add it to disturbance_body (3,)."""
+    for i in range(3):
+        s[12 + i] = p[P_RES_PHI] * s[12 + i] + p[P_RES_DRIVE] * xi[i]
+        disturbance_body[i] += s[12 + i]
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -1,0 +1,1 @@
+"""The world profiles\x27 sensor overrides (TOML), read by `WorldConfig.for_profile`."""
