@@ -188,3 +188,47 @@ def test_nav_never_imports_the_world():
             offenders += [f"{path.name}: {n}" for n in names if n.startswith("vehicle_sim.world")]
     assert list(nav.rglob("*.py")), "no nav package found"
     assert not offenders, offenders
+
+
+def test_the_realistic_receiver_reports_a_moving_sky_and_drops_to_2d_fixes():
+    from vehicle_sim.samples import GpsSample
+
+    cfg = WorldConfig.for_profile("realistic").gps
+    world = World(scenario=REALISTIC, seed=4)
+    fixes = [s for s in world.advance(900.0, np.zeros(4)) if isinstance(s, GpsSample)]
+    used = np.array([s.satellites for s in fixes])
+    eph = np.array([s.eph_m for s in fixes])
+    assert used.min() >= cfg.satellites - cfg.sky_satellites_spread and used.max() <= cfg.satellites + 3
+    assert len(set(used.tolist())) >= 3
+    np.testing.assert_allclose(eph, cfg.eph_m * np.sqrt(cfg.satellites / used))  # fewer satellites, worse eph
+    # Drops: at 120 an hour (to see some in a short test), each fix_drop_s long.
+    import dataclasses
+
+    base = WorldConfig.for_profile("realistic")
+    often = dataclasses.replace(base, gps=dataclasses.replace(base.gps, fix_drops_per_hour=120.0))
+    fixes = [s for s in World(often, seed=4, scenario=REALISTIC).advance(900.0, np.zeros(4)) if isinstance(s, GpsSample)]
+    drops = np.array([s.fix_type == 2 for s in fixes])
+    fraction = 120.0 / 3600.0 * cfg.fix_drop_s  # drops overlapping make it a little less
+    assert drops.mean() == pytest.approx(fraction, rel=0.5)
+    starts = np.flatnonzero(np.diff(drops.astype(int)) == 1)
+    assert len(starts) >= 10
+    paper = [s for s in World(seed=4).advance(60.0, np.zeros(4)) if isinstance(s, GpsSample)]
+    assert {(s.fix_type, s.satellites, s.eph_m) for s in paper} == {(3, 14, 1.0)}
+
+
+def test_multipath_adds_noise_near_the_ground_only():
+    import dataclasses
+
+    base = WorldConfig.for_profile("realistic")
+    loud = dataclasses.replace(base, gps=dataclasses.replace(base.gps, multipath_noise_m=3.0, pos_bias_std_horizontal_m=0.0))
+    from vehicle_sim.samples import GpsSample
+
+    def spread(world: World) -> float:
+        fixes = [s for s in world.advance(60.0, np.zeros(4)) if isinstance(s, GpsSample)]
+        lat = np.array([s.lat_deg for s in fixes]) * 111_320.0
+        return float(np.diff(lat).std())
+
+    ground = spread(World(loud, seed=5, scenario=REALISTIC))
+    quiet = spread(World(dataclasses.replace(loud, gps=dataclasses.replace(loud.gps, multipath_noise_m=0.0)), seed=5,
+                         scenario=REALISTIC))  # fmt: skip
+    assert ground > 10.0 * quiet and ground == pytest.approx(3.0 * (1 - 0.15 / 2.0) * math.sqrt(2), rel=0.2)

@@ -239,7 +239,7 @@ class World:
         self._dt_s = 1.0 / cfg.physics_rate_hz
         # New components go at the end: SeedSequence children are numbered, so the
         # existing ones keep their noise.
-        names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery", "power")
+        names = ("wind", "imu", "mag", "baro", "flow", "range", "gps", "gps_delivery", "power", "gps_sky")
         self._rngs = dict(
             zip(names, (np.random.default_rng(s) for s in np.random.SeedSequence(seed).spawn(len(names))))
         )
@@ -320,6 +320,7 @@ class World:
         pview["power"][:] = power.power_params(cfg.power, cfg.battery)
         mag_events, baro_events, flow_events = _fault_tables(self.scenario)
         self._gps_pending: deque[_PendingFix] = deque()
+        self._sky = _Sky(cfg.gps, self._rngs["gps_sky"]) if _Sky.wanted(cfg.gps) else None
         self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
         # Load pymap3d and derive the home's geodetic frame now rather than at the first fix.
         geodesy.ned_to_geodetic(np.zeros((1, 3)), self.home)
@@ -487,6 +488,9 @@ class World:
                 b = math.radians(j.bearing_deg)
                 pos += (j.offset_m * math.cos(b), j.offset_m * math.sin(b), j.vertical_m)
         quality = (3, cfg.satellites, cfg.eph_m, cfg.epv_m, cfg.sacc_mps)
+        if self._sky is not None:
+            height_m = self._cg_height_m - float(self._x[dynamics.I_POS + 2])
+            quality = self._sky.epoch(t_pps, height_m, pos)
         for d in faults.gps_degraded:
             if d.t_start_s <= t_pps < d.t_end_s:
                 rng = self._rngs["gps_delivery"]
@@ -520,6 +524,40 @@ class World:
                 lat, lon, alt = self._last_fix = f.geodetic
                 sample = GpsSample(f.arrival_s, f.t_pps_s, lat, lon, alt, f.vel_ned, *f.quality)
             samples.insert(bisect.bisect_right(samples, sample.t_s, key=_arrival), sample)
+
+
+class _Sky:
+    """What a real receiver reports as the sky moves: satellites used, the accuracies they give,
+    short drops to a 2D fix, and multipath near the ground (`GpsConfig` sky keys).
+
+    Draws from its own generator, so turning it on leaves every other noise stream as it was.
+    """
+
+    def __init__(self, cfg: GpsConfig, rng: np.random.Generator) -> None:
+        self._cfg, self._rng = cfg, rng
+        self._used = cfg.satellites
+        self._drop_until_s = -math.inf
+        self._p_step = 0.1 / cfg.rate_hz  # one satellite change per ~10 s
+        self._p_drop = cfg.fix_drops_per_hour / 3600.0 / cfg.rate_hz
+
+    @staticmethod
+    def wanted(cfg: GpsConfig) -> bool:
+        return cfg.sky_satellites_spread > 0 or cfg.fix_drops_per_hour > 0.0 or cfg.multipath_noise_m > 0.0
+
+    def epoch(self, t_s: float, height_m: float, pos_ned: np.ndarray) -> tuple[int, int, float, float, float]:
+        """The reported (fix type, satellites, eph, epv, sAcc) of one epoch; adds multipath to pos_ned."""
+        cfg, rng = self._cfg, self._rng
+        u = rng.random(3)
+        if u[0] < self._p_step and cfg.sky_satellites_spread:
+            lo, hi = cfg.satellites - cfg.sky_satellites_spread, cfg.satellites + cfg.sky_satellites_spread
+            self._used = min(max(self._used + (1 if u[1] < 0.5 else -1), lo), hi)
+        if u[2] < self._p_drop:
+            self._drop_until_s = t_s + cfg.fix_drop_s
+        if cfg.multipath_noise_m > 0.0 and height_m < cfg.multipath_height_m:
+            pos_ned[:2] += cfg.multipath_noise_m * (1.0 - height_m / cfg.multipath_height_m) * rng.standard_normal(2)
+        k = math.sqrt(cfg.satellites / max(self._used, 1))
+        fix = 2 if t_s < self._drop_until_s else 3
+        return fix, self._used, cfg.eph_m * k, cfg.epv_m * k, cfg.sacc_mps * k
 
 
 @dataclass(slots=True)

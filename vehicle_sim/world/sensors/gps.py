@@ -45,6 +45,14 @@ class GpsConfig:
         eph_m, epv_m, sacc_mps: reported 1-sigma accuracies with a 3D fix.
         satellites: reported satellites used with a 3D fix.
         time_to_first_fix_s: time after boot before the first 3D fix, s.
+        sky_satellites_spread: the sky (off at 0; the realistic profile): the satellites
+            used wander by this many about ``satellites`` (a random walk, one step per
+            ~10 s on average), and eph/epv/sAcc scale as sqrt(satellites / used).
+        fix_drops_per_hour: mean rate of short drops to a 2D fix (fix type 2), per hour.
+        fix_drop_s: how long a drop lasts, s.
+        multipath_height_m, multipath_noise_m: below this height above the ground, extra
+            white horizontal noise up to multipath_noise_m at the ground (not in eph: a
+            receiver does not know its multipath).
     """
 
     rate_hz: float = 5.0
@@ -62,8 +70,16 @@ class GpsConfig:
     sacc_mps: float = 0.15
     satellites: int = 14
     time_to_first_fix_s: float = 0.0
+    sky_satellites_spread: int = 0
+    fix_drops_per_hour: float = 0.0
+    fix_drop_s: float = 3.0
+    multipath_height_m: float = 0.0
+    multipath_noise_m: float = 0.0
 
     def __post_init__(self) -> None:
+        check(0 <= self.sky_satellites_spread < max(self.satellites, 1), "sky_satellites_spread",
+              "must be in [0, satellites)")  # fmt: skip
+        check(self.fix_drop_s > 0.0, "fix_drop_s", "must be > 0")
         check(0.0 < self.rate_hz <= 20.0, "rate_hz", f"must be in (0, 20], got {self.rate_hz}")
         check(self.latency_s >= 0.0, "latency_s", f"must be >= 0, got {self.latency_s}")
         check(
@@ -88,6 +104,9 @@ class GpsConfig:
             "epv_m",
             "sacc_mps",
             "time_to_first_fix_s",
+            "fix_drops_per_hour",
+            "multipath_height_m",
+            "multipath_noise_m",
         ):
             check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
         check(self.satellites >= 0, "satellites", "must be >= 0")
