@@ -232,3 +232,12 @@ def test_multipath_adds_noise_near_the_ground_only():
     quiet = spread(World(dataclasses.replace(loud, gps=dataclasses.replace(loud.gps, multipath_noise_m=0.0)), seed=5,
                          scenario=REALISTIC))  # fmt: skip
     assert ground > 10.0 * quiet and ground == pytest.approx(3.0 * (1 - 0.15 / 2.0) * math.sqrt(2), rel=0.2)
+
+
+@pytest.mark.parametrize("command", ["run", "fly"])
+def test_run_and_fly_refuse_an_unknown_profile_with_exit_2(command, capsys):
+    from vehicle_sim.cli import main
+
+    assert main([command, "--world-profile", "gritty"]) == 2
+    captured = capsys.readouterr()
+    assert "unknown --world-profile 'gritty' (known: paper, realistic)" in captured.out + captured.err
