@@ -241,3 +241,25 @@ def test_run_and_fly_refuse_an_unknown_profile_with_exit_2(command, capsys):
     assert main([command, "--world-profile", "gritty"]) == 2
     captured = capsys.readouterr()
     assert "unknown --world-profile 'gritty' (known: paper, realistic)" in captured.out + captured.err
+
+
+def test_the_vibration_message_reflects_the_realistic_shake():
+    """The autopilot's VIBRATION metric (accel variance, `mavlink/flight.py`) sees the vibration."""
+    from vehicle_sim.evaluation.scenarios import resolve
+    from vehicle_sim.mavlink.flight import FlightVehicle
+    from vehicle_sim.simulate import Action, ScheduledCommand, Simulation, _send
+
+    levels = {}
+    for profile in ("paper", "realistic"):
+        sc = resolve("hover").with_profile(profile)
+        sim = Simulation(mission=sc.mission, scenario=sc.world, params=sc.params, seed=0, home=sc.home)
+        vehicle = FlightVehicle(sim)
+        started = False
+        while sim.t_s < 25.0:
+            if not started and round(sim.t_s / 0.004) % 125 == 0:
+                started = _send(sim.autopilot, ScheduledCommand(0.0, Action.START_MISSION)).accepted
+            vehicle.step()
+        assert sim.autopilot.in_air
+        levels[profile] = np.array(vehicle.snapshot().vibration_mps2)
+    assert np.all(levels["paper"] < 0.3)
+    assert np.all(levels["realistic"] > 10.0 * levels["paper"])
