@@ -65,9 +65,11 @@ class Simulation:
         home: the site (default: the paper's, Nanjing).
         estimator_factory: builds the estimator from the world (tests use a
             truth-fed one); default the SR-CDKF tuned by the CDKF_* parameters.
+        fence, rally: geofence and rally-point items (MISSION_TYPE_FENCE / RALLY)
+            to store before flight, as an upload would.
 
     Raises:
-        ValueError: a mission item or parameter override is refused (with the reason).
+        ValueError: a mission, fence or rally item or a parameter override is refused (with the reason).
     """
 
     def __init__(
@@ -79,6 +81,9 @@ class Simulation:
         world_config: WorldConfig | None = None,
         home: Home | None = None,
         estimator_factory: Callable[[World], NavEstimator] | None = None,
+        *,
+        fence: Sequence[MissionItem] = (),
+        rally: Sequence[MissionItem] = (),
     ) -> None:
         store = params if isinstance(params, ParamStore) else ParamStore(params)
         self.world = World(config=world_config, seed=seed, scenario=scenario, home=home)
@@ -88,6 +93,11 @@ class Simulation:
             result, reason = self.fc.autopilot.set_mission(mission)
             if reason:
                 raise ValueError(f"mission refused ({result.name}): {reason}")
+        for what, items, store_items in (("fence", fence, self.fc.autopilot.set_fence),
+                                         ("rally points", rally, self.fc.autopilot.set_rally)):  # fmt: skip
+            result, reason = store_items(items)
+            if reason:
+                raise ValueError(f"{what} refused ({result.name}): {reason}")
 
     @property
     def autopilot(self) -> Autopilot:
@@ -390,6 +400,9 @@ def simulate(
     world_config: WorldConfig | None = None,
     home: Home | None = None,
     estimator_factory: Callable[[World], NavEstimator] | None = None,
+    *,
+    fence: Sequence[MissionItem] = (),
+    rally: Sequence[MissionItem] = (),
 ) -> SimResult:
     """Fly one closed-loop run and return its histories.
 
@@ -405,7 +418,7 @@ def simulate(
             time (None: no ground station, so no link-loss failsafe).
         log_rate_hz: history sampling rate.
         stop_when_landed: end the run when the vehicle disarms after a flight.
-        world_config, home, estimator_factory: see `Simulation`.
+        world_config, home, estimator_factory, fence, rally: see `Simulation`.
 
     Returns:
         The `SimResult`.
@@ -417,7 +430,7 @@ def simulate(
         raise ValueError(f"duration_s must be a positive number of seconds, got {duration_s}")
     if not (math.isfinite(log_rate_hz) and 0.0 < log_rate_hz <= 1.0 / TICK_S):
         raise ValueError(f"log_rate_hz must be in (0, {1.0 / TICK_S:.0f}], got {log_rate_hz}")
-    sim = Simulation(mission, scenario, params, seed, world_config, home, estimator_factory)
+    sim = Simulation(mission, scenario, params, seed, world_config, home, estimator_factory, fence=fence, rally=rally)
     if commands is None:
         action = Action.START_MISSION if mission else Action.TAKEOFF
         commands = (ScheduledCommand(0.0, action, retry_until_accepted=True),)

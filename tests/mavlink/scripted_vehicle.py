@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
+from vehicle_sim.autopilot.geofence import check_fence, check_rally
 from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import (
@@ -73,6 +74,7 @@ class ScriptedVehicle:
         self.pos = [0.0, 0.0, 0.0]
         self.target: tuple[float, float, float] | None = None
         self.items: tuple[MissionItem, ...] = ()
+        self.fence_rally: dict[int, tuple[MissionItem, ...]] = {}  # mission_type -> items
         self.mission_seq = 0
         self.mission_state = MissionState.NO_MISSION
         self.prearm_ok = True
@@ -180,6 +182,16 @@ class ScriptedVehicle:
         self.items = items
         self.mission_seq = next((i.seq for i in items if i.current), 0)
         self.mission_state = MissionState.NOT_STARTED if items else MissionState.NO_MISSION
+        return ACCEPTED
+
+    def plan_items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        return self.fence_rally.get(mission_type, ())
+
+    def replace_plan_items(self, mission_type: int, items: tuple[MissionItem, ...]) -> CommandResult:
+        problem = (check_fence if mission_type == 1 else check_rally)(items)
+        if problem is not None:
+            return CommandResult(MavResult.DENIED, f"{problem.result.name}: {problem.reason}")
+        self.fence_rally[mission_type] = items
         return ACCEPTED
 
     def set_gcs_silence(self, silence_s: float | None) -> None:

@@ -5,12 +5,13 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 import pytest
 
 from tests.mavlink.harness import of_type
 from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.status import LandedState, MavResult
-from vehicle_sim.geodesy import Home, geodetic_to_ned
+from vehicle_sim.geodesy import Home, geodetic_to_ned, ned_to_geodetic
 from vehicle_sim.mavlink.endpoint import Endpoint
 from vehicle_sim.mavlink.flight import FlightVehicle
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -190,3 +191,26 @@ def test_at_speed_4_a_mode_change_3_wall_seconds_after_arming_still_flies():
     run_at_speed(10.0)
     snap = loop.vehicle.snapshot()
     assert snap.armed and snap.alt_rel_m > 3.0
+
+
+def test_outside_an_inclusion_fence_sys_status_shows_the_breach_and_arming_is_refused():
+    loop = Loop(seed=4)
+    loop.run(3.0)
+    corners = [(100, 100), (100, 200), (200, 200), (200, 100)]  # the vehicle sits at home, outside
+    fence = []
+    for seq, (n, e) in enumerate(corners):
+        lat, lon, _ = ned_to_geodetic(np.array([n, e, 0.0]), Home())
+        fence.append(MissionItem(seq, 0, 5001, 0, 1, 4.0, 0, 0, 0, round(lat * 1e7), round(lon * 1e7), 0.0, 1))
+    assert loop.vehicle.replace_plan_items(mav.MAV_MISSION_TYPE_FENCE, tuple(fence)).accepted
+    loop.msgs.clear()
+    loop.run(1.5)
+    status = of_type(loop.msgs, "SYS_STATUS")[-1]
+    bit = mav.MAV_SYS_STATUS_GEOFENCE
+    assert status.onboard_control_sensors_present & bit and status.onboard_control_sensors_enabled & bit
+    assert not status.onboard_control_sensors_health & bit
+    result = loop.vehicle.arm(False)
+    assert not result.accepted and "geofence: outside the inclusion fence" in result.reason
+    assert loop.vehicle.replace_plan_items(mav.MAV_MISSION_TYPE_FENCE, ()).accepted
+    loop.msgs.clear()
+    loop.run(1.5)
+    assert of_type(loop.msgs, "SYS_STATUS")[-1].onboard_control_sensors_health & bit

@@ -12,7 +12,8 @@ def test_request_message_148_gets_ack_then_autopilot_version_with_mission_int():
     assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
     assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2
-    assert not version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    assert version.capabilities & mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     assert version.flight_sw_version & 0xFF == 255
 
 

@@ -1,4 +1,5 @@
-"""The endpoint against the real client: MAVSDK 4.1 over loopback UDP, scripted vehicle.
+"""The endpoint against the real client: MAVSDK 4.1 over loopback UDP, scripted vehicle
+(mission, action, telemetry, params, info; geofence and rally through MissionRaw and Geofence).
 
 Each test runs the real-time `Runner` in a thread (the same loop `vehicle-sim
 run` uses) with the scripted kinematic vehicle, so these check the MAVLink
@@ -19,10 +20,14 @@ from dataclasses import dataclass, replace
 import pytest
 from mavsdk.asyncio import Autopilot, ComponentType, Configuration, Mavsdk, System
 from mavsdk.asyncio.plugins.action import ActionAsync, ActionError, ActionResult
+from mavsdk.asyncio.plugins.geofence import GeofenceAsync
 from mavsdk.asyncio.plugins.info import InfoAsync
 from mavsdk.asyncio.plugins.mission import MissionAsync, MissionItem, MissionPlan
+from mavsdk.asyncio.plugins.mission_raw import MissionRawAsync
 from mavsdk.asyncio.plugins.param import ParamAsync, ParamError
 from mavsdk.asyncio.plugins.telemetry import FixType, FlightMode, LandedState, TelemetryAsync
+from mavsdk.plugins.geofence import Circle, FenceType, GeofenceData, Point, Polygon
+from mavsdk.plugins.mission_raw import MissionItem as RawItem
 
 from tests.mavlink.scripted_vehicle import HOME_LAT_DEG, HOME_LON_DEG, ScriptedVehicle, ned_to_geodetic
 from vehicle_sim.mavlink.runner import Runner
@@ -41,6 +46,8 @@ class Drone:
     mission: MissionAsync
     param: ParamAsync
     info: InfoAsync
+    mission_raw: MissionRawAsync
+    geofence: GeofenceAsync
 
 
 def _free_udp_port() -> int:
@@ -64,7 +71,7 @@ async def drone():
         system = await mavsdk.first_autopilot(timeout_s=10.0)
         assert system is not None
         plugins = (TelemetryAsync(system), ActionAsync(system), MissionAsync(system),
-                   ParamAsync(system), InfoAsync(system))  # fmt: skip
+                   ParamAsync(system), InfoAsync(system), MissionRawAsync(system), GeofenceAsync(system))  # fmt: skip
         yield Drone(vehicle, system, stop, thread, *plugins)
         stop.set()
         thread.join(timeout=5)
@@ -245,3 +252,56 @@ async def test_goto_location_repositions_via_command_int(drone):
     target = drone.vehicle.target
     assert target == pytest.approx((40.0, -20.0, -8.0), abs=0.05)
     assert drone.vehicle.mode.name == "AUTO_LOITER"
+
+
+# ----- geofence and rally (issue 17): mission_raw and the geofence plugin -----
+
+FENCE, RALLY = 1, 2
+
+
+def _latlon_e7(n: float, e: float) -> tuple[int, int]:
+    lat, lon, _ = ned_to_geodetic(n, e, 0.0)
+    return round(lat * 1e7), round(lon * 1e7)
+
+
+def _raw(seq, n, e, command, param1, frame, mission_type, z=0.0):
+    x, y = _latlon_e7(n, e)
+    return RawItem(seq, frame, command, 0, 1, param1, 0.0, 0.0, 0.0, x, y, z, mission_type)
+
+
+async def test_mission_raw_uploads_and_downloads_geofence_and_rally_points(drone):
+    vehicle, raw = drone.vehicle, drone.mission_raw
+    fence = [_raw(i, n, e, 5001, 4.0, 0, FENCE) for i, (n, e) in enumerate([(-50, -50), (-50, 50), (50, 50), (50, -50)])]
+    fence.append(_raw(4, 10, 10, 5004, 15.0, 0, FENCE))
+    rally = [_raw(0, 30, 0, 5100, 0.0, 3, RALLY, 12.0), _raw(1, -30, 5, 5100, 0.0, 3, RALLY, 20.0)]
+    await raw.upload_geofence(fence)
+    await raw.upload_rally_points(rally)
+    stored = vehicle.plan_items(FENCE)
+    assert [(i.command, i.param1, i.x, i.y) for i in stored] == [(m.command, m.param1, m.x, m.y) for m in fence]
+    assert [(i.command, i.x, i.y, i.z) for i in vehicle.plan_items(RALLY)] == [(m.command, m.x, m.y, m.z) for m in rally]
+    back = await raw.download_geofence()
+    assert [(m.command, m.param1, m.x, m.y, m.mission_type) for m in back] == [
+        (m.command, m.param1, m.x, m.y, FENCE) for m in fence
+    ]
+    back = await raw.download_rallypoints()
+    assert [(m.command, m.x, m.y, m.z) for m in back] == [(m.command, m.x, m.y, m.z) for m in rally]
+
+
+async def test_geofence_plugin_uploads_polygons_and_circles(drone):
+    vehicle, geofence = drone.vehicle, drone.geofence
+
+    def point(n, e):
+        lat, lon, _ = ned_to_geodetic(n, e, 0.0)
+        return Point(lat, lon)
+
+    square = Polygon([point(-50, -50), point(-50, 50), point(50, 50), point(50, -50)], FenceType.INCLUSION)
+    hole = Polygon([point(0, 0), point(0, 10), point(10, 0)], FenceType.EXCLUSION)
+    await geofence.upload_geofence(GeofenceData([square, hole], [Circle(point(20, 20), 8.0, FenceType.EXCLUSION)]))
+    stored = vehicle.plan_items(FENCE)
+    assert [i.command for i in stored] == [5001] * 4 + [5002] * 3 + [5004]
+    assert [i.param1 for i in stored] == [4.0] * 4 + [3.0] * 3 + [8.0]
+    back = await geofence.download_geofence()
+    assert [len(p.points) for p in back.polygons] == [4, 3]
+    assert [c.radius for c in back.circles] == [8.0]
+    await geofence.clear_geofence()
+    assert vehicle.plan_items(FENCE) == ()

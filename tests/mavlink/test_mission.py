@@ -211,16 +211,6 @@ def test_set_current_announces_mission_current_and_refuses_beyond_the_list():
     assert h.vehicle.mission_seq == 2
 
 
-def test_fence_and_rally_are_refused_cleanly():
-    h = Harness()
-    (ack,) = of_type(h.send(COUNT(1, 1, 3, mav.MAV_MISSION_TYPE_FENCE)), "MISSION_ACK")
-    assert ack.type == mav.MAV_MISSION_UNSUPPORTED and ack.mission_type == 1
-    (count,) = of_type(h.send(mav.MAVLink_mission_request_list_message(1, 1, 2)), "MISSION_COUNT")
-    assert count.count == 0 and count.mission_type == 2
-    (ack,) = of_type(h.send(mav.MAVLink_mission_clear_all_message(1, 1, 1)), "MISSION_ACK")
-    assert ack.type == mav.MAV_MISSION_ACCEPTED
-
-
 def test_flown_mission_reports_each_item_reached_and_complete_state():
     h = Harness()
     _upload(h, _square(alt=0.0))

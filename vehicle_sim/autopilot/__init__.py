@@ -21,6 +21,8 @@ importing the light `status` types never pulls in the commander::
     result, reason = ap.set_mission(items)   # items: MissionItem (mission.py)
     ap.clear_mission();  ap.mission.items    # the stored tuple, for download
     check_item(item) / check_mission(items)  # -> ItemProblem(seq, result, reason) | None
+    ap.set_fence(items); ap.set_rally(items) # MISSION_TYPE_FENCE / RALLY (geofence.py), same rules
+    ap.fence_items; ap.rally_items           # the stored tuples
 
     # ground link (feeds the link-loss failsafe COM_DL_LOSS_T / NAV_DLL_ACT)
     ap.on_gcs_heartbeat()   or   ap.set_gcs_silence(silence_s | None)
@@ -45,4 +47,8 @@ Failsafes (each a parameter): GPS silent COM_POS_FS_DELAY s -> HOLD on flow +
 baro, LAND after COM_GPS_LOSS_T; estimator unhealthy COM_EST_FS_T s -> LAND;
 GCS link silent COM_DL_LOSS_T s -> NAV_DLL_ACT (1 hold, 2 RTL, 3 land);
 battery at BAT_CRIT_THR -> COM_LOW_BAT_ACT (2 land, 3 RTL), BAT_EMERGEN_THR -> LAND.
+Geofence (on the estimate, every tick): outside the inclusion zones, inside an
+exclusion zone, beyond GF_MAX_HOR_DIST or GF_MAX_VER_DIST -> GF_ACTION (1 warn,
+2 hold, 3 RTL, 5 land); arming is refused outside it. RTL lands at the nearest
+rally point when one is closer than home.
 """

@@ -18,6 +18,7 @@ import numpy as np
 
 from vehicle_sim import geodesy
 from vehicle_sim.autopilot.executor import Handover, MissionExecutor
+from vehicle_sim.autopilot.geofence import GfAction, Geofence, check_fence, check_rally
 from vehicle_sim.autopilot.mission import (
     RELATIVE_ALT_FRAMES,
     MavCmd,
@@ -120,6 +121,12 @@ class Autopilot:
         self._takeoff_alt_rel_m: float | None = None
         self._rtl_alt_d = 0.0
         self._wall_clock: Callable[[], float] | None = None
+        self.fence_items: tuple[MissionItem, ...] = ()
+        self.rally_items: tuple[MissionItem, ...] = ()
+        self._fence: Geofence | None = None  # zones of fence_items about _fence_origin
+        self._fence_origin: tuple[float, float, float] | None = None
+        self._breach = ""
+        self._rtl_dest: Vec3 = (0.0, 0.0, 0.0)
 
     def set_wall_clock(self, clock: Callable[[], float]) -> None:
         """Time what a person reacts to on ``clock`` (wall seconds), not on simulated time.
@@ -233,6 +240,8 @@ class Autopilot:
             return "horizontal position estimate not valid"
         if self._battery is not None and self._battery.remaining < float(self.params["BAT_LOW_THR"]):
             return f"battery low ({self._battery.remaining:.0%})"
+        if self._breach and int(self.params["GF_ACTION"]) != GfAction.NONE:
+            return f"geofence: {self._breach}"
         if self.mode == FlightMode.MISSION and not self.mission.items:
             return "no mission uploaded"
         if self.mode == FlightMode.MISSION and nav.origin_lat_deg is None:
@@ -416,6 +425,22 @@ class Autopilot:
                 self._enter(FlightMode.HOLD, "")
         return MissionResult.ACCEPTED, ""
 
+    def set_fence(self, items: Sequence[MissionItem]) -> tuple[MissionResult, str]:
+        """Store a geofence (MISSION_TYPE_FENCE items; empty = clear); a refusal keeps the old one."""
+        return self._store("fence_items", check_fence, items)
+
+    def set_rally(self, items: Sequence[MissionItem]) -> tuple[MissionResult, str]:
+        """Store rally points (MISSION_TYPE_RALLY items; empty = clear); a refusal keeps the old ones."""
+        return self._store("rally_items", check_rally, items)
+
+    def _store(self, attr: str, check: Callable, items: Sequence[MissionItem]) -> tuple[MissionResult, str]:
+        problem = check(items)
+        if problem is not None:
+            return problem.result, problem.reason
+        setattr(self, attr, tuple(items))
+        self._fence = None  # rebuilt from fence_items on the next tick
+        return MissionResult.ACCEPTED, ""
+
     def clear_mission(self) -> None:
         """Drop the mission (MISSION_CLEAR_ALL); a vehicle flying it holds."""
         self.set_mission(())
@@ -504,8 +529,22 @@ class Autopilot:
         alt = max(float(self.params["RTL_RETURN_ALT"]), self.alt_rel_m())
         n, e, _ = self._pos()
         self._rtl_alt_d = home[2] - alt
+        self._rtl_dest = self._rtl_destination(n, e)
         self._rtl_phase = "climb"
         self.goal = self._fly_to((n, e, self._rtl_alt_d))
+
+    def _rtl_destination(self, n: float, e: float) -> Vec3:
+        """Home, or the nearest rally point when it is closer than home (PX4's RTL_TYPE 0)."""
+        home = self._home_ned()
+        best, best_m, best_seq = home, math.hypot(n - home[0], e - home[1]), -1
+        for item in self.rally_items:
+            rn, re_, _ = self.item_to_ned(item)
+            d_m = math.hypot(n - rn, e - re_)
+            if d_m < best_m:
+                best, best_m, best_seq = (rn, re_, home[2]), d_m, item.seq
+        if best_seq >= 0:
+            self._emit(EventKind.WARNING, Severity.INFO, f"RTL: to rally point {best_seq}, {best_m:.0f} m")
+        return best
 
     # ----------------------------------------------------------------- tick
     def update(self, inp: AutopilotInputs) -> Goal:
@@ -524,6 +563,7 @@ class Autopilot:
         if self.armed:
             self._check_failsafes(inp)
             self._detect_landing(inp)
+        self._check_geofence()
         if self.armed:
             self._run_mode()
             self._auto_disarm()
@@ -575,7 +615,7 @@ class Autopilot:
 
     def _rtl_step(self) -> None:
         n, e, d = self._pos()
-        home = self._home_ned()
+        home = self._rtl_dest
         if self._rtl_phase == "climb" and abs(d - self._rtl_alt_d) < 1.0:
             self._rtl_phase = "return"
             self.goal = self._fly_to((home[0], home[1], self._rtl_alt_d))
@@ -675,6 +715,8 @@ class Autopilot:
             names.append("link_lost")
         if self._battery_level >= 2:
             names.append(("", "", "battery_critical", "battery_emergency")[self._battery_level])
+        if self._breach and int(self.params["GF_ACTION"]) >= GfAction.HOLD:
+            names.append("geofence_breach")
         return tuple(names)
 
     def _check_failsafes(self, inp: AutopilotInputs) -> None:
@@ -748,6 +790,54 @@ class Autopilot:
                 self._battery_level = level
                 self._battery_action(level, rem, in_air)
 
+    # -------------------------------------------------------------- geofence
+    def fence_enabled(self) -> bool:
+        """The geofence is in force (GF_ACTION not 0): the ceiling always, zones and GF_MAX_HOR_DIST if set."""
+        return int(self.params["GF_ACTION"]) != GfAction.NONE
+
+    def _fence_breach(self) -> str:
+        """Why the estimate breaches the fence now ("" when it does not or cannot tell)."""
+        if self._inp is None or not self._inp.nav.pos_vert_valid:
+            return ""
+        p = self.params
+        if self.home is not None and self.alt_rel_m() > float(p["GF_MAX_VER_DIST"]):
+            return f"{self.alt_rel_m():.0f} m above home, over GF_MAX_VER_DIST {float(p['GF_MAX_VER_DIST']):g} m"
+        if not self._xy_valid():
+            return ""
+        n, e, _ = self._pos()
+        max_hor_m = float(p["GF_MAX_HOR_DIST"])
+        if self.home is not None and max_hor_m > 0.0:
+            home = self._home_ned()
+            dist_m = math.hypot(n - home[0], e - home[1])
+            if dist_m > max_hor_m:
+                return f"{dist_m:.0f} m from home, over GF_MAX_HOR_DIST {max_hor_m:g} m"
+        if not self.fence_items or self._inp.nav.origin_lat_deg is None:
+            return ""
+        nav = self._inp.nav
+        origin = (nav.origin_lat_deg, nav.origin_lon_deg, nav.origin_alt_m)
+        if self._fence is None or origin != self._fence_origin:
+            self._fence = Geofence.zones_from(self.fence_items, self.item_to_ned)
+            self._fence_origin = origin
+        return self._fence.outside(n, e)
+
+    def _check_geofence(self) -> None:
+        """On a new breach act on GF_ACTION (in the air); say when the vehicle is back inside."""
+        breach = self._fence_breach()
+        action = int(self.params["GF_ACTION"])
+        if breach and not self._breach and action != GfAction.NONE:
+            text = f"Geofence breached: {breach}"
+            if action == GfAction.WARN or not (self.armed and self._in_air):
+                self._emit(EventKind.WARNING, Severity.WARNING, text)
+            elif action == GfAction.HOLD:
+                self._failsafe(FlightMode.HOLD, text + ", holding")
+            elif action == GfAction.RTL:
+                self._failsafe(FlightMode.RTL, text + ", returning")
+            else:
+                self._failsafe(FlightMode.LAND, text + ", landing")
+        elif self._breach and not breach and action != GfAction.NONE:
+            self._emit(EventKind.WARNING, Severity.NOTICE, "Geofence: back inside")
+        self._breach = breach
+
     def _battery_action(self, level: int, remaining: float, in_air: bool) -> None:
         action = int(self.params["COM_LOW_BAT_ACT"])
         name = ("", "low", "critical", "emergency")[level]
@@ -784,4 +874,6 @@ class Autopilot:
             arm_ready=self.armed or not refusal,
             arm_refusal=refusal,
             event_count=len(self._events),
+            fence_enabled=self.fence_enabled(),
+            fence_breach=self._breach if int(self.params["GF_ACTION"]) != GfAction.NONE else "",
         )

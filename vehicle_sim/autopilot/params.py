@@ -173,6 +173,12 @@ PARAMS: tuple[Param, ...] = (
         "refuse a first waypoint or a leg (or DO_REPOSITION) farther than this; 0 = no limit",
     ),
     Param("GF_MAX_VER_DIST", _F, 150.0, 10.0, 10_000.0, "m", "ceiling: highest point above home flown to"),
+    # --- geofence (PX4 names and GF_ACTION values; appended) ---
+    Param(
+        "GF_ACTION", _I, 2, 0, 5, "",
+        "geofence breach: 0 none, 1 warn, 2 hold, 3 return (RTL), 5 land (4, PX4's termination, lands)",
+    ),
+    Param("GF_MAX_HOR_DIST", _F, 0.0, 0.0, 10_000.0, "m", "farthest horizontal distance from home; 0 = no limit"),
 )
 
 _BY_NAME: dict[str, Param] = {p.name: p for p in PARAMS}

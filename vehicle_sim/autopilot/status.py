@@ -233,6 +233,8 @@ class AutopilotStatus:
         arm_ready: the arming checks pass now.
         arm_refusal: why arming would be refused ("" when ready).
         event_count: events so far (for `Autopilot.events_since`).
+        fence_enabled: the geofence is in force (GF_ACTION not 0).
+        fence_breach: why the estimate breaches the geofence ("" when it does not).
     """
 
     t_s: float
@@ -250,3 +252,5 @@ class AutopilotStatus:
     arm_ready: bool
     arm_refusal: str
     event_count: int
+    fence_enabled: bool = False
+    fence_breach: str = ""

@@ -48,6 +48,7 @@ from vehicle_sim.mavlink.vehicle import (
     VehicleEvent,
     VehicleSnapshot,
 )
+from vehicle_sim.mavlink.wire import mav
 from vehicle_sim.quat import quat_to_euler
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, MagSample, RangeSample
 from vehicle_sim.simulate import TICK_S, Simulation
@@ -259,6 +260,8 @@ class FlightVehicle:
             accel_clipping=self._clipping,
             mission_seq=status.mission_seq,
             mission_state=status.mission_state,
+            fence_enabled=status.fence_enabled,
+            fence_breached=bool(status.fence_breach),
         )
 
     def _home(self, status: AutopilotStatus, fix_ok: bool, lat: float, lon: float, alt: float,
@@ -342,6 +345,20 @@ class FlightVehicle:
             ap.clear_mission()
             return self._do(ACCEPTED)
         result, reason = ap.set_mission(items)
+        if reason:
+            return CommandResult(MavResult.DENIED, f"{result.name}: {reason}")
+        return self._do(ACCEPTED)
+
+    def plan_items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        """The stored geofence (MAV_MISSION_TYPE_FENCE) or rally points (RALLY)."""
+        ap = self.sim.autopilot
+        return ap.fence_items if mission_type == mav.MAV_MISSION_TYPE_FENCE else ap.rally_items
+
+    def replace_plan_items(self, mission_type: int, items: tuple[MissionItem, ...]) -> CommandResult:
+        """Store a complete fence or rally upload (empty: clear); a refusal keeps the old one."""
+        ap = self.sim.autopilot
+        store = ap.set_fence if mission_type == mav.MAV_MISSION_TYPE_FENCE else ap.set_rally
+        result, reason = store(items)
         if reason:
             return CommandResult(MavResult.DENIED, f"{result.name}: {reason}")
         return self._do(ACCEPTED)

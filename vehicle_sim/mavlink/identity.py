@@ -1,9 +1,9 @@
 """AUTOPILOT_VERSION: who we are and which protocol features we speak.
 
 MAVSDK checks one capability bit, MISSION_INT: without it every mission
-transfer fails locally. Fence and rally bits are left out because those
-mission types are refused (QGC then skips downloading them); FTP is read-only
-(`ftp.py`: the parameter metadata).
+transfer fails locally. The fence and rally bits tell QGC to transfer those
+lists too (`mission.py` stores them); FTP is read-only (`ftp.py`: the
+parameter metadata).
 """
 
 from __future__ import annotations
@@ -15,6 +15,8 @@ CAPABILITIES = (
     mav.MAV_PROTOCOL_CAPABILITY_MISSION_FLOAT
     | mav.MAV_PROTOCOL_CAPABILITY_PARAM_FLOAT
     | mav.MAV_PROTOCOL_CAPABILITY_MISSION_INT
+    | mav.MAV_PROTOCOL_CAPABILITY_MISSION_FENCE
+    | mav.MAV_PROTOCOL_CAPABILITY_MISSION_RALLY
     | mav.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | mav.MAV_PROTOCOL_CAPABILITY_PARAM_ENCODE_BYTEWISE
     | mav.MAV_PROTOCOL_CAPABILITY_MAVLINK2

@@ -5,10 +5,11 @@ clock and return messages. The vehicle drives retransmission as PX4 does: while
 receiving it re-requests the expected item every 250 ms and gives up after 5 s
 of silence. An upload is staged and handed to the vehicle only when the last
 item arrived and the whole mission validates, so a failed, cancelled or
-timed-out upload leaves the old mission flying. Fence and rally are refused
-(uploads get MISSION_ACK UNSUPPORTED, downloads an empty list).
+timed-out upload leaves the old mission flying. Geofence (MAV_MISSION_TYPE_FENCE)
+and rally points (RALLY) travel the same way and are stored beside the mission,
+each replaced as a whole only when its upload validates (`autopilot.geofence`).
 
-One transfer at a time, with a named partner (link, transport peer, system and
+One transfer at a time per mission type, with a named partner (link, transport peer, system and
 component id); every request and ACK goes to it alone. A transfer holds the
 service once its partner answers (an upload's first item, a download's first
 item request) and until it ends or its partner is silent for 5 s: another
@@ -32,6 +33,7 @@ from vehicle_sim.autopilot.mission import (
     check_mission,
 )
 from vehicle_sim.autopilot.feasibility import FlightLimits, check_feasible
+from vehicle_sim.autopilot.geofence import MAX_FENCE_ITEMS, MAX_RALLY_ITEMS, check_fence, check_rally
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import Out, Sender, reply
 from vehicle_sim.mavlink.statustext import StatusTextService
@@ -49,7 +51,11 @@ NO_MISSION_TOTAL = 65535
 BUSY_TEXT = "mission transfer in progress"
 
 _MISSION = mav.MAV_MISSION_TYPE_MISSION
+_FENCE = mav.MAV_MISSION_TYPE_FENCE
+_RALLY = mav.MAV_MISSION_TYPE_RALLY
 _ALL = mav.MAV_MISSION_TYPE_ALL
+#: The lists the vehicle stores: mission type -> (largest upload, name in STATUSTEXT).
+_TYPES = {_MISSION: (MAX_MISSION_ITEMS, "Mission"), _FENCE: (MAX_FENCE_ITEMS, "Fence"), _RALLY: (MAX_RALLY_ITEMS, "Rally")}
 #: Frames whose x/y are degrees in a float MISSION_ITEM (stored as degE7).
 _FLOAT_POSITION_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 
@@ -58,6 +64,7 @@ _FLOAT_POSITION_FRAMES = frozenset({0, 3, 5, 6, 10, 11})
 class _Receiving:
     partner: Sender
     count: int
+    mission_type: int
     staging: list[MissionItem] = field(default_factory=list)
     t_last_rx_s: float = 0.0
     t_last_req_s: float = 0.0
@@ -76,6 +83,7 @@ class _Receiving:
 class _Sending:
     partner: Sender
     count: int
+    mission_type: int
     t_last_rx_s: float = 0.0
     answered: bool = False  # the partner requested an item
 
@@ -123,13 +131,13 @@ def item_from_message(msg: Message) -> MissionItem:
     )  # fmt: skip
 
 
-def item_to_message(item: MissionItem, partner: Sender, current_seq: int) -> Message:
+def item_to_message(item: MissionItem, partner: Sender, current_seq: int, mission_type: int = _MISSION) -> Message:
     """MISSION_ITEM_INT for a download, ``current`` set only on ``current_seq``."""
     return mav.MAVLink_mission_item_int_message(
         partner.system_id, partner.component_id, item.seq,
         item.frame, item.command,
         int(item.seq == current_seq), item.autocontinue,
-        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, _MISSION,
+        item.param1, item.param2, item.param3, item.param4, item.x, item.y, item.z, mission_type,
     )  # fmt: skip
 
 
@@ -144,9 +152,9 @@ class MissionService:
     def __init__(self, vehicle: Vehicle, text: StatusTextService) -> None:
         self._vehicle = vehicle
         self._text = text
-        self._transfer: _Receiving | _Sending | None = None
-        # (partner, count) of the last completed upload, to re-ACK a repeated last item.
-        self._last_upload: tuple[Sender, int] | None = None
+        self._transfers: dict[int, _Receiving | _Sending] = {}  # mission type -> its transfer
+        # mission type -> (partner, count) of its last completed upload, to re-ACK a repeated last item.
+        self._last_upload: dict[int, tuple[Sender, int]] = {}
         self._current_key: tuple[int, int, int, int] | None = None
         self._t_current_s: float | None = None
         self._reached: tuple[int, int] | None = None  # (seq, sends left)
@@ -189,9 +197,14 @@ class MissionService:
         texts = self._text.build(mav.MAV_SEVERITY_WARNING, BUSY_TEXT)
         return [reply(m, to) for m in texts] + [self._ack(to, result, mission_type)]
 
-    def _held_by_other(self, sender: Sender, now_s: float) -> bool:
-        """Another partner's transfer that answered and is not yet timed out."""
-        t = self._transfer
+    def _items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        if mission_type == _MISSION:
+            return self._vehicle.mission()
+        return self._vehicle.plan_items(mission_type)
+
+    def _held_by_other(self, sender: Sender, now_s: float, mission_type: int) -> bool:
+        """Another partner's transfer of this type that answered and is not yet timed out."""
+        t = self._transfers.get(mission_type)
         return (
             t is not None
             and not _same_partner(t.partner, sender)
@@ -199,75 +212,76 @@ class MissionService:
             and now_s - t.t_last_rx_s <= TIMEOUT_S
         )
 
-    def _claim(self, sender: Sender, now_s: float, mission_type: int = _MISSION) -> tuple[bool, list[Out]]:
-        """May ``sender`` start a transfer (or clear)? With what to send first.
+    def _claim(self, sender: Sender, now_s: float, mission_type: int) -> tuple[bool, list[Out]]:
+        """May ``sender`` start a transfer (or clear) of ``mission_type``? With what to send first.
 
         Returns:
-            (False, the refusal to ``sender``) while another partner holds the
-            service; else (True, the notice to a partner that is displaced).
+            (False, the refusal to ``sender``) while another partner holds that
+            type; else (True, the notice to a partner that is displaced).
         """
-        if self._held_by_other(sender, now_s):
+        if self._held_by_other(sender, now_s, mission_type):
             return False, self._busy(sender, MissionResult.DENIED, mission_type)
-        t = self._transfer
+        t = self._transfers.get(mission_type)
         if t is None or _same_partner(t.partner, sender):
             return True, []
-        self._transfer = None
-        return True, self._busy(t.partner, MissionResult.OPERATION_CANCELLED)
+        del self._transfers[mission_type]
+        return True, self._busy(t.partner, MissionResult.OPERATION_CANCELLED, mission_type)
 
     def _on_count(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        if msg.mission_type != _MISSION:
-            result = MissionResult.ACCEPTED if msg.count == 0 else MissionResult.UNSUPPORTED
-            return [self._ack(sender, result, msg.mission_type)]
-        may_start, notice = self._claim(sender, now_s)
+        if msg.mission_type not in _TYPES:
+            return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
+        may_start, notice = self._claim(sender, now_s, msg.mission_type)
         if not may_start:
             return notice
         return notice + self._start_upload(msg, sender, now_s)
 
     def _start_upload(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        if msg.count > MAX_MISSION_ITEMS:
-            self._transfer = None
-            return [self._ack(sender, MissionResult.NO_SPACE)] + self._statustext(
-                mav.MAV_SEVERITY_WARNING, f"Mission of {msg.count} items > {MAX_MISSION_ITEMS}"
+        kind = msg.mission_type
+        limit, name = _TYPES[kind]
+        self._transfers.pop(kind, None)
+        if msg.count > limit:
+            return [self._ack(sender, MissionResult.NO_SPACE, kind)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"{name} of {msg.count} items > {limit}"
             )
         if msg.count == 0:
-            self._transfer = None
-            return self._replace((), sender)
+            return self._replace((), sender, kind)
         # A new or repeated COUNT from the same partner (re)starts the transfer.
-        self._transfer = _Receiving(sender, msg.count, t_last_rx_s=now_s, t_last_req_s=now_s)
-        self._last_upload = None
-        return [self._request(self._transfer)]
+        rx = _Receiving(sender, msg.count, kind, t_last_rx_s=now_s, t_last_req_s=now_s)
+        self._transfers[kind] = rx
+        self._last_upload.pop(kind, None)
+        return [self._request(rx)]
 
     def _request(self, rx: _Receiving) -> Out:
         return reply(
             mav.MAVLink_mission_request_int_message(
-                rx.partner.system_id, rx.partner.component_id, rx.next_seq, _MISSION
+                rx.partner.system_id, rx.partner.component_id, rx.next_seq, rx.mission_type
             ),
             rx.partner,
         )
 
     def _on_item(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        rx = self._transfer
+        kind = msg.mission_type
+        rx = self._transfers.get(kind)
         if not isinstance(rx, _Receiving) or not _same_partner(rx.partner, sender):
-            done = self._last_upload
+            done = self._last_upload.get(kind)
             if done is not None and _same_partner(done[0], sender) and msg.seq == done[1] - 1:
-                return [self._ack(sender, MissionResult.ACCEPTED)]  # our ACK was lost
+                return [self._ack(sender, MissionResult.ACCEPTED, kind)]  # our ACK was lost
             if rx is None:
-                return [self._ack(sender, MissionResult.ERROR, msg.mission_type)]
-            return [self._ack(sender, MissionResult.DENIED, msg.mission_type)]  # not its transfer
-        if msg.mission_type != _MISSION:
-            self._transfer = None
-            return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
+                return [self._ack(sender, MissionResult.ERROR, kind)]
+            return [self._ack(sender, MissionResult.DENIED, kind)]  # not its transfer
+        name = _TYPES[kind][1]
         if msg.seq >= rx.count:
-            self._transfer = None
-            return [self._ack(sender, MissionResult.INVALID_SEQUENCE)] + self._statustext(
-                mav.MAV_SEVERITY_WARNING, f"Mission item {msg.seq} beyond count {rx.count}"
+            del self._transfers[kind]
+            return [self._ack(sender, MissionResult.INVALID_SEQUENCE, kind)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"{name} item {msg.seq} beyond count {rx.count}"
             )
         if msg.seq != rx.next_seq:
             return []  # duplicate or out of order: the next request repairs it
         item = item_from_message(msg)
-        problem = check_item(item)
+        # Fence and rally items are judged as a whole (a polygon spans items) in _replace.
+        problem = check_item(item) if kind == _MISSION else None
         if problem is not None:
-            self._transfer = None
+            del self._transfers[kind]
             return [self._ack(sender, problem.result)] + self._statustext(
                 mav.MAV_SEVERITY_WARNING, f"Mission rejected: {problem.reason}"
             )
@@ -276,74 +290,102 @@ class MissionService:
         if rx.next_seq < rx.count:
             rx.t_last_req_s = now_s
             return [self._request(rx)]
-        self._transfer = None
-        return self._replace(tuple(rx.staging), sender)
+        del self._transfers[kind]
+        return self._replace(tuple(rx.staging), sender, kind)
 
-    def _replace(self, items: tuple[MissionItem, ...], sender: Sender) -> list[Out]:
-        """Validate and commit a complete upload (empty = clear), then ACK it."""
-        problem = check_mission(items)
-        limits = flight_limits(self._vehicle)
-        if problem is None and limits is not None:
-            problem = check_feasible(items, limits)
+    def _replace(self, items: tuple[MissionItem, ...], sender: Sender, kind: int) -> list[Out]:
+        """Validate and commit a complete upload (empty = clear) of one type, then ACK it."""
+        if kind == _MISSION:
+            problem = check_mission(items)
+            limits = flight_limits(self._vehicle)
+            if problem is None and limits is not None:
+                problem = check_feasible(items, limits)
+        else:
+            problem = (check_fence if kind == _FENCE else check_rally)(items)
+        name = _TYPES[kind][1]
         if problem is not None:
-            return [self._ack(sender, problem.result)] + self._statustext(
-                mav.MAV_SEVERITY_WARNING, f"Mission rejected: {problem.reason}"
+            return [self._ack(sender, problem.result, kind)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"{name} rejected: {problem.reason}"
             )
-        outcome = self._vehicle.replace_mission(items)
+        if kind == _MISSION:
+            outcome = self._vehicle.replace_mission(items)
+        else:
+            outcome = self._vehicle.replace_plan_items(kind, items)
         if not outcome.accepted:
-            return [self._ack(sender, MissionResult.DENIED)] + self._statustext(
-                mav.MAV_SEVERITY_WARNING, f"Mission refused: {outcome.reason}"
+            return [self._ack(sender, MissionResult.DENIED, kind)] + self._statustext(
+                mav.MAV_SEVERITY_WARNING, f"{name} refused: {outcome.reason}"
             )
-        self._last_upload = (sender, len(items)) if items else None
-        self._current_key = None  # force an immediate MISSION_CURRENT
-        return [self._ack(sender, MissionResult.ACCEPTED)]
+        if items:
+            self._last_upload[kind] = (sender, len(items))
+        else:
+            self._last_upload.pop(kind, None)
+        if kind == _MISSION:
+            self._current_key = None  # force an immediate MISSION_CURRENT
+        return [self._ack(sender, MissionResult.ACCEPTED, kind)]
 
     def _on_request_list(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        if msg.mission_type != _MISSION:
+        kind = msg.mission_type
+        if kind not in _TYPES:
             return [reply(mav.MAVLink_mission_count_message(
-                sender.system_id, sender.component_id, 0, msg.mission_type), sender)]  # fmt: skip
-        may_start, notice = self._claim(sender, now_s)
+                sender.system_id, sender.component_id, 0, kind), sender)]  # fmt: skip
+        may_start, notice = self._claim(sender, now_s, kind)
         if not may_start:
             return notice
-        count = len(self._vehicle.mission())
-        self._transfer = _Sending(sender, count, now_s) if count else None
+        count = len(self._items(kind))
+        if count:
+            self._transfers[kind] = _Sending(sender, count, kind, now_s)
+        else:
+            self._transfers.pop(kind, None)
         return notice + [reply(mav.MAVLink_mission_count_message(
-            sender.system_id, sender.component_id, count, _MISSION), sender)]  # fmt: skip
+            sender.system_id, sender.component_id, count, kind), sender)]  # fmt: skip
 
     def _on_request(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        if msg.mission_type != _MISSION:
-            return [self._ack(sender, MissionResult.UNSUPPORTED, msg.mission_type)]
-        if self._held_by_other(sender, now_s):
-            return self._busy(sender, MissionResult.DENIED)
-        items = self._vehicle.mission()
-        tx = self._transfer
+        kind = msg.mission_type
+        if kind not in _TYPES:
+            return [self._ack(sender, MissionResult.UNSUPPORTED, kind)]
+        if self._held_by_other(sender, now_s, kind):
+            return self._busy(sender, MissionResult.DENIED, kind)
+        items = self._items(kind)
+        tx = self._transfers.get(kind)
         if msg.seq >= len(items):
             if tx is not None and _same_partner(tx.partner, sender):
-                self._transfer = None
-            return [self._ack(sender, MissionResult.INVALID_SEQUENCE)]
+                del self._transfers[kind]
+            return [self._ack(sender, MissionResult.INVALID_SEQUENCE, kind)]
         if isinstance(tx, _Sending) and _same_partner(tx.partner, sender):
             tx.t_last_rx_s = now_s
             tx.answered = True
-        snap = self._vehicle.snapshot()
-        return [reply(item_to_message(items[msg.seq], sender, snap.mission_seq), sender)]
+        current = self._vehicle.snapshot().mission_seq if kind == _MISSION else -1
+        return [reply(item_to_message(items[msg.seq], sender, current, kind), sender)]
 
     def _on_ack(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         # Ends a download (ACCEPTED) or cancels an upload (any code) from the partner.
-        if self._transfer is not None and _same_partner(self._transfer.partner, sender):
-            self._transfer = None
+        t = self._transfers.get(msg.mission_type)
+        if t is not None and _same_partner(t.partner, sender):
+            del self._transfers[msg.mission_type]
         return []
 
     def _on_clear(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
-        if msg.mission_type not in (_MISSION, _ALL):
-            return [self._ack(sender, MissionResult.ACCEPTED, msg.mission_type)]
-        may_start, notice = self._claim(sender, now_s, msg.mission_type)
-        if not may_start:
-            return notice
-        self._transfer = None
-        outcome = self._vehicle.replace_mission(())
-        self._current_key = None
-        result = MissionResult.ACCEPTED if outcome.accepted else MissionResult.DENIED
-        return notice + [self._ack(sender, result, msg.mission_type)]
+        kind = msg.mission_type
+        if kind != _ALL and kind not in _TYPES:
+            return [self._ack(sender, MissionResult.UNSUPPORTED, kind)]
+        kinds = tuple(_TYPES) if kind == _ALL else (kind,)
+        for k in kinds:  # all or nothing: refuse if another partner holds any of them
+            if self._held_by_other(sender, now_s, k):
+                return self._busy(sender, MissionResult.DENIED, kind)
+        notice: list[Out] = []
+        accepted = True
+        for k in kinds:
+            notice += self._claim(sender, now_s, k)[1]
+            self._transfers.pop(k, None)
+            self._last_upload.pop(k, None)
+            if k == _MISSION:
+                outcome = self._vehicle.replace_mission(())
+                self._current_key = None
+            else:
+                outcome = self._vehicle.replace_plan_items(k, ())
+            accepted = accepted and outcome.accepted
+        result = MissionResult.ACCEPTED if accepted else MissionResult.DENIED
+        return notice + [self._ack(sender, result, kind)]
 
     def _on_set_current(self, msg: Message, sender: Sender, now_s: float) -> list[Out]:
         return self.set_current(msg.seq, now_s)
@@ -385,17 +427,17 @@ class MissionService:
     def on_tick(self, snap: VehicleSnapshot, now_s: float) -> list[Out]:
         """Resends, timeouts, MISSION_CURRENT (1 Hz and on change), reached repeats."""
         out: list[Out] = []
-        rx = self._transfer
-        if isinstance(rx, _Receiving):
-            if now_s - rx.t_last_rx_s > TIMEOUT_S:
-                self._transfer = None
-                out.append(self._ack(rx.partner, MissionResult.OPERATION_CANCELLED))
-                out.extend(self._statustext(mav.MAV_SEVERITY_WARNING, "Mission upload timeout"))
-            elif now_s - rx.t_last_req_s >= RESEND_S:
-                rx.t_last_req_s = now_s
-                out.append(self._request(rx))
-        elif isinstance(rx, _Sending) and now_s - rx.t_last_rx_s > TIMEOUT_S:
-            self._transfer = None
+        for kind, t in list(self._transfers.items()):
+            if isinstance(t, _Receiving):
+                if now_s - t.t_last_rx_s > TIMEOUT_S:
+                    del self._transfers[kind]
+                    out.append(self._ack(t.partner, MissionResult.OPERATION_CANCELLED, kind))
+                    out.extend(self._statustext(mav.MAV_SEVERITY_WARNING, f"{_TYPES[kind][1]} upload timeout"))
+                elif now_s - t.t_last_req_s >= RESEND_S:
+                    t.t_last_req_s = now_s
+                    out.append(self._request(t))
+            elif now_s - t.t_last_rx_s > TIMEOUT_S:
+                del self._transfers[kind]
         if (
             self._current_fields(snap) != self._current_key
             or self._t_current_s is None

@@ -52,13 +52,17 @@ def _cdeg_heading(rad: float) -> int:
     return int(round(math.degrees(rad) * 100)) % 36000
 
 
-def sensor_bits(health: SensorHealth, position_ok: bool) -> tuple[int, int, int]:
+def sensor_bits(
+    health: SensorHealth, position_ok: bool, fence_enabled: bool = False, fence_breached: bool = False
+) -> tuple[int, int, int]:
     """SYS_STATUS (present, enabled, health) as PX4 fills them.
 
     Args:
         health: the vehicle's sensor verdicts.
         position_ok: the estimate has a usable global position (GPS health bit,
             which MAVSDK reads as ``is_global_position_ok``).
+        fence_enabled: the geofence is in force (GEOFENCE present and enabled).
+        fence_breached: the estimate breaches it (GEOFENCE health bit cleared).
     """
     present = (
         mav.MAV_SYS_STATUS_SENSOR_3D_GYRO
@@ -75,7 +79,10 @@ def sensor_bits(health: SensorHealth, position_ok: bool) -> tuple[int, int, int]
         present |= mav.MAV_SYS_STATUS_SENSOR_OPTICAL_FLOW
     if health.range_present:
         present |= mav.MAV_SYS_STATUS_SENSOR_LASER_POSITION
-    ok = _ALWAYS | mav.MAV_SYS_STATUS_GEOFENCE  # no fence: never "breached" (MAVProxy)
+    if fence_enabled:
+        present |= mav.MAV_SYS_STATUS_GEOFENCE
+    # Without a fence the bit still reads healthy: MAVProxy shows "breached" otherwise.
+    ok = _ALWAYS | (0 if fence_breached else mav.MAV_SYS_STATUS_GEOFENCE)
     for flag, bit in (
         (health.gyro_ok, mav.MAV_SYS_STATUS_SENSOR_3D_GYRO),
         (health.accel_ok, mav.MAV_SYS_STATUS_SENSOR_3D_ACCEL),
@@ -96,7 +103,7 @@ def sensor_bits(health: SensorHealth, position_ok: bool) -> tuple[int, int, int]
 
 def sys_status(s: VehicleSnapshot) -> Message:
     """SYS_STATUS: sensor bits, battery, load."""
-    present, enabled, health = sensor_bits(s.health, s.position_valid)
+    present, enabled, health = sensor_bits(s.health, s.position_valid, s.fence_enabled, s.fence_breached)
     b = s.battery
     return mav.MAVLink_sys_status_message(
         present, enabled, health, 200,

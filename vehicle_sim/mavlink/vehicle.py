@@ -215,6 +215,8 @@ class VehicleSnapshot:
         accel_clipping: cumulative accelerometer clip count.
         mission_seq: current mission item.
         mission_state: MISSION_STATE.
+        fence_enabled: the geofence is in force (SYS_STATUS GEOFENCE present and enabled).
+        fence_breached: the estimate breaches it (SYS_STATUS GEOFENCE not healthy).
     """
 
     t_boot_s: float
@@ -248,6 +250,8 @@ class VehicleSnapshot:
     accel_clipping: int
     mission_seq: int
     mission_state: MissionState
+    fence_enabled: bool = False
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True, slots=True)
@@ -318,6 +322,14 @@ class Vehicle(Protocol):
 
     def replace_mission(self, items: tuple[MissionItem, ...]) -> CommandResult:
         """Store a complete, validated upload (empty = clear); refusal keeps the old one."""
+        ...
+
+    def plan_items(self, mission_type: int) -> tuple[MissionItem, ...]:
+        """The stored geofence (MAV_MISSION_TYPE_FENCE) or rally points (RALLY)."""
+        ...
+
+    def replace_plan_items(self, mission_type: int, items: tuple[MissionItem, ...]) -> CommandResult:
+        """Store a complete, validated fence or rally upload (empty = clear); refusal keeps the old one."""
         ...
 
     @property
