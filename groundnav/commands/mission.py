@@ -2,7 +2,9 @@
 
 Files are QGC ``.plan`` or ``QGC WPL 110`` ``.waypoints`` (`groundnav.formats`); the
 transfers are the sans-IO machines of `groundnav.protocol.mission` driven over the
-link. Each exits 0 only when the vehicle accepted.
+link. A ``.plan`` carries the mission, the geofence and the rally points: upload
+sends each as its own MAV_MISSION_TYPE (mission first; a refusal stops there) and
+download fetches all three. Each exits 0 only when the vehicle accepted.
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from typing import TYPE_CHECKING
 from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
 
 if TYPE_CHECKING:
-    from groundnav.model.mission import MissionItem
+    from groundnav.model.mission import Mission, MissionItem
     from groundnav.model.telemetry import VehicleSnapshot
     from groundnav.protocol.mission import TransferOptions, TransferResult
     from groundnav.station import Station
@@ -33,11 +35,13 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     parser = subparsers.add_parser("mission", help="upload, download, clear or start the vehicle's mission",
                                    description="Mission transfer to and from the vehicle.")
     sub = parser.add_subparsers(dest="mission_command", required=True, metavar="ACTION")
-    upload = sub.add_parser("upload", help="upload a .plan or .waypoints file",
-                            description="Validate a mission file and upload its items to the vehicle.")
+    upload = sub.add_parser("upload", help="upload a .plan (mission, fence, rally) or .waypoints file",
+                            description="Validate a mission file and upload it to the vehicle: a .plan's "
+                                        "mission, geofence and rally points, each reported on its own line.")
     upload.add_argument("file", type=Path, metavar="FILE", help=".plan, .waypoints, .txt or .mission file")
-    download = sub.add_parser("download", help="download the vehicle's mission to a file",
-                              description="Download the vehicle's mission and save it (format by extension).")
+    download = sub.add_parser("download", help="download the vehicle's mission (.plan: and fence, rally) to a file",
+                              description="Download the vehicle's mission and save it (format by extension); "
+                                          "a .plan also gets the vehicle's geofence and rally points.")
     download.add_argument("file", type=Path, metavar="FILE", help="where to save (.plan or .waypoints)")
     sub.add_parser("clear", help="clear the vehicle's mission", description="Clear the vehicle's mission.")
     start = sub.add_parser("start", help="start (or resume) the mission",
@@ -88,9 +92,22 @@ def _report(result: TransferResult) -> int:
     return EXIT_OK if result.ok else EXIT_FAILED
 
 
+def _lists_of(mission: Mission, plan: bool) -> list[tuple[str, int, tuple[MissionItem, ...]]]:
+    """(name, MAV_MISSION_TYPE, items) to upload: a `.plan` carries all three lists, as QGC sends them
+    (a missing fence or rally section clears the vehicle's); other formats only the mission."""
+    from groundnav.model.geofence import GeoFence, RallyPoints, fence_items, rally_items
+    from groundnav.model.mission import MissionType
+
+    lists = [("mission", int(MissionType.MISSION), mission.items)]
+    if plan:
+        lists.append(("fence", int(MissionType.FENCE), fence_items(mission.fence or GeoFence())))
+        lists.append(("rally", int(MissionType.RALLY), rally_items(mission.rally or RallyPoints())))
+    return lists
+
+
 def _upload(args: argparse.Namespace) -> int:
     from groundnav.formats.errors import FileFormatError
-    from groundnav.formats.mission_file import load_mission
+    from groundnav.formats.mission_file import PLAN_EXTENSIONS, load_mission
     from groundnav.model.mission import MissionValidationError, validate_mission
     from groundnav.protocol.mission import MissionUpload
 
@@ -103,45 +120,70 @@ def _upload(args: argparse.Namespace) -> int:
         raise CommandFailed(f"{args.file}: invalid mission:\n  {lines}") from None
     except OSError as exc:
         raise CommandFailed(f"cannot read {args.file}: {exc.strerror or exc}") from None
-    progress(f"{args.file}: {len(mission.items)} items")
+    lists = _lists_of(mission, args.file.suffix.lower() in PLAN_EXTENSIONS)
+    progress(f"{args.file}: " + ", ".join(f"{len(items)} {name} items" for name, _, items in lists))
     with connect(args, log_name=_log_name(args)) as (station, sysid):
-        upload = MissionUpload(
-            mission.items,
-            target_system=sysid,
-            target_component=1,
-            on_progress=_Progress("uploaded"),
-            **_own_ids(station),
-        )
-        result = station.run(upload, timeout_s=10.0 + _LIMIT_PER_ITEM_S * max(1, len(mission.items)))
-    return _report(result)
+        for index, (name, kind, items) in enumerate(lists):
+            upload = MissionUpload(
+                items,
+                target_system=sysid,
+                target_component=1,
+                mission_type=kind,
+                on_progress=_Progress("uploaded" if kind == 0 else f"{name} uploaded"),
+                **_own_ids(station),
+            )
+            result = station.run(upload, timeout_s=10.0 + _LIMIT_PER_ITEM_S * max(1, len(items)))
+            print(f"{name}: {result}")
+            if not result.ok:
+                left = [n for n, _, _ in lists[index + 1 :]]
+                if left:
+                    print(f"not sent (the vehicle keeps its own): {', '.join(left)}")
+                return EXIT_FAILED
+    return EXIT_OK
 
 
 def _download(args: argparse.Namespace) -> int:
-    from groundnav.formats.mission_file import MISSION_EXTENSIONS, save_mission
-    from groundnav.model.mission import Mission, downloaded_plan_meta
+    from groundnav.formats.mission_file import MISSION_EXTENSIONS, PLAN_EXTENSIONS, save_mission
+    from groundnav.model.geofence import fence_from_items, rally_from_items
+    from groundnav.model.mission import Mission, MissionType, downloaded_plan_meta
     from groundnav.protocol.mission import MissionDownload
 
     if args.file.suffix.lower() not in MISSION_EXTENSIONS:
         raise CommandFailed(f"{args.file}: unknown extension; use one of {', '.join(MISSION_EXTENSIONS)}")
+    plan = args.file.suffix.lower() in PLAN_EXTENSIONS
+    kinds = [("mission", MissionType.MISSION)]
+    if plan:
+        kinds += [("fence", MissionType.FENCE), ("rally", MissionType.RALLY)]
+    got: dict[str, tuple[MissionItem, ...]] = {}
     with connect(args, log_name=_log_name(args)) as (station, sysid):
-        download = MissionDownload(
-            target_system=sysid,
-            target_component=1,
-            on_progress=_Progress("downloaded"),
-            **_own_ids(station),
-        )
-        result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
-        if not result.ok:
-            return _report(result)
+        for name, kind in kinds:
+            download = MissionDownload(
+                target_system=sysid,
+                target_component=1,
+                mission_type=kind,
+                on_progress=_Progress("downloaded" if kind == 0 else f"{name} downloaded"),
+                **_own_ids(station),
+            )
+            result = station.run(download, timeout_s=10.0 + _LIMIT_PER_ITEM_S * 65535)
+            if not result.ok:
+                print(f"{name}: {result}")
+                return EXIT_FAILED
+            got[name] = download.items
+            print(f"{name}: {result}; {len(download.items)} items")
         home = _vehicle_home(station, sysid)
-        meta = downloaded_plan_meta(download.items, _vehicle_cruise_mps(station, sysid, download.items))
+        meta = downloaded_plan_meta(got["mission"], _vehicle_cruise_mps(station, sysid, got["mission"]))
     if home is None:
         progress("no HOME_POSITION from the vehicle: the file gets no planned home")
     try:
-        save_mission(Mission(items=download.items, planned_home=home, meta=meta), args.file)
+        fence = fence_from_items(got["fence"]) if got.get("fence") else None
+        rally = rally_from_items(got["rally"]) if got.get("rally") else None
+    except ValueError as exc:
+        raise CommandFailed(f"the vehicle's list is not a valid fence or rally list: {exc}") from None
+    try:
+        save_mission(Mission(items=got["mission"], planned_home=home, meta=meta, fence=fence, rally=rally), args.file)
     except (OSError, ValueError) as exc:
         raise CommandFailed(f"cannot save {args.file}: {exc}") from None
-    print(f"{result}; {len(download.items)} items saved to {args.file}")
+    print(f"saved to {args.file}: " + ", ".join(f"{len(got[name])} {name} items" for name, _ in kinds))
     return EXIT_OK
 
 

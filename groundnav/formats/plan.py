@@ -2,8 +2,10 @@
 
 Read: `fileType "Plan"`, `version 1`; `mission` (version 2) with `plannedHomePosition
 [lat, lon, alt_amsl]` and `SimpleItem`s (`command`, `frame`, `params[7]` with JSON
-null for NaN, `autoContinue`, optional `doJumpId`); `geoFence` and `rallyPoints` are
-kept as opaque JSON. A `ComplexItem` (survey, corridor, structure scan) is refused with
+null for NaN, `autoContinue`, optional `doJumpId`); `geoFence` (polygons with
+`inclusion`, `polygon`, `version`; circles with `inclusion`, `circle: {center, radius}`,
+`version`) and `rallyPoints` (`points` [lat, lon, alt], `version`) as the domain types of
+`model.geofence`, unknown keys kept. A `ComplexItem` (survey, corridor, structure scan) is refused with
 the item named, never dropped. Written the way QGC writes it (sorted keys, 4-space
 indent, `Altitude`/`AltitudeMode`/`AMSLAltAboveTerrain` on positional items,
 `doJumpId` = index + 1), so QGC and MAVSDK read it back.
@@ -23,6 +25,7 @@ from typing import Any
 from groundnav.formats.files import check_structure, write_text_atomic
 from groundnav.formats.common import map_jump_targets, read_and_parse
 from groundnav.formats.errors import FileFormatError
+from groundnav.model.geofence import FenceCircle, FencePolygon, GeoFence, RallyPoint, RallyPoints
 from groundnav.model.mission import (
     GLOBAL_FRAMES,
     MavFrame,
@@ -160,8 +163,8 @@ def parse_plan(text: str, source: str = "<text>") -> Mission:
     return Mission(
         items=mapped,
         planned_home=home,
-        fence_json=_opaque(r, top, "geoFence", _EMPTY_FENCE),
-        rally_json=_opaque(r, top, "rallyPoints", _EMPTY_RALLY),
+        fence=_parse_fence(r, top["geoFence"]) if "geoFence" in top else None,
+        rally=_parse_rally(r, top["rallyPoints"]) if "rallyPoints" in top else None,
         meta=meta,
     )
 
@@ -196,7 +199,7 @@ def format_plan(mission: Mission) -> str:
     meta = mission.meta
     doc = {
         "fileType": "Plan",
-        "geoFence": _EMPTY_FENCE if mission.fence_json is None else json.loads(mission.fence_json),
+        "geoFence": _EMPTY_FENCE if mission.fence is None else _fence_json(mission.fence),
         "groundStation": meta.ground_station,
         "mission": {
             "cruiseSpeed": meta.cruise_speed_mps,
@@ -208,9 +211,7 @@ def format_plan(mission: Mission) -> str:
             "vehicleType": meta.vehicle_type,
             "version": 2,
         },
-        "rallyPoints": (
-            _EMPTY_RALLY if mission.rally_json is None else json.loads(mission.rally_json)
-        ),
+        "rallyPoints": _EMPTY_RALLY if mission.rally is None else _rally_json(mission.rally),
         "version": 1,
     }
     return json.dumps(doc, indent=4, sort_keys=True, allow_nan=False) + "\n"
@@ -284,16 +285,111 @@ def _optional_number(r: _Reader, parent: dict[str, Any], key: str, default: floa
     return r.number(parent[key], f"mission.{key}") if key in parent else default
 
 
-def _opaque(r: _Reader, top: dict[str, Any], key: str, empty: dict[str, Any]) -> str | None:
-    if key not in top:
-        return None
-    value = r.obj(top[key], key)
-    if value == empty:
-        return None
+def _extra(obj: dict[str, Any], known: tuple[str, ...], path: str, r: _Reader) -> dict[str, Any]:
+    extra = {k: v for k, v in obj.items() if k not in known}
     try:
-        return json.dumps(value, separators=(",", ":"), allow_nan=False)
+        json.dumps(extra, allow_nan=False)
     except ValueError:
-        raise r.fail(key, "contains NaN or Infinity, which JSON does not allow") from None
+        raise r.fail(path, "contains NaN or Infinity, which JSON does not allow") from None
+    return extra
+
+
+def _version(r: _Reader, obj: dict[str, Any], path: str, default: int) -> int:
+    return r.integer(obj["version"], f"{path}.version") if "version" in obj else default
+
+
+def _boolean(r: _Reader, obj: dict[str, Any], key: str, path: str) -> bool:
+    value = r.key(obj, key, path)
+    if not isinstance(value, bool):
+        raise r.fail(f"{path}.{key}", f"expected true or false, found {_kind(value)}")
+    return value
+
+
+def _lat_lon(r: _Reader, value: Any, path: str, size: int = 2) -> list[float]:
+    if not isinstance(value, list) or len(value) != size:
+        raise r.fail(path, "expected [lat, lon]" if size == 2 else "expected [lat, lon, alt]")
+    return [_finite(r, v, f"{path}[{i}]") for i, v in enumerate(value)]
+
+
+def _finite(r: _Reader, value: Any, path: str) -> float:
+    number = r.number(value, path)
+    if not math.isfinite(number):
+        raise r.fail(path, f"expected a finite number, found {value!r}")
+    return number
+
+
+def _list(r: _Reader, obj: dict[str, Any], key: str, path: str) -> list[Any]:
+    value = obj.get(key, [])
+    if not isinstance(value, list):
+        raise r.fail(f"{path}.{key}", f"expected a list, found {_kind(value)}")
+    return value
+
+
+def _parse_fence(r: _Reader, raw: Any) -> GeoFence | None:
+    top = r.obj(raw, "geoFence")
+    polygons = []
+    for i, entry in enumerate(_list(r, top, "polygons", "geoFence")):
+        path = f"geoFence.polygons[{i}]"
+        entry = r.obj(entry, path)
+        vertices = r.key(entry, "polygon", path)
+        if not isinstance(vertices, list):
+            raise r.fail(f"{path}.polygon", f"expected a list of [lat, lon], found {_kind(vertices)}")
+        polygons.append(FencePolygon(
+            inclusion=_boolean(r, entry, "inclusion", path),
+            vertices=tuple(tuple(_lat_lon(r, v, f"{path}.polygon[{k}]")) for k, v in enumerate(vertices)),  # type: ignore[misc]
+            version=_version(r, entry, path, 1),
+            extra=_extra(entry, ("inclusion", "polygon", "version"), path, r),
+        ))  # fmt: skip
+    circles = []
+    for i, entry in enumerate(_list(r, top, "circles", "geoFence")):
+        path = f"geoFence.circles[{i}]"
+        entry = r.obj(entry, path)
+        circle = r.obj(r.key(entry, "circle", path), f"{path}.circle")
+        lat, lon = _lat_lon(r, r.key(circle, "center", f"{path}.circle"), f"{path}.circle.center")
+        circles.append(FenceCircle(
+            inclusion=_boolean(r, entry, "inclusion", path),
+            lat_deg=lat, lon_deg=lon,
+            radius_m=_finite(r, r.key(circle, "radius", f"{path}.circle"), f"{path}.circle.radius"),
+            version=_version(r, entry, path, 1),
+            extra=_extra(entry, ("inclusion", "circle", "version"), path, r),
+            circle_extra=_extra(circle, ("center", "radius"), f"{path}.circle", r),
+        ))  # fmt: skip
+    fence = GeoFence(tuple(polygons), tuple(circles), _version(r, top, "geoFence", 2),
+                     _extra(top, ("polygons", "circles", "version"), "geoFence", r))  # fmt: skip
+    return None if fence.empty else fence
+
+
+def _parse_rally(r: _Reader, raw: Any) -> RallyPoints | None:
+    top = r.obj(raw, "rallyPoints")
+    points = tuple(
+        RallyPoint(*_lat_lon(r, p, f"rallyPoints.points[{i}]", size=3))
+        for i, p in enumerate(_list(r, top, "points", "rallyPoints"))
+    )
+    rally = RallyPoints(points, _version(r, top, "rallyPoints", 2),
+                        _extra(top, ("points", "version"), "rallyPoints", r))  # fmt: skip
+    return None if rally.empty else rally
+
+
+def _fence_json(fence: GeoFence) -> dict[str, Any]:
+    def circle(c: FenceCircle) -> dict[str, Any]:
+        inner = dict(c.circle_extra) | {"center": [c.lat_deg, c.lon_deg], "radius": c.radius_m}
+        return dict(c.extra) | {"circle": inner, "inclusion": c.inclusion, "version": c.version}
+
+    return dict(fence.extra) | {
+        "circles": [circle(c) for c in fence.circles],
+        "polygons": [
+            dict(p.extra) | {"inclusion": p.inclusion, "polygon": [list(v) for v in p.vertices], "version": p.version}
+            for p in fence.polygons
+        ],
+        "version": fence.version,
+    }
+
+
+def _rally_json(rally: RallyPoints) -> dict[str, Any]:
+    return dict(rally.extra) | {
+        "points": [[p.lat_deg, p.lon_deg, p.alt_m] for p in rally.points],
+        "version": rally.version,
+    }
 
 
 def _number_or_null(value: float) -> float | None:

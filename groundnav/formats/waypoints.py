@@ -131,7 +131,7 @@ def write_waypoints(mission: Mission, path: str | os.PathLike[str]) -> None:
             cannot hold (save as `.plan`).
         OSError: The file could not be written; an existing file is unchanged.
     """
-    if mission.fence_json is not None or mission.rally_json is not None:
+    if mission.fence is not None or mission.rally is not None:
         raise ValueError(
             f"{path}: the mission has a geofence or rally points, which QGC WPL 110 "
             "cannot hold; save it as .plan"

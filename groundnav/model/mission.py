@@ -4,8 +4,8 @@ A `MissionItem` mirrors one MISSION_ITEM_INT: command, frame, param1..param4, th
 position triple (`lat_deg`, `lon_deg`, `alt_m`; param5..param7 in non-global frames),
 `current` and `autocontinue`. A `Mission` is the ordered items that go to the vehicle
 (seq 0 is the first real item, PX4 style), the planned home (kept apart, never
-uploaded), and the `.plan` geofence and rally points kept as opaque JSON so a file
-round trip loses nothing.
+uploaded), and the `.plan` geofence and rally points (`model.geofence`), each
+uploaded as its own MAV_MISSION_TYPE.
 
 Loaders check syntax; `find_problems` / `validate_mission` check meaning. Each problem
 is a `MissionValidationError` naming the item index and the `MissionItem` field, so the
@@ -22,6 +22,10 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import IntEnum
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from groundnav.model.geofence import GeoFence, RallyPoints
 
 
 class MavFrame(IntEnum):
@@ -280,15 +284,15 @@ class Mission:
     Attributes:
         items: Items in upload order; index i is uploaded as seq i.
         planned_home: The planned home position, or None; never uploaded.
-        fence_json: The `.plan` "geoFence" object as JSON text, or None.
-        rally_json: The `.plan` "rallyPoints" object as JSON text, or None.
+        fence: The geofence (uploaded as MAV_MISSION_TYPE_FENCE), or None.
+        rally: The rally points (MAV_MISSION_TYPE_RALLY), or None.
         meta: `.plan` settings kept for the round trip.
     """
 
     items: tuple[MissionItem, ...] = ()
     planned_home: MissionItem | None = None
-    fence_json: str | None = None
-    rally_json: str | None = None
+    fence: GeoFence | None = None
+    rally: RallyPoints | None = None
     meta: PlanMeta = field(default_factory=PlanMeta)
 
 
@@ -318,7 +322,7 @@ class MissionValidationError(ValueError):
         item_index: Index into `Mission.items`, or None for the planned home or the
             mission as a whole.
         field: The `MissionItem` attribute at fault ("lat_deg", "param2", ...), or
-            "planned_home" / "items" for mission-level problems.
+            "planned_home" / "items" / "fence" / "rally" for mission-level problems.
         reason: What is wrong, in plain words.
         problems: Every problem found (this one first) when raised by
             `validate_mission`.
@@ -428,6 +432,12 @@ def find_problems(
             problems.append(MissionValidationError(None, "planned_home", f"{p.field}: {p.reason}"))
     for index, item in enumerate(mission.items):
         problems.extend(_item_problems(item, index, n, limits))
+    from groundnav.model.geofence import fence_problems, rally_problems
+
+    if mission.fence is not None:
+        problems += [MissionValidationError(None, "fence", reason) for reason in fence_problems(mission.fence)]
+    if mission.rally is not None:
+        problems += [MissionValidationError(None, "rally", reason) for reason in rally_problems(mission.rally)]
     return problems
 
 

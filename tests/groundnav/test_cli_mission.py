@@ -6,6 +6,7 @@ import pytest
 
 from groundnav import cli
 from groundnav.formats.mission_file import load_mission, save_mission
+from groundnav.model.geofence import FenceCircle, FencePolygon, GeoFence, RallyPoint, RallyPoints
 from groundnav.model.mission import MavCmd, MavFrame, Mission, MissionItem, PlanMeta, planned_home, waypoint
 from groundnav.protocol.mission_server import MissionServer
 
@@ -125,3 +126,63 @@ def test_500_item_upload_through_the_link_takes_under_a_second():
     from groundnav.bench import measure_link_mission_upload
 
     assert measure_link_mission_upload()["link_mission_upload_500_s"] < 1.0
+
+
+QGC_FENCE_PLAN = Mission(
+    items=(waypoint(47.3977, 8.5456, 10.0), waypoint(47.3980, 8.5460, 10.0)),
+    fence=GeoFence(
+        polygons=(FencePolygon(True, ((47.399, 8.544), (47.399, 8.548), (47.396, 8.548), (47.396, 8.544))),),
+        circles=(FenceCircle(False, 47.3979, 8.5462, 25.5),),
+    ),
+    rally=RallyPoints((RallyPoint(47.3975, 8.545, 30.0), RallyPoint(47.3982, 8.5449, 12.5))),
+)
+
+
+def assert_same_fence_and_rally(sent, got):
+    """Field by field; positions to the wire's 1e-7 degree."""
+    assert len(got.fence.polygons) == len(sent.fence.polygons) and len(got.fence.circles) == len(sent.fence.circles)
+    for a, b in zip(sent.fence.polygons, got.fence.polygons):
+        assert (a.inclusion, a.version) == (b.inclusion, b.version)
+        assert [c for v in b.vertices for c in v] == pytest.approx([c for v in a.vertices for c in v], abs=1e-7)
+    for a, b in zip(sent.fence.circles, got.fence.circles):
+        assert (a.inclusion, a.radius_m, a.version) == (b.inclusion, b.radius_m, b.version)
+        assert (b.lat_deg, b.lon_deg) == pytest.approx((a.lat_deg, a.lon_deg), abs=1e-7)
+    assert len(got.rally.points) == len(sent.rally.points)
+    for a, b in zip(sent.rally.points, got.rally.points):
+        assert (b.lat_deg, b.lon_deg, b.alt_m) == pytest.approx((a.lat_deg, a.lon_deg, a.alt_m), abs=1e-7)
+
+
+def test_a_plan_uploads_mission_fence_and_rally_and_says_what_each_got(capsys, tmp_path):
+    path = tmp_path / "fenced.plan"
+    save_mission(QGC_FENCE_PLAN, path)
+    server = MissionServer()
+    with FakeVehicle(mission_server=server) as fake:
+        code, out, err = run(capsys, "mission", "upload", str(path), "--connect", fake.url)
+        assert code == 0, err
+        lines = out.splitlines()
+        assert [line.split(":")[0] for line in lines] == ["mission", "fence", "rally"]
+        assert all("accepted" in line for line in lines)
+        assert [len(server.lists[k]) for k in (0, 1, 2)] == [2, 5, 2]
+        assert [i.command for i in server.lists[1]] == [5001] * 4 + [5004]
+        back = tmp_path / "back.plan"
+        code, out, err = run(capsys, "mission", "download", str(back), "--connect", fake.url)
+    assert code == 0, err
+    assert "2 mission items, 5 fence items, 2 rally items" in out
+    assert_same_fence_and_rally(QGC_FENCE_PLAN, load_mission(back))
+
+
+def test_a_plan_without_fence_clears_the_vehicles_fence_and_a_refused_mission_sends_no_fence(capsys, tmp_path):
+    server = MissionServer()
+    with FakeVehicle(mission_server=server) as fake:
+        path = tmp_path / "fenced.plan"
+        save_mission(QGC_FENCE_PLAN, path)
+        assert run(capsys, "mission", "upload", str(path), "--connect", fake.url)[0] == 0
+        bare = tmp_path / "bare.plan"
+        save_mission(Mission(items=QGC_FENCE_PLAN.items), bare)
+        assert run(capsys, "mission", "upload", str(bare), "--connect", fake.url)[0] == 0
+        assert server.lists[1] == () and server.lists[2] == ()
+        save_mission(QGC_FENCE_PLAN, path)
+        server.capacity = 1  # the mission (2 items) is refused
+        code, out, _ = run(capsys, "mission", "upload", str(path), "--connect", fake.url)
+    assert code == 1 and "not sent (the vehicle keeps its own): fence, rally" in out
+    assert server.lists[1] == ()

@@ -90,6 +90,25 @@ def test_mission_upload_download_clear_against_the_simulator(capsys, sim_url, tm
     assert json.loads(out)["mission"]["state"] == "NO_MISSION"
 
 
+def test_a_plan_with_fence_and_rally_round_trips_through_the_simulator_field_by_field(capsys, sim_url, tmp_path):
+    from tests.groundnav.test_cli_mission import assert_same_fence_and_rally
+
+    sample = REPO / "missions" / "loop-fenced.plan"
+    sent = load_mission(sample)
+    code, out, err = run(capsys, "mission", "upload", str(sample), "--connect", sim_url)
+    assert code == 0, err
+    assert re.search(r"^fence: accepted.* 5 items", out, re.M) and re.search(r"^rally: accepted.* 1 item", out, re.M)
+    back = tmp_path / "back.plan"
+    code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
+    assert code == 0, err
+    got = load_mission(back)
+    assert [(i.command, i.frame) for i in got.items] == [(i.command, i.frame) for i in sent.items]
+    assert_same_fence_and_rally(sent, got)
+    assert run(capsys, "mission", "upload", str(REPO / "missions" / "loop.plan"), "--connect", sim_url)[0] == 0
+    code, out, err = run(capsys, "mission", "download", str(back), "--connect", sim_url)
+    assert code == 0 and load_mission(back).fence is None and load_mission(back).rally is None
+
+
 def test_status_says_unsigned_without_a_key(capsys, sim_url):
     code, out, err = run(capsys, "status", "--json", "--connect", sim_url, "--settle", "1")
     assert code == 0, err

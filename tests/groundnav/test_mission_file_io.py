@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import errno
+import math
 import os
 import stat
 
@@ -11,6 +12,7 @@ import pytest
 from groundnav.formats.files import write_text_atomic
 from groundnav.formats.errors import FileFormatError
 from groundnav.formats.mission_file import load_mission, save_mission
+from groundnav.model.geofence import GeoFence
 from groundnav.model.mission import Mission, planned_home, waypoint
 
 MISSION = Mission(
@@ -107,7 +109,7 @@ def test_bad_content_fails_before_the_file_is_touched(tmp_path):
     path = tmp_path / "m.plan"
     save_mission(MISSION, path)
     before = path.read_bytes()
-    broken = Mission(items=MISSION.items, fence_json="{not json")
+    broken = Mission(items=MISSION.items, fence=GeoFence(extra={"x": math.nan}))  # JSON has no NaN
     with pytest.raises(ValueError):
         save_mission(broken, path)
     assert path.read_bytes() == before

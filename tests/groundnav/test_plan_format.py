@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 
 from groundnav.formats.errors import FileFormatError
 from groundnav.formats.plan import format_plan, parse_plan, read_plan, write_plan
+from groundnav.model.geofence import FenceCircle, RallyPoint
 from groundnav.model.mission import (
     MavCmd,
     MavFrame,
@@ -120,8 +121,10 @@ def test_qgc_plan_reads_items_home_fence_and_rally():
     takeoff = m.items[0]
     assert math.isnan(takeoff.param4) and takeoff.alt_m == 15.0
     assert m.items[1] == waypoint(47.3981713, 8.5459017, 15.0)
-    assert json.loads(m.fence_json)["circles"][0]["circle"]["radius"] == 25.5
-    assert json.loads(m.rally_json)["points"] == [[47.3975, 8.545, 30]]
+    assert m.fence.circles == (FenceCircle(False, 47.3979, 8.5462, 25.5),)
+    (polygon,) = m.fence.polygons
+    assert polygon.inclusion and polygon.vertices[0] == (47.399, 8.544) and len(polygon.vertices) == 4
+    assert m.rally.points == (RallyPoint(47.3975, 8.545, 30.0),)
     assert m.meta == PlanMeta(ground_station="QGroundControl", cruise_speed_mps=15, hover_speed_mps=5)
     assert find_problems(m) == []
 
@@ -190,7 +193,7 @@ def test_optional_keys_may_be_absent():
         },
     }
     m = parse_plan(json.dumps(doc))
-    assert m.planned_home is None and m.fence_json is None and m.meta == PlanMeta()
+    assert m.planned_home is None and m.fence is None and m.rally is None and m.meta == PlanMeta()
     assert m.items == (waypoint(47.0, 8.0, 10.0, yaw_deg=0.0),)
 
 
@@ -308,7 +311,7 @@ def test_nan_inside_fence_is_refused():
     text = QGC_PLAN.replace('"radius": 25.5', '"radius": NaN')
     with pytest.raises(FileFormatError) as info:
         parse_plan(text)
-    assert info.value.json_path == "geoFence"
+    assert info.value.json_path == "geoFence.circles[0].circle.radius"
 
 
 def test_non_utf8_file_is_a_format_error(tmp_path):

@@ -16,6 +16,7 @@ from groundnav.formats.waypoints import (
     read_waypoints,
     write_waypoints,
 )
+from groundnav.model.geofence import FenceCircle, GeoFence
 from groundnav.model.mission import (
     MavCmd,
     MavFrame,
@@ -173,7 +174,7 @@ def test_write_then_read_file(tmp_path):
 
 
 def test_writing_a_mission_with_a_fence_is_refused(tmp_path):
-    m = Mission(items=(waypoint(47.0, 8.0, 10.0),), fence_json='{"circles":[1]}')
+    m = Mission(items=(waypoint(47.0, 8.0, 10.0),), fence=GeoFence(circles=(FenceCircle(True, 47.0, 8.0, 10.0),)))
     with pytest.raises(ValueError, match="save it as .plan"):
         write_waypoints(m, tmp_path / "x.waypoints")
     assert not (tmp_path / "x.waypoints").exists()
