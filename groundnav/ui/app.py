@@ -337,6 +337,9 @@ class GroundnavApp(App[None]):
         elif action == "wp_changealt":
             n = plan.change_altitude(command.first, command.last, command.value)
             self.log_note(f"{command.text}: {n} item(s) changed")
+        elif action in ("fence_zone", "fence_clear", "rally_add", "rally_clear"):
+            plan.edit_fence_rally(command)
+            self.action_show_pane("plan")
         elif action == "wp_upload":
             plan.action_upload()
         elif action == "wp_download":

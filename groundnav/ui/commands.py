@@ -34,6 +34,10 @@ VOCABULARY: tuple[tuple[str, str], ...] = (
     ("wp clear", "clear the vehicle's mission"),
     ("wp set N", "make item N the vehicle's current item (confirm)"),
     ("wp changealt FIRST LAST ALT_M", "set the altitude of planner items FIRST..LAST"),
+    ("fence circle RADIUS_M [out]", "planner: a fence circle at the selected item (out: keep-out zone)"),
+    ("fence square SIDE_M [out]", "planner: a square fence polygon centred on the selected item"),
+    ("fence clear | rally clear", "planner: drop the plan's fence or rally points"),
+    ("rally add [ALT_M]", "planner: a rally point at the selected item (RTL lands there if nearer than home)"),
     ("param fetch", "download every parameter"),
     ("param set NAME VALUE", "set a parameter (checked, echo confirmed)"),
     ("param show [PATTERN]", "filter the parameter list"),
@@ -48,7 +52,7 @@ COMPLETIONS: tuple[str, ...] = (
     "arm", "disarm", "takeoff", "land", "rtl", "auto", "hold", "loiter",
     "mode mission", "mode hold", "mode rtl", "mode land", "mode posctl", "mode altctl", "mode manual",
     "mission start", "wp load ", "wp save ", "wp upload", "wp download", "wp list", "wp clear", "wp set ",
-    "wp changealt ", "param fetch", "param set ", "param show ", "param load ", "param save ",
+    "wp changealt ", "fence circle ", "fence square ", "fence clear", "rally add", "rally clear", "param fetch", "param set ", "param show ", "param load ", "param save ",
     "screen fly", "screen plan", "screen health", "screen params", "help",
 )
 
@@ -169,6 +173,25 @@ def _param(words: list[str]) -> Command:
     raise CommandError(f"unknown param command {sub!r}")
 
 
+def _fence_rally(verb: str, words: list[str]) -> Command:
+    sub = words[0].lower() if words else ""
+    if sub == "clear" and len(words) == 1:
+        return Command(f"{verb}_clear", f"{verb} clear")
+    if verb == "rally" and sub == "add" and len(words) <= 2:
+        alt = _number(words[1], "ALT_M") if len(words) == 2 else math.nan
+        return Command("rally_add", " ".join(["rally", *words]), value=alt)
+    if verb == "fence" and sub in ("circle", "square") and len(words) in (2, 3):
+        size = _number(words[1], "RADIUS_M" if sub == "circle" else "SIDE_M")
+        if not size > 0:
+            raise CommandError(f"the {sub} size must be > 0 m, got {words[1]!r}")
+        if len(words) == 3 and words[2].lower() not in ("in", "out"):
+            raise CommandError(f"fence {sub}: expected in or out, got {words[2]!r}")
+        zone = "out" if len(words) == 3 and words[2].lower() == "out" else "in"
+        return Command("fence_zone", f"fence {sub} {size:g} {zone}", name=sub, mode=zone, value=size)
+    usage = "fence circle RADIUS_M [in|out] | fence square SIDE_M [in|out] | fence clear" if verb == "fence" else "rally add [ALT_M] | rally clear"
+    raise CommandError(f"usage: {usage}")
+
+
 def parse_command(line: str) -> Command:
     """Parse one command line.
 
@@ -218,6 +241,8 @@ def parse_command(line: str) -> Command:
         return _wp(rest)
     if verb == "param":
         return _param(rest)
+    if verb in ("fence", "rally"):
+        return _fence_rally(verb, rest)
     if verb == "screen":
         _need(rest, 1, "screen fly|plan|health|params")
         if rest[0].lower() not in SCREENS:

@@ -11,7 +11,7 @@ cell can be marked until it is fixed.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -29,6 +29,7 @@ from groundnav.model.mission import (
 )
 from groundnav.model.geodesy import geodetic_to_local_ne  # noqa: F401  (ui/live.py's map imports it from here)
 from groundnav.model.geodesy import geodetic_to_local_ne_many, local_ne_to_geodetic
+from groundnav.model.geofence import FenceCircle, FencePolygon, GeoFence, RallyPoint, RallyPoints
 #: Distance between a new waypoint and the one it follows, m (north).
 NEW_WAYPOINT_STEP_M = 10.0
 #: Altitude of the first waypoint of an empty plan, m above home.
@@ -438,6 +439,54 @@ class MissionEditor:
         pts = tuple((float(n), float(e)) for n, e in ne)
         radii = tuple(_acceptance_radius_m(it) for it in positional)
         return pts, radii
+
+
+    def edit_fence_rally(self, fence: GeoFence | None, rally: RallyPoints | None) -> None:
+        """Replace the plan's geofence and rally points (None: none); undoable."""
+        self._push()
+        self.mission = replace(self.mission, fence=fence, rally=rally)
+
+    def add_fence_zone(self, kind: str, lat_deg: float, lon_deg: float, size_m: float, inclusion: bool) -> None:
+        """Add a fence circle (``size_m`` = radius) or a square polygon (``size_m`` = side) centred here."""
+        if not (math.isfinite(size_m) and size_m > 0):
+            raise ValueError(f"the {kind} size must be > 0 m, got {size_m:g}")
+        fence = self.mission.fence or GeoFence()
+        if kind == "circle":
+            fence = replace(fence, circles=(*fence.circles, FenceCircle(inclusion, lat_deg, lon_deg, size_m)))
+        else:
+            h = size_m / 2
+            corners = tuple(local_ne_to_geodetic(n, e, lat_deg, lon_deg) for n, e in ((h, -h), (h, h), (-h, h), (-h, -h)))
+            fence = replace(fence, polygons=(*fence.polygons, FencePolygon(inclusion, corners)))
+        self.edit_fence_rally(fence, self.mission.rally)
+
+    def add_rally(self, lat_deg: float, lon_deg: float, alt_rel_m: float) -> None:
+        """Add a rally point (altitude above home)."""
+        rally = self.mission.rally or RallyPoints()
+        self.edit_fence_rally(self.mission.fence, replace(rally, points=(*rally.points, RallyPoint(lat_deg, lon_deg, alt_rel_m))))
+
+    def local_fence_rally(self, ref_deg: tuple[float, float] | None = None) -> dict[str, tuple]:
+        """The plan's geofence and rally points in north/east metres, as `MapView` fields.
+
+        Args:
+            ref_deg: (lat, lon) of the origin; the planned home (else the first item) when None.
+        """
+        if ref_deg is None:
+            ref = self.mission.planned_home or next((it for it in self.items if is_positional(it)), None)
+            ref_deg = None if ref is None else (ref.lat_deg, ref.lon_deg)
+        fence, rally = self.mission.fence, self.mission.rally
+        if ref_deg is None or (fence is None and rally is None):
+            return {}
+
+        def ne(points: Sequence[tuple[float, float]]) -> tuple[tuple[float, float], ...]:
+            got = geodetic_to_local_ne_many([p[0] for p in points], [p[1] for p in points], *ref_deg)
+            return tuple((float(n), float(e)) for n, e in got)
+
+        polygons = tuple((p.inclusion, ne(p.vertices)) for p in fence.polygons if p.vertices) if fence else ()
+        circles = tuple(
+            (c.inclusion, *ne([(c.lat_deg, c.lon_deg)])[0], c.radius_m) for c in fence.circles
+        ) if fence else ()  # fmt: skip
+        points = ne([(p.lat_deg, p.lon_deg) for p in rally.points]) if rally and rally.points else ()
+        return {"fence_polygons_ne_m": polygons, "fence_circles_ne_m": circles, "rally_ne_m": points}
 
 
 def _on_earth(item: MissionItem) -> bool:

@@ -88,6 +88,10 @@ class MapView:
     #: The vehicle's home (the map origin), deg; NaN until HOME_POSITION arrives.
     home_lat_deg: float = float("nan")
     home_lon_deg: float = float("nan")
+    #: Geofence polygons as (inclusion, vertices north/east m), circles as (inclusion, n, e, radius m).
+    fence_polygons_ne_m: tuple[tuple[bool, tuple[tuple[float, float], ...]], ...] = ()
+    fence_circles_ne_m: tuple[tuple[bool, float, float, float], ...] = ()
+    rally_ne_m: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True)

@@ -24,7 +24,8 @@ from groundnav.model.mission import (
     MissionValidationError,
     planned_home,
 )
-from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor, column_label
+from groundnav.ui.commands import Command
+from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor, column_label, is_positional
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
 from groundnav.ui.widgets.confirm import ConfirmDialog
@@ -166,7 +167,8 @@ class PlanPane(Vertical):
         self._shown_range = self.selected_range()
         self.table.show(self.editor.items, problems, typed, self._shown_range, self.vehicle_item)
         pts, radii = self.editor.local_waypoints()
-        self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii)
+        self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii,
+                                                **self.editor.local_fence_rally())  # fmt: skip
         self.query_one("#plan-summary", Static).update(self.summary_text())
         error = self.query_one("#plan-error", Static)
         lines = self.problem_lines(problems)
@@ -280,6 +282,27 @@ class PlanPane(Vertical):
         self.range_anchor = None
         self._after_edit()
         return n
+
+    def edit_fence_rally(self, command: Command) -> None:
+        """`fence circle|square|clear`, `rally add|clear`: at the selected item (else the planned home)."""
+        editor = self.editor
+        if command.action == "fence_clear":
+            editor.edit_fence_rally(None, editor.mission.rally)
+        elif command.action == "rally_clear":
+            editor.edit_fence_rally(editor.mission.fence, None)
+        else:
+            row = self.table.cursor_coordinate.row if editor.items else -1
+            at = editor.items[row] if 0 <= row < len(editor.items) and is_positional(editor.items[row]) else None
+            at = at or editor.mission.planned_home
+            if at is None:
+                self._error(f"{command.text}: select a waypoint (or set the planned home) to place it at")
+                return
+            if command.action == "rally_add":
+                alt = command.value if math.isfinite(command.value) else (at.alt_m if at is not editor.mission.planned_home else 10.0)
+                editor.add_rally(at.lat_deg, at.lon_deg, alt)
+            else:
+                editor.add_fence_zone(command.name, at.lat_deg, at.lon_deg, command.value, command.mode == "in")
+        self._after_edit()
 
     def _error(self, text: str) -> None:
         self.query_one("#plan-error", Static).update(Text(text, "bold red"))

@@ -16,6 +16,10 @@ from groundnav.ui.views import MapView, quantized
 _MIN_SPAN_M = 20.0
 
 
+#: Fence outline colour by zone kind (inclusion True).
+_FENCE_COLOUR = {True: "green", False: "red"}
+
+
 def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     """Render a map view as styled braille text, north up, scaled to fit everything.
 
@@ -26,7 +30,10 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     """
     rows = max(2, height_cells - 1)
     canvas = Canvas(max(4, width_cells), rows)
-    points = [(0.0, 0.0), *view.track_ne_m, *view.waypoints_ne_m]
+    points = [(0.0, 0.0), *view.track_ne_m, *view.waypoints_ne_m, *view.rally_ne_m]
+    points += [v for _, vertices in view.fence_polygons_ne_m for v in vertices]
+    for _, n, e, r in view.fence_circles_ne_m:  # a circle's extent: its four extreme points
+        points += [(n - r, e), (n + r, e), (n, e - r), (n, e + r)]
     if view.vehicle_ne_m is not None:
         points.append(view.vehicle_ne_m)
     finite = [(n, e) for n, e in points if math.isfinite(n) and math.isfinite(e)]
@@ -44,6 +51,11 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     def to_dot(ne: tuple[float, float]) -> tuple[float, float]:
         return (canvas.width_dots / 2 + (ne[1] - e_mid) * scale, canvas.height_dots / 2 - (ne[0] - n_mid) * scale)
 
+    for inclusion, vertices in view.fence_polygons_ne_m:
+        canvas.polyline([to_dot(p) for p in (*vertices, vertices[0])], _FENCE_COLOUR[inclusion])
+    for inclusion, n, e, r in view.fence_circles_ne_m:
+        x, y = to_dot((n, e))
+        canvas.circle(x, y, r * scale, r * scale, _FENCE_COLOUR[inclusion])
     if len(view.waypoints_ne_m) > 1:
         canvas.polyline([to_dot(p) for p in view.waypoints_ne_m], "grey50")
     for i, wp in enumerate(view.waypoints_ne_m):
@@ -56,6 +68,9 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     for i, wp in enumerate(view.waypoints_ne_m):
         x, y = to_dot(wp)
         canvas.text(int(x // 2), int(y // 4), str(i + 1), "bold magenta" if i == view.current_wp else "bold cyan")
+    for ne in view.rally_ne_m:
+        x, y = to_dot(ne)
+        canvas.text(int(x // 2), int(y // 4), "R", "bold yellow")
     hx, hy = to_dot((0.0, 0.0))
     canvas.text(int(hx // 2), int(hy // 4), "H", "bold green")
     if view.vehicle_ne_m is not None and all(math.isfinite(v) for v in view.vehicle_ne_m):
@@ -69,7 +84,12 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
             out.append(run, colour or "")
         out.append("\n")
     metres_per_cell = 2 / scale
-    out.append(f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints", "dim")
+    legend = f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints"
+    if view.fence_polygons_ne_m or view.fence_circles_ne_m:
+        legend += "  fence: green keep in, red keep out"
+    if view.rally_ne_m:
+        legend += "  R rally"
+    out.append(legend, "dim")
     return out
 
 

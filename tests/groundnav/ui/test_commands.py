@@ -79,3 +79,14 @@ def test_param_set_upper_cases_the_name_and_checks_the_value():
 def test_bad_command_lines_say_what_is_wrong(line, message):
     with pytest.raises(CommandError, match=message):
         parse_command(line)
+
+
+def test_fence_and_rally_commands_parse_with_their_sizes_and_refuse_bad_ones():
+    cmd = parse_command("fence circle 25 out")
+    assert (cmd.action, cmd.name, cmd.mode, cmd.value) == ("fence_zone", "circle", "out", 25.0)
+    assert parse_command("fence square 100").mode == "in"
+    assert parse_command("rally add").action == "rally_add" and parse_command("rally clear").action == "rally_clear"
+    for bad, fragment in (("fence circle 0", "> 0"), ("fence square 10 maybe", "in or out"), ("fence", "usage"),
+                          ("rally add high", "ALT_M")):  # fmt: skip
+        with pytest.raises(CommandError, match=fragment):
+            parse_command(bad)

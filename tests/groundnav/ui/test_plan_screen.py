@@ -475,3 +475,29 @@ async def test_a_position_off_the_earth_is_pointed_at_not_measured():
         text = summary(app)
         assert "item 1 is not on Earth" in text and " m  ~" not in text
         assert plan.editor.stats().bad_item == 1
+
+
+async def test_fence_and_rally_are_planned_from_the_command_line_at_the_selected_item_and_undone():
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a", "a")  # two waypoints, the cursor on the second
+        at = plan.editor.items[1]
+        app.run_command_line("fence square 200")
+        app.run_command_line("fence circle 15 out")
+        app.run_command_line("rally add 12")
+        await pilot.pause()
+        fence, rally = plan.editor.mission.fence, plan.editor.mission.rally
+        (square,) = fence.polygons
+        assert square.inclusion and len(square.vertices) == 4
+        (circle,) = fence.circles
+        assert (circle.inclusion, circle.radius_m, circle.lat_deg, circle.lon_deg) == (False, 15.0, at.lat_deg, at.lon_deg)
+        assert [(p.lat_deg, p.lon_deg, p.alt_m) for p in rally.points] == [(at.lat_deg, at.lon_deg, 12.0)]
+        view = plan.query_one("LocalMap").view
+        assert len(view.fence_polygons_ne_m) == 1 and len(view.fence_circles_ne_m) == 1 and len(view.rally_ne_m) == 1
+        assert app.run_command_line("fence circle -3") is None  # refused with the reason, nothing added
+        app.run_command_line("fence clear")
+        await pilot.pause()
+        assert plan.editor.mission.fence is None and plan.editor.mission.rally is not None
+        await pilot.press("u")
+        assert plan.editor.mission.fence == fence

@@ -99,3 +99,35 @@ def test_key_hints_wrap_between_hints_never_inside_one():
     assert rows[0] == [("a", "Arm"), ("t", "Takeoff")]  # 5 + GAP + 9 = 16 cells; the next would not fit
     assert all(len(row) == 1 or sum(len(k) + 1 + len(d) for k, d in row) + GAP * (len(row) - 1) <= 20 for row in rows)
     assert pack_hints(hints, 0) == [hints]
+
+
+def test_map_draws_the_fence_in_its_colours_and_rally_points_and_fits_them_in():
+    view = MapView(
+        waypoints_ne_m=((10.0, 0.0),),
+        fence_polygons_ne_m=((True, ((-100.0, -100.0), (-100.0, 100.0), (100.0, 100.0), (100.0, -100.0))),),
+        fence_circles_ne_m=((False, 50.0, 50.0, 10.0),),
+        rally_ne_m=((-60.0, 0.0),),
+    )
+    text = map_text(view, 60, 20)
+    lines = text.plain.splitlines()
+    colours = {str(span.style) for span in text.spans}
+    assert "green" in colours and "red" in colours
+    assert any("R" in line for line in lines[:-1]) and "R rally" in lines[-1]
+    # the 200 m square sets the scale: the map grew to hold it
+    assert "1 cell = " in lines[-1] and float(lines[-1].split("1 cell = ")[1].split()[0]) > 5.0
+
+
+def test_plan_editor_places_the_plans_fence_and_rally_about_its_home():
+    from groundnav.formats.mission_file import load_mission
+    from groundnav.ui.mission_edit import MissionEditor
+
+    from pathlib import Path
+
+    plan = Path(__file__).resolve().parents[3] / "missions" / "loop-fenced.plan"
+    fields = MissionEditor(load_mission(plan)).local_fence_rally()
+    (inclusion, corners), = fields["fence_polygons_ne_m"]
+    assert inclusion and [round(c) for c in corners[0]] == [-20, -20] and [round(c) for c in corners[2]] == [50, 50]
+    ((_, n, e, r),) = fields["fence_circles_ne_m"]
+    assert (round(n), round(e), r) == (45, 45, 3.0)
+    assert [tuple(round(c) for c in p) for p in fields["rally_ne_m"]] == [(15, 40)]
+    assert MissionEditor().local_fence_rally() == {}
