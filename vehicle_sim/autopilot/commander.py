@@ -795,15 +795,15 @@ class Autopilot:
         """The geofence is in force (GF_ACTION not 0): the ceiling always, zones and GF_MAX_HOR_DIST if set."""
         return int(self.params["GF_ACTION"]) != GfAction.NONE
 
-    def _fence_breach(self) -> str:
-        """Why the estimate breaches the fence now ("" when it does not or cannot tell)."""
+    def _fence_breach(self) -> str | None:
+        """Why the estimate breaches the fence now ("" when it does not, None when it cannot tell)."""
         if self._inp is None or not self._inp.nav.pos_vert_valid:
-            return ""
+            return None
         p = self.params
         if self.home is not None and self.alt_rel_m() > float(p["GF_MAX_VER_DIST"]):
             return f"{self.alt_rel_m():.0f} m above home, over GF_MAX_VER_DIST {float(p['GF_MAX_VER_DIST']):g} m"
         if not self._xy_valid():
-            return ""
+            return None
         n, e, _ = self._pos()
         max_hor_m = float(p["GF_MAX_HOR_DIST"])
         if self.home is not None and max_hor_m > 0.0:
@@ -823,6 +823,8 @@ class Autopilot:
     def _check_geofence(self) -> None:
         """On a new breach act on GF_ACTION (in the air); say when the vehicle is back inside."""
         breach = self._fence_breach()
+        if breach is None:  # no usable estimate: keep the last verdict
+            return
         action = int(self.params["GF_ACTION"])
         if breach and not self._breach and action != GfAction.NONE:
             text = f"Geofence breached: {breach}"

@@ -153,3 +153,15 @@ def test_rtl_goes_home_when_home_is_nearer_than_every_rally_point():
     h.fly_to_goal(4)
     n, e, _ = h.ap.goal.target_ned_m
     assert h.ap.goal.kind.name == "LAND" and math.hypot(n, e) < 1.0
+
+
+def test_a_lost_position_estimate_keeps_the_breach_instead_of_calling_it_over():
+    h = Harness(GF_ACTION=1)
+    h.ap.set_fence(polygon(SQUARE))
+    h.airborne()
+    h.pos = (60.0, 0.0, -5.0)
+    h.tick()
+    h.horiz_valid = False
+    h.tick(3)
+    assert h.ap.status().fence_breach == "outside the inclusion fence"
+    assert not any(e.text == "Geofence: back inside" for e in h.ap.events_since(0))
