@@ -11,13 +11,14 @@ from __future__ import annotations
 
 import argparse
 import sys
+from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING
 
 from groundnav.commands.common import EXIT_FAILED, EXIT_OK, CommandFailed, add_link_options, connect, progress
 
 if TYPE_CHECKING:
-    from groundnav.model.mission import Mission, MissionItem
+    from groundnav.model.mission import MissionItem
     from groundnav.model.telemetry import VehicleSnapshot
     from groundnav.protocol.mission import TransferOptions, TransferResult
     from groundnav.station import Station
@@ -92,22 +93,10 @@ def _report(result: TransferResult) -> int:
     return EXIT_OK if result.ok else EXIT_FAILED
 
 
-def _lists_of(mission: Mission, plan: bool) -> list[tuple[str, int, tuple[MissionItem, ...]]]:
-    """(name, MAV_MISSION_TYPE, items) to upload: a `.plan` carries all three lists, as QGC sends them
-    (a missing fence or rally section clears the vehicle's); other formats only the mission."""
-    from groundnav.model.geofence import GeoFence, RallyPoints, fence_items, rally_items
-    from groundnav.model.mission import MissionType
-
-    lists = [("mission", int(MissionType.MISSION), mission.items)]
-    if plan:
-        lists.append(("fence", int(MissionType.FENCE), fence_items(mission.fence or GeoFence())))
-        lists.append(("rally", int(MissionType.RALLY), rally_items(mission.rally or RallyPoints())))
-    return lists
-
-
 def _upload(args: argparse.Namespace) -> int:
     from groundnav.formats.errors import FileFormatError
     from groundnav.formats.mission_file import PLAN_EXTENSIONS, load_mission
+    from groundnav.model.geofence import transfer_lists
     from groundnav.model.mission import MissionValidationError, validate_mission
     from groundnav.protocol.mission import MissionUpload
 
@@ -120,7 +109,7 @@ def _upload(args: argparse.Namespace) -> int:
         raise CommandFailed(f"{args.file}: invalid mission:\n  {lines}") from None
     except OSError as exc:
         raise CommandFailed(f"cannot read {args.file}: {exc.strerror or exc}") from None
-    lists = _lists_of(mission, args.file.suffix.lower() in PLAN_EXTENSIONS)
+    lists = transfer_lists(mission, args.file.suffix.lower() in PLAN_EXTENSIONS)
     progress(f"{args.file}: " + ", ".join(f"{len(items)} {name} items" for name, _, items in lists))
     with connect(args, log_name=_log_name(args)) as (station, sysid):
         for index, (name, kind, items) in enumerate(lists):
@@ -144,15 +133,14 @@ def _upload(args: argparse.Namespace) -> int:
 
 def _download(args: argparse.Namespace) -> int:
     from groundnav.formats.mission_file import MISSION_EXTENSIONS, PLAN_EXTENSIONS, save_mission
-    from groundnav.model.geofence import fence_from_items, rally_from_items
-    from groundnav.model.mission import Mission, MissionType, downloaded_plan_meta
+    from groundnav.model.geofence import plan_from_lists
+    from groundnav.model.mission import MissionType, downloaded_plan_meta
     from groundnav.protocol.mission import MissionDownload
 
     if args.file.suffix.lower() not in MISSION_EXTENSIONS:
         raise CommandFailed(f"{args.file}: unknown extension; use one of {', '.join(MISSION_EXTENSIONS)}")
-    plan = args.file.suffix.lower() in PLAN_EXTENSIONS
     kinds = [("mission", MissionType.MISSION)]
-    if plan:
+    if args.file.suffix.lower() in PLAN_EXTENSIONS:
         kinds += [("fence", MissionType.FENCE), ("rally", MissionType.RALLY)]
     got: dict[str, tuple[MissionItem, ...]] = {}
     with connect(args, log_name=_log_name(args)) as (station, sysid):
@@ -175,12 +163,11 @@ def _download(args: argparse.Namespace) -> int:
     if home is None:
         progress("no HOME_POSITION from the vehicle: the file gets no planned home")
     try:
-        fence = fence_from_items(got["fence"]) if got.get("fence") else None
-        rally = rally_from_items(got["rally"]) if got.get("rally") else None
+        plan = plan_from_lists(got["mission"], got.get("fence", ()), got.get("rally", ()))
     except ValueError as exc:
         raise CommandFailed(f"the vehicle's list is not a valid fence or rally list: {exc}") from None
     try:
-        save_mission(Mission(items=got["mission"], planned_home=home, meta=meta, fence=fence, rally=rally), args.file)
+        save_mission(replace(plan, planned_home=home, meta=meta), args.file)
     except (OSError, ValueError) as exc:
         raise CommandFailed(f"cannot save {args.file}: {exc}") from None
     print(f"saved to {args.file}: " + ", ".join(f"{len(got[name])} {name} items" for name, _ in kinds))

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any
 
-from groundnav.model.mission import MavFrame, MissionItem
+from groundnav.model.mission import MavFrame, Mission, MissionItem, MissionType
 
 
 class FenceCmd(IntEnum):
@@ -236,3 +236,29 @@ def rally_from_items(items: Sequence[MissionItem]) -> RallyPoints:
         if item.command != FenceCmd.RALLY_POINT:
             raise ValueError(f"rally item {i}: command {item.command} is not NAV_RALLY_POINT")
     return RallyPoints(tuple(RallyPoint(item.lat_deg, item.lon_deg, item.alt_m) for item in items))
+
+
+def transfer_lists(mission: Mission, with_fence_rally: bool = True) -> list[tuple[str, MissionType, tuple[MissionItem, ...]]]:
+    """(name, MAV_MISSION_TYPE, items) to upload, mission first.
+
+    With ``with_fence_rally`` (a `.plan`, the planner) the fence and rally lists follow,
+    as QGC sends them: a plan without a fence clears the vehicle's.
+    """
+    lists = [("mission", MissionType.MISSION, mission.items)]
+    if with_fence_rally:
+        lists.append(("fence", MissionType.FENCE, fence_items(mission.fence or GeoFence())))
+        lists.append(("rally", MissionType.RALLY, rally_items(mission.rally or RallyPoints())))
+    return lists
+
+
+def plan_from_lists(items: tuple[MissionItem, ...], fence: Sequence[MissionItem], rally: Sequence[MissionItem]) -> Mission:
+    """A plan from the three lists a vehicle returned (empty fence or rally: None).
+
+    Raises:
+        ValueError: the fence or rally list is malformed (names the item).
+    """
+    return Mission(
+        items=items,
+        fence=fence_from_items(fence) if fence else None,
+        rally=rally_from_items(rally) if rally else None,
+    )

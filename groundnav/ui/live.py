@@ -20,7 +20,8 @@ from groundnav.config import Config
 from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind
 from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
-from groundnav.model.mission import Mission, MissionItem
+from groundnav.model.geofence import plan_from_lists, transfer_lists
+from groundnav.model.mission import Mission, MissionItem, MissionType
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
@@ -382,57 +383,76 @@ class LiveSession:
         return snap.home_alt_amsl_m + alt_rel_m
 
     def upload_mission(self, mission: Mission, progress: ProgressCallback, done: DoneCallback) -> None:
-        """Upload the mission's items (never the planned home)."""
+        """Upload the mission's items (never the planned home), then its geofence and rally points."""
         refused = self._no_vehicle()
         if refused:
             done(refused)
             return
-        items: tuple[MissionItem, ...] = mission.items
-        machine = MissionUpload(
-            items,
-            self.sysid,
-            1,
-            on_progress=lambda n, total: progress(n / max(total, 1)),
-            own_system=self.config.link.source_system,
-            own_component=self.config.link.source_component,
-        )
+        lists = transfer_lists(mission)
+        total = max(1, sum(len(items) for _, _, items in lists))
 
         def work() -> None:
-            try:
-                result = self._run(machine, timeout_s=30.0 + 0.5 * len(items))
-            except Exception as exc:  # noqa: BLE001
-                done(Outcome(False, f"failed: {exc}"))
-                return
-            if result.ok:
-                self._mission = mission
-            done(Outcome(result.ok, str(result)))
+            said: list[str] = []
+            sent = 0
+            for name, kind, items in lists:
+                before = sent
+                machine = MissionUpload(
+                    items, self.sysid, 1, mission_type=kind,
+                    on_progress=lambda n, _total, before=before: progress((before + n) / total),
+                    own_system=self.config.link.source_system,
+                    own_component=self.config.link.source_component,
+                )  # fmt: skip
+                try:
+                    result = self._run(machine, timeout_s=30.0 + 0.5 * len(items))
+                except Exception as exc:  # noqa: BLE001
+                    done(Outcome(False, "; ".join([*said, f"{name}: failed: {exc}"])))
+                    return
+                said.append(f"{name}: {result}")
+                sent += len(items)
+                if not result.ok:
+                    done(Outcome(False, "; ".join(said)))
+                    return
+            self._mission = mission
+            done(Outcome(True, "; ".join(said)))
 
         self._spawn(work)
 
     def download_mission(self, progress: ProgressCallback, done: DownloadCallback) -> None:
-        """Download the vehicle's mission items."""
+        """Download the vehicle's mission items, geofence and rally points."""
         refused = self._no_vehicle()
         if refused:
             done(refused, None)
             return
-        machine = MissionDownload(
-            self.sysid,
-            1,
-            on_progress=lambda n, total: progress(n / max(total, 1)),
-            own_system=self.config.link.source_system,
-            own_component=self.config.link.source_component,
-        )
+        # (list, where its progress starts, its share of the bar): the mission is most of the work.
+        kinds = ((MissionType.MISSION, 0.0, 0.8), (MissionType.FENCE, 0.8, 0.1), (MissionType.RALLY, 0.9, 0.1))
 
         def work() -> None:
+            got: list[tuple[MissionItem, ...]] = []
+            said: list[str] = []
+            for kind, start, share in kinds:
+                machine = MissionDownload(
+                    self.sysid, 1, mission_type=kind,
+                    on_progress=lambda n, total, start=start, share=share: progress(start + share * n / max(total, 1)),
+                    own_system=self.config.link.source_system,
+                    own_component=self.config.link.source_component,
+                )  # fmt: skip
+                try:
+                    result = self._run(machine, timeout_s=60.0)
+                except Exception as exc:  # noqa: BLE001
+                    done(Outcome(False, f"failed: {exc}"), None)
+                    return
+                if not result.ok:
+                    done(Outcome(False, f"{kind.name.lower()}: {result}"), None)
+                    return
+                got.append(machine.items)
+                said.append(f"{kind.name.lower()}: {result}")
             try:
-                result = self._run(machine, timeout_s=60.0)
-            except Exception as exc:  # noqa: BLE001
-                done(Outcome(False, f"failed: {exc}"), None)
+                mission = plan_from_lists(*got)
+            except ValueError as exc:
+                done(Outcome(False, f"the vehicle's fence or rally list is not valid: {exc}"), None)
                 return
-            mission = Mission(items=machine.items) if result.ok else None
-            if mission is not None:
-                self._mission = mission
-            done(Outcome(result.ok, str(result)), mission)
+            self._mission = mission
+            done(Outcome(True, "; ".join(said)), mission)
 
         self._spawn(work)
 

@@ -7,6 +7,7 @@ the map and the summary are redrawn from it after every edit.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 from pathlib import Path
 
 from rich.text import Text
@@ -534,7 +535,8 @@ class PlanPane(Vertical):
                 self.vehicle_confirmed(self._uploading, "upload")
             elif event.mission is not None:
                 home = self.editor.mission.planned_home
-                mission = event.mission if event.mission.planned_home is not None or home is None else Mission(items=event.mission.items, planned_home=home)
+                keep_home = event.mission.planned_home is None and home is not None
+                mission = replace(event.mission, planned_home=home) if keep_home else event.mission
                 self.vehicle_items, self.vehicle_items_by = mission.items, "download"
                 self.set_mission(mission, None, dirty=True)
         self.app.log_note(f"mission {event.what}: {event.outcome.text}", 6 if event.outcome.ok else 3)

@@ -65,7 +65,7 @@ async def test_demo_connects_uploads_shows_link_loss_and_stops_the_simulator_on_
             while plan.transfer_busy and time.monotonic() < deadline:
                 await pilot.pause(0.1)
             result = str(plan.query_one("#plan-result").render())
-            assert "upload: accepted" in result, result
+            assert "upload: mission: accepted" in result and "fence: accepted" in result, result
             assert plan.query_one("#plan-progress").progress == 1.0
             # freeze the simulator: the banner comes up after the heartbeat timeout and goes on resume
             banner = app.query_one(LinkBanner)

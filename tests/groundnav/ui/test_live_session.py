@@ -136,3 +136,26 @@ def test_requests_without_a_vehicle_fail_with_a_reason():
             assert reply.done.wait(1) and not reply.outcome.ok and "no vehicle" in reply.outcome.text
         finally:
             session.close()
+
+
+def test_the_planner_uploads_and_downloads_mission_fence_and_rally():
+    from groundnav.protocol.mission_server import MissionServer
+    from tests.groundnav.test_cli_mission import QGC_FENCE_PLAN, assert_same_fence_and_rally
+
+    server = MissionServer()
+    with FakeVehicle(mission_server=server) as vehicle:
+        session = open_session(vehicle)
+        try:
+            assert wait_for(lambda: session.sysid is not None)
+            up = Reply()
+            session.upload_mission(QGC_FENCE_PLAN, lambda fraction: None, up)
+            assert up.done.wait(10) and up.outcome.ok, up.outcome
+            assert [part.split(":")[0] for part in up.outcome.text.split("; ")] == ["mission", "fence", "rally"]
+            assert [len(server.lists[k]) for k in (0, 1, 2)] == [2, 5, 2]
+            down = Reply()
+            got = []
+            session.download_mission(lambda fraction: None, lambda outcome, mission: (got.append(mission), down(outcome)))
+            assert down.done.wait(10) and down.outcome.ok, down.outcome
+            assert_same_fence_and_rally(QGC_FENCE_PLAN, got[0])
+        finally:
+            session.close()
