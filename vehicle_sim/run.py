@@ -64,7 +64,8 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="ground-station link, NORMAL stream rates (default %(default)s)")
     p.add_argument("--api", default="udpout:127.0.0.1:14540", metavar="URL",
                    help="API link (MAVSDK), ONBOARD stream rates (default %(default)s); "
-                        "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT")  # fmt: skip
+                        "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, "
+                        "serial:DEVICE[:BAUD] or DEVICE[,BAUD] (a telemetry radio; baud default 57600)")  # fmt: skip
     p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
                    help="simulate X times faster than real time (default 1)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
@@ -139,7 +140,7 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:
-        api, gcs = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
+        api, gcs = (link.describe() for link in links)
         signed = "signed" if signing.key is not None else "unsigned"
         print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}; {signed}", flush=True)
         try:

@@ -97,16 +97,19 @@ def _open_transport(config: LinkConfig) -> Any:
     problem = url_problem(url)
     if problem:
         raise LinkError(f"bad connection URL {url!r}: {problem}; {_ACCEPTED_URLS}")
+    baud = config.baud
     if url.startswith(("udpin:", "udp:")):
         _check_port_free(url, socket.SOCK_DGRAM)
     elif url.startswith("tcpin:"):
         _check_port_free(url, socket.SOCK_STREAM)
+    elif not url.startswith(_NETWORK_PREFIXES):
+        url, baud = _serial_device(url, baud)
     try:
         # mavutil prints retry chatter on stdout; keep stdout clean for --json output.
         with contextlib.redirect_stdout(sys.stderr):
             conn = mavutil.mavlink_connection(
                 url,
-                baud=config.baud,
+                baud=baud,
                 source_system=config.source_system,
                 source_component=config.source_component,
                 retries=1,
@@ -150,7 +153,35 @@ def url_problem(url: str) -> str:
         return ""
     if colon and not (prefix.startswith("/") or len(prefix) == 1):  # "/dev/ttyUSB0" or a Windows "C:" path
         return f"unknown connection type {prefix + colon!r}"
+    device, comma, baud = url.partition(",")
+    if comma and not _baud_ok(baud):
+        return f"baud {baud!r} of {device} is not a whole number in {_BAUD_RANGE[0]}..{_BAUD_RANGE[1]} (radios: 57600, 115200)"
     return ""
+
+
+_BAUD_RANGE = (1200, 4_000_000)
+
+
+def _baud_ok(text: str) -> bool:
+    return text.isdigit() and _BAUD_RANGE[0] <= int(text) <= _BAUD_RANGE[1]
+
+
+def _serial_device(url: str, baud: int) -> tuple[str, int]:
+    """(device, baud) of a ``DEVICE[,BAUD]`` URL, checked so the error says what is missing.
+
+    The device is named alone to mavutil (which would otherwise split a comma itself
+    and hand pyserial the baud as text).
+    """
+    device, comma, baud_text = url.partition(",")
+    try:
+        import serial  # noqa: F401 - pyserial, which mavutil opens devices with
+    except ImportError:
+        raise LinkError(f"cannot open {url!r}: serial devices need pyserial (pip install pyserial)") from None
+    if not os.path.exists(device):
+        raise LinkError(
+            f"cannot open {url!r}: no such device {device} (is the radio plugged in? see ls /dev/tty*); {_ACCEPTED_URLS}"
+        )
+    return device, int(baud_text) if comma else baud
 
 
 def _bind_source(conn: Any, sock: socket.socket, url: str) -> None:

@@ -3,13 +3,22 @@ import time
 
 import pytest
 
-from vehicle_sim.mavlink.transport import MAX_PEERS, MAX_TCP_CLIENTS, PEER_TIMEOUT_S, Link, parse_url
+from tests.serial_pair import serial_pair
+from vehicle_sim.mavlink.transport import (
+    MAX_PEERS,
+    MAX_TCP_CLIENTS,
+    PEER_TIMEOUT_S,
+    SERIAL_TX_QUEUE_BYTES,
+    Link,
+    LinkUrl,
+    parse_url,
+)
 
 
 def test_parse_url_accepts_pymavlink_forms_and_names_the_bad_ones():
     assert str(parse_url("udpout:127.0.0.1:14550")) == "udpout:127.0.0.1:14550"
     assert parse_url("tcpin:0.0.0.0:5760").port == 5760
-    for bad in ("udp://127.0.0.1:14550", "serial:/dev/ttyUSB0", "udpout:host:port", "udpin:1.2.3.4:70000"):
+    for bad in ("udp://127.0.0.1:14550", "serial:/dev/ttyUSB0:fast", "udpout:host:port", "udpin:1.2.3.4:70000"):
         with pytest.raises(ValueError, match="link URL"):
             parse_url(bad)
 
@@ -149,3 +158,58 @@ def test_tcpin_serves_a_bounded_number_of_clients_and_reports_the_closed_ones():
         assert len(set(closed)) == MAX_TCP_CLIENTS and link.sockets() == link.sockets()[:1]
     finally:
         link.close()
+
+
+def test_parse_url_accepts_serial_devices_in_both_spellings():
+    assert parse_url("serial:/dev/ttyUSB0:115200") == LinkUrl("serial", "/dev/ttyUSB0", 115200)
+    assert parse_url("/dev/ttyUSB0,57600") == LinkUrl("serial", "/dev/ttyUSB0", 57600)
+    assert parse_url("/dev/ttyACM0") == LinkUrl("serial", "/dev/ttyACM0", 57600)
+    for bad in ("/dev/ttyUSB0,0", "serial::57600", "/dev/ttyUSB0,57600x"):
+        with pytest.raises(ValueError, match="link URL"):
+            parse_url(bad)
+
+
+def test_a_missing_serial_device_is_named():
+    with pytest.raises(OSError, match="no such device /dev/ttyNOPE0"):
+        Link(parse_url("serial:/dev/ttyNOPE0:57600"))
+
+
+def _read_stream(link: Link, n_bytes: int, timeout_s: float = 2.0) -> tuple[bytes, set]:
+    """A byte stream's first ``n_bytes`` (they may come in pieces) and the stream ids seen."""
+    data, streams = b"", set()
+    deadline = time.monotonic() + timeout_s
+    while time.monotonic() < deadline and len(data) < n_bytes:
+        for sock in link.sockets():
+            for r in link.read(sock):
+                data, streams = data + r.data, streams | {r.stream}
+        time.sleep(0.01)
+    return data, streams
+
+
+def test_a_serial_link_carries_bytes_both_ways_and_is_trusted():
+    with serial_pair() as (a, b):
+        left, right = Link(parse_url(f"serial:{a}:115200")), Link(parse_url(f"{b},115200"))
+        try:
+            assert left.trusted and left.describe() == f"serial:{a}:115200"
+            left.send(b"ping")
+            right.send_to(b"pong", 0)  # a reply to the one stream there is
+            assert _read_stream(right, 4) == (b"ping", {0})
+            assert _read_stream(left, 4) == (b"pong", {0})
+        finally:
+            left.close()
+            right.close()
+
+
+def test_a_serial_link_nobody_reads_drops_whole_frames_instead_of_blocking():
+    with serial_pair() as (a, _b):
+        link = Link(parse_url(f"serial:{a}:57600"))
+        try:
+            frame = bytes(range(200))
+            t0 = time.monotonic()
+            for _ in range(2000):  # 400 kB: far more than the pseudo-terminal and the queue hold
+                link.send(frame)
+            assert time.monotonic() - t0 < 2.0
+            assert link.tx_dropped > 0
+            assert len(link._tx) <= SERIAL_TX_QUEUE_BYTES and bytes(link._tx[-len(frame) :]) == frame
+        finally:
+            link.close()

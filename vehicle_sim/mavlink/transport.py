@@ -7,7 +7,9 @@ it); ``udpin:HOST:PORT`` listens; ``tcpin:HOST:PORT`` accepts up to
 :data:`MAX_TCP_CLIENTS` TCP clients. A host left empty means 127.0.0.1: only
 an address the user names exposes the vehicle. Listening UDP ports are bound
 without SO_REUSEADDR, so a second program on the same port is an error, not a
-silent share of the vehicle's traffic.
+silent share of the vehicle's traffic. ``serial:DEVICE:BAUD`` (or
+pymavlink's ``DEVICE,BAUD``) is a telemetry radio or USB link, opened with
+pyserial non-blocking: one byte stream, its one peer whoever is at the far end.
 
 Every link also answers its *peers*: an address becomes one when the caller
 says it sent valid MAVLink (:meth:`Link.add_peer`), never for mere bytes, and
@@ -22,9 +24,11 @@ from __future__ import annotations
 
 import errno
 import itertools
+import os
 import socket
 import time
 from dataclasses import dataclass
+from typing import Any
 
 PEER_TIMEOUT_S = 10.0
 #: Peers one UDP link sends to besides its fixed target (PX4 serves a handful per instance).
@@ -33,6 +37,14 @@ MAX_PEERS = 16
 MAX_TCP_CLIENTS = 8
 _MAX_DATAGRAM = 65535
 _LOCALHOST = "127.0.0.1"
+#: Serial: the baud when none is given (SiK radios' default), the range accepted, and
+#: how much not-yet-written output one link holds before it drops frames (a radio
+#: slower than the telemetry it is given must shed load, never block the vehicle).
+DEFAULT_BAUD = 57600
+_BAUD_RANGE = (1200, 4_000_000)
+SERIAL_TX_QUEUE_BYTES = 8192
+#: The stream id of a serial link's one byte stream.
+SERIAL_STREAM = 0
 
 
 @dataclass(frozen=True, slots=True)
@@ -40,9 +52,9 @@ class LinkUrl:
     """A parsed link URL.
 
     Attributes:
-        scheme: ``udpout``, ``udpin`` or ``tcpin``.
-        host: address to send to (udpout) or bind (udpin, tcpin).
-        port: UDP/TCP port.
+        scheme: ``udpout``, ``udpin``, ``tcpin`` or ``serial``.
+        host: address to send to (udpout) or bind (udpin, tcpin); the device for serial.
+        port: UDP/TCP port; the baud rate for serial.
     """
 
     scheme: str
@@ -53,15 +65,21 @@ class LinkUrl:
         return f"{self.scheme}:{self.host}:{self.port}"
 
 
+_EXPECTED = "expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT or serial:DEVICE[:BAUD] (or DEVICE[,BAUD])"
+
+
 def parse_url(url: str) -> LinkUrl:
-    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT`` (empty HOST: 127.0.0.1).
+    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT`` (empty HOST: 127.0.0.1),
+    ``serial:DEVICE[:BAUD]`` or pymavlink's ``DEVICE[,BAUD]`` (a path; BAUD default 57600).
 
     Raises:
         ValueError: naming the URL and what is wrong with it.
     """
+    if url.startswith(("serial:", "/")):
+        return _parse_serial(url)
     parts = url.split(":")
     if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin"):
-        raise ValueError(f"link URL {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT or tcpin:HOST:PORT")
+        raise ValueError(f"link URL {url!r}: {_EXPECTED}")
     scheme, host, port_text = parts
     try:
         port = int(port_text)
@@ -70,6 +88,26 @@ def parse_url(url: str) -> LinkUrl:
     if not 0 <= port <= 65535 or (scheme == "udpout" and port == 0):
         raise ValueError(f"link URL {url!r}: port {port} out of range")
     return LinkUrl(scheme, host or _LOCALHOST, port)
+
+
+def _parse_serial(url: str) -> LinkUrl:
+    if url.startswith("serial:"):
+        device, sep, baud_text = url[len("serial:") :].rpartition(":")
+        if not sep:
+            device, baud_text = baud_text, ""
+    else:
+        device, _, baud_text = url.partition(",")
+    if not device:
+        raise ValueError(f"link URL {url!r}: no serial device; {_EXPECTED}")
+    return LinkUrl("serial", device, parse_baud(baud_text, f"link URL {url!r}") if baud_text else DEFAULT_BAUD)
+
+
+def parse_baud(text: str, where: str) -> int:
+    """A serial baud rate from text, or ValueError naming ``where`` and the accepted range."""
+    low, high = _BAUD_RANGE
+    if not text.isdigit() or not low <= int(text) <= high:
+        raise ValueError(f"{where}: baud {text!r} is not a whole number in {low}..{high} (radios: 57600, 115200)")
+    return int(text)
 
 
 @dataclass(frozen=True, slots=True)
@@ -129,7 +167,14 @@ class Link:
         self._closed_streams: list[int] = []
         self._listener: socket.socket | None = None
         self._udp: socket.socket | None = None
+        self._serial: Any = None
+        self._tx = bytearray()
+        self.tx_dropped = 0
+        """Frames a serial link dropped because the device could not take them."""
         self._next_expiry_s = 0.0
+        if url.scheme == "serial":
+            self._serial = _open_serial(url)
+            return
         if url.scheme == "tcpin":
             self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             # TCP only: lets a restart bind while old connections sit in TIME_WAIT; on
@@ -157,29 +202,38 @@ class Link:
 
     @property
     def local_port(self) -> int:
-        """The port we receive on (ephemeral for udpout)."""
+        """The port we receive on (ephemeral for udpout; the baud for serial)."""
         return self.local_address[1]
 
     @property
     def local_address(self) -> tuple[str, int]:
-        """The (address, port) we receive on."""
+        """The (address, port) we receive on; (device, baud) for serial."""
+        if self._serial is not None:
+            return self.url.host, self.url.port
         sock = self._listener or self._udp
         assert sock is not None
         return sock.getsockname()[:2]
 
+    def describe(self) -> str:
+        """The URL and where it receives, for the start-up line."""
+        if self._serial is not None:
+            return str(self.url)
+        return f"{self.url} (local port {self.local_port})"
+
     @property
     def trusted(self) -> bool:
-        """Only this machine can reach the link (bound to a loopback address)."""
-        return self.local_address[0].startswith("127.")
+        """Only this machine can reach the link: bound to a loopback address, or a serial
+        device (a cable or radio the user plugged in, as a localhost socket is theirs)."""
+        return self._serial is not None or self.local_address[0].startswith("127.")
 
     @property
     def peers(self) -> tuple[tuple[str, int], ...]:
         """UDP peers currently answered (besides the udpout target)."""
         return tuple(self._peers)
 
-    def sockets(self) -> list[socket.socket]:
-        """Sockets to wait on for reading."""
-        socks = [s for s in (self._listener, self._udp) if s is not None]
+    def sockets(self) -> list[Any]:
+        """Sockets (or the serial port: anything with ``fileno``) to wait on for reading."""
+        socks = [s for s in (self._listener, self._udp, self._serial) if s is not None]
         return socks + list(self._clients)
 
     def read(self, sock: socket.socket) -> list[Received]:
@@ -192,6 +246,8 @@ class Link:
         if sock is self._listener:
             self._accept()
             return out
+        if sock is self._serial:
+            return self._read_serial()
         if sock is self._udp:
             while True:
                 try:
@@ -259,8 +315,31 @@ class Link:
         for addr in [a for a, t in self._peers.items() if now_s - t > PEER_TIMEOUT_S]:
             del self._peers[addr]
 
+    def _read_serial(self) -> list[Received]:
+        try:
+            data = self._serial.read(max(1, self._serial.in_waiting))
+        except Exception:  # device unplugged: nothing to read; the write side counts drops
+            return []
+        return [Received(bytes(data), SERIAL_STREAM, None)] if data else []
+
+    def _send_serial(self, data: bytes) -> None:
+        """Queue a whole frame (or drop it whole when the device is behind) and write what fits."""
+        if len(self._tx) + len(data) > SERIAL_TX_QUEUE_BYTES:
+            self.tx_dropped += 1
+        else:
+            self._tx += data
+        try:
+            # os.write, not Serial.write: pyserial 3.5 spins on EAGAIN even with write_timeout=0.
+            written = os.write(self._serial.fileno(), self._tx)
+        except OSError:  # full (EAGAIN) or a gone device: keep queueing, then dropping; never raise
+            written = 0
+        del self._tx[:written]
+
     def send(self, data: bytes, now_s: float | None = None) -> None:
         """Send one frame to every current peer (dropped silently on socket errors)."""
+        if self._serial is not None:
+            self._send_serial(data)
+            return
         now_s = time.monotonic() if now_s is None else now_s
         if self._udp is not None:
             self._expire(now_s)
@@ -287,6 +366,9 @@ class Link:
         A reply meant for one ground station (a mission transfer's requests, an FTP
         reply) reaches it alone; a peer that is gone is skipped silently.
         """
+        if self._serial is not None:
+            self._send_serial(data)
+            return
         if isinstance(peer, int):
             client = next((c for c, stream in self._clients.items() if stream == peer), None)
             if client is None:
@@ -305,7 +387,21 @@ class Link:
                 pass
 
     def close(self) -> None:
-        """Close every socket."""
+        """Close every socket (and the serial port)."""
         for sock in self.sockets():
             sock.close()
         self._clients.clear()
+
+
+def _open_serial(url: LinkUrl) -> Any:
+    """The device opened non-blocking (reads and writes return at once), or OSError saying why."""
+    try:
+        import serial  # pyserial; imported here so a UDP-only run never pays for it
+    except ImportError:
+        raise OSError(f"link {url}: serial links need pyserial (pip install pyserial)") from None
+    if not os.path.exists(url.host):
+        raise OSError(f"link {url}: no such device {url.host} (is the radio plugged in? see ls /dev/tty*)")
+    try:
+        return serial.Serial(url.host, url.port, timeout=0, write_timeout=0)
+    except (serial.SerialException, ValueError, OSError) as exc:
+        raise OSError(f"link {url}: cannot open {url.host}: {exc}") from None
