@@ -53,6 +53,12 @@ def _speed(text: str) -> float:
     return value
 
 
+def _sysid(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 250:
+        raise argparse.ArgumentTypeError(f"--sysid {text!r}: expected a MAVLink system id 1..250")
+    return int(text)
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``run`` subcommand."""
     p = sub.add_parser(
@@ -72,6 +78,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="launch site, degrees and m AMSL (default the paper's, 32.06,118.79,20)")
     p.add_argument("--wind", type=_wind, default=None, metavar="SPEED[,FROM_DEG]",
                    help="mean wind, m/s, blowing from FROM_DEG (default 45); overrides the scenario's")
+    p.add_argument("--sysid", type=_sysid, default=None, metavar="N",
+                   help="MAVLink system id 1..250, as MAV_SYS_ID (default the --params file's MAV_SYS_ID, else 1); "
+                        "give each vehicle its own to fly several from one ground station")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="the world's random seed (default 0)")
     p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
                    help="scenario TOML: wind and scheduled faults")
@@ -81,7 +90,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _build(args: argparse.Namespace):
+def _system_id(args: argparse.Namespace) -> int:
+    """``--sysid``, else the parameter file's MAV_SYS_ID, else 1 (read before boot: the boot
+    heartbeat already carries it)."""
+    if args.sysid is not None:
+        return args.sysid
+    if args.params:
+        from vehicle_sim.autopilot.params import ParamStore
+
+        params = ParamStore()
+        if not params.load_file(args.params):
+            return int(params["MAV_SYS_ID"])
+    return 1
+
+
+def _build(args: argparse.Namespace, system_id: int):
     """Construct and warm up the closed loop (runs in the boot worker thread)."""
     from vehicle_sim.autopilot.params import ParamStore
     from vehicle_sim.geodesy import Home
@@ -104,6 +127,7 @@ def _build(args: argparse.Namespace):
         problems = params.load_file(args.params)
         if problems:
             raise ValueError(f"{args.params}: " + "; ".join(problems))
+    params.set("MAV_SYS_ID", system_id)  # the parameter says what the link speaks as
     home = Home(*args.home) if args.home else Home()
     vehicle = FlightVehicle(Simulation(scenario=scenario, params=params, seed=args.seed, home=home))
     vehicle.step()  # the first step compiles the numerical kernels
@@ -142,9 +166,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         api, gcs = (link.describe() for link in links)
         signed = "signed" if signing.key is not None else "unsigned"
-        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}; {signed}", flush=True)
+        system_id = _system_id(args)
+        print(f"vehicle-sim: booting system {system_id}; api link {api}, gcs link {gcs}; {signed}", flush=True)
         try:
-            vehicle = boot(links, lambda: _build(args), stop, signing=signing)
+            vehicle = boot(links, lambda: _build(args, system_id), stop, signing=signing, system_id=system_id)
         except BootFailed as exc:
             print(f"vehicle-sim run: cannot build the vehicle: {exc}", file=sys.stderr)
             return 1
@@ -153,7 +178,7 @@ def run(args: argparse.Namespace) -> int:
         from vehicle_sim.mavlink.runner import Runner, SimulationFailed
         from vehicle_sim.mavlink.streams import LinkKind
 
-        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing)
+        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing, system_id)
         try:
             runner.run(stop)
         except SimulationFailed as exc:

@@ -84,6 +84,7 @@ class GroundnavApp(App[None]):
         Binding("f3,3", "show_pane('health')", "Health", key_display="3"),
         Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
+        Binding("f5", "next_vehicle", "Next vehicle", key_display="F5"),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
     ]
@@ -266,6 +267,12 @@ class GroundnavApp(App[None]):
             self.health.query_one("#health-left").focus()
         else:
             self.switcher.query_one(f"#{name}").focus()
+
+    def action_next_vehicle(self) -> None:
+        """Follow the next vehicle heard; the status line names it."""
+        outcome = self.session.next_vehicle()
+        self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
+        self.poll()
 
     def action_command_line(self) -> None:
         """Open the `:` command line."""

@@ -74,6 +74,14 @@ def _whole(seconds: float) -> float:
     return float(math.floor(seconds)) if math.isfinite(seconds) else seconds
 
 
+#: What the session keeps per vehicle: parked while another vehicle is followed
+#: (`LiveSession.next_vehicle`), so each keeps its own parameters, mission, track and log.
+_PER_VEHICLE = (
+    "_params", "_params_expected", "_params_tuple", "_log", "_log_total", "_last_text",
+    "_armed_since_s", "_flight_time_s", "_mission", "_track",
+)  # fmt: skip
+
+
 def _thin(values: list, n: int) -> list:
     if len(values) <= n:
         return values
@@ -105,6 +113,8 @@ class LiveSession:
         self._flight_time_s = 0.0
         self._mission: Mission | None = None
         self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_KEEP)
+        self._fresh = {name: getattr(self, name) for name in _PER_VEHICLE}
+        self._parked: dict[int, dict[str, Any]] = {}
         self._workers: list[threading.Thread] = []
         #: Log times are shown as seconds since the session started (link clock).
         self._t0_s = station.link.now_s()
@@ -126,12 +136,27 @@ class LiveSession:
             value, is_int = decode_value(msg)
             view = ParamView(param_name(msg), value, is_int)
             with self._lock:
+                if msg.get_srcSystem() != self._sysid and self._sysid is not None:
+                    self._store_parked(msg.get_srcSystem(), view, int(msg.param_count))
+                    return
                 self._params[view.name] = view
                 self._params_expected = int(msg.param_count)
                 self._params_tuple = ()
         elif kind == "STATUSTEXT" and msg.severity <= URGENT_SEVERITY:
             text = msg.text.decode("utf-8", "replace") if isinstance(msg.text, bytes) else str(msg.text)
             self._post(UrgentEvent("", LogLine(now_s - self._t0_s, int(msg.severity), text.rstrip("\x00"))))
+
+    def _store_parked(self, sysid: int, view: ParamView, expected: int) -> None:
+        """A parameter of a vehicle not followed now: into its parked state (lock held)."""
+        state = self._parked.setdefault(sysid, self._new_state())
+        state["_params"][view.name] = view
+        state["_params_expected"] = expected
+        state["_params_tuple"] = ()
+
+    def _new_state(self) -> dict[str, Any]:
+        state = dict(self._fresh)
+        state.update(_params={}, _log=deque(maxlen=LOG_KEEP), _track=deque(maxlen=TRACK_KEEP))
+        return state
 
     def _post(self, event: UrgentEvent) -> None:
         handler = self._urgent
@@ -152,6 +177,32 @@ class LiveSession:
             if vehicles:
                 self._sysid = vehicles[0]
         return self._sysid
+
+    def vehicles(self) -> list[int]:
+        """System ids of every vehicle heard, ascending."""
+        return sorted(self.station.telemetry.vehicles())
+
+    def next_vehicle(self) -> Outcome:
+        """Follow the next vehicle heard (by system id, wrapping round); each keeps its own state."""
+        vehicles = self.vehicles()
+        current = self.sysid
+        if current is None:
+            return Outcome(False, "no vehicle heard yet")
+        later = [v for v in vehicles if v > current]
+        return self.select_vehicle(later[0] if later else vehicles[0])
+
+    def select_vehicle(self, sysid: int) -> Outcome:
+        """Follow vehicle ``sysid``: park what the session holds for the one followed now."""
+        if sysid not in self.vehicles():
+            return Outcome(False, f"vehicle {sysid} not heard")
+        with self._lock:
+            if sysid != self._sysid:
+                if self._sysid is not None:
+                    self._parked[self._sysid] = {name: getattr(self, name) for name in _PER_VEHICLE}
+                for name, value in (self._parked.pop(sysid, None) or self._new_state()).items():
+                    setattr(self, name, value)
+                self._sysid = sysid
+        return Outcome(True, f"following vehicle {sysid} ({len(self.vehicles())} heard)")
 
     def snapshot(self) -> Snapshot:
         """Decode the telemetry into the screens' views."""
@@ -180,6 +231,8 @@ class LiveSession:
             flight_time_s=_whole(self._flight_time_s),
             booting=snap.booting,
             signing=snap.signing,
+            sysid=sysid,
+            vehicles=len(self.vehicles()),
         )
         self._collect_texts(snap)
         return Snapshot(

@@ -67,6 +67,9 @@ class Session(Protocol):
     def set_param(self, name: str, value: float, done: DoneCallback) -> None:
         """Set a parameter; done reports the vehicle's PARAM_VALUE echo."""
 
+    def next_vehicle(self) -> Outcome:
+        """Follow the next vehicle heard (by system id, wrapping round)."""
+
     def close(self) -> None:
         """Stop the link and every thread the session started."""
 
@@ -96,6 +99,10 @@ class OfflineSession:
     def set_param(self, name: str, value: float, done: DoneCallback) -> None:
         """Refuse: no vehicle."""
         done(Outcome(False, NOT_CONNECTED))
+
+    def next_vehicle(self) -> Outcome:
+        """Refuse: no vehicle."""
+        return Outcome(False, NOT_CONNECTED)
 
     def close(self) -> None:
         """Nothing to stop."""

@@ -51,6 +51,9 @@ class StatusView:
     #: The vehicle is still starting (HEARTBEAT MAV_STATE_BOOT): nothing else in the view means anything yet.
     booting: bool = False
     signing: str = "UNSIGNED"  # "signed" | "UNSIGNED" | "signed: no key" (groundnav.link.signing)
+    #: The vehicle followed and how many are heard: the line names it when there are several.
+    sysid: int = 0
+    vehicles: int = 0
 
 
 @dataclass(frozen=True)

@@ -22,9 +22,10 @@ class Harness:
         links: Sequence[LinkKind] = (LinkKind.API, LinkKind.GCS),
         signing: SigningPolicy | None = None,
         trusted: Sequence[bool] | None = None,
+        system_id: int = 1,
     ) -> None:
         self.vehicle = ScriptedVehicle()
-        self.endpoint = Endpoint(self.vehicle, links, signing, trusted)
+        self.endpoint = Endpoint(self.vehicle, links, signing, trusted, system_id)
         self.now_s = 0.0
         self.client = Encoder(CLIENT_SYS, CLIENT_COMP)
         self._decoders = [Decoder() for _ in links]

@@ -14,6 +14,7 @@ from collections.abc import Callable, Sequence
 from typing import TypeVar
 
 from vehicle_sim.mavlink.heartbeat import build_boot_heartbeat
+from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID
 from vehicle_sim.mavlink.signing import SigningPolicy
 from vehicle_sim.mavlink.transport import Link
 from vehicle_sim.mavlink.wire import Decoder, Encoder
@@ -31,6 +32,7 @@ def boot(
     stop: threading.Event,
     period_s: float = 1.0,
     signing: SigningPolicy | None = None,
+    system_id: int = DEFAULT_SYSTEM_ID,
 ) -> T | None:
     """Build the vehicle in a worker thread while heartbeating MAV_STATE_BOOT.
 
@@ -40,6 +42,7 @@ def boot(
         stop: set to abandon booting.
         period_s: heartbeat period, s.
         signing: signs the heartbeats when it holds a key.
+        system_id: the system id the heartbeats carry.
 
     Returns:
         The vehicle, or None if ``stop`` was set first.
@@ -57,7 +60,7 @@ def boot(
 
     worker = threading.Thread(target=work, name="vehicle-build", daemon=True)
     worker.start()
-    encoders = [Encoder(1, 1) for _ in links]
+    encoders = [Encoder(system_id, 1) for _ in links]
     if signing is not None:
         for link_id, encoder in enumerate(encoders):
             encoder.set_signing(signing.key, link_id, signing.now_ticks)

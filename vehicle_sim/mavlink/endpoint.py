@@ -29,7 +29,7 @@ from vehicle_sim.mavlink.metadata import ftp_files
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
-from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Out, Sender, addressed_to_us
+from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID, Out, Sender, addressed_to_us
 from vehicle_sim.mavlink.signing import Drop, SigningPolicy, is_signed
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
@@ -99,6 +99,7 @@ class Endpoint:
         signing: the signing policy (default: no key, Unix wall clock).
         trusted: per link, whether only this machine can reach it (where an
             unsigned SETUP_SIGNING may install the first key); default none.
+        system_id: our MAVLink system id (MAV_SYS_ID): what we send as and answer to.
     """
 
     def __init__(
@@ -107,8 +108,10 @@ class Endpoint:
         link_kinds: Sequence[LinkKind],
         signing: SigningPolicy | None = None,
         trusted: Sequence[bool] | None = None,
+        system_id: int = DEFAULT_SYSTEM_ID,
     ) -> None:
         self.vehicle = vehicle
+        self.system_id = system_id
         self.stats = EndpointStats()
         n = len(link_kinds)
         self.signing = signing if signing is not None else SigningPolicy(None, time.time)
@@ -116,7 +119,7 @@ class Endpoint:
         self._reported: set[Drop] = set()
         self._decoders = [Decoder() for _ in range(n)]
         self._streams: dict[tuple[int, int], Decoder] = {}
-        self._encoders = [Encoder(OWN_SYSTEM_ID, 1) for _ in range(n)]
+        self._encoders = [Encoder(system_id, 1) for _ in range(n)]
         self._apply_key()
         self._schedulers = {i: StreamScheduler(kind) for i, kind in enumerate(link_kinds)}
         self._budget = RequestBudget()
@@ -228,7 +231,7 @@ class Endpoint:
             self._refuse(msg, refused)
             return False
         sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent(), peer)
-        if sender.system_id == OWN_SYSTEM_ID:
+        if sender.system_id == self.system_id:
             self.stats.own_echo += 1
             return False
         kind = msg.get_type()
@@ -236,7 +239,7 @@ class Endpoint:
             extra = _MISSION_EXTRA_COMPONENTS if kind in _MISSION_TYPES else ()
             broadcast_ok = kind == "COMMAND_LONG" and msg.command in _BROADCAST_COMMANDS
             target_component = getattr(msg, "target_component", 0)
-            if not addressed_to_us(msg.target_system, target_component, extra, broadcast_ok):
+            if not addressed_to_us(self.system_id, msg.target_system, target_component, extra, broadcast_ok):
                 self.stats.wrong_target += 1
                 return True
         if kind in _REQUESTS:
@@ -287,7 +290,7 @@ class Endpoint:
 
     def _on_set_mode(self, msg: Message) -> None:
         """SET_MODE (legacy, no ACK): the custom mode packs PX4 main/sub."""
-        if msg.target_system != OWN_SYSTEM_ID:
+        if msg.target_system != self.system_id:
             self.stats.wrong_target += 1
             return
         if msg.base_mode & mav.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:

@@ -10,7 +10,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 from vehicle_sim.mavlink.px4_modes import base_mode
-from vehicle_sim.mavlink.routing import OWN_SYSTEM_ID, Sender
+from vehicle_sim.mavlink.routing import Sender
 from vehicle_sim.mavlink.wire import Message, mav
 
 if TYPE_CHECKING:  # the boot path imports this module before anything heavy
@@ -80,8 +80,8 @@ class HeartbeatService:
         return build_heartbeat(snap)
 
     def on_heartbeat(self, msg: Message, sender: Sender, now_s: float) -> None:
-        """Note a received HEARTBEAT (only ground stations count)."""
-        if msg.type == mav.MAV_TYPE_GCS and sender.system_id != OWN_SYSTEM_ID:
+        """Note a received HEARTBEAT (only ground stations count; the endpoint drops our own echo)."""
+        if msg.type == mav.MAV_TYPE_GCS:
             self._last_gcs_s = now_s
 
     def gcs_silence_s(self, now_s: float) -> float | None:

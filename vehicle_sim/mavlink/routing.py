@@ -7,8 +7,9 @@ from dataclasses import dataclass
 
 from vehicle_sim.mavlink.wire import Message
 
-#: Our MAVLink identity: system 1, MAV_COMP_ID_AUTOPILOT1.
-OWN_SYSTEM_ID = 1
+#: Our MAVLink identity: system 1 unless told otherwise (``vehicle-sim run --sysid``,
+#: MAV_SYS_ID), component MAV_COMP_ID_AUTOPILOT1.
+DEFAULT_SYSTEM_ID = 1
 OWN_COMPONENT_ID = 1
 
 
@@ -53,6 +54,7 @@ def reply(msg: Message, to: Sender) -> Out:
 
 
 def addressed_to_us(
+    own_system: int,
     target_system: int,
     target_component: int,
     extra_components: tuple[int, ...] = (),
@@ -60,12 +62,12 @@ def addressed_to_us(
 ) -> bool:
     """True when a targeted message is for this autopilot, by PX4's rules.
 
-    The system must be ours (0, "everyone", only where ``broadcast_ok``: PX4
+    The system must be ``own_system`` (0, "everyone", only where ``broadcast_ok``: PX4
     accepts it for a few capability requests); the component ours, 0 or one
     of ``extra_components``. A short payload is zero-filled by the parser, so
     refusing system 0 elsewhere also keeps truncated frames from commanding.
     """
-    system_ok = target_system == OWN_SYSTEM_ID or (broadcast_ok and target_system == 0)
+    system_ok = target_system == own_system or (broadcast_ok and target_system == 0)
     return system_ok and (
         target_component in (0, OWN_COMPONENT_ID) or target_component in extra_components
     )

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 from typing import Protocol, TextIO
 
 from vehicle_sim.mavlink.endpoint import Endpoint
+from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID
 from vehicle_sim.mavlink.signing import SigningPolicy
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.transport import Link
@@ -63,6 +64,7 @@ class Runner:
         speed: simulation seconds per wall second.
         out: where the ready line and status lines go.
         signing: the signing policy (None: no key).
+        system_id: the vehicle's MAVLink system id (``--sysid``, MAV_SYS_ID).
     """
 
     def __init__(
@@ -73,10 +75,11 @@ class Runner:
         speed: float,
         out: TextIO,
         signing: SigningPolicy | None = None,
+        system_id: int = DEFAULT_SYSTEM_ID,
     ) -> None:
         self.vehicle = vehicle
         self.links = list(links)
-        self.endpoint = Endpoint(vehicle, kinds, signing, [link.trusted for link in links])
+        self.endpoint = Endpoint(vehicle, kinds, signing, [link.trusted for link in links], system_id)
         self.speed = speed
         self.out = out
         self._sock_link: dict[socket.socket, int] = {}

@@ -53,7 +53,9 @@ def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, st
     wp = f"WP {v.wp_current}/{v.wp_total} {_num(v.wp_dist_m, '.0f', 'm')}" if v.wp_total > 0 and v.wp_current >= 0 else "WP -"
     signed = (v.signing, "green" if v.signing == "signed" else "bold yellow")
     signing = [signed] if v.link_state == LINK_OK and sign else []
+    which = [(f"SYS {v.sysid}" + ("" if short else f" of {v.vehicles}"), "bold cyan")] if v.vehicles > 1 else []
     return [
+        *which,
         link,
         *signing,
         (v.mode, "bold"),

@@ -22,6 +22,7 @@ class ScriptedSession:
         self.download_result: Mission | None = None
         self.urgent: Callable[[UrgentEvent], None] | None = None
         self.closed = False
+        self.vehicle_switches = 0
 
     def snapshot(self) -> Snapshot:
         return self.snap
@@ -46,6 +47,10 @@ class ScriptedSession:
     def set_param(self, name: str, value: float, done: DoneCallback) -> None:
         self.param_sets.append((name, value))
         done(self.outcome)
+
+    def next_vehicle(self) -> Outcome:
+        self.vehicle_switches += 1
+        return Outcome(True, f"following vehicle {self.vehicle_switches + 1}")
 
     def close(self) -> None:
         self.closed = True

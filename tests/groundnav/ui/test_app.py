@@ -224,3 +224,13 @@ async def test_the_quit_dialog_names_the_vehicles_link_loss_action_when_its_para
         await pilot.pause(0.15)
         await pilot.press("ctrl+q")
         assert "then returns to launch after 10 s (NAV_DLL_ACT 2)" in app.screen.detail
+
+
+async def test_f5_follows_the_next_vehicle_and_logs_which():
+    session = ScriptedSession(linked())
+    app = GroundnavApp(session=session)
+    async with app.run_test(size=SIZE) as pilot:
+        await pilot.press("f5")
+        await pilot.pause()
+        assert session.vehicle_switches == 1
+        assert any("following vehicle 2" in line.text for line in app.messages_log.lines)
