@@ -84,7 +84,7 @@ class GroundnavApp(App[None]):
         Binding("f3,3", "show_pane('health')", "Health", key_display="3"),
         Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
-        Binding("f5", "next_vehicle", "Next vehicle", key_display="F5"),
+        Binding("f5", "next_vehicle", "Next vehicle", key_display="F5", show=False),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
     ]
