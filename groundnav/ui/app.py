@@ -129,6 +129,8 @@ class GroundnavApp(App[None]):
         self._last_link_state = ""
         self._pane_changed = True
         self._poll_failed = False
+        #: (sysid, sync count) of the vehicle mission last offered to the planner (sync on connect).
+        self._offered: tuple[int, int] = (0, 0)
 
     def compose(self) -> ComposeResult:
         """Status line and banner on top, the screens, the command line, the key hints (nothing overlaps)."""
@@ -207,6 +209,9 @@ class GroundnavApp(App[None]):
             if new > 0:
                 self.messages_log.add(snap.messages[-new:])
                 self._messages_seen = snap.message_count
+            if snap.vehicle_mission_seq and (snap.status.sysid, snap.vehicle_mission_seq) != self._offered:
+                self._offered = (snap.status.sysid, snap.vehicle_mission_seq)
+                self.plan.offer_vehicle_mission(snap.status.sysid, snap.vehicle_mission)
             if current == "fly":
                 self.fly.show(snap, self._fly_map(snap) if slow or self._pane_changed else None)
             elif current == "plan":

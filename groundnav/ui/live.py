@@ -20,7 +20,7 @@ from groundnav.config import Config
 from groundnav.link import messages as mav
 from groundnav.link.monitor import LinkEvent, LinkEventKind
 from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
-from groundnav.model.mission import Mission, MissionItem
+from groundnav.model.mission import Mission, MissionItem, MissionType
 from groundnav.model.telemetry import VehicleSnapshot
 from groundnav.protocol import command as cmd
 from groundnav.protocol.mission import MissionClear, MissionDownload, MissionSetCurrent, MissionUpload
@@ -78,8 +78,12 @@ def _whole(seconds: float) -> float:
 #: (`LiveSession.next_vehicle`), so each keeps its own parameters, mission, track and log.
 _PER_VEHICLE = (
     "_params", "_params_expected", "_params_tuple", "_log", "_log_total", "_last_text",
-    "_armed_since_s", "_flight_time_s", "_mission", "_track",
+    "_armed_since_s", "_flight_time_s", "_mission", "_track", "_synced", "_synced_seq",
 )  # fmt: skip
+#: What is downloaded when a vehicle is first heard (sync on connect), one transfer per
+#: mission type. Only the mission so far: fence and rally join it, each with its own
+#: Snapshot field beside `vehicle_mission`, when the planner holds them.
+SYNC_MISSION_TYPES = (MissionType.MISSION,)
 
 
 def _thin(values: list, n: int) -> list:
@@ -113,6 +117,8 @@ class LiveSession:
         self._flight_time_s = 0.0
         self._mission: Mission | None = None
         self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_KEEP)
+        self._synced: Mission | None = None
+        self._synced_seq = 0
         self._fresh = {name: getattr(self, name) for name in _PER_VEHICLE}
         self._parked: dict[int, dict[str, Any]] = {}
         self._workers: list[threading.Thread] = []
@@ -129,6 +135,35 @@ class LiveSession:
         state = LINK_LOST if event.kind is LinkEventKind.LOST else LINK_OK
         severity = SEV_CRITICAL if event.kind is LinkEventKind.LOST else SEV_NOTICE
         self._post(UrgentEvent(state, LogLine(event.t_s - self._t0_s, severity, event.describe())))
+        if event.kind is LinkEventKind.FOUND:
+            sysid = event.sysid
+            threading.Thread(target=lambda: self._sync(sysid), daemon=True, name="groundnav-sync").start()
+
+    def _sync(self, sysid: int) -> None:
+        """Download what a vehicle just heard holds (worker thread), one transfer per mission type."""
+        link = self.config.link
+        for mission_type in SYNC_MISSION_TYPES:
+            machine = MissionDownload(sysid, 1, mission_type=mission_type, own_system=link.source_system,
+                                      own_component=link.source_component)  # fmt: skip
+            try:
+                result = self._run(machine, timeout_s=60.0)
+            except Exception as exc:  # noqa: BLE001 - reported, never raised
+                result = exc
+            with self._lock:
+                state = self._state_of(sysid)
+                if getattr(result, "ok", False):
+                    mission = Mission(items=machine.items)
+                    state["_synced"] = mission  # the planner is offered it (`Snapshot.vehicle_mission`)
+                    state["_synced_seq"] += 1
+                    if state["_mission"] is None:
+                        state["_mission"] = mission
+                else:  # a warning in that vehicle's log, not an alarm
+                    state["_log"].append(LogLine(self.station.link.now_s() - self._t0_s, 4, f"mission not synced: {result}"))
+                    state["_log_total"] += 1
+
+    def _state_of(self, sysid: int) -> dict[str, Any]:
+        """The per-vehicle attributes of ``sysid``: ours when followed, else its parked set (lock held)."""
+        return self.__dict__ if sysid == self.sysid else self._parked.setdefault(sysid, self._new_state())
 
     def _on_message(self, msg: Any, now_s: float) -> None:
         kind = msg.get_type()
@@ -148,7 +183,7 @@ class LiveSession:
 
     def _store_parked(self, sysid: int, view: ParamView, expected: int) -> None:
         """A parameter of a vehicle not followed now: into its parked state (lock held)."""
-        state = self._parked.setdefault(sysid, self._new_state())
+        state = self._state_of(sysid)
         state["_params"][view.name] = view
         state["_params_expected"] = expected
         state["_params_tuple"] = ()
@@ -253,6 +288,8 @@ class LiveSession:
             messages=tuple(self._log),
             params=self._param_views(),
             params_expected=self._params_expected,
+            vehicle_mission=self._synced,
+            vehicle_mission_seq=self._synced_seq,
         )
 
     def _track_flight_time(self, snap: VehicleSnapshot) -> None:

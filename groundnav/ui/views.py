@@ -169,3 +169,7 @@ class Snapshot:
     messages: tuple[LogLine, ...] = ()
     params: tuple[ParamView, ...] = ()
     params_expected: int = 0
+    #: The followed vehicle's mission as downloaded when it was first heard (a `Mission`),
+    #: and a count that changes with each such download, so the planner offers it once.
+    vehicle_mission: object | None = None
+    vehicle_mission_seq: int = 0

@@ -243,6 +243,36 @@ class PlanPane(Vertical):
         self.range_anchor = None
         self.refresh_view()
 
+    def offer_vehicle_mission(self, sysid: int, mission: Mission) -> None:
+        """Show the mission a vehicle was found holding (sync on connect).
+
+        An empty planner takes it at once; a plan with items of its own (saved or not) is
+        replaced only when the user says yes; an empty vehicle mission replaces nothing.
+        """
+        if mission.items == self.editor.items:
+            self.vehicle_confirmed(mission.items, "download")
+            return
+        if not mission.items:
+            return
+        home = self.editor.mission.planned_home
+
+        def load(yes: bool = True) -> None:
+            if not yes:
+                self.app.log_note(f"vehicle {sysid}'s {len(mission.items)}-item mission not loaded; ctrl+r downloads it", 6)
+                return
+            self.vehicle_items, self.vehicle_items_by = mission.items, "download"
+            self.set_mission(Mission(items=mission.items, planned_home=home), None, dirty=True)
+            self.app.log_note(f"vehicle {sysid} holds a {len(mission.items)}-item mission: loaded into the planner", 6)
+
+        if not self.editor.items:
+            load()
+            return
+        what = self.discard_question() or f"the plan's {len(self.editor.items)} items"
+        self.app.push_screen(
+            ConfirmDialog(f"Vehicle {sysid} holds a {len(mission.items)}-item mission: load it, replacing {what}",
+                          "n keeps the plan (ctrl+r downloads the vehicle's later)."),
+            load)  # fmt: skip
+
     def open_path(self, path: Path) -> bool:
         """Load a mission file into the planner; errors go to the error line."""
         try:
