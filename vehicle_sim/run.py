@@ -54,6 +54,12 @@ def _speed(text: str) -> float:
     return value
 
 
+def _sysid(text: str) -> int:
+    if not text.isdigit() or not 1 <= int(text) <= 250:
+        raise argparse.ArgumentTypeError(f"--sysid {text!r}: expected a MAVLink system id 1..250")
+    return int(text)
+
+
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``run`` subcommand."""
     p = sub.add_parser(
@@ -65,13 +71,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="ground-station link, NORMAL stream rates (default %(default)s)")
     p.add_argument("--api", default="udpout:127.0.0.1:14540", metavar="URL",
                    help="API link (MAVSDK), ONBOARD stream rates (default %(default)s); "
-                        "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT")  # fmt: skip
+                        "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, "
+                        "serial:DEVICE[:BAUD] or DEVICE[,BAUD] (a telemetry radio; baud default 57600)")  # fmt: skip
     p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
                    help="simulate X times faster than real time (default 1)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
                    help="launch site, degrees and m AMSL (default the paper's, 32.06,118.79,20)")
     p.add_argument("--wind", type=_wind, default=None, metavar="SPEED[,FROM_DEG]",
                    help="mean wind, m/s, blowing from FROM_DEG (default 45); overrides the scenario's")
+    p.add_argument("--sysid", type=_sysid, default=None, metavar="N",
+                   help="MAVLink system id 1..250, as MAV_SYS_ID (default the --params file's MAV_SYS_ID, else 1); "
+                        "give each vehicle its own to fly several from one ground station")  # fmt: skip
     p.add_argument("--seed", type=int, default=0, help="the world's random seed (default 0)")
     p.add_argument("--scenario", type=Path, default=None, metavar="FILE",
                    help="scenario TOML: wind and scheduled faults")
@@ -82,7 +92,21 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(func=run)
 
 
-def _build(args: argparse.Namespace):
+def _system_id(args: argparse.Namespace) -> int:
+    """``--sysid``, else the parameter file's MAV_SYS_ID, else 1 (read before boot: the boot
+    heartbeat already carries it)."""
+    if args.sysid is not None:
+        return args.sysid
+    if args.params:
+        from vehicle_sim.autopilot.params import ParamStore
+
+        params = ParamStore()
+        if not params.load_file(args.params):
+            return int(params["MAV_SYS_ID"])
+    return 1
+
+
+def _build(args: argparse.Namespace, system_id: int):
     """Construct and warm up the closed loop (runs in the boot worker thread)."""
     from vehicle_sim.autopilot.params import ParamStore
     from vehicle_sim.geodesy import Home
@@ -105,6 +129,7 @@ def _build(args: argparse.Namespace):
         problems = params.load_file(args.params)
         if problems:
             raise ValueError(f"{args.params}: " + "; ".join(problems))
+    params.set("MAV_SYS_ID", system_id)  # the parameter says what the link speaks as
     home = Home(*args.home) if args.home else Home()
     vehicle = FlightVehicle(Simulation(scenario=scenario, params=params, seed=args.seed, home=home))
     vehicle.step()  # the first step compiles the numerical kernels
@@ -148,11 +173,12 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:
-        api, gcs = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
+        api, gcs = (link.describe() for link in links)
         signed = "signed" if signing.key is not None else "unsigned"
-        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}; {signed}", flush=True)
+        system_id = _system_id(args)
+        print(f"vehicle-sim: booting system {system_id}; api link {api}, gcs link {gcs}; {signed}", flush=True)
         try:
-            vehicle = boot(links, lambda: _build(args), stop, signing=signing)
+            vehicle = boot(links, lambda: _build(args, system_id), stop, signing=signing, system_id=system_id)
         except BootFailed as exc:
             print(f"vehicle-sim run: cannot build the vehicle: {exc}", file=sys.stderr)
             return 1
@@ -161,7 +187,7 @@ def run(args: argparse.Namespace) -> int:
         from vehicle_sim.mavlink.runner import Runner, SimulationFailed
         from vehicle_sim.mavlink.streams import LinkKind
 
-        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing)
+        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing, system_id)
         try:
             runner.run(stop)
         except SimulationFailed as exc:

@@ -84,6 +84,7 @@ class GroundnavApp(App[None]):
         Binding("f3,3", "show_pane('health')", "Health", key_display="3"),
         Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
+        Binding("f5", "next_vehicle", "Next vehicle", key_display="F5", show=False),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
     ]
@@ -128,6 +129,8 @@ class GroundnavApp(App[None]):
         self._last_link_state = ""
         self._pane_changed = True
         self._poll_failed = False
+        #: (sysid, sync count) of the vehicle mission last offered to the planner (sync on connect).
+        self._offered: tuple[int, int] = (0, 0)
 
     def compose(self) -> ComposeResult:
         """Status line and banner on top, the screens, the command line, the key hints (nothing overlaps)."""
@@ -206,6 +209,9 @@ class GroundnavApp(App[None]):
             if new > 0:
                 self.messages_log.add(snap.messages[-new:])
                 self._messages_seen = snap.message_count
+            if snap.vehicle_mission_seq and (snap.status.sysid, snap.vehicle_mission_seq) != self._offered:
+                self._offered = (snap.status.sysid, snap.vehicle_mission_seq)
+                self.plan.offer_vehicle_mission(snap.status.sysid, snap.vehicle_mission)
             if current == "fly":
                 self.fly.show(snap, self._fly_map(snap) if slow or self._pane_changed else None)
             elif current == "plan":
@@ -266,6 +272,12 @@ class GroundnavApp(App[None]):
             self.health.query_one("#health-left").focus()
         else:
             self.switcher.query_one(f"#{name}").focus()
+
+    def action_next_vehicle(self) -> None:
+        """Follow the next vehicle heard; the status line names it."""
+        outcome = self.session.next_vehicle()
+        self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
+        self.poll()
 
     def action_command_line(self) -> None:
         """Open the `:` command line."""

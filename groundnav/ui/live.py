@@ -81,6 +81,16 @@ def _whole(seconds: float) -> float:
     return float(math.floor(seconds)) if math.isfinite(seconds) else seconds
 
 
+#: What the session keeps per vehicle: parked while another vehicle is followed
+#: (`LiveSession.next_vehicle`), so each keeps its own parameters, mission, track and log.
+_PER_VEHICLE = (
+    "_params", "_params_expected", "_params_tuple", "_log", "_log_total", "_last_text",
+    "_armed_since_s", "_flight_time_s", "_mission", "_track", "_synced", "_synced_seq",
+)  # fmt: skip
+#: What is downloaded when a vehicle is first heard (sync on connect), one transfer per
+#: mission type, and offered to the planner as one plan.
+SYNC_MISSION_TYPES = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+
 def _thin(values: list, n: int) -> list:
     if len(values) <= n:
         return values
@@ -115,6 +125,10 @@ class LiveSession:
         self._flight_time_s = 0.0
         self._mission: Mission | None = None
         self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_KEEP)
+        self._synced: Mission | None = None
+        self._synced_seq = 0
+        self._fresh = {name: getattr(self, name) for name in _PER_VEHICLE}
+        self._parked: dict[int, dict[str, Any]] = {}
         self._workers: list[threading.Thread] = []
         #: Log times are shown as seconds since the session started (link clock).
         self._t0_s = station.link.now_s()
@@ -129,6 +143,45 @@ class LiveSession:
         state = LINK_LOST if event.kind is LinkEventKind.LOST else LINK_OK
         severity = SEV_CRITICAL if event.kind is LinkEventKind.LOST else SEV_NOTICE
         self._post(UrgentEvent(state, LogLine(event.t_s - self._t0_s, severity, event.describe())))
+        if event.kind is LinkEventKind.FOUND:
+            sysid = event.sysid
+            threading.Thread(target=lambda: self._sync(sysid), daemon=True, name="groundnav-sync").start()
+
+    def _sync(self, sysid: int) -> None:
+        """Download what a vehicle just heard holds (worker thread): mission, fence and rally, one plan."""
+        link = self.config.link
+        lists: list[tuple[MissionItem, ...]] = []
+        result: Any = None
+        for mission_type in SYNC_MISSION_TYPES:
+            machine = MissionDownload(sysid, 1, mission_type=mission_type, own_system=link.source_system,
+                                      own_component=link.source_component)  # fmt: skip
+            try:
+                result = self._run(machine, timeout_s=60.0)
+            except Exception as exc:  # noqa: BLE001 - reported, never raised
+                result = exc
+            if not getattr(result, "ok", False):
+                break
+            lists.append(machine.items)
+        mission = None
+        if len(lists) == len(SYNC_MISSION_TYPES):
+            try:
+                mission = plan_from_lists(*lists)
+            except ValueError as exc:  # a malformed fence or rally list on the vehicle
+                result = exc
+        with self._lock:
+            state = self._state_of(sysid)
+            if mission is not None:
+                state["_synced"] = mission  # the planner is offered it (`Snapshot.vehicle_mission`)
+                state["_synced_seq"] += 1
+                if state["_mission"] is None:
+                    state["_mission"] = mission
+            else:  # a warning in that vehicle's log, not an alarm
+                state["_log"].append(LogLine(self.station.link.now_s() - self._t0_s, 4, f"mission not synced: {result}"))
+                state["_log_total"] += 1
+
+    def _state_of(self, sysid: int) -> dict[str, Any]:
+        """The per-vehicle attributes of ``sysid``: ours when followed, else its parked set (lock held)."""
+        return self.__dict__ if sysid == self.sysid else self._parked.setdefault(sysid, self._new_state())
 
     def _on_message(self, msg: Any, now_s: float) -> None:
         kind = msg.get_type()
@@ -138,12 +191,27 @@ class LiveSession:
             if view.name == HASH_CHECK:  # the table's hash, not a parameter
                 return
             with self._lock:
+                if msg.get_srcSystem() != self._sysid and self._sysid is not None:
+                    self._store_parked(msg.get_srcSystem(), view, int(msg.param_count))
+                    return
                 self._params[view.name] = view
                 self._params_expected = int(msg.param_count)
                 self._params_tuple = ()
         elif kind == "STATUSTEXT" and msg.severity <= URGENT_SEVERITY:
             text = msg.text.decode("utf-8", "replace") if isinstance(msg.text, bytes) else str(msg.text)
             self._post(UrgentEvent("", LogLine(now_s - self._t0_s, int(msg.severity), text.rstrip("\x00"))))
+
+    def _store_parked(self, sysid: int, view: ParamView, expected: int) -> None:
+        """A parameter of a vehicle not followed now: into its parked state (lock held)."""
+        state = self._state_of(sysid)
+        state["_params"][view.name] = view
+        state["_params_expected"] = expected
+        state["_params_tuple"] = ()
+
+    def _new_state(self) -> dict[str, Any]:
+        state = dict(self._fresh)
+        state.update(_params={}, _log=deque(maxlen=LOG_KEEP), _track=deque(maxlen=TRACK_KEEP))
+        return state
 
     def _post(self, event: UrgentEvent) -> None:
         handler = self._urgent
@@ -164,6 +232,32 @@ class LiveSession:
             if vehicles:
                 self._sysid = vehicles[0]
         return self._sysid
+
+    def vehicles(self) -> list[int]:
+        """System ids of every vehicle heard, ascending."""
+        return sorted(self.station.telemetry.vehicles())
+
+    def next_vehicle(self) -> Outcome:
+        """Follow the next vehicle heard (by system id, wrapping round); each keeps its own state."""
+        vehicles = self.vehicles()
+        current = self.sysid
+        if current is None:
+            return Outcome(False, "no vehicle heard yet")
+        later = [v for v in vehicles if v > current]
+        return self.select_vehicle(later[0] if later else vehicles[0])
+
+    def select_vehicle(self, sysid: int) -> Outcome:
+        """Follow vehicle ``sysid``: park what the session holds for the one followed now."""
+        if sysid not in self.vehicles():
+            return Outcome(False, f"vehicle {sysid} not heard")
+        with self._lock:
+            if sysid != self._sysid:
+                if self._sysid is not None:
+                    self._parked[self._sysid] = {name: getattr(self, name) for name in _PER_VEHICLE}
+                for name, value in (self._parked.pop(sysid, None) or self._new_state()).items():
+                    setattr(self, name, value)
+                self._sysid = sysid
+        return Outcome(True, f"following vehicle {sysid} ({len(self.vehicles())} heard)")
 
     def snapshot(self) -> Snapshot:
         """Decode the telemetry into the screens' views (and fetch the parameters once a vehicle is heard)."""
@@ -195,6 +289,8 @@ class LiveSession:
             flight_time_s=_whole(self._flight_time_s),
             booting=snap.booting,
             signing=snap.signing,
+            sysid=sysid,
+            vehicles=len(self.vehicles()),
         )
         self._collect_texts(snap)
         return Snapshot(
@@ -215,6 +311,8 @@ class LiveSession:
             messages=tuple(self._log),
             params=self._param_views(),
             params_expected=self._params_expected,
+            vehicle_mission=self._synced,
+            vehicle_mission_seq=self._synced_seq,
         )
 
     def _track_flight_time(self, snap: VehicleSnapshot) -> None:
