@@ -4,7 +4,7 @@ The flight computer sees the world only through these, as a real board sees its
 drivers, so `nav/`, `control/` and `autopilot/` never import `world/`. Real-log
 replay produces the same types.
 
-Conventions (see ../shared/docs/estimator.md section 0): body frame FRD, world
+Conventions (see docs/estimator.md section 0): body frame FRD, world
 frame NED, SI units, magnetic field in gauss. ``t_s`` is the flight computer's
 clock (seconds since boot) at which the sample becomes available to it; for
 every sensor but GPS that is also the time it measured. A GPS sample arrives

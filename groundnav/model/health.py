@@ -1,6 +1,6 @@
 """Health grading: estimator, sensors and vibration turned into green/amber/red plus findings.
 
-Estimator (estimator.md section 4.7): the worst test ratio over ESTIMATOR_STATUS
+Estimator (docs/estimator.md section 4.7): the worst test ratio over ESTIMATOR_STATUS
 and the vehicle's per-source NAMED_VALUE_FLOAT ``<source>_tr`` values sets the
 grade (green < 0.5, amber 0.5 to < 1, red >= 1, thresholds in `HealthConfig`);
 red also when a required solution flag is missing or GPS_GLITCH / ACCEL_ERROR is

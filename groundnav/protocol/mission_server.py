@@ -2,7 +2,7 @@
 
 groundnav uses it as a stand-in vehicle: the mission benchmark and the transfer tests
 run the ground-station state machines against it over lossy or loopback links without
-a simulator. It follows mavlink-interface.md section 4.5: the vehicle owns
+a simulator. It follows docs/mavlink-interface.md ("Mission and parameter services"): the vehicle owns
 retransmission (re-requests every `rerequest_s`), an upload is committed only when the
 last item arrives, a duplicate last item is answered with the ACK again, and a partner
 that goes silent for `idle_timeout_s` is dropped.

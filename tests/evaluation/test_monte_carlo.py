@@ -22,7 +22,7 @@ def _report(seed, estimation=None, mission=None, hover_true=None):
 
 
 def test_mc_band_is_the_estimator_notes_band_and_narrows_with_more_runs():
-    # estimator.md 4.2: M = 20 gives [12.7, 17.5] for 15 states and [2.02, 4.16] for a 3-state block.
+    # docs/estimator.md 4.2: M = 20 gives [12.7, 17.5] for 15 states and [2.02, 4.16] for a 3-state block.
     assert monte_carlo.mc_band(20, 15) == pytest.approx((12.7, 17.5), abs=0.05)
     assert monte_carlo.mc_band(20, 3) == pytest.approx((2.02, 4.16), abs=0.005)
     # One run: the single-run band the per-seed report counts against.

@@ -1,4 +1,4 @@
-"""The stand-in vehicle's mission service behaves like PX4's (mavlink-interface.md 4.5)."""
+"""The stand-in vehicle's mission service behaves like PX4's (docs/mavlink-interface.md, "Mission and parameter services")."""
 
 from __future__ import annotations
 

@@ -3,7 +3,7 @@
 
 Each test runs the real-time `Runner` in a thread (the same loop `vehicle-sim
 run` uses) with the scripted kinematic vehicle, so these check the MAVLink
-behaviour MAVSDK depends on (mavlink-interface.md section 8) independently of
+behaviour MAVSDK depends on (docs/mavlink-interface.md, "What a client sees") independently of
 the flight dynamics.
 """
 

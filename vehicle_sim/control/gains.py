@@ -1,4 +1,4 @@
-"""Controller gains and limits (sensors-and-vehicle.md section 6.2), in physical units.
+"""Controller gains and limits (docs/sensors-and-vehicle.md section 6.2), in physical units.
 
 The flight computer builds one `ControlGains` from the parameter table
 (`autopilot.params`); the compiled kernels take `as_array()` and read it through

@@ -1,7 +1,7 @@
 """Quad-X mixer (PX4 numbering, FRD) with desaturation that keeps roll/pitch before yaw.
 
 Motors: M1 front-right CCW, M2 rear-left CCW, M3 front-left CW, M4 rear-right CW
-(sensors-and-vehicle.md section 6.3). Forward map, per-motor thrusts T_i:
+(docs/sensors-and-vehicle.md section 6.3). Forward map, per-motor thrusts T_i:
 
     T     = T1 + T2 + T3 + T4
     tau_x = a (-T1 + T2 + T3 - T4)

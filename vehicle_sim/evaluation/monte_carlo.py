@@ -1,7 +1,7 @@
 """Monte-Carlo summary of `vehicle-sim eval --seeds`: averaged NEES and the spread over seeds.
 
 One run tells little about filter consistency: a single NEES epoch is a
-chi2(n) draw, so estimator.md 4.2 averages it over M runs and asks the
+chi2(n) draw, so docs/estimator.md 4.2 averages it over M runs and asks the
 average to stay inside ``[chi2_Mn(0.025) / M, chi2_Mn(0.975) / M]``, which
 narrows as M grows. Epochs are aligned by index (the recorder samples at a
 fixed rate from alignment) over the length every run has. The headline
@@ -96,7 +96,7 @@ def epoch_time_spread_s(series: Sequence[NeesSeries]) -> float:
 
 
 def mc_band(runs: int, dof: int) -> tuple[float, float]:
-    """The two-sided 95 % band of an M-run averaged chi2(dof) NEES (estimator.md 4.2).
+    """The two-sided 95 % band of an M-run averaged chi2(dof) NEES (docs/estimator.md 4.2).
 
     Raises:
         ValueError: runs or dof below 1.

@@ -1,4 +1,4 @@
-"""Estimator tuning: one frozen dataclass, validated once (estimator.md 2.5, 3, 4).
+"""Estimator tuning: one frozen dataclass, validated once (docs/estimator.md 2.5, 3, 4).
 
 Filter noise is tuning, not truth: it is larger than the sensor datasheets to
 cover vibration, quantisation and model error. Gates are in standard deviations
@@ -34,7 +34,7 @@ class NavConfig:
     pos_rw_horiz_m_rthz: float = 0.0
     pos_rw_vert_m_rthz: float = 0.0
     yaw_rw_rad_rthz: float = 0.01
-    # Datum errors the 16 states cannot separate (README, NEES; sensors-and-vehicle.md 4.1,
+    # Datum errors the 16 states cannot separate (README, NEES; docs/sensors-and-vehicle.md 4.1,
     # 4.3, 4.4): the GPS Gauss-Markov position bias (u-blox M8 class), the residual
     # magnetometer field after calibration (5-10 mG) and the accelerometer scale factor
     # and misalignment after calibration. The filter runs relative to these datums and

@@ -1,4 +1,4 @@
-"""State buffer for delayed GPS: fuse at the PPS time, then re-propagate (estimator.md 3.3).
+"""State buffer for delayed GPS: fuse at the PPS time, then re-propagate (docs/estimator.md 3.3).
 
 One slot per IMU window holds (t, IMU inputs, the state right after that time
 update, and the measurement updates fused on top of it, as callables). A fix

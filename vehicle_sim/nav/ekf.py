@@ -1,4 +1,4 @@
-"""EKF baseline on the same INS model and measurement set (estimator.md 5).
+"""EKF baseline on the same INS model and measurement set (docs/estimator.md 5).
 
 Error-state (error15) EKF with analytic Jacobians (Sola 2017): the nominal state
 propagates with ``ins.ins_step``; the error covariance ``P`` (15, 15) with
@@ -197,7 +197,7 @@ def ekf_measure(
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """EKF measurement update with the Joseph form (5.2), exact for any gain.
 
-    ``gain_mask`` (15,) scales the rows of K (0 = consider state, estimator.md 3.3).
+    ``gain_mask`` (15,) scales the rows of K (0 = consider state, docs/estimator.md 3.3).
 
     Returns:
         (x+, P+, innovation, innovation variances, NIS), not yet committed.

@@ -1,4 +1,4 @@
-"""Estimator health: flags, test ratios and the ESTIMATOR_STATUS summary (estimator.md 4).
+"""Estimator health: flags, test ratios and the ESTIMATOR_STATUS summary (docs/estimator.md 4).
 
 Reported ratios are PX4's square-root form sqrt(nu^2 / (gate^2 S)), largest
 component for vectors: < 0.5 normal, 0.5-1 amber, > 1 rejected.

@@ -1,4 +1,4 @@
-"""16-state strapdown model and the compiled SR-CDKF INS filter (estimator.md 2, 3).
+"""16-state strapdown model and the compiled SR-CDKF INS filter (docs/estimator.md 2, 3).
 
 Nominal state ``x`` (16,) as in ``state.py``; the factor ``S`` is (n, n) in the
 error space of the attitude mode (15 for error15, 16 for additive16).

@@ -70,7 +70,7 @@ _AUTOPILOT_NAMES: dict[str, tuple[float, dict[str, str]]] = {
 }
 
 #: `choose` picks ``real`` above this accelerometer noise density, m/s^2/sqrt(Hz):
-#: twice a MEMS accelerometer's own (the simulated IMU's 3.9e-3, sensors-and-vehicle.md
+#: twice a MEMS accelerometer's own (the simulated IMU's 3.9e-3, docs/sensors-and-vehicle.md
 #: 4.2); a flying airframe's vibration is more (measured: PX4 SITL 0.0012, the three
 #: real ArduCopter flights 0.017-0.36).
 VIBRATION_REAL_MPS2_RTHZ = 0.008

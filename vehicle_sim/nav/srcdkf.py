@@ -1,6 +1,6 @@
 """Square-root central-difference Kalman filter core (van der Merwe 2004, ch. 3).
 
-Symbols (estimator.md section 1), n error-state rows, L augmented dimension:
+Symbols (docs/estimator.md section 1), n error-state rows, L augmented dimension:
 
 - ``S``  (n, n) lower-triangular factor of the state covariance, P = S S^T;
 - ``D``  (2L+1, n) propagated sigma points as deltas from the central point,

@@ -1,4 +1,4 @@
-"""Named state indices, defined once (estimator.md section 0 and 2).
+"""Named state indices, defined once (docs/estimator.md section 0 and 2).
 
 The nominal state ``x`` is always the paper's 16-vector (seed eq. 2)::
 

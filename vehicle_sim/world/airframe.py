@@ -1,4 +1,4 @@
-"""The airframe: the paper's 1.8 kg, 650 mm quad-X (sensors-and-vehicle.md section 1).
+"""The airframe: the paper's 1.8 kg, 650 mm quad-X (docs/sensors-and-vehicle.md section 1).
 
 One frozen dataclass with the unit in every field name. Motor numbering and spin
 follow PX4 (section 6.3): M1 front-right CCW, M2 rear-left CCW, M3 front-left CW,

@@ -2,7 +2,7 @@
 
 State x (17, float64), named slices below: position NED (m), velocity NED (m/s),
 attitude quaternion body FRD -> NED, scalar first, angular rate FRD (rad/s) and
-the four rotor speeds (rad/s, PX4 motor order). Equations (sensors-and-vehicle.md
+the four rotor speeds (rad/s, PX4 motor order). Equations (docs/sensors-and-vehicle.md
 section 2)::
 
     p' = v

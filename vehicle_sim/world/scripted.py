@@ -4,7 +4,7 @@ It reads `TruthState` (so it lives in world/) and produces rotor-speed commands
 with a geometric SE(3) controller (Lee et al. 2010, as RotorPy's SE3Control):
 position/velocity PD with acceleration feed-forward -> thrust vector -> desired
 attitude from the body z axis and the yaw -> attitude PD -> quad-X mixer inverse
-(sensors-and-vehicle.md section 6.3) -> Omega = sqrt(T_i / k_T).
+(docs/sensors-and-vehicle.md section 6.3) -> Omega = sqrt(T_i / k_T).
 
 Uses: the estimator's tests (a world flying a known trajectory, independent of
 the real controller) and `vehicle-sim fly` before the flight computer exists.

@@ -1,7 +1,7 @@
 """Wind: a constant mean, turbulent gusts and discrete "1 - cos" gust events.
 
 Turbulence is a linear filter driven by white noise, stepped with its exact
-discretisation at the physics rate (sensors-and-vehicle.md section 3):
+discretisation at the physics rate (docs/sensors-and-vehicle.md section 3):
 
 - ``gauss_markov``: first-order Gauss-Markov per NED axis, sigma and tau given;
 - ``dryden``: MIL-F-8785C low-altitude Dryden shaping filters (u first order,

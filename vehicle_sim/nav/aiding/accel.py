@@ -1,4 +1,4 @@
-"""Accelerometer gravity attitude update, gated on quasi-static flight (estimator.md 3.1).
+"""Accelerometer gravity attitude update, gated on quasi-static flight (docs/estimator.md 3.1).
 
 Model f = R(q)^T [0, 0, -g] + b_a + n. Fused only while the low-pass-filtered
 signals satisfy | |f| - g | < sigma_a, |w| < sigma_g and |dw/dt| < sigma_w

@@ -1,4 +1,4 @@
-"""Barometric height with drift handling (estimator.md 3.5).
+"""Barometric height with drift handling (docs/estimator.md 3.5).
 
 Model h_baro = -p_D + offset + n. The offset is zeroed on the ground at
 alignment and then re-referenced slowly to the fused height while GPS height

@@ -1,4 +1,4 @@
-"""The aid-source status record and the shared innovation-and-gate step (estimator.md 4.1).
+"""The aid-source status record and the shared innovation-and-gate step (docs/estimator.md 4.1).
 
 Every source in ``aiding/`` runs the same skeleton: validity -> innovation and
 gate -> fuse / reject / reset with a one-line reason, and returns an

@@ -1,4 +1,4 @@
-"""Optical flow with range finder: horizontal body velocity (estimator.md 3.4).
+"""Optical flow with range finder: horizontal body velocity (docs/estimator.md 3.4).
 
 Measured translational flow rate y = F - w_xy (MAVLink convention, body rate
 removed with the sensor's gyro, else the IMU's), model

@@ -1,4 +1,4 @@
-"""GPS position and velocity (estimator.md 3.3).
+"""GPS position and velocity (docs/estimator.md 3.3).
 
 Model p_gps = p(t_pps) + n_p, v_gps = v(t_pps) + n_v; the caller (``delay.py``)
 puts the filter at the fix's PPS time first. Noise is the receiver's

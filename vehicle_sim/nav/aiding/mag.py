@@ -1,4 +1,4 @@
-"""Magnetometer: 3-axis field or heading only (estimator.md 3.2).
+"""Magnetometer: 3-axis field or heading only (docs/estimator.md 3.2).
 
 3-axis model m = R(q)^T m_n (+ n). Heading model psi(q) against the
 tilt-compensated heading psi_m = atan2(-m_h,y, m_h,x) + D, m_h = R_y(theta) R_x(phi) m,

@@ -1,4 +1,4 @@
-"""Barometer at 50 Hz (sensors-and-vehicle.md section 4.5)::
+"""Barometer at 50 Hz (docs/sensors-and-vehicle.md section 4.5)::
 
     alt = alt_true + b_0 + b_RW(t) + ground_effect + spike(t) + n
 

@@ -1,7 +1,7 @@
 """Optical flow, 20-50 Hz, integrated like PX4FLOW / MAVLink OPTICAL_FLOW_RAD.
 
 Truth LOS rates for a down-looking sensor aligned with the body, over flat
-ground (estimator.md section 3.4)::
+ground (docs/estimator.md section 3.4)::
 
     F_x = w_x - v_y^b / r        F_y = w_y + v_x^b / r
 

@@ -1,4 +1,4 @@
-"""GPS receiver, 5-10 Hz (sensors-and-vehicle.md section 4.4)::
+"""GPS receiver, 5-10 Hz (docs/sensors-and-vehicle.md section 4.4)::
 
     p_gps = p + b + n_p        b: Gauss-Markov per NED axis (sigma_b, T_c)
     v_gps = v + n_v

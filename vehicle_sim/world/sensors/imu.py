@@ -1,4 +1,4 @@
-"""IMU: gyro and accelerometer at 250 Hz (sensors-and-vehicle.md sections 4.1, 4.2, 5).
+"""IMU: gyro and accelerometer at 250 Hz (docs/sensors-and-vehicle.md sections 4.1, 4.2, 5).
 
 Per axis, after averaging the truth over the sample window (integrate-and-dump)::
 

@@ -1,4 +1,4 @@
-"""Magnetometer at 50 Hz (sensors-and-vehicle.md section 4.3)::
+"""Magnetometer at 50 Hz (docs/sensors-and-vehicle.md section 4.3)::
 
     m = W (R(q)^T m^n) + b_hi + k_I I_motor d_I + d(t) + n
 

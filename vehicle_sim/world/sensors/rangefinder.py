@@ -1,4 +1,4 @@
-"""Downward range finder (small lidar), 20-50 Hz (sensors-and-vehicle.md section 4.6).
+"""Downward range finder (small lidar), 20-50 Hz (docs/sensors-and-vehicle.md section 4.6).
 
 distance = r + n, n ~ N(0, (sigma_0 + k r)^2), with r the true range along body
 +z to flat ground. Outside [min, max] the reading is clamped to the limit and
