@@ -20,6 +20,7 @@ COMMAND_MODULES: list[str] = [
     "vehicle_sim.replay.command",
     "vehicle_sim.evaluation.command",
     "vehicle_sim.campaign.command",
+    "vehicle_sim.companion.command",
 ]
 
 

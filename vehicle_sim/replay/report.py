@@ -25,7 +25,8 @@ _FORMATS = (
     ["%.6f"] + ["%.8f"] * 4 + ["%.4f"] * 6 + ["%d"] * (1 + len(VALID_FLAGS)) + ["%.4f"] * 2
     + ["%.4f", "%.0f"] * len(AID_SOURCES)
 )
-_ROW_FORMAT = ",".join(_FORMATS) + "\n"
+#: printf format of one CSV row (the companion's log shares it).
+ROW_FORMAT = ",".join(_FORMATS) + "\n"
 _CSV_BLOCK_ROWS = 2048
 
 
@@ -58,7 +59,7 @@ def write_csv(path: str | Path, result: ReplayResult) -> None:
         # np.savetxt's text (`fmt % row` per row), formatted a block of rows per % operation
         for start in range(0, len(table), _CSV_BLOCK_ROWS):
             block = table[start:start + _CSV_BLOCK_ROWS]
-            f.write(_ROW_FORMAT * len(block) % tuple(block.ravel().tolist()))
+            f.write(ROW_FORMAT * len(block) % tuple(block.ravel().tolist()))
 
 
 def _number(x: float) -> float | None:
