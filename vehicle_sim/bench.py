@@ -32,6 +32,7 @@ PROVIDERS: list[tuple[str, str]] = [
     ("nav", "vehicle_sim.nav.bench:measure"),
     ("control", "vehicle_sim.control.bench:measure"),
     ("mavlink", "vehicle_sim.mavlink.bench:measure"),
+    ("companion", "vehicle_sim.companion.bench:measure"),
 ]
 #: Providers too slow to repeat (minutes each): measured once, after the rounds, with --long only.
 LONG_PROVIDERS: list[tuple[str, str]] = [

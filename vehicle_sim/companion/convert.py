@@ -55,6 +55,7 @@ class Converter:
     def __init__(self, gps_delay_s: float) -> None:
         self.gps_delay_s = gps_delay_s
         self._last_imu_t: float | None = None
+        self.last_gyro_rad_s = np.zeros(3)  # ODOMETRY's body rates
         self._last_mag: tuple[float, float, float] | None = None
         self._last_fix: tuple | None = None
         self._fixes: deque[tuple[float, float]] = deque(maxlen=32)
@@ -67,6 +68,7 @@ class Converter:
     def _imu(self, t_s: float, gyro: np.ndarray, accel: np.ndarray, temp_c: float) -> ImuSample | None:
         last = self._last_imu_t
         self._last_imu_t = t_s
+        self.last_gyro_rad_s = gyro
         if last is None or not 0.0 < t_s - last <= MAX_IMU_DT_S:
             return None  # the first sample, or after a hole: it only starts the next window
         return ImuSample(t_s, t_s - last, gyro, accel, temp_c)

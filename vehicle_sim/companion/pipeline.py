@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 from vehicle_sim.companion.clock import RebootDetector
 from vehicle_sim.companion.convert import CONVERSIONS, Converter, message_time_s
-from vehicle_sim.companion.reference import AutopilotView
+from vehicle_sim.companion.reference import ESTIMATE_TYPES, ORIGIN_TYPES, AutopilotView
 from vehicle_sim.nav import profile as nav_profile
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.estimator import Estimator
@@ -87,6 +87,7 @@ class Pipeline:
         self.received: dict[str, int] = {}
         self.dropped: dict[str, int] = {}
         self.events: list[Event] = []
+        self._unsaid = 0
         self.imu_samples = 0
         self._offset_key = None
         self._offset_m = None
@@ -98,9 +99,9 @@ class Pipeline:
         self.received[mtype] = self.received.get(mtype, 0) + 1
         conversion = CONVERSIONS.get(mtype)
         if conversion is None:
-            if mtype in ("GPS_GLOBAL_ORIGIN", "HOME_POSITION"):
+            if mtype in ORIGIN_TYPES:
                 self.ap.handle(mtype, msg)
-            elif (t_s := message_time_s(msg)) is not None and self._fresh(mtype, t_s):
+            elif mtype in ESTIMATE_TYPES and (t_s := message_time_s(msg)) is not None and self._fresh(mtype, t_s):
                 self.ap.handle(mtype, msg)
             return
         method, field, scale = conversion
@@ -179,7 +180,13 @@ class Pipeline:
 
     def _say(self, t_s: float, text: str) -> None:
         self.events.append(Event(t_s, text))
+        self._unsaid = min(self._unsaid + 1, MAX_EVENTS)
         del self.events[:-MAX_EVENTS]
+
+    def new_events(self) -> list[Event]:
+        """Events since the last call (for a live display)."""
+        n, self._unsaid = self._unsaid, 0
+        return self.events[len(self.events) - n:] if n else []
 
     # ------------------------------------------------------------------ output
     @property
@@ -205,3 +212,33 @@ class Pipeline:
             self._offset_key = key
             self._offset_m = geodesy.geodetic_to_ned(own.lat_deg, own.lon_deg, own.alt_amsl_m, theirs)
         return self._offset_m
+
+
+def warm_up(kind: str = "srcdkf", seconds: float = 12.0) -> None:
+    """Call the filter's kernels once on a vehicle at rest, so none compiles while a link waits.
+
+    numba loads (or, on a fresh install, compiles) each kernel on its first
+    call, seconds during which a live loop would read nothing and the
+    autopilot's streams would overflow the socket.
+    """
+    import numpy as np
+
+    from vehicle_sim import geodesy
+    from vehicle_sim.samples import BaroSample, FlowSample, MagSample, RangeSample
+
+    home = geodesy.Home()
+    field = np.array(geodesy.home_magnetic_field(home).field_ned_gauss)
+    est = Estimator(kind, config=nav_profile.load("sim").config())
+    rng = np.random.default_rng(0)
+    still = np.array([0.0, 0.0, -9.80665])
+    for k in range(1, int(seconds / 0.004)):
+        t = k * 0.004
+        est.handle(ImuSample(t, 0.004, rng.normal(0, 1e-3, 3), still + rng.normal(0, 0.02, 3)))
+        if k % 5 == 0:
+            est.handle(MagSample(t, field + rng.normal(0, 1e-3, 3)))
+            est.handle(BaroSample(t, home.alt_amsl_m + rng.normal(0, 0.1), 101325.0))
+            est.handle(FlowSample(t, 0.02, rng.normal(0, 1e-3, 2), np.zeros(3), 255, -1.0))
+            est.handle(RangeSample(t, 0.1 + rng.normal(0, 0.01), 0.05, 8.0, True))
+        if k % 50 == 0:
+            est.handle(GpsSample(t, t - 0.11, home.lat_deg, home.lon_deg, home.alt_amsl_m, np.zeros(3), 3, 12,
+                                 0.8, 1.2, 0.2))

@@ -19,6 +19,10 @@ AP_COLUMNS = (
     "ap_flags", "ap_pos_horiz_accuracy_m", "ap_pos_vert_accuracy_m",
 )
 
+#: Messages of the autopilot's estimate (time-stamped: a late one is dropped) and of its origin.
+ESTIMATE_TYPES = frozenset({"ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "ESTIMATOR_STATUS"})
+ORIGIN_TYPES = frozenset({"GPS_GLOBAL_ORIGIN", "HOME_POSITION"})
+
 
 class AutopilotView:
     """Latest ATTITUDE_QUATERNION, LOCAL_POSITION_NED, ESTIMATOR_STATUS and origin of one autopilot."""

@@ -7,7 +7,7 @@ import math
 from vehicle_sim.companion.convert import CONVERSIONS
 
 
-def describe(pipeline, duration_s: float) -> list[str]:
+def describe(pipeline, duration_s: float, events: bool = True) -> list[str]:
     """Lines for the terminal: what arrived at what rate, what was dropped, what happened, where we are."""
     p = pipeline
     rates = p.rates_hz(duration_s)
@@ -21,7 +21,8 @@ def describe(pipeline, duration_s: float) -> list[str]:
                      + ", ".join(f"{k} {n}" for k, n in sorted(p.dropped.items())))
     if p.est is not None and p.est.refused:
         lines.append("refused by the filter: " + ", ".join(f"{k} {n}" for k, n in sorted(p.est.refused.items())))
-    lines += [f"[{e.t_s:8.2f} s] {e.text}" for e in p.events]
+    if events:
+        lines += [f"[{e.t_s:8.2f} s] {e.text}" for e in p.events]
     lines.append(f"profile: {p.profile_name or 'not chosen yet'}; restarts: {p.restarts};"
                  f" IMU samples filtered: {p.imu_samples}")
     if p.aligned:

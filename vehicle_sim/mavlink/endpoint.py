@@ -68,7 +68,7 @@ class EndpointStats:
     Attributes:
         frames_ok: messages decoded.
         frames_bad: frames dropped by the decoder (bad CRC, unknown id, truncated).
-        own_echo: messages carrying our own system id (a loop or an impostor).
+        own_echo: messages carrying our own system and component id (a loop or an impostor).
         wrong_target: messages addressed to another system or component.
         over_budget: requests dropped because their peer spent its budget.
         handler_errors: messages whose handler raised (a bug; logged).
@@ -228,7 +228,9 @@ class Endpoint:
             self._refuse(msg, refused)
             return False
         sender = Sender(link, msg.get_srcSystem(), msg.get_srcComponent(), peer)
-        if sender.system_id == OWN_SYSTEM_ID:
+        # our own system id from another component is a member of this vehicle (a companion
+        # computer, component 191); from component 1 it is our own frame coming back
+        if sender.system_id == OWN_SYSTEM_ID and sender.component_id == 1:
             self.stats.own_echo += 1
             return False
         kind = msg.get_type()
