@@ -65,6 +65,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--api", default="udpout:127.0.0.1:14540", metavar="URL",
                    help="API link (MAVSDK), ONBOARD stream rates (default %(default)s); "
                         "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT")  # fmt: skip
+    p.add_argument("--companion", default=None, metavar="URL",
+                   help="a third link for a companion computer, ONBOARD stream rates, like PX4's onboard"
+                        " MAVLink instance on TELEM2 (PX4 SITL: udpin:127.0.0.1:14580); default off")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
                    help="simulate X times faster than real time (default 1)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
@@ -129,6 +132,8 @@ def run(args: argparse.Namespace) -> int:
     links: list[Link] = []
     try:
         urls = [parse_url(args.api), parse_url(args.gcs)]
+        if args.companion is not None:
+            urls.append(parse_url(args.companion))
         for url in urls:
             links.append(Link(url))
     except (ValueError, OSError) as exc:
@@ -139,9 +144,10 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:
-        api, gcs = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
+        api, gcs, *companion = (f"{url} (local port {link.local_port})" for url, link in zip(urls, links))
         signed = "signed" if signing.key is not None else "unsigned"
-        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}; {signed}", flush=True)
+        third = f", companion link {companion[0]}" if companion else ""
+        print(f"vehicle-sim: booting; api link {api}, gcs link {gcs}{third}; {signed}", flush=True)
         try:
             vehicle = boot(links, lambda: _build(args), stop, signing=signing)
         except BootFailed as exc:
@@ -152,7 +158,8 @@ def run(args: argparse.Namespace) -> int:
         from vehicle_sim.mavlink.runner import Runner, SimulationFailed
         from vehicle_sim.mavlink.streams import LinkKind
 
-        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing)
+        kinds = [LinkKind.API, LinkKind.GCS] + [LinkKind.API] * (len(links) - 2)  # the companion's: onboard
+        runner = Runner(vehicle, links, kinds, args.speed, sys.stdout, signing)
         try:
             runner.run(stop)
         except SimulationFailed as exc:
