@@ -149,3 +149,26 @@ def test_tcpin_serves_a_bounded_number_of_clients_and_reports_the_closed_ones():
         assert len(set(closed)) == MAX_TCP_CLIENTS and link.sockets() == link.sockets()[:1]
     finally:
         link.close()
+
+
+def test_tcp_client_connects_to_a_tcpin_link_and_both_ways_work():
+    server = Link(parse_url("tcpin:127.0.0.1:0"))
+    client = Link(parse_url(f"tcp:127.0.0.1:{server.local_port}"))
+    try:
+        _read_all(server, 0.3)  # accept
+        client.send(b"from-client")
+        assert [d for d, _ in _read_all(server)] == [b"from-client"]
+        server.send(b"from-server")
+        assert [d for d, _ in _read_all(client)] == [b"from-server"]
+    finally:
+        client.close()
+        server.close()
+
+
+def test_tcp_client_to_a_closed_port_is_a_clear_error():
+    probe = socket.socket()
+    probe.bind(("127.0.0.1", 0))
+    port = probe.getsockname()[1]
+    probe.close()
+    with pytest.raises(OSError, match=f"tcp:127.0.0.1:{port}: cannot connect"):
+        Link(parse_url(f"tcp:127.0.0.1:{port}"))

@@ -4,7 +4,8 @@
 from an ephemeral port bound to the one local address that routes to HOST
 (127.0.0.1 for a loopback target, so nobody else on the network can talk to
 it); ``udpin:HOST:PORT`` listens; ``tcpin:HOST:PORT`` accepts up to
-:data:`MAX_TCP_CLIENTS` TCP clients. A host left empty means 127.0.0.1: only
+:data:`MAX_TCP_CLIENTS` TCP clients; ``tcp:HOST:PORT`` connects as one (the
+companion computer to an autopilot's TCP port). A host left empty means 127.0.0.1: only
 an address the user names exposes the vehicle. Listening UDP ports are bound
 without SO_REUSEADDR, so a second program on the same port is an error, not a
 silent share of the vehicle's traffic.
@@ -31,6 +32,8 @@ PEER_TIMEOUT_S = 10.0
 MAX_PEERS = 16
 #: TCP clients one tcpin link serves at once; further connections are closed at once.
 MAX_TCP_CLIENTS = 8
+#: How long ``tcp:HOST:PORT`` waits for the connection, s.
+CONNECT_TIMEOUT_S = 5.0
 _MAX_DATAGRAM = 65535
 _LOCALHOST = "127.0.0.1"
 
@@ -40,7 +43,7 @@ class LinkUrl:
     """A parsed link URL.
 
     Attributes:
-        scheme: ``udpout``, ``udpin`` or ``tcpin``.
+        scheme: ``udpout``, ``udpin``, ``tcpin`` or ``tcp``.
         host: address to send to (udpout) or bind (udpin, tcpin).
         port: UDP/TCP port.
     """
@@ -60,14 +63,15 @@ def parse_url(url: str) -> LinkUrl:
         ValueError: naming the URL and what is wrong with it.
     """
     parts = url.split(":")
-    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin"):
-        raise ValueError(f"link URL {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT or tcpin:HOST:PORT")
+    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin", "tcp"):
+        raise ValueError(f"link URL {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT"
+                         " or tcp:HOST:PORT")
     scheme, host, port_text = parts
     try:
         port = int(port_text)
     except ValueError:
         raise ValueError(f"link URL {url!r}: port {port_text!r} is not a number") from None
-    if not 0 <= port <= 65535 or (scheme == "udpout" and port == 0):
+    if not 0 <= port <= 65535 or (scheme in ("udpout", "tcp") and port == 0):
         raise ValueError(f"link URL {url!r}: port {port} out of range")
     return LinkUrl(scheme, host or _LOCALHOST, port)
 
@@ -130,6 +134,9 @@ class Link:
         self._listener: socket.socket | None = None
         self._udp: socket.socket | None = None
         self._next_expiry_s = 0.0
+        if url.scheme == "tcp":
+            self._connect(url)
+            return
         if url.scheme == "tcpin":
             self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             # TCP only: lets a restart bind while old connections sit in TIME_WAIT; on
@@ -155,6 +162,16 @@ class Link:
             self._fixed = target
         self._udp.setblocking(False)
 
+    def _connect(self, url: LinkUrl) -> None:
+        """``tcp:HOST:PORT``: one client connection (a companion to an autopilot's TCP port)."""
+        try:
+            client = socket.create_connection((url.host, url.port), timeout=CONNECT_TIMEOUT_S)
+        except OSError as exc:
+            raise OSError(f"link {url}: cannot connect: {exc.strerror or exc}") from None
+        client.setblocking(False)
+        client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._clients[client] = next(self._stream_ids)
+
     @property
     def local_port(self) -> int:
         """The port we receive on (ephemeral for udpout)."""
@@ -163,7 +180,7 @@ class Link:
     @property
     def local_address(self) -> tuple[str, int]:
         """The (address, port) we receive on."""
-        sock = self._listener or self._udp
+        sock = self._listener or self._udp or next(iter(self._clients), None)
         assert sock is not None
         return sock.getsockname()[:2]
 
