@@ -172,3 +172,34 @@ def test_tcp_client_to_a_closed_port_is_a_clear_error():
     probe.close()
     with pytest.raises(OSError, match=f"tcp:127.0.0.1:{port}: cannot connect"):
         Link(parse_url(f"tcp:127.0.0.1:{port}"))
+
+
+def test_a_serial_device_link_reads_and_writes_raw_bytes():
+    pytest.importorskip("serial")
+    import os
+
+    master, slave = os.openpty()
+    link = Link(parse_url(f"{os.ttyname(slave)},921600"))
+    try:
+        import tty
+
+        tty.setraw(master)
+        os.write(master, b"from-autopilot")
+        assert b"".join(d for d, _ in _read_all(link)) == b"from-autopilot"
+        link.send(b"from-companion")
+        time.sleep(0.1)
+        assert os.read(master, 100) == b"from-companion"
+    finally:
+        link.close()
+        os.close(master)
+        os.close(slave)
+
+
+def test_serial_urls_parse_with_a_default_baud_and_a_missing_device_is_a_clear_error():
+    assert parse_url("/dev/ttyAMA0,921600").port == 921600
+    assert parse_url("/dev/ttyACM0").port == 921600
+    with pytest.raises(ValueError, match="baud rate"):
+        parse_url("/dev/ttyAMA0,fast")
+    pytest.importorskip("serial")
+    with pytest.raises(OSError, match="cannot open the serial device"):
+        Link(parse_url("/dev/no-such-tty,57600"))

@@ -34,6 +34,8 @@ MAX_PEERS = 16
 MAX_TCP_CLIENTS = 8
 #: How long ``tcp:HOST:PORT`` waits for the connection, s.
 CONNECT_TIMEOUT_S = 5.0
+#: Serial baud rate when the URL names none (a Pixhawk's TELEM2 set up for a companion).
+DEFAULT_BAUD = 921600
 _MAX_DATAGRAM = 65535
 _LOCALHOST = "127.0.0.1"
 
@@ -53,19 +55,32 @@ class LinkUrl:
     port: int
 
     def __str__(self) -> str:
+        if self.scheme == "serial":
+            return f"{self.host},{self.port}"
         return f"{self.scheme}:{self.host}:{self.port}"
 
 
 def parse_url(url: str) -> LinkUrl:
-    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT`` (empty HOST: 127.0.0.1).
+    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT``, ``tcpin:HOST:PORT``, ``tcp:HOST:PORT``
+    (empty HOST: 127.0.0.1) or a serial device ``/dev/NAME[,BAUD]`` (scheme ``serial``, the
+    baud rate as the port; default :data:`DEFAULT_BAUD`).
 
     Raises:
         ValueError: naming the URL and what is wrong with it.
     """
+    if url.startswith("/dev/"):
+        device, _, baud_text = url.partition(",")
+        try:
+            baud = int(baud_text) if baud_text else DEFAULT_BAUD
+        except ValueError:
+            raise ValueError(f"link URL {url!r}: baud rate {baud_text!r} is not a number") from None
+        if not 0 < baud <= 20_000_000:
+            raise ValueError(f"link URL {url!r}: baud rate {baud} out of range")
+        return LinkUrl("serial", device, baud)
     parts = url.split(":")
     if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin", "tcp"):
-        raise ValueError(f"link URL {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT"
-                         " or tcp:HOST:PORT")
+        raise ValueError(f"link URL {url!r}: expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT,"
+                         " tcp:HOST:PORT or a serial device /dev/NAME[,BAUD]")
     scheme, host, port_text = parts
     try:
         port = int(port_text)
@@ -134,6 +149,10 @@ class Link:
         self._listener: socket.socket | None = None
         self._udp: socket.socket | None = None
         self._next_expiry_s = 0.0
+        self._serial = None
+        if url.scheme == "serial":
+            self._open_serial(url)
+            return
         if url.scheme == "tcp":
             self._connect(url)
             return
@@ -172,6 +191,15 @@ class Link:
         client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         self._clients[client] = next(self._stream_ids)
 
+    def _open_serial(self, url: LinkUrl) -> None:
+        """A serial device (pyserial), non-blocking, raw."""
+        import serial
+
+        try:
+            self._serial = serial.Serial(url.host, url.port, timeout=0, write_timeout=0)
+        except (serial.SerialException, ValueError) as exc:
+            raise OSError(f"link {url}: cannot open the serial device: {exc}") from None
+
     @property
     def local_port(self) -> int:
         """The port we receive on (ephemeral for udpout)."""
@@ -179,7 +207,9 @@ class Link:
 
     @property
     def local_address(self) -> tuple[str, int]:
-        """The (address, port) we receive on."""
+        """The (address, port) we receive on; (device, baud) for a serial link."""
+        if self._serial is not None:
+            return self.url.host, self.url.port
         sock = self._listener or self._udp or next(iter(self._clients), None)
         assert sock is not None
         return sock.getsockname()[:2]
@@ -187,7 +217,7 @@ class Link:
     @property
     def trusted(self) -> bool:
         """Only this machine can reach the link (bound to a loopback address)."""
-        return self.local_address[0].startswith("127.")
+        return self._serial is not None or self.local_address[0].startswith("127.")
 
     @property
     def peers(self) -> tuple[tuple[str, int], ...]:
@@ -196,7 +226,7 @@ class Link:
 
     def sockets(self) -> list[socket.socket]:
         """Sockets to wait on for reading."""
-        socks = [s for s in (self._listener, self._udp) if s is not None]
+        socks = [s for s in (self._listener, self._udp, self._serial) if s is not None]
         return socks + list(self._clients)
 
     def read(self, sock: socket.socket) -> list[Received]:
@@ -206,6 +236,14 @@ class Link:
         :meth:`drain_closed_streams` so the caller can free its parser.
         """
         out: list[Received] = []
+        if sock is self._serial:
+            try:
+                data = sock.read(max(4096, sock.in_waiting))  # timeout 0: what is there
+            except OSError:  # the device went away (USB unplugged)
+                data = b""
+            if data:
+                out.append(Received(data, 0, None))
+            return out
         if sock is self._listener:
             self._accept()
             return out
@@ -279,6 +317,12 @@ class Link:
     def send(self, data: bytes, now_s: float | None = None) -> None:
         """Send one frame to every current peer (dropped silently on socket errors)."""
         now_s = time.monotonic() if now_s is None else now_s
+        if self._serial is not None:
+            try:
+                self._serial.write(data)
+            except Exception:  # pyserial's SerialTimeoutException on a full buffer, OSError unplugged
+                pass
+            return
         if self._udp is not None:
             self._expire(now_s)
             targets = list(self._peers)
@@ -322,7 +366,10 @@ class Link:
                 pass
 
     def close(self) -> None:
-        """Close every socket."""
+        """Close every socket (and the serial device)."""
+        if self._serial is not None:
+            self._serial.close()
+            self._serial = None
         for sock in self.sockets():
             sock.close()
         self._clients.clear()
