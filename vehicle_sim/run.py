@@ -73,6 +73,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="API link (MAVSDK), ONBOARD stream rates (default %(default)s); "
                         "URLs: udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, "
                         "serial:DEVICE[:BAUD] or DEVICE[,BAUD] (a telemetry radio; baud default 57600)")  # fmt: skip
+    p.add_argument("--companion", default=None, metavar="URL",
+                   help="a third link for a companion computer, ONBOARD stream rates, like PX4's onboard"
+                        " MAVLink instance on TELEM2 (PX4 SITL: udpin:127.0.0.1:14580); default off")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
                    help="simulate X times faster than real time (default 1)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
@@ -163,6 +166,8 @@ def run(args: argparse.Namespace) -> int:
     links: list[Link] = []
     try:
         urls = [parse_url(args.api), parse_url(args.gcs)]
+        if args.companion is not None:
+            urls.append(parse_url(args.companion))
         for url in urls:
             links.append(Link(url))
     except (ValueError, OSError) as exc:
@@ -173,10 +178,11 @@ def run(args: argparse.Namespace) -> int:
     stop = threading.Event()
     previous = signal.signal(signal.SIGTERM, lambda signum, frame: stop.set())
     try:
-        api, gcs = (link.describe() for link in links)
+        api, gcs, *companion = (link.describe() for link in links)
         signed = "signed" if signing.key is not None else "unsigned"
         system_id = _system_id(args)
-        print(f"vehicle-sim: booting system {system_id}; api link {api}, gcs link {gcs}; {signed}", flush=True)
+        third = f", companion link {companion[0]}" if companion else ""
+        print(f"vehicle-sim: booting system {system_id}; api link {api}, gcs link {gcs}{third}; {signed}", flush=True)
         try:
             vehicle = boot(links, lambda: _build(args, system_id), stop, signing=signing, system_id=system_id)
         except BootFailed as exc:
@@ -187,7 +193,8 @@ def run(args: argparse.Namespace) -> int:
         from vehicle_sim.mavlink.runner import Runner, SimulationFailed
         from vehicle_sim.mavlink.streams import LinkKind
 
-        runner = Runner(vehicle, links, [LinkKind.API, LinkKind.GCS], args.speed, sys.stdout, signing, system_id)
+        kinds = [LinkKind.API, LinkKind.GCS] + [LinkKind.API] * (len(links) - 2)  # the companion's: onboard
+        runner = Runner(vehicle, links, kinds, args.speed, sys.stdout, signing, system_id)
         try:
             runner.run(stop)
         except SimulationFailed as exc:

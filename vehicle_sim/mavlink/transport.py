@@ -4,7 +4,8 @@
 from an ephemeral port bound to the one local address that routes to HOST
 (127.0.0.1 for a loopback target, so nobody else on the network can talk to
 it); ``udpin:HOST:PORT`` listens; ``tcpin:HOST:PORT`` accepts up to
-:data:`MAX_TCP_CLIENTS` TCP clients. A host left empty means 127.0.0.1: only
+:data:`MAX_TCP_CLIENTS` TCP clients; ``tcp:HOST:PORT`` connects as one (the
+companion computer to an autopilot's TCP port). A host left empty means 127.0.0.1: only
 an address the user names exposes the vehicle. Listening UDP ports are bound
 without SO_REUSEADDR, so a second program on the same port is an error, not a
 silent share of the vehicle's traffic. ``serial:DEVICE:BAUD`` (or
@@ -35,6 +36,8 @@ PEER_TIMEOUT_S = 10.0
 MAX_PEERS = 16
 #: TCP clients one tcpin link serves at once; further connections are closed at once.
 MAX_TCP_CLIENTS = 8
+#: How long ``tcp:HOST:PORT`` waits for the connection, s.
+CONNECT_TIMEOUT_S = 5.0
 _MAX_DATAGRAM = 65535
 _LOCALHOST = "127.0.0.1"
 #: Serial: the baud when none is given (SiK radios' default), the range accepted, and
@@ -52,8 +55,8 @@ class LinkUrl:
     """A parsed link URL.
 
     Attributes:
-        scheme: ``udpout``, ``udpin``, ``tcpin`` or ``serial``.
-        host: address to send to (udpout) or bind (udpin, tcpin); the device for serial.
+        scheme: ``udpout``, ``udpin``, ``tcpin``, ``tcp`` or ``serial``.
+        host: address to send to (udpout, tcp) or bind (udpin, tcpin); the device for serial.
         port: UDP/TCP port; the baud rate for serial.
     """
 
@@ -65,12 +68,16 @@ class LinkUrl:
         return f"{self.scheme}:{self.host}:{self.port}"
 
 
-_EXPECTED = "expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT or serial:DEVICE[:BAUD] (or DEVICE[,BAUD])"
+_EXPECTED = (
+    "expected udpout:HOST:PORT, udpin:HOST:PORT, tcpin:HOST:PORT, tcp:HOST:PORT or serial:DEVICE[:BAUD]"
+    " (or DEVICE[,BAUD])"
+)
 
 
 def parse_url(url: str) -> LinkUrl:
-    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT`` or ``tcpin:HOST:PORT`` (empty HOST: 127.0.0.1),
-    ``serial:DEVICE[:BAUD]`` or pymavlink's ``DEVICE[,BAUD]`` (a path; BAUD default 57600).
+    """Parse ``udpout:HOST:PORT``, ``udpin:HOST:PORT``, ``tcpin:HOST:PORT`` or ``tcp:HOST:PORT``
+    (empty HOST: 127.0.0.1), ``serial:DEVICE[:BAUD]`` or pymavlink's ``DEVICE[,BAUD]`` (a path;
+    BAUD default 57600).
 
     Raises:
         ValueError: naming the URL and what is wrong with it.
@@ -78,14 +85,14 @@ def parse_url(url: str) -> LinkUrl:
     if url.startswith(("serial:", "/")):
         return _parse_serial(url)
     parts = url.split(":")
-    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin"):
+    if len(parts) != 3 or parts[0] not in ("udpout", "udpin", "tcpin", "tcp"):
         raise ValueError(f"link URL {url!r}: {_EXPECTED}")
     scheme, host, port_text = parts
     try:
         port = int(port_text)
     except ValueError:
         raise ValueError(f"link URL {url!r}: port {port_text!r} is not a number") from None
-    if not 0 <= port <= 65535 or (scheme == "udpout" and port == 0):
+    if not 0 <= port <= 65535 or (scheme in ("udpout", "tcp") and port == 0):
         raise ValueError(f"link URL {url!r}: port {port} out of range")
     return LinkUrl(scheme, host or _LOCALHOST, port)
 
@@ -175,6 +182,9 @@ class Link:
         if url.scheme == "serial":
             self._serial = _open_serial(url)
             return
+        if url.scheme == "tcp":
+            self._connect(url)
+            return
         if url.scheme == "tcpin":
             self._listener = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
             # TCP only: lets a restart bind while old connections sit in TIME_WAIT; on
@@ -200,6 +210,16 @@ class Link:
             self._fixed = target
         self._udp.setblocking(False)
 
+    def _connect(self, url: LinkUrl) -> None:
+        """``tcp:HOST:PORT``: one client connection (a companion to an autopilot's TCP port)."""
+        try:
+            client = socket.create_connection((url.host, url.port), timeout=CONNECT_TIMEOUT_S)
+        except OSError as exc:
+            raise OSError(f"link {url}: cannot connect: {exc.strerror or exc}") from None
+        client.setblocking(False)
+        client.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
+        self._clients[client] = next(self._stream_ids)
+
     @property
     def local_port(self) -> int:
         """The port we receive on (ephemeral for udpout; the baud for serial)."""
@@ -207,10 +227,10 @@ class Link:
 
     @property
     def local_address(self) -> tuple[str, int]:
-        """The (address, port) we receive on; (device, baud) for serial."""
+        """The (address, port) we receive on; (device, baud) for a serial link."""
         if self._serial is not None:
             return self.url.host, self.url.port
-        sock = self._listener or self._udp
+        sock = self._listener or self._udp or next(iter(self._clients), None)
         assert sock is not None
         return sock.getsockname()[:2]
 
