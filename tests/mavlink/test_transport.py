@@ -201,8 +201,14 @@ def test_a_serial_link_carries_bytes_both_ways_and_is_trusted():
 
 
 def test_a_serial_link_nobody_reads_drops_whole_frames_instead_of_blocking():
-    with serial_pair() as (a, _b):
-        link = Link(parse_url(f"serial:{a}:57600"))
+    import os
+    import pty
+    import tty
+
+    master, slave = pty.openpty()  # nobody reads the master: the device's buffer fills
+    tty.setraw(slave)
+    try:
+        link = Link(parse_url(f"serial:{os.ttyname(slave)}:57600"))
         try:
             frame = bytes(range(200))
             t0 = time.monotonic()
@@ -213,6 +219,9 @@ def test_a_serial_link_nobody_reads_drops_whole_frames_instead_of_blocking():
             assert len(link._tx) <= SERIAL_TX_QUEUE_BYTES and bytes(link._tx[-len(frame) :]) == frame
         finally:
             link.close()
+    finally:
+        os.close(master)
+        os.close(slave)
 
 
 def test_tcp_client_connects_to_a_tcpin_link_and_both_ways_work():
