@@ -91,10 +91,14 @@ def _stop(proc: subprocess.Popen) -> None:
 
 
 def test_run_refuses_a_bad_link_url_with_a_clear_message():
-    proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "serial:/dev/null"], cwd=ROOT,
+    proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "bogus:127.0.0.1:1"], cwd=ROOT,
                           capture_output=True, text=True, timeout=60)  # fmt: skip
     assert proc.returncode == 2
-    assert "serial:/dev/null" in proc.stderr and "udpout:HOST:PORT" in proc.stderr
+    assert "bogus:127.0.0.1:1" in proc.stderr and "udpout:HOST:PORT" in proc.stderr
+    # a serial URL is valid; a device that is not a serial port is named, with exit 2
+    proc = subprocess.run([*VEHICLE_SIM, "run", "--api", "serial:/dev/null"], cwd=ROOT,
+                          capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert proc.returncode == 2 and "cannot open /dev/null" in proc.stderr
 
 
 def test_mavsdk_mission_script_flies_the_paper_loop_against_vehicle_sim_run():
