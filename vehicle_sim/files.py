@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import errno
 import os
+import tomllib
 import re
 import secrets
 import stat
@@ -111,6 +112,21 @@ def read_text(path: str | os.PathLike[str], max_bytes: int) -> str:
     except UnicodeDecodeError as exc:
         raise UnreadableFile(str(path), f"not UTF-8 text ({exc.reason} at byte {exc.start})") from None
     return text
+
+
+def read_settings_toml(path: str | os.PathLike[str]) -> dict:
+    """A settings TOML file (scenario, world, campaign), bounded and structure-checked, parsed.
+
+    Raises:
+        UnreadableFile: refused before parsing, or not TOML (the message names the file).
+        OSError: The file cannot be opened or read.
+    """
+    text = read_text(path, MAX_SETTINGS_BYTES)
+    check_structure(text, str(path), "toml")
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise UnreadableFile(str(path), f"not TOML: {exc}") from None
 
 
 def check_structure(text: str, source: str, syntax: Literal["text", "json", "toml"]) -> None:

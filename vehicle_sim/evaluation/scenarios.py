@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import dataclasses
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,7 +47,7 @@ from vehicle_sim.autopilot.mission import MavCmd, MissionItem
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.evaluation.mission_file import MissionFileError, read_mission_file
 from vehicle_sim.evaluation.recorder import HarnessDisturbance
-from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
+from vehicle_sim.files import UnreadableFile, read_settings_toml
 from vehicle_sim.geodesy import Home
 from vehicle_sim.scenario import Faults, Scenario, ScenarioWorld, WindConfig
 from vehicle_sim.simulate import Action, ScheduledCommand
@@ -173,10 +172,8 @@ def load_scenario_file(path: str | Path) -> EvalScenario:
     """
     path = Path(path)
     try:
-        text = read_text(path, MAX_SETTINGS_BYTES)
-        check_structure(text, str(path), "toml")
-        data = tomllib.loads(text)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
+        data = read_settings_toml(path)
+    except OSError as exc:
         raise ConfigError(f"{path}: cannot read: {exc}") from None
     except UnreadableFile as exc:
         raise ConfigError(str(exc)) from None

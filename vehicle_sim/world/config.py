@@ -10,13 +10,12 @@ key and the file. Missing keys keep their defaults.
 from __future__ import annotations
 
 import dataclasses
-import tomllib
 import types
 import typing
 from pathlib import Path
 from typing import Any, TypeVar
 
-from vehicle_sim.files import MAX_SETTINGS_BYTES, UnreadableFile, check_structure, read_text
+from vehicle_sim.files import UnreadableFile, read_settings_toml
 
 T = TypeVar("T")
 
@@ -48,11 +47,9 @@ def load_toml(cls: type[T], path: str | Path, table: str | None = None) -> T:
     """
     path = Path(path)
     try:
-        text = read_text(path, MAX_SETTINGS_BYTES)
-        check_structure(text, str(path), "toml")
-        data = tomllib.loads(text)
-    except (OSError, tomllib.TOMLDecodeError) as exc:
-        raise ConfigError(f"{path}: cannot read: {exc}") from exc
+        data = read_settings_toml(path)
+    except OSError as exc:
+        raise ConfigError(f"{path}: cannot read: {exc}") from None
     except UnreadableFile as exc:
         raise ConfigError(str(exc)) from None
     prefix = ""
