@@ -138,6 +138,11 @@ def boot_error(station: Station, vehicle: subprocess.Popen, log: IO[bytes], time
     return f"no telemetry within {timeout_s:.0f} s; vehicle-sim said: {log.read().decode()[-2000:]}"
 
 
+def _window_load(windows: list[dict], t_s: float) -> float | None:
+    """The 1-minute load average sampled at the end of the window holding t_s."""
+    return next((w["load_1min"] for w in windows if w["t_s"] >= t_s), None)
+
+
 def soak(
     duration_s: float, speed: float, window_s: float, cycle_s: float, flood_hz: float, boot_timeout_s: float = 900.0
 ) -> dict:
@@ -180,6 +185,7 @@ def soak(
                 if now >= next_window:
                     counts = recorder.take_window()
                     windows.append({"t_s": round(now - start, 1), "rss_mb": _rss_mb(vehicle.pid),
+                                    "load_1min": os.getloadavg()[0],
                                     "rates_hz": {k: counts[k] / window_s for k in CHECKED_STREAMS}})  # fmt: skip
                     print(f"soak: {windows[-1]['t_s']:7.0f} s  rss {windows[-1]['rss_mb']:.1f} MB  "
                           f"heartbeat {windows[-1]['rates_hz']['HEARTBEAT']:.2f} Hz", file=sys.stderr, flush=True)
@@ -190,6 +196,10 @@ def soak(
         finally:
             stop.set()
     gaps = [b - a for a, b in zip(beats, beats[1:])]
+    # the longest gaps with when they ended and the host's load then, to tell load from a fault
+    worst = sorted(range(len(gaps)), key=gaps.__getitem__, reverse=True)[:10]
+    longest_gaps = [{"gap_s": round(gaps[i], 3), "t_s": round(beats[i + 1] - start, 1),
+                     "load_1min": _window_load(windows, beats[i + 1] - start)} for i in worst]  # fmt: skip
     rss = [w["rss_mb"] for w in windows if w["rss_mb"] is not None]
     steady = windows[1:]  # the first window holds the take-off and the mode changes
     deviation = {}
@@ -205,6 +215,8 @@ def soak(
         "rss_first_mb": rss[0] if rss else None, "rss_last_mb": rss[-1] if rss else None,
         "rss_growth": (rss[-1] - rss[0]) / rss[0] if len(rss) > 1 else None,
         "heartbeats": len(beats), "max_heartbeat_gap_s": max(gaps) if gaps else None,
+        "longest_heartbeat_gaps": longest_gaps,
+        "load_1min_mean": statistics.fmean([w["load_1min"] for w in windows]) if windows else None,
         "rate_median_hz": {n: statistics.median([w["rates_hz"][n] for w in steady]) for n in CHECKED_STREAMS}
         if steady else {},
         "rate_max_deviation": deviation, "windows": windows,
