@@ -118,3 +118,30 @@ def test_builders_survive_nan_and_out_of_range_values():
         built = builder(bad)
         for msg in built if isinstance(built, list) else [built] if built else []:
             assert enc.pack(msg)
+
+
+def test_before_the_estimate_has_an_origin_no_float_field_is_nan():
+    """MAVLink floats here have no "unknown" value: a NaN VFR_HUD altitude stopped MAVProxy's
+    main loop ("GPS lock at %u meters") when it connected during the first seconds after boot."""
+    import math
+
+    from vehicle_sim.mavlink.telemetry import BUILDERS
+
+    snap = Harness().vehicle.snapshot()
+    nan = float("nan")
+    booting = replace(
+        snap, lat_deg=nan, lon_deg=nan, alt_amsl_m=nan, position_valid=False, home=None,
+        estimator=replace(snap.estimator, pos_horiz_accuracy_m=nan, pos_vert_accuracy_m=nan),
+    )  # fmt: skip
+    sent = []
+    for builder in BUILDERS.values():
+        built = builder(booting)
+        sent += built if isinstance(built, list) else [built] if built else []
+    for msg in sent:
+        for name in msg.get_fieldnames():
+            value = getattr(msg, name)
+            assert all(math.isfinite(v) for v in (value if isinstance(value, list) else [value])
+                       if isinstance(v, float)), (msg.get_type(), name)  # fmt: skip
+    (hud,) = [m for m in sent if m.get_type() == "VFR_HUD"]
+    assert hud.alt == pytest.approx(booting.sensors.pressure_alt_m)  # the barometer's, as PX4
+    assert "ESTIMATOR_STATUS" not in {m.get_type() for m in sent}

@@ -200,18 +200,25 @@ def battery_status(s: VehicleSnapshot) -> Message:
 
 
 def vfr_hud(s: VehicleSnapshot) -> Message:
-    """VFR_HUD: ground speed, heading, throttle, AMSL altitude, climb rate."""
+    """VFR_HUD: ground speed, heading, throttle, AMSL altitude, climb rate.
+
+    Before the estimate has an origin the altitude is the barometer's, as PX4 falls
+    back to it: VFR_HUD has no "unknown" altitude, and a NaN there stops MAVProxy's
+    main loop (its "GPS lock at %u meters").
+    """
     vn, ve, vd = s.vel_ned_mps
     speed = math.hypot(vn, ve)
     heading_deg = _cdeg_heading(s.yaw_rad) // 100 if math.isfinite(s.yaw_rad) else 0
-    return mav.MAVLink_vfr_hud_message(
-        speed, speed, heading_deg, _int(s.throttle_pct, 0, 100), s.alt_amsl_m, -vd
-    )
+    alt_m = next((a for a in (s.alt_amsl_m, s.sensors.pressure_alt_m) if math.isfinite(a)), 0.0)
+    return mav.MAVLink_vfr_hud_message(speed, speed, heading_deg, _int(s.throttle_pct, 0, 100), alt_m, -vd)
 
 
-def estimator_status(s: VehicleSnapshot) -> Message:
-    """ESTIMATOR_STATUS from the filter's health summary."""
+def estimator_status(s: VehicleSnapshot) -> Message | None:
+    """ESTIMATOR_STATUS from the filter's health summary; none until the filter knows
+    its accuracy (MAVLink gives these floats no "unknown" value)."""
     e = s.estimator
+    if not (math.isfinite(e.pos_horiz_accuracy_m) and math.isfinite(e.pos_vert_accuracy_m)):
+        return None
     return mav.MAVLink_estimator_status_message(
         _us(s.t_boot_s), _int(e.flags, 0, 65535), e.vel_ratio, e.pos_horiz_ratio,
         e.pos_vert_ratio, e.mag_ratio, e.hagl_ratio, 0.0, e.pos_horiz_accuracy_m,
