@@ -43,6 +43,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="DIR", help=f"output directory (default {DEFAULT_OUT})")
     p.add_argument("--resume", action="store_true", help="keep the runs already in DIR and fly only the missing ones")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.add_argument("--histories", action="store_true",
+                   help="also keep each flight's closed-loop histories: one compressed .npz per run and estimator "
+                   "in DIR/histories/ (about 1 MB per simulated minute); with --resume, runs recorded without "
+                   "them are flown again for them")
     p.set_defaults(func=main)
 
 
@@ -87,7 +91,7 @@ def main(args: argparse.Namespace) -> int:
     out = args.out or DEFAULT_OUT.format(name=campaign.name)
     try:
         outcome = engine.run_campaign(campaign, args.runs or campaign.runs, out, args.scheduler, args.workers,
-                                      args.resume, plots_wanted=not args.no_plots)
+                                      args.resume, plots_wanted=not args.no_plots, keep_histories=args.histories)
     except (ResultsError, engine.EngineError) as exc:
         return _fail(str(exc))
     if outcome.interrupted:

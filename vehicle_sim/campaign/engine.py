@@ -20,7 +20,7 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 
-from vehicle_sim.campaign import plots, summary, task
+from vehicle_sim.campaign import histories, plots, summary, task
 from vehicle_sim.campaign.progress import Progress
 from vehicle_sim.campaign.results import ResultStore
 from vehicle_sim.campaign.spec import Campaign, RunSpec
@@ -110,24 +110,37 @@ def _error_rows(campaign: Campaign, run: int, spec: RunSpec | None, error: str) 
 
 
 def _fly_all(client: object, campaign: Campaign, specs: dict[int, RunSpec], store: ResultStore, progress: Progress,
-             submitted: list[int], on_result: Callable[[int], None] | None) -> None:
-    """Submit every spec and record each run as it finishes (one write per batch of finished runs)."""
+             submitted: list[int], on_result: Callable[[int], None] | None, keep_histories: bool = False) -> None:
+    """Submit every spec and record each run as it finishes (one write per batch of finished runs).
+
+    With `keep_histories` each run's histories files are written before its rows; a
+    run already recorded (flown again for its histories) keeps its rows.
+    """
     from distributed import as_completed
 
     _say(f"scheduler {client.scheduler.address}, {len(client.scheduler_info()['workers'])} workers; "
          f"dashboard: {_dashboard(client)}")
+    fly, suffix = (task.fly_with_histories, "-histories") if keep_histories else (task.fly, "")
+    recorded = store.done()
     futures = {}
     for i, spec in specs.items():
-        futures[client.submit(task.fly, spec, key=f"campaign-{campaign.digest[:12]}-run-{i}", pure=False)] = i
+        futures[client.submit(fly, spec, key=f"campaign-{campaign.digest[:12]}-run-{i}{suffix}", pure=False)] = i
         submitted.append(i)
     try:
         for batch in as_completed(list(futures), with_results=True, raise_errors=False).batches():
             for future, result in batch:
                 i = futures.pop(future)
-                rows = (_error_rows(campaign, i, specs[i], f"{type(result).__name__}: {result}")
-                        if future.status == "error" else result)
+                if future.status == "error":
+                    rows = _error_rows(campaign, i, specs[i], f"{type(result).__name__}: {result}")
+                elif keep_histories:
+                    rows, kept = result
+                    for estimator, data in kept.items():
+                        histories.write(store.path.parent, i, estimator, data)
+                else:
+                    rows = result
                 bad = any(r.get("error") is not None for r in rows)
-                store.add(rows)
+                if i not in recorded:
+                    store.add(rows)
                 progress.update(done=not bad, failed=bad)
                 if on_result:
                     on_result(i)
@@ -146,6 +159,7 @@ def run_campaign(
     resume: bool = False,
     plots_wanted: bool = True,
     on_result: Callable[[int], None] | None = None,
+    keep_histories: bool = False,
 ) -> Outcome:
     """Fly runs 0..runs-1 of `campaign` not yet in `out_dir`, then write the summary and figures.
 
@@ -158,6 +172,8 @@ def run_campaign(
         resume: keep the rows already in `out_dir` and fly only the missing runs.
         plots_wanted: draw the PNGs (needs matplotlib).
         on_result: called with each finished run's index (tests interrupt through it).
+        keep_histories: also write each run's histories to ``out_dir/histories/``
+            (`histories`); with `resume`, runs recorded without them are flown again for them.
 
     Raises:
         ResultsError: `out_dir` holds results that do not fit (see `ResultStore`).
@@ -166,9 +182,11 @@ def run_campaign(
     out = Path(out_dir)
     store = ResultStore(out, campaign, resume)
     done = store.done()
-    todo = [i for i in range(runs) if i not in done]
+    refly = histories.missing(out, store.rows) & done if keep_histories else set()
+    todo = [i for i in range(runs) if i not in done or i in refly]
     _say(f"{campaign.name}: {runs} runs, {len(done)} already in {store.path}, {len(todo)} to fly "
-         f"({' and '.join(k for k, _ in campaign.estimators)} on each)")
+         f"({' and '.join(k for k, _ in campaign.estimators)} on each)"
+         + (f"; {len(refly)} of them for their histories only" if refly else ""))
     unsampled = 0
     specs: dict[int, RunSpec] = {}
     for i in todo:
@@ -185,7 +203,7 @@ def run_campaign(
     try:
         if specs:
             with client_for(scheduler, workers) as client:
-                _fly_all(client, campaign, specs, store, progress, submitted, on_result)
+                _fly_all(client, campaign, specs, store, progress, submitted, on_result, keep_histories)
     except KeyboardInterrupt:
         interrupted = True
     store.flush()

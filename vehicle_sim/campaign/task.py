@@ -4,7 +4,8 @@ A row is the run's ``vehicle-sim eval`` report flattened to one level
 (``estimation.position_rmse_m.n``), the sampled parameters (``param.NAME``),
 ``run``, ``error`` (None, or why the flight failed) and the run's NEES at
 `NEES_PERIOD_S` (``nees.*`` lists, for the Monte-Carlo average): a few
-kilobytes, never the histories. Both estimators fly the same world seed, so
+kilobytes, never the histories (`fly_with_histories` adds them, for
+``--histories``). Both estimators fly the same world seed, so
 they see the same sensor noise and bias draws (as ``eval --estimator both``).
 The first flight in a worker process also warms its numba kernels, untimed
 (`runner.run`).
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vehicle_sim.campaign import histories
 from vehicle_sim.campaign.spec import RunSpec
 from vehicle_sim.evaluation import monte_carlo, runner
 
@@ -55,7 +57,16 @@ def nees_columns(series: monte_carlo.NeesSeries) -> dict[str, list[float]]:
 
 def fly(spec: RunSpec) -> list[dict[str, object]]:
     """Fly `spec` once per estimator; a flight that raises becomes a row with its error."""
-    rows = []
+    return _fly(spec, keep_histories=False)[0]
+
+
+def fly_with_histories(spec: RunSpec) -> tuple[list[dict[str, object]], dict[str, histories.Arrays]]:
+    """`fly`, and each flown estimator's closed-loop histories (`histories.arrays`), by estimator."""
+    return _fly(spec, keep_histories=True)
+
+
+def _fly(spec: RunSpec, keep_histories: bool) -> tuple[list[dict[str, object]], dict[str, histories.Arrays]]:
+    rows, kept = [], {}
     for estimator, mode in spec.estimators:
         row = base_row(spec, estimator, mode)
         try:
@@ -64,4 +75,6 @@ def fly(spec: RunSpec) -> list[dict[str, object]]:
             rows.append(row | {"error": f"{type(exc).__name__}: {exc}"})
             continue
         rows.append(row | flatten(run.report) | {"error": None} | nees_columns(monte_carlo.nees_series(run.recording)))
-    return rows
+        if keep_histories:
+            kept[estimator] = histories.arrays(run.result)
+    return rows, kept
