@@ -113,7 +113,7 @@ def _build(args: argparse.Namespace, system_id: int):
     """Construct and warm up the closed loop (runs in the boot worker thread)."""
     from vehicle_sim.autopilot.params import ParamStore
     from vehicle_sim.geodesy import Home
-    from vehicle_sim.mavlink.flight import FlightVehicle
+    from vehicle_sim.flight_vehicle import FlightVehicle
     from vehicle_sim.scenario import Scenario, load_scenario
     from vehicle_sim.simulate import Simulation
 

@@ -30,5 +30,5 @@ def test_long_only_providers_run_once_and_only_with_long(monkeypatch):
 
 
 def test_the_shipped_long_provider_is_the_campaign_bench():
-    assert ("campaign", "vehicle_sim.campaign.bench:measure") in bench.LONG_PROVIDERS
+    assert ("campaign", "vehicle_sim.bench.campaign:measure") in bench.LONG_PROVIDERS
     assert all(name != "campaign" for name, _ in bench.PROVIDERS)

@@ -1,4 +1,4 @@
-from vehicle_sim.control import bench
+from vehicle_sim.bench import control as bench
 
 
 def test_control_cost_per_tick_is_measured_without_the_estimator():

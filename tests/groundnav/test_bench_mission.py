@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from groundnav.protocol.bench_mission import measure, upload_over_loopback
+from groundnav.bench.mission import measure, upload_over_loopback
 
 
 def test_500_item_upload_over_loopback_takes_under_a_second():

@@ -185,13 +185,13 @@ def test_link_options_on_every_vehicle_command(capsys):
 def test_bench_writes_json(capsys, in_tmp, monkeypatch):
     from groundnav import bench
 
-    monkeypatch.setattr(bench, "PROVIDERS", [("telemetry", "groundnav.bench:measure_telemetry_ingest")])
+    monkeypatch.setattr(bench, "PROVIDERS", [("telemetry", "groundnav.bench.telemetry:measure_telemetry_ingest")])
     code, out, _ = run(capsys, "bench", "--repeats", "2", "--json", "out/bench.json")
     assert code == 0
     figures = json.loads((in_tmp / "out" / "bench.json").read_text())
     assert figures["telemetry_ingest_msgs_per_s"] > 0 and figures["repeats"] == 2
     assert set(figures["spread"]) == {"telemetry_ingest_msgs_per_s", "telemetry_ingest_wall_msgs_per_s",
-                                      "telemetry_snapshot_us"}
+                                      "telemetry_snapshot_us", "reference_workload_us"}
     assert "telemetry_ingest_msgs_per_s" in out
 
 

@@ -123,7 +123,7 @@ def test_vehicle_rejection_is_reported_and_exit_nonzero(capsys, plan):
 
 
 def test_500_item_upload_through_the_link_takes_under_a_second():
-    from groundnav.bench import measure_link_mission_upload
+    from groundnav.bench.link import measure_link_mission_upload
 
     assert measure_link_mission_upload()["link_mission_upload_500_s"] < 1.0
 

@@ -16,7 +16,7 @@ from mavsdk.plugins.mission_raw_server import MissionRawServer
 from pymavlink.dialects.v20 import common as mavlink
 
 from groundnav.model.mission import MavCmd, MavFrame, MissionItem, waypoint
-from groundnav.protocol.bench_mission import UdpPeer
+from groundnav.bench.mission import UdpPeer
 from groundnav.protocol.mission import (
     MissionClear,
     MissionDownload,

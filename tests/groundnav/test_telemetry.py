@@ -153,7 +153,7 @@ def test_latest_message_of_each_type_is_kept():
 
 
 def test_ingest_handles_20000_messages_per_second_on_one_core():
-    from groundnav.bench import measure_telemetry_ingest
+    from groundnav.bench.telemetry import measure_telemetry_ingest
 
     figures = measure_telemetry_ingest()
     assert figures["telemetry_ingest_msgs_per_s"] >= 20_000

@@ -1,4 +1,4 @@
-from vehicle_sim.mavlink.bench import measure
+from vehicle_sim.bench.mavlink import measure
 
 
 def test_bench_reports_endpoint_cpu_fraction_and_decode_rate():

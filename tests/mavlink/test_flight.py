@@ -13,7 +13,7 @@ from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.status import LandedState, MavResult
 from vehicle_sim.geodesy import Home, geodetic_to_ned, ned_to_geodetic
 from vehicle_sim.mavlink.endpoint import Endpoint
-from vehicle_sim.mavlink.flight import FlightVehicle
+from vehicle_sim.flight_vehicle import FlightVehicle
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.wire import Decoder, Encoder, mav

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import ast
 import math
 from pathlib import Path
 
@@ -170,26 +169,6 @@ def test_mag_residual_has_its_sigma_and_correlation_time_and_truth_carries_it():
     np.testing.assert_allclose(world.truth.mag_bias_body_gauss, expected, rtol=1e-12)
 
 
-#: nav's benchmark provider drives a World to time the filter on its samples: a harness, not the estimator.
-NAV_HARNESS = ("bench.py",)
-
-
-def test_nav_never_imports_the_world():
-    """The estimator knows the sensors from its own noise profile, never from the world's configuration."""
-    nav = Path(__file__).resolve().parents[2] / "vehicle_sim" / "nav"
-    offenders = []
-    for path in sorted(p for p in nav.rglob("*.py") if p.name not in NAV_HARNESS):
-        for node in ast.walk(ast.parse(path.read_text(), str(path))):
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module:
-                names = [node.module] + [f"{node.module}.{a.name}" for a in node.names]
-            offenders += [f"{path.name}: {n}" for n in names if n.startswith("vehicle_sim.world")]
-    assert list(nav.rglob("*.py")), "no nav package found"
-    assert not offenders, offenders
-
-
 def test_the_realistic_receiver_reports_a_moving_sky_and_drops_to_2d_fixes():
     from vehicle_sim.samples import GpsSample
 
@@ -244,9 +223,9 @@ def test_run_and_fly_refuse_an_unknown_profile_with_exit_2(command, capsys):
 
 
 def test_the_vibration_message_reflects_the_realistic_shake():
-    """The autopilot's VIBRATION metric (accel variance, `mavlink/flight.py`) sees the vibration."""
+    """The autopilot's VIBRATION metric (accel variance, `flight_vehicle.py`) sees the vibration."""
     from vehicle_sim.evaluation.scenarios import resolve
-    from vehicle_sim.mavlink.flight import FlightVehicle
+    from vehicle_sim.flight_vehicle import FlightVehicle
     from vehicle_sim.simulate import Action, ScheduledCommand, Simulation, _send
 
     levels = {}

@@ -2,7 +2,7 @@
 
 The endpoint reads one immutable :class:`VehicleSnapshot` per tick and calls
 the :class:`Vehicle` methods for commands, mission storage and parameters; it
-never reaches into the autopilot. An adapter (``vehicle_sim/mavlink/flight.py``)
+never reaches into the autopilot. An adapter (``vehicle_sim/flight_vehicle.py``)
 maps the closed-loop flight computer onto it; tests use a scripted vehicle.
 """
 

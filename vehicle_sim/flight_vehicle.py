@@ -1,4 +1,8 @@
-"""The closed-loop simulation behind the endpoint's `Vehicle` interface.
+"""The closed-loop simulation behind the MAVLink endpoint's `Vehicle` interface.
+
+It lives beside `simulate` and `run`, not in `mavlink/`: it composes the simulation
+runner and the endpoint, and the MAVLink package imports neither the runner nor
+the world.
 
 `FlightVehicle` wraps a `vehicle_sim.simulate.Simulation`: commands go to its
 autopilot, snapshots are built from what the flight computer knows (the

@@ -22,8 +22,8 @@ N_FRAMES = 2000
 
 def measure() -> dict[str, float]:
     """One repeat: build the closed loop, then time ticks and received frames."""
+    from vehicle_sim.flight_vehicle import FlightVehicle
     from vehicle_sim.mavlink.endpoint import Endpoint
-    from vehicle_sim.mavlink.flight import FlightVehicle
     from vehicle_sim.mavlink.streams import LinkKind
     from vehicle_sim.mavlink.wire import Encoder, mav
     from vehicle_sim.simulate import Simulation
