@@ -2,7 +2,8 @@
 
 This is the message factory the sans-IO protocol modules use, so they never
 import pymavlink's ``mavutil``. The dialect is pymavlink's generated MAVLink 2
-``common`` module, imported directly: the wire version is a property of the
+``common`` module, imported directly (with the project's additions registered by
+``mavlink_dialect``, e.g. COMPONENT_METADATA): the wire version is a property of the
 module chosen here, not of the ``MAVLINK20`` environment variable.
 
 Typical use::
@@ -21,7 +22,7 @@ from collections.abc import Callable
 from types import MappingProxyType
 from typing import Any
 
-from pymavlink.dialects.v20 import common as _dialect
+from mavlink_dialect import common as _dialect
 
 #: The base class of every decoded or built message (``get_type()``, fields as attributes).
 MAVLinkMessage = _dialect.MAVLink_message

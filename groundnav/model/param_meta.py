@@ -144,16 +144,47 @@ def decompress(data: bytes) -> bytes:
     return out
 
 
-def parameter_uri(general: bytes) -> str | None:
+#: Longest FTP path taken from a URI (the wire field is 100 characters).
+_MAX_PATH_CHARS = 200
+
+
+def mftp_path(uri: str, component: int = 1) -> str | None:
+    """The FTP path of an ``mftp://`` URI on ``component``, or None.
+
+    MAVLink writes ``mftp://[;comp=N]/path``; PX4 writes ``mftp://etc/extras/...``
+    (no selector, the path relative to the root). A selector naming another
+    component, a non-mftp scheme or a path with ``..`` gives None.
+    """
+    if not isinstance(uri, str) or not uri.startswith("mftp://"):
+        return None
+    rest = uri[len("mftp://"):]
+    if rest.startswith("[;comp="):
+        selector, sep, rest = rest[len("[;comp="):].partition("]")
+        if not sep or not selector.isdigit() or int(selector) != component:
+            return None
+    path = "/" + rest.lstrip("/")
+    if len(path) > _MAX_PATH_CHARS or ".." in path.split("/") or "[" in path or "\x00" in path:
+        return None
+    return path
+
+
+def parameter_uri(general: bytes, component: int = 1) -> str | None:
     """The FTP path of the parameter metadata named by ``component_general.json(.xz)``.
 
-    Returns the path for an ``mftp://`` URI of type 1 (COMP_METADATA_TYPE_PARAMETER),
-    else None (the caller then tries PX4's conventional path).
+    Returns the path for an ``mftp://`` URI of type 1 (COMP_METADATA_TYPE_PARAMETER)
+    on ``component``, else None (the caller then tries PX4's conventional path).
     """
     try:
         doc = json.loads(decompress(general) if general[:6] == b"\xfd7zXZ\x00" else general)
     except (MetadataError, UnicodeDecodeError, ValueError):
         return None
+    types = doc.get("metadataTypes") if isinstance(doc, dict) else None
+    for item in types if isinstance(types, list) else []:
+        if isinstance(item, dict) and item.get("type") == 1:
+            path = mftp_path(item.get("uri"), component)
+            if path is not None:
+                return path
+    return None
     types = doc.get("metadataTypes") if isinstance(doc, dict) else None
     for item in types if isinstance(types, list) else []:
         uri = item.get("uri") if isinstance(item, dict) else None

@@ -1,19 +1,16 @@
 """Fetch a vehicle's parameters and their metadata, sans-IO (the `Station.run` machine shape).
 
 `VersionRequest` asks for AUTOPILOT_VERSION (the UID and firmware version that key
-the metadata cache). `ParamFetch` sends PARAM_REQUEST_LIST and collects the PARAM_VALUE stream by index;
+the metadata cache). `MetadataLocation` asks for COMPONENT_METADATA, as QGC and
+MAVSDK do, for the ``mftp://`` URI of the general metadata file (a vehicle that
+does not answer gets PX4's ``/etc/extras/component_general.json.xz``). `ParamFetch` sends PARAM_REQUEST_LIST and collects the PARAM_VALUE stream by index;
 when the stream goes quiet it asks for each missing index with PARAM_REQUEST_READ
 (a few at a time, each retried), as QGC does, so a lossy link still ends with the
-whole table. `MetadataFetch` reads ``component_general.json.xz`` over FTP for the
+whole table. `MetadataFetch` reads the general file over FTP for the
 parameter metadata's path (falling back to PX4's ``/etc/extras/parameters.json.xz``)
 and then that file. Neither trusts a count from the wire beyond `MAX_PARAMS`.
 `fetch_vehicle_params` runs them in turn on a station (the one entry point the CLI
 and the TUI use, once per vehicle).
-
-Why FTP at the PX4 path rather than COMPONENT_METADATA: the installed pymavlink
-dialect has no COMPONENT_METADATA (id 397) and PX4 has deprecated it for
-COMPONENT_INFORMATION_BASIC plus the same ``mftp://`` files; QGC itself ends up
-reading ``component_general.json.xz`` over FTP, so groundnav does that directly.
 """
 
 from __future__ import annotations
@@ -26,7 +23,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from groundnav.link import messages as mav
-from groundnav.model.param_meta import MetadataError, ParamMeta, decompress, parameter_uri, parse_metadata
+from groundnav.model.param_meta import MetadataError, ParamMeta, decompress, mftp_path, parameter_uri, parse_metadata
 from groundnav.protocol.ftp import FtpRead
 from groundnav.protocol.params import ParamRead, decode_value, param_name
 
@@ -50,9 +47,83 @@ def table_hash(values: list[tuple[str, float, bool]]) -> int:
     return crc
 
 
-#: MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAV_CMD_REQUEST_MESSAGE.
+#: MAVLINK_MSG_ID_AUTOPILOT_VERSION, MAVLINK_MSG_ID_COMPONENT_METADATA, MAV_CMD_REQUEST_MESSAGE.
 AUTOPILOT_VERSION_ID = 148
+COMPONENT_METADATA_ID = 397
 MAV_CMD_REQUEST_MESSAGE = 512
+#: COMMAND_ACK results that mean "the message is coming".
+_ACK_OK = (0, 5)  # MAV_RESULT_ACCEPTED, MAV_RESULT_IN_PROGRESS
+
+
+class MessageRequest:
+    """Ask for one message (MAV_CMD_REQUEST_MESSAGE), resending; `result` is what `_take` makes of it.
+
+    A refusal (COMMAND_ACK for the request, not accepted) or no answer within
+    `timeout_s` ends with `_absent()`.
+
+    Args:
+        target_system, target_component: the vehicle.
+        resend_s: resend period, s.
+        timeout_s: give up after this long, s.
+    """
+
+    msg_id = 0
+    msg_name = ""
+
+    def __init__(self, target_system: int, target_component: int = 1, resend_s: float = 0.5, timeout_s: float = 2.0) -> None:
+        self.target_system = target_system
+        self.target_component = target_component
+        self.resend_s = resend_s
+        self.timeout_s = timeout_s
+        self.result: Any = None
+        self._next_s = math.inf
+        self._deadline_s = math.inf
+
+    @property
+    def done(self) -> bool:
+        """True once answered, refused or timed out."""
+        return self.result is not None
+
+    def _take(self, msg: Any) -> Any:
+        """The result made of the answer."""
+        raise NotImplementedError
+
+    def _absent(self) -> Any:
+        """The result when there is no answer."""
+        raise NotImplementedError
+
+    def _request(self) -> Any:
+        return mav.make("COMMAND_LONG", target_system=self.target_system, target_component=self.target_component,
+                        command=MAV_CMD_REQUEST_MESSAGE, confirmation=0, param1=self.msg_id,
+                        param2=0, param3=0, param4=0, param5=0, param6=0, param7=0)  # fmt: skip
+
+    def start(self, now_s: float) -> list[Any]:
+        """Send the request."""
+        self._next_s, self._deadline_s = now_s + self.resend_s, now_s + self.timeout_s
+        return [self._request()]
+
+    def on_message(self, msg: Any, now_s: float) -> list[Any]:
+        """Take the target's answer (or its refusal)."""
+        if self.done or msg.get_srcSystem() != self.target_system:
+            return []
+        kind = msg.get_type()
+        if kind == self.msg_name:
+            self.result = self._take(msg)
+        elif kind == "COMMAND_ACK" and msg.command == MAV_CMD_REQUEST_MESSAGE and msg.result not in _ACK_OK:
+            self.result = self._absent()
+        return []
+
+    def on_tick(self, now_s: float) -> list[Any]:
+        """Resend, or end without an answer."""
+        if self.done:
+            return []
+        if now_s >= self._deadline_s:
+            self.result = self._absent()
+            return []
+        if now_s >= self._next_s:
+            self._next_s = now_s + self.resend_s
+            return [self._request()]
+        return []
 
 
 @dataclass(frozen=True)
@@ -63,57 +134,53 @@ class VehicleVersion:
     flight_sw_version: int = 0
 
 
-class VersionRequest:
-    """Ask for AUTOPILOT_VERSION (MAV_CMD_REQUEST_MESSAGE), resending; an unanswered ask ends with zeros.
+class VersionRequest(MessageRequest):
+    """Ask for AUTOPILOT_VERSION; an unanswered ask ends with zeros."""
 
-    Args:
-        target_system, target_component: the vehicle.
-        resend_s: resend period, s.
-        timeout_s: give up after this long, s.
+    msg_id = AUTOPILOT_VERSION_ID
+    msg_name = "AUTOPILOT_VERSION"
+
+    def _take(self, msg: Any) -> VehicleVersion:
+        uid = int(msg.uid) or int.from_bytes(bytes(msg.uid2)[:8], "little")
+        return VehicleVersion(uid, int(msg.flight_sw_version))
+
+    def _absent(self) -> VehicleVersion:
+        return VehicleVersion()
+
+
+@dataclass(frozen=True)
+class GeneralMetadata:
+    """Where COMPONENT_METADATA says the general metadata file is.
+
+    Attributes:
+        path: its FTP path; PX4's `GENERAL_PATH` when the vehicle did not say (or said nonsense).
+        crc: its CRC32 as the vehicle announced it (0: unknown).
+        announced: the vehicle answered with a usable URI.
+        text: one line for the user.
     """
 
-    def __init__(self, target_system: int, target_component: int = 1, resend_s: float = 0.5, timeout_s: float = 2.0) -> None:
-        self.target_system = target_system
-        self.target_component = target_component
-        self.resend_s = resend_s
-        self.timeout_s = timeout_s
-        self.result: VehicleVersion | None = None
-        self._next_s = math.inf
-        self._deadline_s = math.inf
+    path: str = GENERAL_PATH
+    crc: int = 0
+    announced: bool = False
+    text: str = f"no COMPONENT_METADATA: trying {GENERAL_PATH}"
 
-    @property
-    def done(self) -> bool:
-        """True once answered or timed out."""
-        return self.result is not None
 
-    def _request(self) -> Any:
-        return mav.make("COMMAND_LONG", target_system=self.target_system, target_component=self.target_component,
-                        command=MAV_CMD_REQUEST_MESSAGE, confirmation=0, param1=AUTOPILOT_VERSION_ID,
-                        param2=0, param3=0, param4=0, param5=0, param6=0, param7=0)  # fmt: skip
+class MetadataLocation(MessageRequest):
+    """Ask for COMPONENT_METADATA: the general metadata file's URI (PX4's path when unanswered)."""
 
-    def start(self, now_s: float) -> list[Any]:
-        """Send the request."""
-        self._next_s, self._deadline_s = now_s + self.resend_s, now_s + self.timeout_s
-        return [self._request()]
+    msg_id = COMPONENT_METADATA_ID
+    msg_name = "COMPONENT_METADATA"
 
-    def on_message(self, msg: Any, now_s: float) -> list[Any]:
-        """Take the AUTOPILOT_VERSION of the target."""
-        if not self.done and msg.get_type() == "AUTOPILOT_VERSION" and msg.get_srcSystem() == self.target_system:
-            uid = int(msg.uid) or int.from_bytes(bytes(msg.uid2)[:8], "little")
-            self.result = VehicleVersion(uid, int(msg.flight_sw_version))
-        return []
+    def _take(self, msg: Any) -> GeneralMetadata:
+        uri = msg.uri if isinstance(msg.uri, str) else bytes(msg.uri).decode("ascii", "replace")
+        uri = uri.split("\x00", 1)[0]
+        path = mftp_path(uri, self.target_component)
+        if path is None:
+            return GeneralMetadata(text=f"COMPONENT_METADATA names {uri[:100]!r}, not a file of this component: trying {GENERAL_PATH}")
+        return GeneralMetadata(path, int(msg.file_crc), True, f"COMPONENT_METADATA: {uri}")
 
-    def on_tick(self, now_s: float) -> list[Any]:
-        """Resend, or end without an identity."""
-        if self.done:
-            return []
-        if now_s >= self._deadline_s:
-            self.result = VehicleVersion()
-            return []
-        if now_s >= self._next_s:
-            self._next_s = now_s + self.resend_s
-            return [self._request()]
-        return []
+    def _absent(self) -> GeneralMetadata:
+        return GeneralMetadata()
 
 
 @dataclass(frozen=True)
@@ -276,14 +343,15 @@ class MetadataFetch:
 
     Args:
         target_system, target_component: the vehicle.
+        general_path: the general file's FTP path (COMPONENT_METADATA's, see `MetadataLocation`).
         read: FtpRead keyword arguments (resend_s, retries).
     """
 
-    def __init__(self, target_system: int, target_component: int = 1, **read: Any) -> None:
+    def __init__(self, target_system: int, target_component: int = 1, general_path: str = GENERAL_PATH, **read: Any) -> None:
         self.target_system = target_system
         self.target_component = target_component
         self._read_args = read
-        self._ftp = self._reader(GENERAL_PATH)
+        self._ftp = self._reader(general_path)
         self._path = ""
         self.result: MetadataResult | None = None
 
@@ -312,7 +380,7 @@ class MetadataFetch:
             return out
         read = self._ftp.result
         if not self._path:  # the general file was read (or is absent): now the parameter file
-            self._path = (parameter_uri(read.data) if read.ok else None) or PX4_PARAMETERS_PATH
+            self._path = (parameter_uri(read.data, self.target_component) if read.ok else None) or PX4_PARAMETERS_PATH
             self._ftp = self._reader(self._path, seq=self._ftp.seq + 1)
             return out + self._ftp.start(now_s)
         if not read.ok:
@@ -383,7 +451,9 @@ def fetch_vehicle_params(
     if metadata is not None:
         note(f"metadata for {len(metadata)} parameters from the cache ({key})")
     else:
-        fetched = station.run(MetadataFetch(sysid, compid), timeout_s=60.0)
+        general = station.run(MetadataLocation(sysid, compid), timeout_s=10.0)
+        note(general.text)
+        fetched = station.run(MetadataFetch(sysid, compid, general.path), timeout_s=60.0)
         note(fetched.text if fetched.ok else f"no parameter metadata: {fetched.text}")
         metadata = fetched.params
         if fetched.ok and cache is not None and key is not None:

@@ -3,18 +3,21 @@ services (vehicle_sim's FtpService and ParamService), over a lossy in-memory lin
 
 from __future__ import annotations
 
+import json
 import lzma
 import math
+import zlib
 
 import pytest
 
-from groundnav.model.param_meta import MetadataError, parse_metadata
+from groundnav.link import messages as mav
+from groundnav.model.param_meta import MetadataError, mftp_path, parse_metadata
 from groundnav.protocol.ftp import FtpList, FtpRead
-from groundnav.protocol.param_fetch import MetadataFetch, ParamFetch
+from groundnav.protocol.param_fetch import MetadataFetch, MetadataLocation, ParamFetch
 from tests.groundnav.mission_harness import LossyLink
 from vehicle_sim.autopilot.params import PARAMS, ParamStore
 from vehicle_sim.mavlink.ftp import FtpService
-from vehicle_sim.mavlink.metadata import ftp_files
+from vehicle_sim.mavlink.metadata import build_component_metadata, ftp_files
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.routing import Sender
 from vehicle_sim.mavlink.statustext import StatusTextService
@@ -202,3 +205,65 @@ def test_a_reconnect_takes_metadata_and_values_from_the_cache_while_the_hash_mat
     vehicle.seen.clear()
     changed = fetch_vehicle_params(HarnessStation(vehicle), 1, cache)
     assert "PARAM_REQUEST_LIST" in vehicle.seen and changed.values["NAV_ACC_RAD"].value == 7.0
+
+
+class MetadataVehicle:
+    """FTP plus MAV_CMD_REQUEST_MESSAGE(397): answered with `announce`, or denied when it is None."""
+
+    def __init__(self, files, announce) -> None:
+        self.ftp = Served(FtpService(files))
+        self.announce = announce
+
+    def on_message(self, msg, now_s):
+        if msg.get_type() != "COMMAND_LONG":
+            return self.ftp.on_message(msg, now_s)
+        ok = self.announce is not None and int(msg.param1) == 397
+        ack = mav.make("COMMAND_ACK", command=msg.command, result=0 if ok else 2)
+        return [ack, self.announce] if ok else [ack]
+
+    def on_tick(self, now_s):
+        return []
+
+
+def test_metadata_location_takes_the_vehicles_component_metadata():
+    files = ftp_files()
+    general = LossyLink().run(MetadataLocation(1), MetadataVehicle(files, build_component_metadata(files, 5)))
+    assert general.announced and general.path == "/etc/extras/component_general.json.xz"
+    assert general.crc == zlib.crc32(files[general.path])
+
+
+def test_metadata_is_found_wherever_component_metadata_points():
+    old = ftp_files()
+    params = old["/etc/extras/parameters.json.xz"]
+    doc = {"version": 1, "metadataTypes": [{"type": 1, "uri": "mftp://[;comp=1]/fs/meta/params.json.xz"}]}
+    files = {"/fs/meta/general.json": json.dumps(doc).encode(), "/fs/meta/params.json.xz": params}
+    uri = mav.make("COMPONENT_METADATA", time_boot_ms=0, file_crc=0, uri="mftp://[;comp=1]/fs/meta/general.json")
+    vehicle = MetadataVehicle(files, uri)
+    general = LossyLink(loss=0.2, seed=2).run(MetadataLocation(1), vehicle, max_s=30)
+    assert general.announced and general.path == "/fs/meta/general.json"
+    result = LossyLink().run(MetadataFetch(1, 1, general.path), vehicle)
+    assert result.ok and len(result.params) == len(PARAMS)
+    assert not LossyLink().run(MetadataFetch(1), vehicle).ok  # PX4's paths alone would not find it
+
+
+def test_a_vehicle_without_component_metadata_gets_px4s_path_at_once():
+    link = LossyLink()
+    general = link.run(MetadataLocation(1, timeout_s=5.0), MetadataVehicle({}, None))
+    assert not general.announced and general.path == "/etc/extras/component_general.json.xz"
+    assert link.now_s < 0.5  # the DENIED ack ends it, not the timeout
+
+
+@pytest.mark.parametrize(
+    ("uri", "path"),
+    [
+        ("mftp://etc/extras/component_general.json.xz", "/etc/extras/component_general.json.xz"),  # PX4
+        ("mftp://[;comp=1]/etc/extras/p.json", "/etc/extras/p.json"),  # the MAVLink spec's form
+        ("mftp://[;comp=2]/etc/extras/p.json", None),  # another component's
+        ("mftp://[;comp=1/etc/p.json", None),
+        ("https://example.com/p.json", None),
+        ("mftp://etc/../../secret", None),
+        ("mftp://" + "a/" * 120, None),
+    ],
+)
+def test_mftp_uris_become_paths_of_this_component_only(uri, path):
+    assert mftp_path(uri, 1) == path

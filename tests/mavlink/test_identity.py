@@ -28,7 +28,9 @@ def test_flight_sw_version_packs_major_minor_patch_type():
 
 def test_qgc_connect_requests_are_answered_at_once():
     h = Harness()
-    for msg_id in (397, 395, 435):  # component metadata / information, available modes
+    out = h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, 397.0))  # component metadata: served
+    assert of_type(out, "COMMAND_ACK")[0].result == mav.MAV_RESULT_ACCEPTED and of_type(out, "COMPONENT_METADATA")
+    for msg_id in (395, 435):  # component information, available modes
         (ack,) = of_type(h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, float(msg_id))), "COMMAND_ACK")
         assert ack.result == mav.MAV_RESULT_DENIED
     params = of_type(h.send(mav.MAVLink_param_request_list_message(1, 1)), "PARAM_VALUE")

@@ -12,6 +12,7 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import io
+import json
 import math
 import socket
 import threading
@@ -29,6 +30,7 @@ from mavsdk.asyncio.plugins.telemetry import FixType, FlightMode, LandedState, T
 from mavsdk.plugins.geofence import Circle, FenceType, GeofenceData, Point, Polygon
 from mavsdk.plugins.mission_raw import MissionItem as RawItem
 
+from vehicle_sim.autopilot.params import PARAMS
 from tests.mavlink.scripted_vehicle import HOME_LAT_DEG, HOME_LON_DEG, ScriptedVehicle, ned_to_geodetic
 from vehicle_sim.mavlink.runner import Runner
 from vehicle_sim.mavlink.streams import LinkKind
@@ -305,3 +307,28 @@ async def test_geofence_plugin_uploads_polygons_and_circles(drone):
     assert [c.radius for c in back.circles] == [8.0]
     await geofence.clear_geofence()
     assert vehicle.plan_items(FENCE) == ()
+
+
+async def test_mavsdk_component_metadata_finds_the_parameter_metadata_via_component_metadata(drone):
+    from mavsdk.asyncio.plugins.component_metadata import ComponentMetadataAsync
+    from mavsdk.plugins.component_metadata import MetadataType
+
+    plugin = ComponentMetadataAsync(drone.system)
+    try:
+        updates = plugin.subscribe_metadata_available()
+        await plugin.request_autopilot_component()
+
+        async def parameter_update():
+            async for update in updates:
+                if update.type == MetadataType.PARAMETER:
+                    return update
+
+        update = await asyncio.wait_for(parameter_update(), 20.0)
+        doc = json.loads(update.json_metadata)
+        assert update.compid == 1
+        assert {p["name"] for p in doc["parameters"]} == {p.name for p in PARAMS}
+        acc = next(p for p in doc["parameters"] if p["name"] == "NAV_ACC_RAD")
+        assert (acc["min"], acc["units"]) == (0.05, "m")
+        await updates.aclose()
+    finally:
+        plugin.destroy()

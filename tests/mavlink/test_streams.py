@@ -80,7 +80,7 @@ def test_request_message_sends_a_stream_message_once_and_denies_unknown_ids():
     assert of_type(out, "COMMAND_ACK")[0].result == mav.MAV_RESULT_ACCEPTED
     (home,) = of_type(out, "HOME_POSITION")
     assert home.latitude == 320600000 and home.altitude == 20000
-    (ack,) = h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, 397.0))  # component metadata
+    (ack,) = h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, 395.0))  # COMPONENT_INFORMATION: not served
     assert ack.result == mav.MAV_RESULT_DENIED
 
 

@@ -25,7 +25,7 @@ from vehicle_sim.mavlink.commands import CommandService
 from vehicle_sim.mavlink.ftp import FtpService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
-from vehicle_sim.mavlink.metadata import ftp_files
+from vehicle_sim.mavlink.metadata import build_component_metadata, ftp_files
 from vehicle_sim.mavlink.mission import MissionService
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -36,7 +36,7 @@ from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
 from vehicle_sim.mavlink.telemetry import BUILDERS
 from vehicle_sim.mavlink.timesync import on_ping, on_timesync
 from vehicle_sim.mavlink.vehicle import ItemReached, StatusMessage, Vehicle
-from vehicle_sim.mavlink.wire import Decoder, Encoder, Message, mav
+from vehicle_sim.mavlink.wire import MAVLINK_MSG_ID_COMPONENT_METADATA, Decoder, Encoder, Message, mav
 
 log = logging.getLogger(__name__)
 
@@ -127,7 +127,8 @@ class Endpoint:
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
         self._params = ParamService(vehicle.params, self._text)
-        self._ftp = FtpService(ftp_files())
+        self._files = ftp_files()
+        self._ftp = FtpService(self._files)
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
@@ -305,6 +306,8 @@ class Endpoint:
         if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return [build_autopilot_version()]
         snap = self.vehicle.snapshot()
+        if msg_id == MAVLINK_MSG_ID_COMPONENT_METADATA:
+            return [build_component_metadata(self._files, int(snap.t_boot_s * 1000))]
         if msg_id == mav.MAVLINK_MSG_ID_HEARTBEAT:
             return [build_heartbeat(snap)]
         builder = BUILDERS.get(msg_id)

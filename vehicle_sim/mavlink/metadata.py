@@ -5,23 +5,32 @@ long description, decimal places, enum values, bitmask bits, group) compressed w
 `component_general.json` that names each metadata file by an `mftp://` URI;
 QGroundControl and groundnav read ranges, units and descriptions from it. Both
 are derived from the one parameter table (`vehicle_sim/autopilot/params.py`),
-so the table stays the single source of truth.
+so the table stays the single source of truth. A client finds the general file
+without knowing its path: MAV_CMD_REQUEST_MESSAGE(COMPONENT_METADATA) answers with
+its `mftp://` URI and CRC32, as PX4 does.
 """
 
 from __future__ import annotations
 
 import json
 import lzma
+import zlib
 from collections.abc import Iterable
 
-from vehicle_sim.autopilot.params import PARAMS, Param, ParamType
 from vehicle_sim import __version__
+from vehicle_sim.autopilot.params import PARAMS, Param, ParamType
+from vehicle_sim.mavlink.wire import MAVLink_component_metadata_message, Message
 
 EXTRAS_DIR = "/etc/extras"
 PARAMETERS_PATH = f"{EXTRAS_DIR}/parameters.json.xz"
 GENERAL_PATH = f"{EXTRAS_DIR}/component_general.json.xz"
 #: COMP_METADATA_TYPE_PARAMETER (MAVLink's COMP_METADATA_TYPE enum).
 METADATA_TYPE_PARAMETER = 1
+
+
+def mftp_uri(path: str) -> str:
+    """The `mftp://` URI of a file on this component, as PX4 writes them (no `[;comp=N]`)."""
+    return "mftp://" + path.lstrip("/")
 
 
 def parameter_entry(p: Param) -> dict[str, object]:
@@ -55,14 +64,16 @@ def parameters_json(params: Iterable[Param] = PARAMS) -> dict[str, object]:
     return {"version": 1, "scope": "Firmware", "parameters": [parameter_entry(p) for p in params]}
 
 
-def component_general_json() -> dict[str, object]:
-    """The general metadata document that points at the parameter metadata."""
+def component_general_json(parameters_xz: bytes) -> dict[str, object]:
+    """The general metadata document that points at the parameter metadata (its CRC32 for caching)."""
     return {
         "version": 1,
         "vendorName": "groundnav",
         "modelName": "vehicle-sim",
         "firmwareVersion": __version__,
-        "metadataTypes": [{"type": METADATA_TYPE_PARAMETER, "uri": f"mftp:/{PARAMETERS_PATH}"}],
+        "metadataTypes": [
+            {"type": METADATA_TYPE_PARAMETER, "uri": mftp_uri(PARAMETERS_PATH), "fileCrc": zlib.crc32(parameters_xz)}
+        ],
     }
 
 
@@ -72,4 +83,12 @@ def _xz(doc: dict[str, object]) -> bytes:
 
 def ftp_files() -> dict[str, bytes]:
     """The tree the vehicle's FTP server serves: path -> contents."""
-    return {GENERAL_PATH: _xz(component_general_json()), PARAMETERS_PATH: _xz(parameters_json())}
+    parameters = _xz(parameters_json())
+    return {GENERAL_PATH: _xz(component_general_json(parameters)), PARAMETERS_PATH: parameters}
+
+
+def build_component_metadata(files: dict[str, bytes], time_boot_ms: int) -> Message:
+    """COMPONENT_METADATA, as PX4 answers MAV_CMD_REQUEST_MESSAGE(397): the general file's
+    `mftp://` URI and the CRC32 of the file as served (clients cache by it)."""
+    uri = mftp_uri(GENERAL_PATH).encode("ascii")
+    return MAVLink_component_metadata_message(time_boot_ms & 0xFFFFFFFF, zlib.crc32(files[GENERAL_PATH]), uri)

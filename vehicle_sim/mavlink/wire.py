@@ -1,6 +1,7 @@
 """MAVLink 2 framing for the vehicle: the only vehicle_sim module that imports pymavlink.
 
-The dialect module is chosen here explicitly (``pymavlink.dialects.v20.common``),
+The dialect module is chosen here explicitly (``pymavlink.dialects.v20.common``,
+with the project's additions such as COMPONENT_METADATA registered by ``mavlink_dialect``),
 so frames are always MAVLink 2 whatever ``MAVLINK20`` says; no ``mavutil`` (its
 dialect and wire version are picked by an environment variable at import).
 Everything else in ``vehicle_sim.mavlink`` reaches pymavlink's message classes
@@ -12,9 +13,13 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 
-from pymavlink.dialects.v20 import common as mav
+from mavlink_dialect import MAVLINK_MSG_ID_COMPONENT_METADATA, MAVLink_component_metadata_message
+from mavlink_dialect import common as mav
 
-__all__ = ["mav", "Message", "Encoder", "Decoder", "DecodeStats"]
+__all__ = [
+    "mav", "Message", "Encoder", "Decoder", "DecodeStats",
+    "MAVLINK_MSG_ID_COMPONENT_METADATA", "MAVLink_component_metadata_message",
+]  # fmt: skip
 
 #: A decoded MAVLink message (pymavlink's generated class).
 Message = mav.MAVLink_message
