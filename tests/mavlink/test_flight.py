@@ -93,6 +93,33 @@ def test_streams_from_the_simulation_carry_health_home_and_aid_sources(flying):
     assert gps.fix_type >= 3 and gps.satellites_visible > 0
 
 
+def test_gps_global_origin_is_said_once_when_the_estimator_sets_it_and_again_on_request(flying):
+    (origin,) = of_type(flying["ground_msgs"], "GPS_GLOBAL_ORIGIN")  # not a stream: once, when set
+    nav = flying["vehicle"].sim.fc.nav
+    assert (origin.latitude, origin.longitude) == (round(nav.origin_lat_deg * 1e7), round(nav.origin_lon_deg * 1e7))
+    assert origin.altitude == round(nav.origin_alt_m * 1e3)
+    endpoint = flying["loop"].endpoint
+    ask = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0,
+                                           mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 0, 0, 0, 0, 0, 0)
+    endpoint.receive(0, Encoder(245, 190).pack(ask), flying["loop"].wall.t)
+    answer = [m for _, d in endpoint.drain() for m in Decoder().decode_datagram(d)]
+    (again,) = of_type(answer, "GPS_GLOBAL_ORIGIN")
+    assert (again.latitude, again.longitude, again.altitude) == (origin.latitude, origin.longitude, origin.altitude)
+
+
+def test_the_companion_takes_the_vehicles_gps_global_origin_as_its_local_origin(flying):
+    from vehicle_sim.companion.reference import AutopilotView
+
+    view = AutopilotView()
+    for m in flying["ground_msgs"]:
+        if m.get_type() in ("HOME_POSITION", "GPS_GLOBAL_ORIGIN"):
+            view.handle(m.get_type(), m)
+    nav = flying["vehicle"].sim.fc.nav
+    o = view.origin
+    assert abs(o.lat_deg - nav.origin_lat_deg) < 1e-7 and abs(o.lon_deg - nav.origin_lon_deg) < 1e-7
+    assert abs(o.alt_amsl_m - nav.origin_alt_m) < 1e-3
+
+
 def test_arm_and_takeoff_reach_mis_takeoff_alt_and_hold(flying):
     assert flying["arm"].accepted and flying["takeoff"].accepted
     snap = flying["air"]

@@ -112,6 +112,7 @@ def test_builders_survive_nan_and_out_of_range_values():
         snap, lat_deg=nan, alt_amsl_m=1e12, yaw_rad=nan, vel_ned_mps=(nan, 1e9, -1e9),
         gps=replace(snap.gps, eph_m=nan, speed_mps=1e9, course_deg=-5.0),
         battery=replace(snap.battery, voltage_v=nan, current_a=1e9, remaining_pct=500),
+        origin_lla=(nan, 500.0, 1e12),
     )  # fmt: skip
     enc = Encoder(1, 1)
     for builder in BUILDERS.values():

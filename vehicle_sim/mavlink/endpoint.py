@@ -33,7 +33,7 @@ from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID, Out, Sender, addresse
 from vehicle_sim.mavlink.signing import Drop, SigningPolicy, is_signed
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
-from vehicle_sim.mavlink.telemetry import BUILDERS
+from vehicle_sim.mavlink.telemetry import BUILDERS, gps_global_origin
 from vehicle_sim.mavlink.timesync import on_ping, on_timesync
 from vehicle_sim.mavlink.vehicle import ItemReached, StatusMessage, Vehicle
 from vehicle_sim.mavlink.wire import Decoder, Encoder, Message, mav
@@ -132,6 +132,7 @@ class Endpoint:
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
         self._out: list[tuple[int, bytes, Hashable | None]] = []
+        self._origin_said: tuple[float, float, float] | None = None
 
     # ----- I/O boundary ---------------------------------------------------
 
@@ -318,7 +319,7 @@ class Endpoint:
     # ----- periodic -------------------------------------------------------
 
     def tick(self, now_s: float) -> None:
-        """Run timers: heartbeat, events, mission protocol, parameter lists, telemetry streams.
+        """Run timers: heartbeat, events, the local origin once set, mission protocol, parameter lists, streams.
 
         Args:
             now_s: wall clock, s.
@@ -331,6 +332,10 @@ class Endpoint:
                 self._queue(self._mission.on_reached(event.seq, now_s), 0)
             elif isinstance(event, StatusMessage):
                 self._broadcast(self._text.build(event.severity, event.text))
+        if snap.origin_lla is not None and snap.origin_lla != self._origin_said:
+            # PX4 announces the local origin on every link when it is set (and again on request)
+            self._origin_said = snap.origin_lla
+            self._broadcast([gps_global_origin(snap)])
         heartbeat = self._heartbeat.due(snap, now_s)
         if heartbeat is not None:
             self._broadcast([heartbeat])

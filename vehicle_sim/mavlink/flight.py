@@ -262,6 +262,7 @@ class FlightVehicle:
             mission_state=status.mission_state,
             fence_enabled=status.fence_enabled,
             fence_breached=bool(status.fence_breach),
+            origin_lla=None if origin is None else (origin.lat_deg, origin.lon_deg, origin.alt_amsl_m),
         )
 
     def _home(self, status: AutopilotStatus, fix_ok: bool, lat: float, lon: float, alt: float,

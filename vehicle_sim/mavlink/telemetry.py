@@ -186,6 +186,16 @@ def home_position(s: VehicleSnapshot) -> Message | None:
     )  # fmt: skip
 
 
+def gps_global_origin(s: VehicleSnapshot) -> Message | None:
+    """GPS_GLOBAL_ORIGIN: where LOCAL_POSITION_NED's (0, 0, 0) is (None before the estimator has an origin)."""
+    if s.origin_lla is None:
+        return None
+    lat, lon, alt = s.origin_lla
+    return mav.MAVLink_gps_global_origin_message(
+        _e7(lat), _e7(lon), _int(alt * 1e3, -(2**31), 2**31 - 1, 0), _us(s.t_boot_s)
+    )
+
+
 def battery_status(s: VehicleSnapshot) -> Message:
     """BATTERY_STATUS with per-cell voltages (MAVSDK sums them)."""
     b = s.battery
@@ -294,6 +304,7 @@ BUILDERS: dict[int, Callable[[VehicleSnapshot], Message | list[Message] | None]]
     mav.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
     mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
     mav.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
     mav.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
     mav.MAVLINK_MSG_ID_ESTIMATOR_STATUS: estimator_status,

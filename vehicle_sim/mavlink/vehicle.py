@@ -217,6 +217,8 @@ class VehicleSnapshot:
         mission_state: MISSION_STATE.
         fence_enabled: the geofence is in force (SYS_STATUS GEOFENCE present and enabled).
         fence_breached: the estimate breaches it (SYS_STATUS GEOFENCE not healthy).
+        origin_lla: the estimator's local origin (lat deg, lon deg, alt m AMSL), the
+            point ``pos_ned_m`` is about (GPS_GLOBAL_ORIGIN); None before it has one.
     """
 
     t_boot_s: float
@@ -252,6 +254,7 @@ class VehicleSnapshot:
     mission_state: MissionState
     fence_enabled: bool = False
     fence_breached: bool = False
+    origin_lla: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
