@@ -47,11 +47,6 @@ def message_class(name: str) -> type:
     return cls
 
 
-def field_names(name: str) -> tuple[str, ...]:
-    """The field names of a message, in constructor order (extensions last)."""
-    return tuple(message_class(name).fieldnames)
-
-
 def make(name: str, /, **fields: Any) -> MAVLinkMessage:
     """Build a message by name from keyword fields.
 

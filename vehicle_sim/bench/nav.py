@@ -13,6 +13,7 @@ CPU time per simulated second over a recorded scripted-world square loop
 
 from __future__ import annotations
 
+import functools
 import time
 from collections.abc import Callable
 
@@ -24,19 +25,6 @@ from vehicle_sim.nav.ekf import ekf_measure, ekf_predict
 from vehicle_sim.nav.estimator import Estimator
 from vehicle_sim.nav.runner import run
 from vehicle_sim.samples import BaroSample, GpsSample, ImuSample, MagSample
-
-_LOOP_CACHE: list = []
-
-
-def _median_us(fn: Callable[[], object], n: int = 400) -> float:
-    fn()
-    times = []
-    for _ in range(n):
-        t0 = time.thread_time_ns()
-        fn()
-        times.append(time.thread_time_ns() - t0)
-    return float(np.median(times)) / 1e3
-
 
 def _median_batch_us(fn: Callable[[], object], batch: int = 50, rounds: int = 15) -> float:
     """Median over rounds of the mean of a batch (thread_time resolution is coarse)."""
@@ -74,15 +62,15 @@ def _static_stream(t_end_s: float, rng: np.random.Generator) -> list:
     return out
 
 
-def _loop_samples() -> list:
-    if not _LOOP_CACHE:
-        from vehicle_sim.scenario import Scenario, WindConfig
-        from vehicle_sim.world.scripted import FlightPlan, fly_scripted
-        from vehicle_sim.world.world import World
+@functools.cache
+def _loop_samples() -> tuple:
+    """The recorded square loop's samples: flown once per process, the same in every repeat."""
+    from vehicle_sim.scenario import Scenario, WindConfig
+    from vehicle_sim.world.scripted import FlightPlan, fly_scripted
+    from vehicle_sim.world.world import World
 
-        world = World(seed=0, scenario=Scenario(wind=WindConfig(mean_speed_mps=3.0)))
-        _LOOP_CACHE.append(fly_scripted(world, FlightPlan.square(side_m=30.0, alt_m=5.0), 75.0).samples)
-    return _LOOP_CACHE[0]
+    world = World(seed=0, scenario=Scenario(wind=WindConfig(mean_speed_mps=3.0)))
+    return tuple(fly_scripted(world, FlightPlan.square(side_m=30.0, alt_m=5.0), 75.0).samples)
 
 
 def measure() -> dict[str, float | dict[str, float]]:

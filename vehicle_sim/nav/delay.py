@@ -63,10 +63,6 @@ class DelayBuffer:
         if self._slots:
             self._slots[-1].events.append(event)
 
-    def oldest_t_s(self) -> float:
-        """Time of the oldest slot, s (inf when empty)."""
-        return self._slots[0].t_s if self._slots else float("inf")
-
     def fuse_delayed(
         self,
         t_pps_s: float,

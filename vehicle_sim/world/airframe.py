@@ -11,14 +11,7 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
 from vehicle_sim.world.config import check, load_toml
-
-#: Motor position signs (x forward, y right) in units of the motor offset, PX4 order.
-MOTOR_XY_SIGNS = ((1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0))
-#: +1 for a counter-clockwise prop (seen from above), -1 for clockwise, PX4 order.
-MOTOR_SPIN = (1.0, 1.0, -1.0, -1.0)
 
 
 @dataclass(frozen=True, slots=True)
@@ -106,18 +99,3 @@ class Airframe:
     def hover_omega_rad_s(self) -> float:
         """Rotor speed at which four rotors carry the weight, rad/s."""
         return math.sqrt(self.mass_kg * self.gravity_mps2 / (4.0 * self.thrust_coeff_n_per_rad2_s2))
-
-    @property
-    def inertia_matrix_kg_m2(self) -> np.ndarray:
-        """Diagonal inertia tensor, kg m^2, shape (3, 3)."""
-        return np.diag(self.inertia_kg_m2)
-
-    @property
-    def motor_positions_m(self) -> np.ndarray:
-        """Motor (x, y) positions in the body frame, PX4 order, m, shape (4, 2)."""
-        return np.array(MOTOR_XY_SIGNS) * self.motor_offset_m
-
-    @property
-    def motor_spin(self) -> np.ndarray:
-        """+1 for CCW, -1 for CW props, PX4 order, shape (4,)."""
-        return np.array(MOTOR_SPIN)
