@@ -16,6 +16,8 @@ from dataclasses import dataclass
 from enum import Enum
 from types import MappingProxyType
 
+from pymavlink.dialects.v20 import common as _dialect
+
 from groundnav.config import HealthConfig
 from groundnav.model.telemetry import EstimatorState, SensorStatus, VehicleSnapshot, VibrationState
 
@@ -88,34 +90,28 @@ class VehicleHealth:
         return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade)
 
 
-# ESTIMATOR_STATUS_FLAGS
-ATTITUDE = 1
-VELOCITY_HORIZ = 2
-VELOCITY_VERT = 4
-POS_HORIZ_REL = 8
-POS_HORIZ_ABS = 16
-POS_VERT_ABS = 32
-POS_VERT_AGL = 64
-CONST_POS_MODE = 128
-PRED_POS_HORIZ_REL = 256
-PRED_POS_HORIZ_ABS = 512
-GPS_GLITCH = 1024
-ACCEL_ERROR = 2048
+# ESTIMATOR_STATUS_FLAGS bits the grading tests, from the dialect.
+ATTITUDE = _dialect.ESTIMATOR_ATTITUDE
+VELOCITY_HORIZ = _dialect.ESTIMATOR_VELOCITY_HORIZ
+VELOCITY_VERT = _dialect.ESTIMATOR_VELOCITY_VERT
+POS_HORIZ_ABS = _dialect.ESTIMATOR_POS_HORIZ_ABS
+POS_VERT_ABS = _dialect.ESTIMATOR_POS_VERT_ABS
+CONST_POS_MODE = _dialect.ESTIMATOR_CONST_POS_MODE
+GPS_GLITCH = _dialect.ESTIMATOR_GPS_GLITCH
+ACCEL_ERROR = _dialect.ESTIMATOR_ACCEL_ERROR
 
-#: (bit, plain-language meaning when set), in bit order.
-ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = (
-    (ATTITUDE, "attitude valid"),
-    (VELOCITY_HORIZ, "horizontal velocity valid"),
-    (VELOCITY_VERT, "vertical velocity valid"),
-    (POS_HORIZ_REL, "relative horizontal position valid"),
-    (POS_HORIZ_ABS, "absolute horizontal position valid"),
-    (POS_VERT_ABS, "absolute height valid"),
-    (POS_VERT_AGL, "height above ground valid"),
-    (CONST_POS_MODE, "constant-position mode (no horizontal aiding)"),
-    (PRED_POS_HORIZ_REL, "predicted relative position good for takeoff"),
-    (PRED_POS_HORIZ_ABS, "predicted absolute position good for takeoff"),
-    (GPS_GLITCH, "GPS glitch"),
-    (ACCEL_ERROR, "accelerometer error"),
+
+def _flag_meaning(description: str) -> str:
+    """The dialect's "True if the attitude estimate is good" as "attitude estimate is good"."""
+    text = " ".join(description.split()).removeprefix("True if ").removeprefix("the ")
+    return text.rstrip(".")
+
+
+#: (bit, plain-language meaning when set), in bit order, generated from the dialect's enum.
+ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = tuple(
+    (bit, _flag_meaning(entry.description))
+    for bit, entry in sorted(_dialect.enums["ESTIMATOR_STATUS_FLAGS"].items())
+    if not entry.name.endswith("_ENUM_END")
 )
 
 _GPS_FIX_3D = 3
@@ -130,20 +126,25 @@ _RATIO_LABELS = {
     "hagl_ratio": "Height above ground",
     "tas_ratio": "Airspeed",
 }
-_SOURCE_LABELS = {
-    "gps": "GPS",
+#: The per-source NAMED_VALUE_FLOATs are ``<source><suffix>``: test ratio, innovation, innovation variance.
+NAMED_SUFFIXES = (NAMED_RATIO_SUFFIX, "_inn", "_ivar")
+#: The sources vehicle-sim sends (its ``nav/health.py`` SOURCES: the wire contract, held by a test) and
+#: their plain labels; then names other vehicles use for the same sources, and ``acc``, what
+#: vehicle-sim called the accelerometer before it had one vocabulary.
+SOURCE_LABELS = {
     "gps_p": "GPS position",
     "gps_v": "GPS velocity",
+    "mag": "Magnetometer",
+    "baro": "Baro height",
+    "flow": "Optical flow",
+    "accel": "Accelerometer tilt",
+    "hagl": "Height above ground",
+    "acc": "Accelerometer tilt",
+    "gps": "GPS",
     "gps_pos": "GPS position",
     "gps_vel": "GPS velocity",
-    "baro": "Baro height",
     "baro_h": "Baro height",
-    "mag": "Magnetometer",
-    "flow": "Optical flow",
-    "acc": "Accelerometer tilt",
-    "accel": "Accelerometer tilt",
     "rng": "Range finder",
-    "hagl": "Height above ground",
 }
 
 #: MAV_SYS_STATUS_SENSOR bits: (bit, label, grade when unhealthy).
@@ -187,13 +188,23 @@ def describe_flags(flags: int) -> list[str]:
     return [text for bit, text in ESTIMATOR_FLAG_NAMES if flags & bit]
 
 
-def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
-    """Grade one test ratio: green below amber, red at or above red (NaN counts as red)."""
-    if ratio >= config.ratio_red or ratio != ratio:
+def threshold_grade(value: float, amber: float, red: float) -> Grade:
+    """The one grading rule: green below `amber`, amber below `red`, red at or above it (NaN is red)."""
+    if value >= red or value != value:
         return Grade.RED
-    if ratio >= config.ratio_amber:
+    if value >= amber:
         return Grade.AMBER
     return Grade.GREEN
+
+
+def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
+    """Grade one test ratio against ``HealthConfig.ratio_amber`` / ``ratio_red``."""
+    return threshold_grade(ratio, config.ratio_amber, config.ratio_red)
+
+
+def vibration_grade(level_mps2: float, config: HealthConfig) -> Grade:
+    """Grade one axis's vibration level against ``HealthConfig.vibration_amber_mps2`` / ``vibration_red_mps2``."""
+    return threshold_grade(level_mps2, config.vibration_amber_mps2, config.vibration_red_mps2)
 
 
 @dataclass(frozen=True)
@@ -244,7 +255,7 @@ def ratio_label(name: str) -> str:
     if name in _RATIO_LABELS:
         return _RATIO_LABELS[name]
     source = name.removesuffix(NAMED_RATIO_SUFFIX)
-    return _SOURCE_LABELS.get(source, source.replace("_", " ").upper())
+    return SOURCE_LABELS.get(source, source.replace("_", " ").upper())
 
 
 def grade_estimator(
@@ -333,9 +344,10 @@ def grade_vibration(vibration: VibrationState | None, config: HealthConfig) -> H
         return _report({}, [])
     findings = []
     for axis, level in zip("xyz", vibration.vibration_mps2):
-        if level >= config.vibration_red_mps2:
+        grade = vibration_grade(level, config)
+        if grade is Grade.RED:
             findings.append(Finding(Grade.RED, "VIBRATION", f"Vibration very high on {axis}: {level:.0f} m/s²"))
-        elif level >= config.vibration_amber_mps2:
+        elif grade is Grade.AMBER:
             findings.append(Finding(Grade.AMBER, "VIBRATION", f"Vibration high on {axis}: {level:.0f} m/s²"))
     for index, clips in enumerate(vibration.clipping):
         if clips > 0:

@@ -17,9 +17,18 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from groundnav.config import Config
+from groundnav.config import Config, HealthConfig
 from groundnav.link.monitor import LinkEvent, LinkEventKind
-from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
+from groundnav.model.health import (
+    AIRSPEED_SENSOR_BIT,
+    SENSOR_BITS,
+    Grade,
+    describe_flags,
+    grade_vehicle,
+    ratio_grade,
+    source_ratios,
+    vibration_grade,
+)
 from groundnav.model.geofence import plan_from_lists, transfer_lists
 from groundnav.model.mission import MavCmd, Mission, MissionItem, MissionType, downloaded_plan_meta
 from groundnav.model.param_meta import ParamMeta
@@ -74,6 +83,11 @@ def _nan(value: float | None) -> float:
 
 def _ratio_text(value: float) -> str:
     return f"{value:.2f}" if math.isfinite(value) else "n/a"
+
+
+def _shown_grade(value: float, rule: Callable[[float, HealthConfig], Grade], config: HealthConfig) -> str:
+    """The model's grade of a shown value, "unknown" when there is no finite value to grade."""
+    return rule(value, config).value if math.isfinite(value) else "unknown"
 
 
 def _whole(seconds: float) -> float:
@@ -375,7 +389,9 @@ class LiveSession:
 
     def _health(self, sysid: int, snap: VehicleSnapshot, health) -> HealthView:
         airspeed = snap.sensors is not None and bool(snap.sensors.present & AIRSPEED_SENSOR_BIT)
-        ratios = tuple(RatioView(row.label, row.value, "  ".join(f"{name} {_ratio_text(v)}" for name, v in row.raw))
+        cfg = self.config.health
+        ratios = tuple(RatioView(row.label, row.value, "  ".join(f"{name} {_ratio_text(v)}" for name, v in row.raw),
+                                 _shown_grade(row.value, ratio_grade, cfg))
                        for row in source_ratios(health.estimator.ratios, airspeed))
         findings = tuple(f.text for report in (health.estimator, health.sensors, health.vibration) for f in report.findings)
         sensors: tuple[SensorView, ...] = ()
@@ -401,6 +417,8 @@ class LiveSession:
             findings=findings,
             sensors=sensors,
             vibration_mps2=vib.vibration_mps2 if vib is not None else (math.nan,) * 3,
+            vibration_grades=tuple(_shown_grade(v, vibration_grade, cfg) for v in vib.vibration_mps2) if vib is not None
+            else ("unknown",) * 3,
             clipping=vib.clipping if vib is not None else (0, 0, 0),
             arming_reasons=tuple(reasons[-5:]),
             innovations=tuple(innovations),

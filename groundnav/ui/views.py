@@ -114,11 +114,13 @@ class RatioView:
         name: plain label ("Magnetometer").
         value: the worst raw ratio behind it.
         detail: the raw names and values ("mag_tr 0.40  mag_ratio 0.10"), "" when unknown.
+        grade: "green" | "amber" | "red" by the model's rule and the config's thresholds, "unknown" for NaN.
     """
 
     name: str
     value: float
     detail: str = ""
+    grade: str = "unknown"
 
 
 @dataclass(frozen=True)
@@ -141,6 +143,8 @@ class HealthView:
     findings: tuple[str, ...] = ()
     sensors: tuple[SensorView, ...] = ()
     vibration_mps2: tuple[float, float, float] = (float("nan"),) * 3
+    #: Per axis, by the model's rule and the config's thresholds ("unknown" without a level).
+    vibration_grades: tuple[str, str, str] = ("unknown",) * 3
     clipping: tuple[int, int, int] = (0, 0, 0)
     arming_reasons: tuple[str, ...] = ()
     #: Innovation history per aiding-source value name, oldest first.

@@ -127,8 +127,18 @@ def test_accelerometer_clipping_is_amber():
     assert report.grade is h.Grade.AMBER and report.findings[0].text == "Accelerometer 1 clipped 12 times"
 
 
-def test_describe_flags_lists_set_bits():
-    assert h.describe_flags(h.ATTITUDE | h.GPS_GLITCH) == ["attitude valid", "GPS glitch"]
+def test_describe_flags_lists_set_bits_in_the_dialects_words():
+    assert h.describe_flags(h.ATTITUDE | h.GPS_GLITCH) == ["attitude estimate is good", "EKF has detected a GPS glitch"]
+    assert len(h.ESTIMATOR_FLAG_NAMES) == 12  # every ESTIMATOR_STATUS_FLAGS bit, none typed here
+
+
+def test_one_rule_grades_ratios_and_vibration_with_the_configs_thresholds():
+    strict = HealthConfig(ratio_amber=0.3, ratio_red=0.8, vibration_amber_mps2=5.0, vibration_red_mps2=10.0)
+    assert [h.ratio_grade(r, strict) for r in (0.29, 0.3, 0.8)] == [h.Grade.GREEN, h.Grade.AMBER, h.Grade.RED]
+    assert h.ratio_grade(0.9, CFG) is h.Grade.AMBER and h.ratio_grade(0.9, strict) is h.Grade.RED
+    assert [h.vibration_grade(v, strict) for v in (4.0, 5.0, 10.0)] == [h.Grade.GREEN, h.Grade.AMBER, h.Grade.RED]
+    assert h.vibration_grade(12.0, CFG) is h.Grade.GREEN
+    assert h.ratio_grade(float("nan"), CFG) is h.Grade.RED
 
 
 def test_source_ratios_give_one_row_per_source_with_the_raw_names_behind_it():

@@ -24,9 +24,7 @@ from vehicle_sim.autopilot.status import (
 )
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.vehicle import (
-    AidSourceStatus,
     Battery,
-    EstimatorHealth,
     GpsRaw,
     ItemReached,
     RawSensors,
@@ -35,6 +33,7 @@ from vehicle_sim.mavlink.vehicle import (
     VehicleEvent,
     VehicleSnapshot,
 )
+from vehicle_sim.nav.health import EstimatorHealth, SourceHealth
 
 HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M = 32.06, 118.79, 20.0
 _M_PER_DEG_LAT = 111_320.0
@@ -108,8 +107,8 @@ class ScriptedVehicle:
             sensors=RawSensors((0.0, 0.0, -9.81), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4),
                                1013.0, alt, 25.0),
             flow=None, range=None, health=replace(self.health, prearm_ok=self.prearm_ok),
-            estimator=EstimatorHealth(831, 0.1, 0.2, 0.1, 0.1, 0.0, 0.5, 0.8,
-                                      (AidSourceStatus("gps_p", 0.2, 0.3, 0.5),)),
+            estimator=EstimatorHealth(self.t_s, 831, 0.1, 0.2, 0.1, 0.1, 0.0, 0.0, 0.5, 0.8, 0, 0, 0,
+                                      {"gps_p": SourceHealth(0.2, 0.3, 0.5)}),
             battery=Battery(16.0, 4, 10.0, 100.0, 80), throttle_pct=50.0 if self.armed else 0.0,
             vibration_mps2=(0.1, 0.1, 0.1), accel_clipping=0,
             mission_seq=self.mission_seq, mission_state=self.mission_state,

@@ -60,8 +60,8 @@ def test_status_carries_estimator_status_fields_and_named_values(short_flight):
     assert set(names) == {f"{s}_{k}" for s in health.SOURCES for k in ("tr", "inn", "ivar")}
     assert all(len(n) <= 10 for n in names)
     assert all(math.isfinite(v) for v in names.values())
-    assert 0 < h.pos_horiz_accuracy < 3 and 0 < h.pos_vert_accuracy < 3
-    assert h.grade() in ("green", "amber")
+    assert 0 < h.pos_horiz_accuracy_m < 3 and 0 < h.pos_vert_accuracy_m < 3
+    assert max(s.test_ratio for s in h.sources.values()) < 1.0  # nothing rejected in a clean flight
 
 
 def _vec(n):

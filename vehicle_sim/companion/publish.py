@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from vehicle_sim.mavlink import health_wire
 from vehicle_sim.mavlink.wire import Message, mav
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.ins import quat_to_dcm
@@ -54,15 +55,4 @@ def health(pipeline, time_usec: int) -> list[Message]:
     if p.est is None:
         return []
     h = p.est.status()
-    out: list[Message] = [mav.MAVLink_estimator_status_message(
-        time_usec, min(max(int(h.flags), 0), 65535), h.vel_ratio, h.pos_horiz_ratio, h.pos_vert_ratio, h.mag_ratio,
-        h.hagl_ratio, h.tas_ratio, _finite(h.pos_horiz_accuracy), _finite(h.pos_vert_accuracy),
-    )]  # fmt: skip
-    t_ms = (time_usec // 1000) % (1 << 32)
-    for name, value in h.named_values().items():
-        out.append(mav.MAVLink_named_value_float_message(t_ms, name.encode("ascii", "replace")[:10], value))
-    return out
-
-
-def _finite(x: float, unknown: float = 9999.0) -> float:
-    return float(x) if np.isfinite(x) else unknown
+    return [health_wire.estimator_status(h, time_usec), *health_wire.named_value_floats(h, time_usec // 1000)]

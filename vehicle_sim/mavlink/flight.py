@@ -35,9 +35,7 @@ from vehicle_sim.autopilot.status import (
 )
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.vehicle import (
-    AidSourceStatus,
     Battery,
-    EstimatorHealth,
     FlowRaw,
     GpsRaw,
     ItemReached,
@@ -49,6 +47,7 @@ from vehicle_sim.mavlink.vehicle import (
     VehicleSnapshot,
 )
 from vehicle_sim.mavlink.wire import mav
+from vehicle_sim.nav import health
 from vehicle_sim.quat import quat_to_euler
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, MagSample, RangeSample
 from vehicle_sim.simulate import TICK_S, Simulation
@@ -88,7 +87,7 @@ class FlightVehicle:
         self._event_cursor = sim.autopilot.event_count
         self._snap: VehicleSnapshot | None = None
         self._t_snap_wall = -math.inf
-        self._estimator: EstimatorHealth | None = None
+        self._estimator: health.EstimatorHealth | None = None
         self._t_est_wall = -math.inf
         self._origin_key: tuple[float, float, float] | None = None
         self._origin: geodesy.Home | None = None
@@ -144,25 +143,15 @@ class FlightVehicle:
             self._origin_key, self._origin = key, geodesy.Home(lat, lon, alt)
         return self._origin
 
-    def _estimator_health(self, now: float) -> EstimatorHealth:
+    def _estimator_health(self, now: float) -> health.EstimatorHealth:
         if self._estimator is None or now - self._t_est_wall >= ESTIMATOR_PERIOD_S:
             self._t_est_wall = now
             status = getattr(self.sim.fc.estimator, "status", None)
             nav = self.sim.fc.nav
             if status is None:
-                self._estimator = EstimatorHealth(
-                    0, 0.0, 0.0, 0.0, 0.0, 0.0, nav.pos_horiz_accuracy_m, nav.pos_vert_accuracy_m
-                )
+                self._estimator = health.without_filter(self.sim.fc.t_s, nav.pos_horiz_accuracy_m, nav.pos_vert_accuracy_m)
             else:
-                h = status()
-                sources = tuple(
-                    AidSourceStatus(name, s.test_ratio, s.innovation, s.innovation_var)
-                    for name, s in h.sources.items()
-                )
-                self._estimator = EstimatorHealth(
-                    h.flags, h.vel_ratio, h.pos_horiz_ratio, h.pos_vert_ratio, h.mag_ratio,
-                    h.hagl_ratio, h.pos_horiz_accuracy, h.pos_vert_accuracy, sources,
-                )  # fmt: skip
+                self._estimator = status()
         return self._estimator
 
     def _fresh(self, kind: type, t_s: float) -> bool:

@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from vehicle_sim.mavlink import health_wire
 from vehicle_sim.mavlink.vehicle import SensorHealth, VehicleSnapshot
 from vehicle_sim.mavlink.wire import Message, mav
 
@@ -211,27 +212,12 @@ def vfr_hud(s: VehicleSnapshot) -> Message:
 
 def estimator_status(s: VehicleSnapshot) -> Message:
     """ESTIMATOR_STATUS from the filter's health summary."""
-    e = s.estimator
-    return mav.MAVLink_estimator_status_message(
-        _us(s.t_boot_s), _int(e.flags, 0, 65535), e.vel_ratio, e.pos_horiz_ratio,
-        e.pos_vert_ratio, e.mag_ratio, e.hagl_ratio, 0.0, e.pos_horiz_accuracy_m,
-        e.pos_vert_accuracy_m,
-    )  # fmt: skip
+    return health_wire.estimator_status(s.estimator, _us(s.t_boot_s))
 
 
 def named_value_floats(s: VehicleSnapshot) -> list[Message]:
     """Per aiding source: ``<src>_tr``, ``<src>_inn``, ``<src>_ivar``."""
-    out = []
-    t_ms = _ms(s.t_boot_s)
-    for src in s.estimator.aid_sources:
-        for suffix, value in (
-            ("tr", src.test_ratio),
-            ("inn", src.innovation),
-            ("ivar", src.innovation_var),
-        ):
-            name = f"{src.name}_{suffix}".encode("ascii", "replace")[:10]
-            out.append(mav.MAVLink_named_value_float_message(t_ms, name, value))
-    return out
+    return health_wire.named_value_floats(s.estimator, _ms(s.t_boot_s))
 
 
 def highres_imu(s: VehicleSnapshot) -> Message:

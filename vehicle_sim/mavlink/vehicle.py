@@ -15,6 +15,7 @@ from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import CommandResult, HomePosition, LandedState, MissionState
 from vehicle_sim.mavlink.px4_modes import Px4Mode
+from vehicle_sim.nav.health import EstimatorHealth
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,47 +126,6 @@ class SensorHealth:
 
 
 @dataclass(frozen=True, slots=True)
-class AidSourceStatus:
-    """One aiding source's latest fusion check, for NAMED_VALUE_FLOAT.
-
-    Attributes:
-        name: short prefix (``gps_p``, ``gps_v``, ``baro``, ``mag``, ``flow``),
-            at most 5 characters so ``<name>_ivar`` fits in 10.
-        test_ratio: innovation^2 / (gate^2 * innovation variance), largest axis.
-        innovation: innovation, largest-ratio axis (unit of the measurement).
-        innovation_var: its variance.
-    """
-
-    name: str
-    test_ratio: float
-    innovation: float
-    innovation_var: float
-
-
-@dataclass(frozen=True, slots=True)
-class EstimatorHealth:
-    """The filter's health summary (-> ESTIMATOR_STATUS).
-
-    Attributes:
-        flags: ESTIMATOR_STATUS_FLAGS bitmask.
-        vel_ratio, pos_horiz_ratio, pos_vert_ratio, mag_ratio, hagl_ratio:
-            innovation test ratios (< 1 accepted).
-        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma, m.
-        aid_sources: per-source detail.
-    """
-
-    flags: int
-    vel_ratio: float
-    pos_horiz_ratio: float
-    pos_vert_ratio: float
-    mag_ratio: float
-    hagl_ratio: float
-    pos_horiz_accuracy_m: float
-    pos_vert_accuracy_m: float
-    aid_sources: tuple[AidSourceStatus, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
 class Battery:
     """Battery state (BATTERY_STATUS / SYS_STATUS).
 
@@ -208,7 +168,7 @@ class VehicleSnapshot:
         flow: latest optical-flow window, None without a flow sensor.
         range: latest range reading, None without a range finder.
         health: present/healthy flags.
-        estimator: filter health summary.
+        estimator: filter health summary (the navigation's own record, ``nav/health.py``).
         battery: battery state.
         throttle_pct: collective thrust 0-100.
         vibration_mps2: accel vibration metric per axis, m/s^2.

@@ -18,10 +18,6 @@ from groundnav.ui.views import HealthView
 from groundnav.ui.widgets.health_bars import GRADE_COLOUR, HealthBars
 from groundnav.ui.widgets.history_plot import HistoryPlot
 
-#: Vibration levels, m/s^2: green below the first, amber below the second, red above (Mission Planner).
-VIBE_AMBER_MPS2 = 30.0
-VIBE_RED_MPS2 = 60.0
-
 
 def group_innovations(series: tuple[tuple[str, tuple[float, ...]], ...]) -> dict[str, tuple[tuple[str, tuple[float, ...]], ...]]:
     """Group innovation series by aiding source, the name's first word (``gps_p_inn`` -> ``gps``)."""
@@ -56,8 +52,8 @@ def status_text(h: HealthView) -> Text:
         out.append(f"\n  {s.name:<24}")
         out.append(state, style)
     out.append("\nVibration: ", "bold")
-    for axis, v in zip("xyz", h.vibration_mps2):
-        style = "grey50" if not math.isfinite(v) else ("green" if v < VIBE_AMBER_MPS2 else "yellow" if v < VIBE_RED_MPS2 else "red")
+    for axis, v, grade in zip("xyz", h.vibration_mps2, h.vibration_grades):
+        style = GRADE_COLOUR.get(grade, GRADE_COLOUR["unknown"])
         out.append(f"{axis} {v:5.1f} " if math.isfinite(v) else f"{axis}   -  ", style)
     out.append("m/s2  clipping ")
     out.append(" ".join(str(c) for c in h.clipping), "red" if any(h.clipping) else "")

@@ -1,4 +1,4 @@
-"""Estimator test ratios as coloured bars with their values (green < 0.5, amber < 1, red >= 1).
+"""Estimator test ratios as coloured bars with their values, coloured by the grade the model gave them.
 
 One bar per aiding source under its plain label, as QGC's estimator panel shows them, and
 a dim detail line under it with the raw names the vehicle sent ("mag_tr 0.40  mag_ratio 0.10").
@@ -18,22 +18,13 @@ from groundnav.ui.views import RatioView
 FULL_SCALE = 2.0
 
 
-def ratio_grade(value: float) -> str:
-    """Grade one test ratio: "green" < 0.5 <= "amber" < 1.0 <= "red"; NaN is "unknown"."""
-    if not math.isfinite(value):
-        return "unknown"
-    if value < 0.5:
-        return "green"
-    return "amber" if value < 1.0 else "red"
-
-
 GRADE_COLOUR = {"green": "green", "amber": "yellow", "red": "red", "unknown": "grey50"}
 
 
 def ratio_bar(r: RatioView, bar_cells: int, name_cells: int) -> Text:
     """One row: name, bar (with a mark at the gate) and value."""
-    grade = ratio_grade(r.value)
-    colour = GRADE_COLOUR[grade]
+    grade = r.grade
+    colour = GRADE_COLOUR.get(grade, GRADE_COLOUR["unknown"])
     out = Text(no_wrap=True)
     out.append(f"{r.name:<{name_cells}} ")
     filled = 0 if not math.isfinite(r.value) else int(round(min(r.value, FULL_SCALE) / FULL_SCALE * bar_cells))

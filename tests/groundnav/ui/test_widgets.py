@@ -7,21 +7,20 @@ import pytest
 from groundnav.ui.braille import Canvas
 from groundnav.ui.views import AttitudeView, LogLine, MapView, RatioView, StatusView
 from groundnav.ui.widgets.attitude import horizon_text
-from groundnav.ui.widgets.health_bars import ratio_bar, ratio_grade
+from groundnav.ui.widgets.health_bars import ratio_bar
 from groundnav.ui.widgets.local_map import map_text
 from groundnav.ui.widgets.messages_log import log_line_text
 from groundnav.ui.widgets.status_line import format_flight_time, status_text
 
 
-@pytest.mark.parametrize(("value", "grade"), [(0.0, "green"), (0.49, "green"), (0.5, "amber"), (0.99, "amber"), (1.0, "red"), (7.0, "red"), (math.nan, "unknown")])
-def test_test_ratio_grades_follow_the_thresholds(value, grade):
-    assert ratio_grade(value) == grade
-
-
-def test_ratio_bar_shows_the_value_and_its_colour():
-    bar = ratio_bar(RatioView("gps_p_tr", 1.8), 20, 8)
+def test_ratio_bar_shows_the_value_and_the_grade_it_was_given():
+    bar = ratio_bar(RatioView("gps_p_tr", 1.8, grade="red"), 20, 8)
     assert "1.80" in bar.plain and bar.plain.endswith("red")
     assert any("red" in str(span.style) for span in bar.spans)
+    # the widget does not grade: a config with other thresholds decides (0.9 is red at ratio_red 0.8)
+    strict = ratio_bar(RatioView("gps_p_tr", 0.9, grade="red"), 20, 8)
+    assert strict.plain.endswith("red")
+    assert ratio_bar(RatioView("gps_p_tr", math.nan), 20, 8).plain.endswith("unknown")
 
 
 def test_message_colours_follow_severity():
