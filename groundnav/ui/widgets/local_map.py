@@ -76,7 +76,9 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     if view.vehicle_ne_m is not None and all(math.isfinite(v) for v in view.vehicle_ne_m):
         vx, vy = to_dot(view.vehicle_ne_m)
         arrows = "^>v<"  # north, east, south, west
-        arrow = arrows[int(((math.degrees(view.heading_rad) % 360) + 45) // 90) % 4]
+        heading_deg = math.degrees(view.heading_rad)
+        # no heading yet (position before any ATTITUDE, or the followed estimator's went stale): a dot
+        arrow = arrows[int(((heading_deg % 360) + 45) // 90) % 4] if math.isfinite(heading_deg) else "o"
         canvas.text(int(vx // 2), int(vy // 4), arrow, "bold white on red")
     out = Text(no_wrap=True)
     for row in canvas.runs():

@@ -65,6 +65,9 @@ def test_map_draws_home_vehicle_waypoints_and_their_circles():
 
 def test_map_copes_with_nan_and_nothing_to_show():
     assert "H" in map_text(MapView(vehicle_ne_m=(math.nan, 1.0), track_ne_m=((math.nan, 0.0),)), 30, 10).plain
+    # a position without a heading (GLOBAL_POSITION_INT before any ATTITUDE) is a dot, not a crash
+    rows = map_text(MapView(vehicle_ne_m=(5.0, 5.0), heading_rad=math.nan), 30, 10).plain.splitlines()
+    assert "o" in "".join(row for row in rows if "vehicle" not in row)  # the legend names the arrow
 
 
 def test_braille_dots_combine_within_a_cell():
