@@ -33,6 +33,11 @@ A scenario file looks like this (every key optional; see the dataclasses)::
     t_end_s = 170.0
     axis = "x"
     magnitude_gauss = 0.15
+    [[faults.mag_anomaly]]        # a place, not a time: steel near the flight path
+    north_m = 15.0
+    east_m = 0.0
+    radius_m = 3.0                # the field falls as (1 + (d / radius)^2)^-1.5
+    field_ned_gauss = [0.05, -0.03, 0.02]
     [[faults.baro_spike]]
     t_s = 200.0
     duration_s = 1.0
@@ -61,6 +66,7 @@ __all__ = [
     "GpsJump",
     "GpsLoss",
     "GustEvent",
+    "MagAnomaly",
     "MagDisturbance",
     "Scenario",
     "ScenarioWorld",
@@ -169,6 +175,30 @@ class MagDisturbance:
 
 
 @dataclass(frozen=True, slots=True)
+class MagAnomaly:
+    """A local magnetic anomaly (steel, a buried pipe, a power-line pylon) at a place about home.
+
+    The field it adds is field_ned_gauss at its centre and falls off like a dipole's,
+    (1 + (d / radius_m)^2)^-1.5 at distance d, so it matters only within a few radii.
+
+    Attributes:
+        north_m, east_m, down_m: centre, NED about home, m (down 0: at the ground).
+        radius_m: core size, m.
+        field_ned_gauss: the field added at the centre, NED, gauss.
+    """
+
+    north_m: float = 0.0
+    east_m: float = 0.0
+    down_m: float = 0.0
+    radius_m: float = 3.0
+    field_ned_gauss: tuple[float, float, float] = (0.05, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        check(self.radius_m > 0.0, "radius_m", f"must be > 0, got {self.radius_m}")
+        check(all(abs(b) <= 2.0 for b in self.field_ned_gauss), "field_ned_gauss", "must be within +-2 G per axis")
+
+
+@dataclass(frozen=True, slots=True)
 class BaroSpike:
     """The baro reads magnitude_m high for duration_s from t_s."""
 
@@ -199,6 +229,7 @@ class Faults:
     gps_jump: tuple[GpsJump, ...] = ()
     gps_degraded: tuple[GpsDegraded, ...] = ()
     mag_disturbance: tuple[MagDisturbance, ...] = ()
+    mag_anomaly: tuple[MagAnomaly, ...] = ()
     baro_spike: tuple[BaroSpike, ...] = ()
     flow_dropout: tuple[FlowDropout, ...] = ()
 

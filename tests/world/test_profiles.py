@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ast
+import dataclasses
 import math
 from pathlib import Path
 
@@ -42,7 +43,7 @@ def test_the_default_profile_is_paper_and_realistic_differs_only_where_the_file_
     assert WorldConfig.for_profile("paper") == WorldConfig()
     real = WorldConfig.for_profile("realistic")
     assert real.imu.vibration_accel_mps2 > 0.0 and real.imu.accel_range_mps2 == pytest.approx(16 * G, rel=1e-3)
-    assert real.airframe == WorldConfig().airframe and real.baro == WorldConfig().baro
+    assert real.airframe == WorldConfig().airframe and real.range_finder == WorldConfig().range_finder
     assert World(scenario=REALISTIC).config == real
 
 
@@ -88,8 +89,9 @@ def test_vibration_shows_the_aliased_blade_pass_line():
 
 
 def _raw_shake(omega: float, steps: int = 4000) -> np.ndarray:
-    """The vibration alone at the physics rate (zero truth), accel z, through `imu.imu_vibrate`."""
-    p = imu.imu_params(WorldConfig.for_profile("realistic").imu)
+    """The vibration alone at the physics rate (zero truth, no DLPF), accel z, through `imu.imu_vibrate`."""
+    cfg = WorldConfig.for_profile("realistic").imu
+    p = imu.imu_params(dataclasses.replace(cfg, gyro_dlpf_hz=0.0, accel_dlpf_hz=0.0))
     angle = np.zeros(imu.N_VIB_STATE)
     out = np.empty(steps)
     for k in range(steps):
@@ -109,16 +111,17 @@ def test_vibration_grows_with_rotor_speed_squared():
 def test_accelerometer_clips_at_16_g_before_the_average():
     """A violent shake: the raw sensor saturates at +-16 g, so no average can exceed it, and the mean shifts."""
     cfg = WorldConfig.for_profile("realistic")
-    import dataclasses
-
-    shaky = dataclasses.replace(cfg, imu=dataclasses.replace(cfg.imu, vibration_accel_mps2=120.0))
+    # The fundamental alone and no DLPF: the harmonic and the smoothing keep the 250 Hz averages inside the rails.
+    shaky = dataclasses.replace(cfg, imu=dataclasses.replace(cfg.imu, vibration_accel_mps2=120.0, gyro_dlpf_hz=0.0,
+                                                             accel_dlpf_hz=0.0, vibration_harmonic_ratio=0.0))  # fmt: skip
     a = _hover_imu(_aloft(shaky), 1.0)
     assert np.abs(a[:, :3]).max() <= 16 * G + 1e-9
     assert np.abs(a[:, 2]).max() > 12 * G  # it does reach the rails
 
 
 def test_imu_vibrate_kernel_clips_each_physics_sample():
-    p = imu.imu_params(ImuConfig(vibration_accel_mps2=500.0, vibration_gyro_rad_s=100.0, accel_range_mps2=16 * G))
+    p = imu.imu_params(ImuConfig(vibration_accel_mps2=500.0, vibration_gyro_rad_s=100.0, accel_range_mps2=16 * G,
+                                 gyro_dlpf_hz=188.0, accel_dlpf_hz=184.0))  # the DLPF's overshoot clips too
     angle = np.zeros(imu.N_VIB_STATE)
     gs, as_ = np.zeros(3), np.zeros(3)
     for _ in range(50):

@@ -55,7 +55,7 @@ def test_shipped_scenarios_load_by_name():
     from vehicle_sim.scenario import shipped_scenarios
 
     names = set(shipped_scenarios())
-    assert {"hover_light_breeze", "loop_gust", "gps_outage", "gps_glitch", "mag_disturbed"} <= names
+    assert {"hover_light_breeze", "loop_gust", "gps_outage", "gps_glitch", "mag_disturbed", "mag_anomaly"} <= names
     assert load_scenario("loop_gust").wind.gusts[0].t_start_s == 30.0
     with pytest.raises(ConfigError, match="no shipped scenario"):
         load_scenario("no_such_scenario")

@@ -65,7 +65,7 @@ PARAM_LAYOUT = _offsets(
     power=power.N_PARAMS,
     wind_mean=3,
     field_ned=3,
-    scalars=3,
+    scalars=4,
 )
 N_STATE = STATE_LAYOUT["imu_vib"][1]
 N_PARAM = PARAM_LAYOUT["scalars"][1]
@@ -96,7 +96,7 @@ PBAT0, PBAT1 = PARAM_LAYOUT["battery"]
 PPOW0, PPOW1 = PARAM_LAYOUT["power"]
 PWM0, PWM1 = PARAM_LAYOUT["wind_mean"]
 PFN0, PFN1 = PARAM_LAYOUT["field_ned"]
-P_CG_HEIGHT, P_HOME_ALT, P_DT = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["scalars"][1])
+P_CG_HEIGHT, P_HOME_ALT, P_DT, P_BARO_AIRFRAME = range(PARAM_LAYOUT["scalars"][0], PARAM_LAYOUT["scalars"][1])
 # Blocks of the rigid-body state x (`dynamics`), as plain ints for slicing in kernels.
 P0, P1 = dynamics.I_POS, dynamics.I_POS + 3
 V0, V1 = dynamics.I_VEL, dynamics.I_VEL + 3
@@ -125,7 +125,8 @@ MAX_NOISE_PER_STEP = max(
 
 # Tables packed as row blocks of one 2D array (see `pack_tables`).
 TAB_WIND_A, TAB_WIND_L, TAB_WIND_C, TAB_GUSTS, TAB_MAG_EVENTS, TAB_BARO_EVENTS, TAB_FLOW_EVENTS = range(7)
-N_TABLES = 7
+TAB_MAG_PLACES = 7
+N_TABLES = 8
 
 # Integer state: counters, the sensor periods (steps), the noise cursors, then
 # (first row, rows, columns) of each table. I_ROW0 is the row of ``out`` the
@@ -194,7 +195,8 @@ def _run(
             n_steps when a noise stream ran low), I_ROWS (rows written, from
             I_ROW0 on; I_ROW0 moves past them) and I_BAD_CMD.
         tables: `pack_tables` of the wind model (`wind.TurbulenceFilter`,
-            `wind.gust_table`) and the scheduled faults (t_start, t_end, values...).
+            `wind.gust_table`), the scheduled faults (t_start, t_end, values...) and
+            the magnetic anomalies' places (`mag.mag_anomaly_body`).
         noise: (N_STREAMS, block) standard normals.
         out: sample rows (kind, t, payload); needs room for every sample of n_steps
             after row I_ROW0.
@@ -213,6 +215,7 @@ def _run(
     mag_events = _table(tables, ist, TAB_MAG_EVENTS)
     baro_events = _table(tables, ist, TAB_BARO_EVENTS)
     flow_events = _table(tables, ist, TAB_FLOW_EVENTS)
+    mag_places = _table(tables, ist, TAB_MAG_PLACES)
     work = np.empty((5, dynamics.N_STATES))
     x = st[X0:X1]
     wind_now = st[WN0:WN1]
@@ -258,6 +261,7 @@ def _run(
     body = np.empty(3)
     vibrating = imu_p[imu.P_VIB_ON] != 0.0
     mag_residual = mag_p[mag.P_RES_DRIVE] > 0.0
+    baro_airframe = par[P_BARO_AIRFRAME] != 0.0
     imu_gyro_sum = st[IO0 : IO0 + 3]
     imu_accel_sum = st[IF0 : IF0 + 3]
     row0 = ist[I_ROW0]
@@ -324,6 +328,8 @@ def _run(
             b0, b1, b2 = dynamics.ned_to_body(x[Q0:Q1], field_ned[0], field_ned[1], field_ned[2])
             body[0], body[1], body[2] = b0, b1, b2
             _window_offset(mag_events, t, 3, tmp3)
+            if mag_places.shape[0]:
+                mag.mag_anomaly_body(x[P0:P1], x[Q0:Q1], mag_places, tmp3)
             if mag_residual:
                 mag.mag_residual_step(mag_s, mag_p, _take(noise, ist, STREAM_MAG, mag.N_RESIDUAL_NOISE), tmp3)
             row = out[rows]
@@ -342,6 +348,12 @@ def _run(
         if k % p_baro == 0:
             _window_offset(baro_events, t, 1, tmp3)
             thrust = dyn_p[dynamics.P_KT] * dynamics.sum_sq4(x, dynamics.I_ROTOR)
+            if baro_airframe:
+                a0, a1, a2 = dynamics.ned_to_body(
+                    x[Q0:Q1], x[V0] - wind_now[0], x[V0 + 1] - wind_now[1], x[V0 + 2] - wind_now[2]
+                )
+                body[0], body[1], body[2] = a0, a1, a2
+                tmp3[0] += baro.baro_airframe_error_m(thrust / weight_n, body, baro_p)
             alt = baro.baro_measure(
                 home_alt_m - x[dynamics.I_POS + 2],
                 cg_h - x[dynamics.I_POS + 2],

@@ -104,6 +104,11 @@ class WorldConfig:
 
     def __post_init__(self) -> None:
         check(self.physics_rate_hz >= 100.0, "physics_rate_hz", f"must be >= 100, got {self.physics_rate_hz}")
+        check(
+            not self.imu.dlpf or self.imu.internal_rate_hz == self.physics_rate_hz,
+            "imu.internal_rate_hz",
+            f"the DLPF runs at the physics rate {self.physics_rate_hz} Hz, got {self.imu.internal_rate_hz}",
+        )
         for name in ("imu", "mag", "gps", "baro", "flow", "range_finder", "power"):
             rate = getattr(self, name).rate_hz
             ratio = self.physics_rate_hz / rate
@@ -207,15 +212,18 @@ def _frozen(a: np.ndarray) -> np.ndarray:
     return a
 
 
-def _fault_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _fault_tables(scenario: Scenario) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     f = scenario.faults
     mag_events = np.zeros((len(f.mag_disturbance), 5))
     for i, d in enumerate(f.mag_disturbance):
         mag_events[i, :2] = d.t_start_s, d.t_end_s
         mag_events[i, 2 + "xyz".index(d.axis)] = d.magnitude_gauss
+    mag_places = np.array(
+        [[a.north_m, a.east_m, a.down_m, a.radius_m, *a.field_ned_gauss] for a in f.mag_anomaly]
+    ).reshape(-1, 7)
     baro_events = np.array([[s.t_s, s.t_s + s.duration_s, s.magnitude_m] for s in f.baro_spike]).reshape(-1, 3)
     flow_events = np.array([[d.t_start_s, d.t_end_s] for d in f.flow_dropout]).reshape(-1, 2)
-    return mag_events, baro_events, flow_events
+    return mag_events, baro_events, flow_events, mag_places
 
 
 class World:
@@ -303,11 +311,14 @@ class World:
         ]
         view["imu"][:] = imu.imu_init_state(cfg.imu, self._rngs["imu"])
         pview["imu"][:] = imu.imu_params(cfg.imu)
+        if cfg.imu.dlpf:
+            imu.dlpf_settle(view["imu_vib"], pview["imu"], self._x[dynamics.OMEGA], self._force)
         view["mag"][:] = mag.mag_init_state(cfg.mag, self._rngs["mag"])
         pview["mag"][:] = mag.mag_params(cfg.mag)
         pview["field_ned"][:] = self.magnetic_field.field_ned_gauss
         view["baro"][:] = baro.baro_init_state(cfg.baro, self._rngs["baro"])
         pview["baro"][:] = baro.baro_params(cfg.baro)
+        self._par[engine.P_BARO_AIRFRAME] = 1.0 if cfg.baro.airframe_errors else 0.0
         view["flow"][:] = flow.flow_init_state(cfg.flow, self._rngs["flow"])
         pview["flow"][:] = flow.flow_params(cfg.flow)
         flow.flow_reset(view["flow_acc"])
@@ -318,7 +329,7 @@ class World:
         pview["battery"][:] = battery.battery_params(cfg.battery, af.yaw_moment_ratio_m, af.thrust_coeff_n_per_rad2_s2)
         view["power"][:] = power.power_init_state(cfg.battery)
         pview["power"][:] = power.power_params(cfg.power, cfg.battery)
-        mag_events, baro_events, flow_events = _fault_tables(self.scenario)
+        mag_events, baro_events, flow_events, mag_places = _fault_tables(self.scenario)
         self._gps_pending: deque[_PendingFix] = deque()
         self._sky = _Sky(cfg.gps, self._rngs["gps_sky"]) if _Sky.wanted(cfg.gps) else None
         self._last_fix: tuple[float, float, float] = (self.home.lat_deg, self.home.lon_deg, self.home.alt_amsl_m)
@@ -338,7 +349,8 @@ class World:
         self._range_limits = (cfg.range_finder.min_distance_m, cfg.range_finder.max_distance_m)
         self._baro_temp_c = cfg.baro.temperature_c
         self._tables = engine.pack_tables(
-            [turb.a, turb.l, turb.c, wind.gust_table(wcfg), mag_events, baro_events, flow_events], self._ist
+            [turb.a, turb.l, turb.c, wind.gust_table(wcfg), mag_events, baro_events, flow_events, mag_places],
+            self._ist,
         )
         self._new_arena()
 

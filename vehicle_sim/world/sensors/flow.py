@@ -14,6 +14,15 @@ noise of ``noise_std_rad_s`` on the mean rate. The flow gyro integrates the true
 rate plus its own noise. Quality is 0 and the flow zero when the range is
 outside [min, max], the rate beyond ``max_rate_rad_s``, or in a dropout.
 Defaults: PX4FLOW class with a lidar for range.
+
+Quality (off by default, 255 over flat ground; the realistic profile): the
+image's quality is ``quality_valid`` x texture x light x a height taper that
+falls linearly to 0 from ``quality_full_near_m`` down to ``min_distance_m``
+(out of focus, the pattern larger than the window) and from
+``quality_full_far_m`` up to ``max_distance_m`` (the texture finer than a
+pixel), so `flow_quality_fraction`; the white noise grows as 1 / fraction (up
+to 10x) and a window whose quality rounds to 0 is invalid. The flight computer
+sees the quality in the sample, as a real sensor reports it.
 """
 
 from __future__ import annotations
@@ -38,7 +47,10 @@ N_STATE = 1
 N_NOISE = 5
 
 P_SIG, P_GYRO_SIG, P_MAX_RATE, P_MIN_R, P_MAX_R, P_QUALITY = 0, 1, 2, 3, 4, 5
-N_PARAMS = 6
+P_Q_MODEL, P_Q_SURFACE, P_Q_NEAR, P_Q_FAR = 6, 7, 8, 9
+N_PARAMS = 10
+#: Largest noise growth at low quality.
+MAX_NOISE_GROWTH = 10.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,7 +65,11 @@ class FlowConfig:
         min_distance_m, max_distance_m: valid range along the boresight, m.
         has_gyro: whether the module has its own gyro (PX4FLOW yes, PMW3901 no).
         gyro_noise_std_rad_s: white noise on the flow gyro's window-mean rate, rad/s.
-        quality_valid: quality reported for a valid window (1-255).
+        quality_valid: quality reported for a valid window (1-255) on a perfect surface.
+        texture, light: the surface's texture and its light, fractions of the ideal (0-1].
+        quality_full_near_m, quality_full_far_m: the boresight ranges between which the
+            quality is full; it tapers to 0 at min_distance_m and max_distance_m (both 0:
+            no taper, the default).
     """
 
     rate_hz: float = 50.0
@@ -65,6 +81,10 @@ class FlowConfig:
     has_gyro: bool = True
     gyro_noise_std_rad_s: float = 0.005
     quality_valid: int = 255
+    texture: float = 1.0
+    light: float = 1.0
+    quality_full_near_m: float = 0.0
+    quality_full_far_m: float = 0.0
 
     def __post_init__(self) -> None:
         check(20.0 <= self.rate_hz <= 100.0, "rate_hz", f"must be in [20, 100], got {self.rate_hz}")
@@ -75,6 +95,19 @@ class FlowConfig:
         check(self.max_distance_m > self.min_distance_m, "max_distance_m", "must be > min_distance_m")
         check(self.gyro_noise_std_rad_s >= 0.0, "gyro_noise_std_rad_s", "must be >= 0")
         check(1 <= self.quality_valid <= 255, "quality_valid", "must be in [1, 255]")
+        for name in ("texture", "light"):
+            check(0.0 < getattr(self, name) <= 1.0, name, f"must be in (0, 1], got {getattr(self, name)}")
+        if self.quality_model:
+            check(
+                self.min_distance_m < self.quality_full_near_m < self.quality_full_far_m < self.max_distance_m,
+                "quality_full_near_m",
+                "quality_full_near_m and quality_full_far_m must lie strictly between min_ and max_distance_m",
+            )
+
+    @property
+    def quality_model(self) -> bool:
+        """Whether the quality tapers with height (else it is quality_valid x texture x light only)."""
+        return self.quality_full_near_m > 0.0 or self.quality_full_far_m > 0.0
 
 
 def flow_params(cfg: FlowConfig) -> np.ndarray:
@@ -86,6 +119,10 @@ def flow_params(cfg: FlowConfig) -> np.ndarray:
     p[P_MIN_R] = cfg.min_distance_m
     p[P_MAX_R] = cfg.max_distance_m
     p[P_QUALITY] = cfg.quality_valid
+    p[P_Q_MODEL] = 1.0 if cfg.quality_model or cfg.texture < 1.0 or cfg.light < 1.0 else 0.0
+    p[P_Q_SURFACE] = cfg.texture * cfg.light
+    p[P_Q_NEAR] = cfg.quality_full_near_m
+    p[P_Q_FAR] = cfg.quality_full_far_m
     return p
 
 
@@ -139,6 +176,17 @@ def flow_accumulate(x: np.ndarray, cg_height_m: float, dt_s: float, acc: np.ndar
 
 
 @numba.njit(cache=True, error_model="numpy")
+def flow_quality_fraction(min_range_m: float, max_range_m: float, p: np.ndarray) -> float:
+    """Quality / quality_valid of a window seeing ranges [min_range_m, max_range_m] (quality model on)."""
+    q = p[P_Q_SURFACE]
+    if p[P_Q_NEAR] > 0.0 and min_range_m < p[P_Q_NEAR]:
+        q *= max(min_range_m - p[P_MIN_R], 0.0) / (p[P_Q_NEAR] - p[P_MIN_R])
+    if p[P_Q_FAR] > 0.0 and max_range_m > p[P_Q_FAR]:
+        q *= max(p[P_MAX_R] - max_range_m, 0.0) / (p[P_MAX_R] - p[P_Q_FAR])
+    return q
+
+
+@numba.njit(cache=True, error_model="numpy")
 def flow_measure(
     acc: np.ndarray,
     dropout: bool,
@@ -168,10 +216,17 @@ def flow_measure(
         and acc[A_MAX_RANGE] <= p[P_MAX_R]
         and acc[A_MAX_RATE] <= p[P_MAX_RATE]
     )
+    sig = p[P_SIG]
+    quality = int(p[P_QUALITY])
+    if valid and p[P_Q_MODEL] != 0.0:
+        fraction = flow_quality_fraction(acc[A_MIN_RANGE], acc[A_MAX_RANGE], p)
+        quality = int(round(p[P_QUALITY] * fraction))
+        valid = quality >= 1
+        sig = p[P_SIG] * min(1.0 / max(fraction, 1e-9), MAX_NOISE_GROWTH)
     if not valid:
         flow_out[0] = 0.0
         flow_out[1] = 0.0
         return 0
     for i in range(2):
-        flow_out[i] = (1.0 + s[S_SCALE]) * acc[i] + p[P_SIG] * t * xi[i]
-    return int(p[P_QUALITY])
+        flow_out[i] = (1.0 + s[S_SCALE]) * acc[i] + sig * t * xi[i]
+    return quality

@@ -20,6 +20,13 @@ adds it to the truth at the physics rate and clips at the sensor's range
 *before* the integrate-and-dump average, so it aliases (134 Hz -> 116 Hz,
 268 Hz -> 18 Hz at 250 Hz) and clips as on a real board.
 
+Digital low-pass (off by default; the realistic profile): the sensor's own
+DLPF, a second-order Butterworth at its internal sample rate (the physics rate)
+between the clipped ADC samples and the integrate-and-dump, as the MPU-6000's
+``DLPF_CFG`` (ArduPilot sets 188 Hz gyro / 184 Hz accel at 1 kHz) puts it in
+the chain. It attenuates the blade pass (134 Hz: 0.9x, 268 Hz: about 0.4x at
+188 Hz) before the decimation aliases it, and delays the signal by about 2 ms.
+
 Defaults: MPU-6000 class (the paper's era) after a ground calibration.
 """
 
@@ -53,9 +60,12 @@ P_DT, P_SIG_G, P_SIG_A, P_PHI_G, P_GM_G, P_PHI_A, P_GM_A, P_RW_G, P_RW_A = 0, 1,
 P_T0, P_TAMB, P_TRISE, P_TTAU, P_RANGE_G, P_RANGE_A = 9, 10, 11, 12, 13, 14
 P_VIB_ON, P_VIB_G, P_VIB_A, P_VIB_HARMONIC, P_VIB_REF = 15, 16, 17, 18, 19
 P_VIB_AXES_G, P_VIB_AXES_A = slice(20, 23), slice(23, 26)  # per-axis weights
-N_PARAMS = 26
-#: Vibration state: the four rotors' angles, rad.
-N_VIB_STATE = 4
+P_DLPF_ON = 26
+P_DLPF_G, P_DLPF_A = slice(27, 32), slice(32, 37)  # biquads b0, b1, b2, a1, a2
+N_PARAMS = 37
+#: Vibration state: the four rotors' angles, rad, then the DLPF's two delay
+#: states per axis (gyro x y z, accel x y z).
+N_VIB_STATE = 4 + 12
 #: Fixed phase of each rotor's shake on each axis (rotor-major), rad: a property
 #: of the frame, not random, so turning vibration on draws no noise.
 VIB_PHASE = np.array([(2.399963 * (3 * r + j)) % (2.0 * math.pi) for r in range(4) for j in range(3)])
@@ -84,6 +94,9 @@ class ImuConfig:
         vibration_harmonic_ratio: second-harmonic amplitude / blade-pass amplitude.
         vibration_ref_rotor_rad_s: rotor speed of those amplitudes (hover), rad/s.
         vibration_axes_gyro, vibration_axes_accel: per-axis (FRD) weights of the shake.
+        gyro_dlpf_hz, accel_dlpf_hz: the sensor's digital low-pass cutoff (0: none).
+        internal_rate_hz: the sensor's internal (ADC) rate the DLPF runs at; the world's
+            physics rate must equal it when a DLPF is on.
     """
 
     rate_hz: float = 250.0
@@ -115,6 +128,9 @@ class ImuConfig:
     vibration_ref_rotor_rad_s: float = 420.0
     vibration_axes_gyro: tuple[float, float, float] = (1.0, 1.0, 0.5)
     vibration_axes_accel: tuple[float, float, float] = (0.6, 0.6, 1.0)
+    gyro_dlpf_hz: float = 0.0
+    accel_dlpf_hz: float = 0.0
+    internal_rate_hz: float = 1000.0
 
     def __post_init__(self) -> None:
         check(self.rate_hz > 0.0, "rate_hz", f"must be > 0, got {self.rate_hz}")
@@ -136,6 +152,8 @@ class ImuConfig:
             "vibration_gyro_rad_s",
             "vibration_accel_mps2",
             "vibration_harmonic_ratio",
+            "gyro_dlpf_hz",
+            "accel_dlpf_hz",
         ):
             check(getattr(self, name) >= 0.0, name, f"must be >= 0, got {getattr(self, name)}")
         for name in (
@@ -145,8 +163,18 @@ class ImuConfig:
             "gyro_range_rad_s",
             "accel_range_mps2",
             "vibration_ref_rotor_rad_s",
+            "internal_rate_hz",
         ):
             check(getattr(self, name) > 0.0, name, f"must be > 0, got {getattr(self, name)}")
+        for name in ("gyro_dlpf_hz", "accel_dlpf_hz"):
+            cutoff = getattr(self, name)
+            check(cutoff < 0.45 * self.internal_rate_hz, name,
+                  f"must be below 0.45 x internal_rate_hz ({self.internal_rate_hz} Hz), got {cutoff}")  # fmt: skip
+
+    @property
+    def dlpf(self) -> bool:
+        """Whether a digital low-pass is on."""
+        return self.gyro_dlpf_hz > 0.0 or self.accel_dlpf_hz > 0.0
 
     @property
     def gyro_noise_std_rad_s(self) -> float:
@@ -178,14 +206,44 @@ def imu_params(cfg: ImuConfig) -> np.ndarray:
     p[P_TTAU] = cfg.temp_warmup_tau_s
     p[P_RANGE_G] = cfg.gyro_range_rad_s
     p[P_RANGE_A] = cfg.accel_range_mps2
-    p[P_VIB_ON] = 1.0 if cfg.vibration_gyro_rad_s > 0.0 or cfg.vibration_accel_mps2 > 0.0 else 0.0
+    p[P_VIB_ON] = 1.0 if cfg.vibration_gyro_rad_s > 0.0 or cfg.vibration_accel_mps2 > 0.0 or cfg.dlpf else 0.0
     p[P_VIB_G] = cfg.vibration_gyro_rad_s
     p[P_VIB_A] = cfg.vibration_accel_mps2
     p[P_VIB_HARMONIC] = cfg.vibration_harmonic_ratio
     p[P_VIB_REF] = cfg.vibration_ref_rotor_rad_s
     p[P_VIB_AXES_G] = cfg.vibration_axes_gyro
     p[P_VIB_AXES_A] = cfg.vibration_axes_accel
+    p[P_DLPF_ON] = 1.0 if cfg.dlpf else 0.0
+    p[P_DLPF_G] = butterworth2(cfg.gyro_dlpf_hz, cfg.internal_rate_hz)
+    p[P_DLPF_A] = butterworth2(cfg.accel_dlpf_hz, cfg.internal_rate_hz)
     return p
+
+
+def butterworth2(cutoff_hz: float, rate_hz: float) -> tuple[float, float, float, float, float]:
+    """Second-order Butterworth low-pass (bilinear, prewarped): (b0, b1, b2, a1, a2); a pass-through at 0 Hz cutoff."""
+    if cutoff_hz <= 0.0:
+        return 1.0, 0.0, 0.0, 0.0, 0.0
+    k = math.tan(math.pi * cutoff_hz / rate_hz)
+    norm = 1.0 / (1.0 + math.sqrt(2.0) * k + k * k)
+    b0 = k * k * norm
+    return b0, 2.0 * b0, b0, 2.0 * (k * k - 1.0) * norm, (1.0 - math.sqrt(2.0) * k + k * k) * norm
+
+
+def dlpf_settle(vib_state: np.ndarray, p: np.ndarray, omega: np.ndarray, force: np.ndarray) -> None:
+    """Start the DLPF at rest on the truth (omega, force), so the first samples carry no start-up transient."""
+    for j in range(3):
+        for c, u, i in ((p[P_DLPF_G], omega[j], 4 + 2 * j), (p[P_DLPF_A], force[j], 10 + 2 * j)):
+            vib_state[i + 1] = (c[2] - c[4]) * u
+            vib_state[i] = (c[1] - c[3]) * u + vib_state[i + 1]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def _biquad(u: float, c: np.ndarray, z: np.ndarray, i: int) -> float:
+    """One sample of the biquad c (b0, b1, b2, a1, a2), transposed direct form II, delay states z[i], z[i + 1]."""
+    y = c[0] * u + z[i]
+    z[i] = c[1] * u - c[3] * y + z[i + 1]
+    z[i + 1] = c[2] * u - c[4] * y
+    return y
 
 
 def _scale_misalignment(rng: np.random.Generator, scale_std: float, misalignment_std: float) -> np.ndarray:
@@ -277,7 +335,7 @@ def imu_vibrate(
     Args:
         rotor_rad_s: the four rotor speeds, rad/s.
         dt_s: physics step, s.
-        angle: the rotors' angles (N_VIB_STATE), rad, advanced in place.
+        angle: the rotors' angles, then the DLPF states (N_VIB_STATE), advanced in place.
         p: `imu_params` (vibration on).
         omega, force: true body rate (rad/s) and specific force (m/s^2), FRD (3,).
         gyro_sum, accel_sum: the integrate-and-dump sums (3,), added to.
@@ -292,10 +350,13 @@ def imu_vibrate(
             s = rotor_rad_s[r] / p[P_VIB_REF]
             th = 2.0 * angle[r] + VIB_PHASE[3 * r + j]  # two blades: twice a turn
             shake += s * s * (math.sin(th) + h * math.sin(2.0 * th + VIB_PHASE[11 - 3 * r - j]))
-        g = omega[j] + p[P_VIB_G] * p[20 + j] * shake
-        a = force[j] + p[P_VIB_A] * p[23 + j] * shake
-        gyro_sum[j] += min(max(g, -p[P_RANGE_G]), p[P_RANGE_G])
-        accel_sum[j] += min(max(a, -p[P_RANGE_A]), p[P_RANGE_A])
+        g = min(max(omega[j] + p[P_VIB_G] * p[20 + j] * shake, -p[P_RANGE_G]), p[P_RANGE_G])
+        a = min(max(force[j] + p[P_VIB_A] * p[23 + j] * shake, -p[P_RANGE_A]), p[P_RANGE_A])
+        if p[P_DLPF_ON] != 0.0:  # the filter's output register saturates too (its overshoot)
+            g = min(max(_biquad(g, p[P_DLPF_G], angle, 4 + 2 * j), -p[P_RANGE_G]), p[P_RANGE_G])
+            a = min(max(_biquad(a, p[P_DLPF_A], angle, 10 + 2 * j), -p[P_RANGE_A]), p[P_RANGE_A])
+        gyro_sum[j] += g
+        accel_sum[j] += a
 
 
 @numba.njit(cache=True, error_model="numpy")

@@ -10,7 +10,9 @@
 - n: white noise, sigma per sample (the Allan deviation at 1 s is sigma / sqrt(f_s));
 - r(t) (off by default; the realistic profile): a Gauss-Markov residual per body
   axis for the interference no calibration removes (ESC and wiring currents that
-  do not follow the total current, nearby structures), `mag_residual_step`.
+  do not follow the total current, nearby structures), `mag_residual_step`;
+- local anomalies (a scenario's ``[[faults.mag_anomaly]]``): a field fixed in
+  NED at a place, falling off like a dipole's, `mag_anomaly_body`.
 
 Defaults: HMC5883L class (2013 era).
 """
@@ -24,6 +26,7 @@ import numba
 import numpy as np
 
 from vehicle_sim.world.config import check
+from vehicle_sim.world.dynamics import ned_to_body
 
 S_SOFT_IRON = slice(0, 9)  # W, row-major
 S_HARD_IRON = slice(9, 12)
@@ -136,3 +139,29 @@ def mag_measure(
     for i in range(3):
         m = s[3 * i] * field_body[0] + s[3 * i + 1] * field_body[1] + s[3 * i + 2] * field_body[2]
         out[i] = m + s[9 + i] + p[P_KI] * motor_current_a * p[2 + i] + disturbance_body[i] + p[P_SIG] * xi[i]
+
+
+@numba.njit(cache=True, error_model="numpy")
+def mag_anomaly_body(pos_ned_m: np.ndarray, q: np.ndarray, places: np.ndarray, disturbance_body: np.ndarray) -> None:
+    """Add the local anomalies' field at pos_ned_m, rotated into the body by q (body -> NED), to disturbance_body.
+
+    Args:
+        pos_ned_m: the vehicle's position about home, m (3,).
+        q: attitude quaternion body -> NED, scalar first (4,).
+        places: one row per anomaly: north, east, down, radius (m), field N, E, D at the centre (G).
+        disturbance_body: gauss (3,), added to.
+    """
+    bn = be = bd = 0.0
+    for k in range(places.shape[0]):
+        dn = pos_ned_m[0] - places[k, 0]
+        de = pos_ned_m[1] - places[k, 1]
+        dd = pos_ned_m[2] - places[k, 2]
+        u = (dn * dn + de * de + dd * dd) / (places[k, 3] * places[k, 3])
+        w = (1.0 + u) ** -1.5
+        bn += w * places[k, 4]
+        be += w * places[k, 5]
+        bd += w * places[k, 6]
+    b0, b1, b2 = ned_to_body(q, bn, be, bd)
+    disturbance_body[0] += b0
+    disturbance_body[1] += b1
+    disturbance_body[2] += b2
