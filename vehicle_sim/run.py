@@ -76,6 +76,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--companion", default=None, metavar="URL",
                    help="a third link for a companion computer, ONBOARD stream rates, like PX4's onboard"
                         " MAVLink instance on TELEM2 (PX4 SITL: udpin:127.0.0.1:14580); default off")
+    p.add_argument("--nav", choices=("internal", "external"), default="internal",
+                   help="what guidance and control fly on: internal (default) the own SR-CDKF; external a"
+                        " companion's ODOMETRY (PX4's EKF2_EV_CTRL idea), the own filter kept as a monitor and"
+                        " flown on again when ODOMETRY stops for 0.5 s")
     p.add_argument("--speed", type=_speed, default=1.0, metavar="X",
                    help="simulate X times faster than real time (default 1)")
     p.add_argument("--home", type=_home, default=None, metavar="LAT,LON,ALT",
@@ -134,7 +138,7 @@ def _build(args: argparse.Namespace, system_id: int):
             raise ValueError(f"{args.params}: " + "; ".join(problems))
     params.set("MAV_SYS_ID", system_id)  # the parameter says what the link speaks as
     home = Home(*args.home) if args.home else Home()
-    vehicle = FlightVehicle(Simulation(scenario=scenario, params=params, seed=args.seed, home=home))
+    vehicle = FlightVehicle(Simulation(scenario=scenario, params=params, seed=args.seed, home=home), nav=args.nav)
     vehicle.step()  # the first step compiles the numerical kernels
     vehicle.snapshot()
     return vehicle
@@ -182,6 +186,7 @@ def run(args: argparse.Namespace) -> int:
         signed = "signed" if signing.key is not None else "unsigned"
         system_id = _system_id(args)
         third = f", companion link {companion[0]}" if companion else ""
+        third += "; flying on the companion's ODOMETRY (--nav external)" if args.nav == "external" else ""
         print(f"vehicle-sim: booting system {system_id}; api link {api}, gcs link {gcs}{third}; {signed}", flush=True)
         try:
             vehicle = boot(links, lambda: _build(args, system_id), stop, signing=signing, system_id=system_id)

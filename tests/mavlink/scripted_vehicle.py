@@ -83,6 +83,7 @@ class ScriptedVehicle:
         self.events: list[VehicleEvent] = []
         self.home = HomePosition(HOME_LAT_DEG, HOME_LON_DEG, HOME_ALT_M, (0.0, 0.0, 0.0))
         self.reached: list[int] = []
+        self.poses: list = []  # (wall_s, ExternalPose) of each ODOMETRY taken
 
     # ----- Vehicle interface ----------------------------------------------
 
@@ -193,6 +194,9 @@ class ScriptedVehicle:
             return CommandResult(MavResult.DENIED, f"{problem.result.name}: {problem.reason}")
         self.fence_rally[mission_type] = items
         return ACCEPTED
+
+    def on_odometry(self, pose, wall_s: float) -> None:
+        self.poses.append((wall_s, pose))
 
     def set_gcs_silence(self, silence_s: float | None) -> None:
         self.gcs_silence_s = silence_s

@@ -6,8 +6,9 @@ autopilot's battery state; each IMU sample (250 Hz) also ticks the control
 cascade — the autopilot every 25th tick (10 Hz), guidance and the position
 loop every 5th (50 Hz), the attitude and rate loops and the mixer every tick — and
 `motor_cmd_rad_s` holds the motor speeds until the next IMU sample. Control
-and autopilot fly on the estimator's `NavSolution` and the raw gyro minus the
-estimated bias; nothing here reads truth.
+and autopilot fly on the estimator's `NavSolution` (or, through `nav_source`,
+a companion's: `nav_source.py`) and the raw gyro minus the estimated bias;
+nothing here reads truth.
 
 The navigation solution is fetched with the position loop (50 Hz, and always
 before the autopilot runs); on the ticks in between the attitude loop
@@ -52,6 +53,14 @@ class NavEstimator(Protocol):
 
     def solution(self) -> NavSolution:
         """The current navigation solution."""
+        ...
+
+
+class NavSource(Protocol):
+    """Where guidance and control get the navigation solution (the estimator, or a `nav_source.NavSelector`)."""
+
+    def solution(self) -> NavSolution:
+        """The solution to fly on now."""
         ...
 
 
@@ -123,7 +132,9 @@ class FlightComputer:
     Attributes:
         autopilot: modes, mission and failsafes (the MAVLink layer's command API).
         controller, guidance: the control cascade.
-        nav: the last navigation solution (fetched at 50 Hz).
+        nav_source: where the solution flown on comes from: the estimator itself, or a
+            `vehicle_sim.autopilot.nav_source.NavSelector` over it (``--nav external``).
+        nav: the last navigation solution (fetched from ``nav_source`` at 50 Hz).
         motor_cmd_rad_s: (4,) motor speed commands, M1..M4, held between IMU samples.
         last_gps: the last GPS sample (None before the first).
         last_imu: the last IMU sample (None before the first).
@@ -141,6 +152,7 @@ class FlightComputer:
 
             estimator = Estimator(config=nav_config_from_params(self.params))
         self.estimator = estimator
+        self.nav_source: NavSource = estimator
         self.vehicle = vehicle or VehicleModel()
         self.autopilot = Autopilot(self.params)
         self.controller = Controller(self.vehicle, gains_from_params(self.params))
@@ -216,7 +228,7 @@ class FlightComputer:
         self._tick = k + 1
         position_tick = k % POSITION_DIVIDER == 0
         if position_tick:
-            nav = self.estimator.solution()
+            nav = self.nav_source.solution()
             self.nav = nav
             self._q_wxyz[:] = nav.q_wxyz
         else:

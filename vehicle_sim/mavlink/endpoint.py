@@ -27,6 +27,7 @@ from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
 from vehicle_sim.mavlink.metadata import ftp_files
 from vehicle_sim.mavlink.mission import MissionService
+from vehicle_sim.mavlink.odometry import external_pose
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID, Out, Sender, addressed_to_us
@@ -76,6 +77,8 @@ class EndpointStats:
         sent: messages queued for sending.
         signing_dropped: messages refused by the signing policy (per reason in
             :attr:`Endpoint.signing`'s ``dropped``).
+        odometry_refused: ODOMETRY from a member of this vehicle that cannot be flown on
+            (the first reason is said in STATUSTEXT).
     """
 
     frames_ok: int = 0
@@ -87,6 +90,7 @@ class EndpointStats:
     encode_errors: int = 0
     sent: int = 0
     signing_dropped: int = 0
+    odometry_refused: int = 0
 
 
 class Endpoint:
@@ -270,7 +274,18 @@ class Endpoint:
             self._queue(on_ping(msg, sender), link)
         elif kind == "SET_MODE":
             self._on_set_mode(msg)
+        elif kind == "ODOMETRY" and sender.system_id == self.system_id:  # a companion of ours, not anyone
+            self._on_odometry(msg, now_s)
         return True
+
+    def _on_odometry(self, msg: Message, now_s: float) -> None:
+        pose, why = external_pose(msg)
+        if pose is not None:
+            self.vehicle.on_odometry(pose, now_s)
+            return
+        self.stats.odometry_refused += 1
+        if self.stats.odometry_refused == 1:
+            self._broadcast(self._text.build(mav.MAV_SEVERITY_WARNING, f"Nav: companion ODOMETRY refused: {why}"))
 
     def _refuse(self, msg: Message, reason: Drop) -> None:
         """Count a frame the signing policy refused; say so once per reason."""

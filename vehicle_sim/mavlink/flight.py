@@ -11,6 +11,10 @@ not spend its time formatting telemetry.
 Home: the autopilot sets home at arming; before that HOME_POSITION reports the
 estimated position at the first good fix (PX4 does the same), so clients see
 "home ok" while still on the ground.
+
+Navigation source: with ``nav="external"`` the flight computer flies on a
+companion's ODOMETRY through a `NavSelector`, whose wall-clock timeout this
+adapter runs before each step and whose switches it says as STATUSTEXT.
 """
 
 from __future__ import annotations
@@ -23,6 +27,7 @@ import numpy as np
 
 from vehicle_sim import geodesy
 from vehicle_sim.autopilot.mission import MissionItem
+from vehicle_sim.autopilot.nav_source import ExternalPose, NavSelector
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import (
     ACCEPTED,
@@ -53,6 +58,8 @@ from vehicle_sim.quat import quat_to_euler
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, MagSample, RangeSample
 from vehicle_sim.simulate import TICK_S, Simulation
 
+#: ``--nav``: what guidance and control fly on.
+NAV_SOURCES = ("internal", "external")
 SNAPSHOT_PERIOD_S = 0.02
 ESTIMATOR_PERIOD_S = 0.2
 #: A sensor is healthy while its last sample is younger than this, s.
@@ -72,15 +79,26 @@ class FlightVehicle:
 
     Args:
         sim: the closed loop, already built.
-        wall_clock: monotonic clock for the snapshot cache and the autopilot's
-            auto-disarm timers (a pilot's reaction time does not scale with ``--speed``), s.
+        wall_clock: monotonic clock for the snapshot cache, the autopilot's
+            auto-disarm timers (a pilot's reaction time does not scale with ``--speed``)
+            and the companion's ODOMETRY timeout, s.
+        nav: ``internal`` flies on the own estimator; ``external`` on a companion's
+            ODOMETRY while it is fresh (`vehicle_sim.autopilot.nav_source`).
     """
 
     step_s = TICK_S
 
-    def __init__(self, sim: Simulation, wall_clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(self, sim: Simulation, wall_clock: Callable[[], float] = time.monotonic,
+                 nav: str = "internal") -> None:  # fmt: skip
+        if nav not in NAV_SOURCES:
+            raise ValueError(f"nav must be one of {', '.join(NAV_SOURCES)}, got {nav!r}")
         self.sim = sim
         self._clock = wall_clock
+        self.nav_selector: NavSelector | None = None
+        if nav == "external":
+            self.nav_selector = NavSelector(sim.fc.estimator)
+            sim.fc.nav_source = self.nav_selector
+        self._said: list[VehicleEvent] = []
         sim.autopilot.set_wall_clock(wall_clock)
         self._last: dict[type, object] = {}
         # HIGHRES_IMU, flow and range need the latest of each; the board keeps only IMU and GPS.
@@ -111,7 +129,13 @@ class FlightVehicle:
         return self.sim.t_s
 
     def step(self) -> None:
-        """One closed-loop tick (4 ms), plus the vibration bookkeeping."""
+        """One closed-loop tick (4 ms), plus the vibration bookkeeping and the navigation source's timeout."""
+        selector = self.nav_selector
+        if selector is not None:
+            said = selector.update(self._clock())
+            if said is not None:
+                severity = mav.MAV_SEVERITY_NOTICE if selector.external else mav.MAV_SEVERITY_WARNING
+                self._said.append(StatusMessage(severity, said))
         self.sim.step()
         imu = self.sim.fc.last_imu
         if imu is None or imu.t_s == self._t_imu_s:
@@ -288,7 +312,9 @@ class FlightVehicle:
         ap = self.sim.autopilot
         events = ap.events_since(self._event_cursor)
         self._event_cursor += len(events)
-        out: list[VehicleEvent] = []
+        out, self._said = self._said, []
+        if out:
+            self._invalidate()
         for ev in events:
             if ev.kind is EventKind.ITEM_REACHED and ev.seq >= 0:
                 out.append(ItemReached(ev.seq))
@@ -368,6 +394,11 @@ class FlightVehicle:
     def params(self) -> ParamStore:
         """The flight computer's live parameter table."""
         return self.sim.fc.params
+
+    def on_odometry(self, pose: ExternalPose, wall_s: float) -> None:
+        """A companion's pose, to fly on with ``nav="external"`` (ignored otherwise)."""
+        if self.nav_selector is not None:
+            self.nav_selector.on_pose(pose, wall_s)
 
     def set_gcs_silence(self, silence_s: float | None) -> None:
         """Feed the link-loss failsafe (wall seconds since the last GCS heartbeat)."""

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from vehicle_sim.autopilot.mission import MissionItem
+from vehicle_sim.autopilot.nav_source import ExternalPose
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import CommandResult, HomePosition, LandedState, MissionState
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -342,4 +343,8 @@ class Vehicle(Protocol):
 
     def set_gcs_silence(self, silence_s: float | None) -> None:
         """Wall seconds since the last ground-station heartbeat (None: none seen yet)."""
+        ...
+
+    def on_odometry(self, pose: ExternalPose, wall_s: float) -> None:
+        """A companion's pose (ODOMETRY) that arrived at wall time ``wall_s``; ignored unless flying on it."""
         ...
