@@ -80,7 +80,7 @@ def test_request_message_sends_a_stream_message_once_and_denies_unknown_ids():
     assert of_type(out, "COMMAND_ACK")[0].result == mav.MAV_RESULT_ACCEPTED
     (home,) = of_type(out, "HOME_POSITION")
     assert home.latitude == 320600000 and home.altitude == 20000
-    (ack,) = h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, 397.0))  # component metadata
+    (ack,) = h.send(command_long(mav.MAV_CMD_REQUEST_MESSAGE, 395.0))  # COMPONENT_INFORMATION: not served
     assert ack.result == mav.MAV_RESULT_DENIED
 
 
@@ -112,6 +112,7 @@ def test_builders_survive_nan_and_out_of_range_values():
         snap, lat_deg=nan, alt_amsl_m=1e12, yaw_rad=nan, vel_ned_mps=(nan, 1e9, -1e9),
         gps=replace(snap.gps, eph_m=nan, speed_mps=1e9, course_deg=-5.0),
         battery=replace(snap.battery, voltage_v=nan, current_a=1e9, remaining_pct=500),
+        origin_lla=(nan, 500.0, 1e12),
     )  # fmt: skip
     enc = Encoder(1, 1)
     for builder in BUILDERS.values():

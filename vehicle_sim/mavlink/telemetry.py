@@ -11,6 +11,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 
+from vehicle_sim.mavlink import health_wire
 from vehicle_sim.mavlink.vehicle import SensorHealth, VehicleSnapshot
 from vehicle_sim.mavlink.wire import Message, mav
 
@@ -186,6 +187,16 @@ def home_position(s: VehicleSnapshot) -> Message | None:
     )  # fmt: skip
 
 
+def gps_global_origin(s: VehicleSnapshot) -> Message | None:
+    """GPS_GLOBAL_ORIGIN: where LOCAL_POSITION_NED's (0, 0, 0) is (None before the estimator has an origin)."""
+    if s.origin_lla is None:
+        return None
+    lat, lon, alt = s.origin_lla
+    return mav.MAVLink_gps_global_origin_message(
+        _e7(lat), _e7(lon), _int(alt * 1e3, -(2**31), 2**31 - 1, 0), _us(s.t_boot_s)
+    )
+
+
 def battery_status(s: VehicleSnapshot) -> Message:
     """BATTERY_STATUS with per-cell voltages (MAVSDK sums them)."""
     b = s.battery
@@ -219,26 +230,12 @@ def estimator_status(s: VehicleSnapshot) -> Message | None:
     e = s.estimator
     if not (math.isfinite(e.pos_horiz_accuracy_m) and math.isfinite(e.pos_vert_accuracy_m)):
         return None
-    return mav.MAVLink_estimator_status_message(
-        _us(s.t_boot_s), _int(e.flags, 0, 65535), e.vel_ratio, e.pos_horiz_ratio,
-        e.pos_vert_ratio, e.mag_ratio, e.hagl_ratio, 0.0, e.pos_horiz_accuracy_m,
-        e.pos_vert_accuracy_m,
-    )  # fmt: skip
+    return health_wire.estimator_status(e, _us(s.t_boot_s))
 
 
 def named_value_floats(s: VehicleSnapshot) -> list[Message]:
     """Per aiding source: ``<src>_tr``, ``<src>_inn``, ``<src>_ivar``."""
-    out = []
-    t_ms = _ms(s.t_boot_s)
-    for src in s.estimator.aid_sources:
-        for suffix, value in (
-            ("tr", src.test_ratio),
-            ("inn", src.innovation),
-            ("ivar", src.innovation_var),
-        ):
-            name = f"{src.name}_{suffix}".encode("ascii", "replace")[:10]
-            out.append(mav.MAVLink_named_value_float_message(t_ms, name, value))
-    return out
+    return health_wire.named_value_floats(s.estimator, _ms(s.t_boot_s))
 
 
 def highres_imu(s: VehicleSnapshot) -> Message:
@@ -301,6 +298,7 @@ BUILDERS: dict[int, Callable[[VehicleSnapshot], Message | list[Message] | None]]
     mav.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
     mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
     mav.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
     mav.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
     mav.MAVLINK_MSG_ID_ESTIMATOR_STATUS: estimator_status,

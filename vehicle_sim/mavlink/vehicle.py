@@ -2,7 +2,7 @@
 
 The endpoint reads one immutable :class:`VehicleSnapshot` per tick and calls
 the :class:`Vehicle` methods for commands, mission storage and parameters; it
-never reaches into the autopilot. An adapter (``vehicle_sim/mavlink/flight.py``)
+never reaches into the autopilot. An adapter (``vehicle_sim/flight_vehicle.py``)
 maps the closed-loop flight computer onto it; tests use a scripted vehicle.
 """
 
@@ -12,9 +12,11 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from vehicle_sim.autopilot.mission import MissionItem
+from vehicle_sim.autopilot.nav_source import ExternalPose
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import CommandResult, HomePosition, LandedState, MissionState
 from vehicle_sim.mavlink.px4_modes import Px4Mode
+from vehicle_sim.nav.health import EstimatorHealth
 
 
 @dataclass(frozen=True, slots=True)
@@ -125,47 +127,6 @@ class SensorHealth:
 
 
 @dataclass(frozen=True, slots=True)
-class AidSourceStatus:
-    """One aiding source's latest fusion check, for NAMED_VALUE_FLOAT.
-
-    Attributes:
-        name: short prefix (``gps_p``, ``gps_v``, ``baro``, ``mag``, ``flow``),
-            at most 5 characters so ``<name>_ivar`` fits in 10.
-        test_ratio: innovation^2 / (gate^2 * innovation variance), largest axis.
-        innovation: innovation, largest-ratio axis (unit of the measurement).
-        innovation_var: its variance.
-    """
-
-    name: str
-    test_ratio: float
-    innovation: float
-    innovation_var: float
-
-
-@dataclass(frozen=True, slots=True)
-class EstimatorHealth:
-    """The filter's health summary (-> ESTIMATOR_STATUS).
-
-    Attributes:
-        flags: ESTIMATOR_STATUS_FLAGS bitmask.
-        vel_ratio, pos_horiz_ratio, pos_vert_ratio, mag_ratio, hagl_ratio:
-            innovation test ratios (< 1 accepted).
-        pos_horiz_accuracy_m, pos_vert_accuracy_m: 1-sigma, m.
-        aid_sources: per-source detail.
-    """
-
-    flags: int
-    vel_ratio: float
-    pos_horiz_ratio: float
-    pos_vert_ratio: float
-    mag_ratio: float
-    hagl_ratio: float
-    pos_horiz_accuracy_m: float
-    pos_vert_accuracy_m: float
-    aid_sources: tuple[AidSourceStatus, ...] = ()
-
-
-@dataclass(frozen=True, slots=True)
 class Battery:
     """Battery state (BATTERY_STATUS / SYS_STATUS).
 
@@ -208,7 +169,7 @@ class VehicleSnapshot:
         flow: latest optical-flow window, None without a flow sensor.
         range: latest range reading, None without a range finder.
         health: present/healthy flags.
-        estimator: filter health summary.
+        estimator: filter health summary (the navigation's own record, ``nav/health.py``).
         battery: battery state.
         throttle_pct: collective thrust 0-100.
         vibration_mps2: accel vibration metric per axis, m/s^2.
@@ -217,6 +178,8 @@ class VehicleSnapshot:
         mission_state: MISSION_STATE.
         fence_enabled: the geofence is in force (SYS_STATUS GEOFENCE present and enabled).
         fence_breached: the estimate breaches it (SYS_STATUS GEOFENCE not healthy).
+        origin_lla: the estimator's local origin (lat deg, lon deg, alt m AMSL), the
+            point ``pos_ned_m`` is about (GPS_GLOBAL_ORIGIN); None before it has one.
     """
 
     t_boot_s: float
@@ -252,6 +215,7 @@ class VehicleSnapshot:
     mission_state: MissionState
     fence_enabled: bool = False
     fence_breached: bool = False
+    origin_lla: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -339,4 +303,8 @@ class Vehicle(Protocol):
 
     def set_gcs_silence(self, silence_s: float | None) -> None:
         """Wall seconds since the last ground-station heartbeat (None: none seen yet)."""
+        ...
+
+    def on_odometry(self, pose: ExternalPose, wall_s: float) -> None:
+        """A companion's pose (ODOMETRY) that arrived at wall time ``wall_s``; ignored unless flying on it."""
         ...
