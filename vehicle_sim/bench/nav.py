@@ -8,7 +8,7 @@ are realistic. ``srcdkf_gps_repropagation_us`` is one delayed GPS fusion through
 in-window mag/baro updates). ``solution_us`` / ``status_us``: building the
 NavSolution after a sample / the health summary. ``srcdkf_to_ekf_cost_ratio`` is the estimators'
 CPU time per simulated second over a recorded scripted-world square loop
-(``vehicle_sim.world.scripted``; the closed-loop ``loop`` scenario comes later).
+(``vehicle_sim.world.scripted``).
 """
 
 from __future__ import annotations
