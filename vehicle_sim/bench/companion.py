@@ -51,17 +51,27 @@ def telemetry(duration_s: float = DATA_S) -> list[bytes]:
 
 
 def measure() -> dict[str, float]:
-    """One repeat: the live path over `DATA_S` of telemetry, CPU time per telemetry second."""
+    """One repeat: the live path over `DATA_S` of telemetry, CPU time per telemetry second.
+
+    The first call in a process runs the same path once untimed, so numba's kernel
+    loading (or compiling) is not counted and nothing else is: a warm-up that ran a
+    filter of its own left the first timed repeat still loading the kernels only the
+    pipeline calls, at twice the cost.
+    """
+    global _frames
+    if _frames is None:  # once per process: telemetry made, kernels loaded
+        _frames = telemetry()
+        _cpu_s(_frames)
+    return {"companion_cpu_fraction": _cpu_s(_frames) / DATA_S}
+
+
+def _cpu_s(frames: list[bytes]) -> float:
+    """CPU seconds of the whole live path (decode, pipeline, ODOMETRY, health) over `frames`."""
     from vehicle_sim.companion import publish
     from vehicle_sim.companion.link import MAV_COMP_ID_ONBOARD_COMPUTER
-    from vehicle_sim.companion.pipeline import Pipeline, warm_up
+    from vehicle_sim.companion.pipeline import Pipeline
     from vehicle_sim.mavlink.wire import Decoder, Encoder
 
-    global _frames
-    if _frames is None:  # once per process: kernels loaded, telemetry made
-        warm_up(seconds=6.0)
-        _frames = telemetry()
-    frames = _frames
     pipeline = Pipeline(profile="sim")
     decoder = Decoder()
     enc = Encoder(1, MAV_COMP_ID_ONBOARD_COMPUTER)
@@ -84,4 +94,4 @@ def measure() -> dict[str, float]:
     cpu_s = time.process_time() - start
     if odom is None:
         raise RuntimeError("companion bench: no ODOMETRY at the end of the bench telemetry (the filter did not align)")
-    return {"companion_cpu_fraction": cpu_s / DATA_S}
+    return cpu_s
