@@ -9,6 +9,7 @@ GPS that stops, a slower IMU stream.
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from dataclasses import dataclass
@@ -117,7 +118,9 @@ def write_tlog(path, msgs: list) -> None:
             f.write(struct.pack(">Q", int((T0_UNIX_S + t) * 1e6) >> 2 << 2) + enc.pack(m))
 
 
+@functools.cache
 def flight(duration_s: float = 40.0) -> SynthFlight:
+    """The synthetic flight (deterministic), made once per process and duration: read it, never change it."""
     return make_flight(SynthOptions(duration_s=duration_s, flow=True))
 
 
