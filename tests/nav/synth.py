@@ -15,6 +15,7 @@ import numpy as np
 
 from vehicle_sim import geodesy
 from vehicle_sim.nav.ins import GRAVITY_MPS2, quat_log, quat_mul
+from vehicle_sim.quat import cross3
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 HOME = geodesy.Home()
@@ -87,9 +88,9 @@ def _attitude(acc: np.ndarray, yaw: float) -> np.ndarray:
     f = acc - np.array([0, 0, GRAVITY_MPS2])
     zb = -f / np.linalg.norm(f)  # body z (down) is opposite the specific force
     xc = np.array([math.cos(yaw), math.sin(yaw), 0.0])
-    yb = np.cross(zb, xc)
+    yb = cross3(zb, xc)
     yb /= np.linalg.norm(yb)
-    xb = np.cross(yb, zb)
+    xb = cross3(yb, zb)
     return _q_from_dcm(np.column_stack([xb, yb, zb]))
 
 

@@ -22,6 +22,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vehicle_sim.quat import cross3
 from vehicle_sim.samples import Sample
 from vehicle_sim.world.airframe import Airframe
 from vehicle_sim.world.config import check
@@ -240,24 +241,19 @@ class ScriptedFlyer:
         thrust = max(float(-f_des @ rot[:, 2]), 0.0)
         b3 = -f_des / max(np.linalg.norm(f_des), 1e-6)
         b1c = np.array([math.cos(ref.yaw_rad), math.sin(ref.yaw_rad), 0.0])
-        b2 = _cross(b3, b1c)
+        b2 = cross3(b3, b1c)
         b2 /= max(np.linalg.norm(b2), 1e-9)
-        b1 = _cross(b2, b3)
+        b1 = cross3(b2, b3)
         rot_des = np.column_stack([b1, b2, b3])
         e_mat = rot_des.T @ rot - rot.T @ rot_des
         e_r = 0.5 * np.array([e_mat[2, 1], e_mat[0, 2], e_mat[1, 0]])
         omega = truth.omega_body_rad_s
         inertia = np.asarray(af.inertia_kg_m2)
         tau = inertia * (-np.multiply(gn.att_per_s2, e_r) - np.multiply(gn.rate_per_s, omega))
-        tau += _cross(omega, inertia * omega)
+        tau += cross3(omega, inertia * omega)
         thrusts = self._unmix @ np.array([thrust, tau[0], tau[1], tau[2]])
         thrusts = np.clip(thrusts, 0.0, af.max_thrust_per_motor_n)
         return np.sqrt(thrusts / af.thrust_coeff_n_per_rad2_s2)
-
-
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """a x b of two 3-vectors: np.cross's arithmetic without its axis handling (most of its cost)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def _dcm(q: np.ndarray) -> np.ndarray:
