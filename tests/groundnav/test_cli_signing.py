@@ -61,9 +61,12 @@ def test_with_the_key_groundnav_sees_signed_telemetry_uploads_arms_and_takes_off
     assert run(capsys, "arm", "--connect", url, "--signing-key", str(key))[0] == 0
     code, err = run(capsys, "takeoff", "--alt", "3", "--connect", url, "--signing-key", str(key))[::2]
     assert code == 0, err
-    time.sleep(5.0)
-    code, out, err = run(capsys, "status", "--json", "--connect", url, "--signing-key", str(key), "--settle", "1")
-    status = json.loads(out)
+    deadline = time.monotonic() + 15.0  # climbing: polled, not a fixed wait
+    while True:
+        code, out, err = run(capsys, "status", "--json", "--connect", url, "--signing-key", str(key), "--settle", "1")
+        status = json.loads(out)
+        if status["alt_rel_m"] > 1.0 or time.monotonic() > deadline:
+            break
     assert status["armed"] is True and status["alt_rel_m"] > 1.0
     assert run(capsys, "land", "--connect", url, "--signing-key", str(key))[0] == 0
 
