@@ -153,15 +153,16 @@ def test_endpoint_upload_through_the_simulation_is_acked():
 
 
 def _fly_without_gcs(heard_gcs: bool) -> Px4Mode:
-    """Arm, take off, then 14 s of wall clock with no ground-station heartbeat."""
+    """Arm, take off, then 9 s of wall clock with no ground-station heartbeat (link lost after 4 s)."""
     loop = Loop(seed=5)
     vehicle, run = loop.vehicle, loop.run
+    assert vehicle.params.set("COM_DL_LOSS_T", 4).ok  # PX4's 10 s default would only make the flight longer
     gcs = Encoder(255, 190)
     run(2.0)
     if heard_gcs:
         loop.endpoint.receive(0, gcs.pack(mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)), loop.wall.t)
     assert vehicle.arm(False).accepted and vehicle.takeoff(None).accepted
-    run(14.0)  # COM_DL_LOSS_T is 10 s, NAV_DLL_ACT 2 (return)
+    run(9.0)  # past COM_DL_LOSS_T (4 s) since the heartbeat; NAV_DLL_ACT 2 (return)
     return vehicle.snapshot().mode
 
 
