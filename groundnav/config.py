@@ -108,7 +108,11 @@ class HealthConfig:
         ratio_red: at or above this the measurement is rejected: red (1.0; Mission Planner 0.8).
         vibration_amber_mps2: vibration level at or above this is amber.
         vibration_red_mps2: vibration level at or above this is red.
-        estimator_stale_s: ESTIMATOR_STATUS older than this is reported as stale.
+        estimator_stale_s: ESTIMATOR_STATUS older than this is reported as stale, and an
+            estimator's pose older than this is not compared with another's.
+        estimator_disagree_horiz_m, estimator_disagree_vert_m, estimator_disagree_deg: two
+            estimators of one vehicle (autopilot and companion) further apart than this,
+            horizontally (m), vertically (m) or in attitude (deg), are a finding.
     """
 
     ratio_amber: float = 0.5
@@ -116,6 +120,9 @@ class HealthConfig:
     vibration_amber_mps2: float = 30.0
     vibration_red_mps2: float = 60.0
     estimator_stale_s: float = 5.0
+    estimator_disagree_horiz_m: float = 2.0
+    estimator_disagree_vert_m: float = 2.0
+    estimator_disagree_deg: float = 3.0
 
     def __post_init__(self) -> None:
         _require_positive(self.ratio_amber, "health.ratio_amber")
@@ -127,6 +134,9 @@ class HealthConfig:
             "must exceed vibration_amber_mps2",
         )
         _require_positive(self.estimator_stale_s, "health.estimator_stale_s")
+        _require_positive(self.estimator_disagree_horiz_m, "health.estimator_disagree_horiz_m")
+        _require_positive(self.estimator_disagree_vert_m, "health.estimator_disagree_vert_m")
+        _require_positive(self.estimator_disagree_deg, "health.estimator_disagree_deg")
 
 
 @dataclass(frozen=True)

@@ -5,7 +5,10 @@ and the vehicle's per-source NAMED_VALUE_FLOAT ``<source>_tr`` values sets the
 grade (green < 0.5, amber 0.5 to < 1, red >= 1, thresholds in `HealthConfig`);
 red also when a required solution flag is missing or GPS_GLITCH / ACCEL_ERROR is
 set. Each problem becomes a plain-language `Finding` ("GPS position rejected:
-test ratio 1.8"). SYS_STATUS and VIBRATION are graded the same way.
+test ratio 1.8"). SYS_STATUS and VIBRATION are graded the same way. When a vehicle
+carries several estimators (autopilot and companion, ``model/estimates.py``), the one
+the user follows is graded and each other is compared with the autopilot's: a
+difference beyond `HealthConfig`'s ``estimator_disagree_*`` is a finding.
 """
 
 from __future__ import annotations
@@ -19,6 +22,7 @@ from types import MappingProxyType
 from pymavlink.dialects.v20 import common as _dialect
 
 from groundnav.config import HealthConfig
+from groundnav.model.estimates import MAV_COMP_ID_AUTOPILOT1, EstimateDifference, EstimateState, difference
 from groundnav.model.telemetry import EstimatorState, SensorStatus, VehicleSnapshot, VibrationState
 
 
@@ -76,18 +80,29 @@ class HealthReport:
         }
 
 
+_NO_FINDINGS = HealthReport(Grade.GREEN, MappingProxyType({}), ())
+
+
 @dataclass(frozen=True)
 class VehicleHealth:
-    """All three gradings of one vehicle and their worst."""
+    """All gradings of one vehicle and their worst.
+
+    Attributes:
+        estimator: the followed estimator's. sensors, vibration: the vehicle's.
+        agreement: the estimators' agreement (findings when two disagree or one goes stale).
+        differences: each estimator other than the autopilot's against it.
+    """
 
     estimator: HealthReport
     sensors: HealthReport
     vibration: HealthReport
+    agreement: HealthReport = _NO_FINDINGS
+    differences: tuple[EstimateDifference, ...] = ()
 
     @property
     def grade(self) -> Grade:
-        """The worst of the three."""
-        return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade)
+        """The worst of them."""
+        return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade, self.agreement.grade)
 
 
 # ESTIMATOR_STATUS_FLAGS bits the grading tests, from the dialect.
@@ -355,14 +370,52 @@ def grade_vibration(vibration: VibrationState | None, config: HealthConfig) -> H
     return _report({}, findings)
 
 
-def grade_vehicle(snapshot: VehicleSnapshot, config: HealthConfig) -> VehicleHealth:
-    """All gradings of a telemetry snapshot."""
+def grade_vehicle(snapshot: VehicleSnapshot, config: HealthConfig, component: int | None = None) -> VehicleHealth:
+    """All gradings of a telemetry snapshot; the estimator graded is `component`'s (the autopilot's when None)."""
     fix = None if snapshot.gps is None else snapshot.gps.fix_type
+    chosen = None if component is None else snapshot.estimate(component)
+    status, named = (snapshot.estimator, snapshot.named_values) if chosen is None else (chosen.status, chosen.named_values)
+    differences = estimate_differences(snapshot.estimates, snapshot.t_s, config)
     return VehicleHealth(
-        estimator=grade_estimator(snapshot.estimator, snapshot.named_values, snapshot.t_s, fix, config),
+        estimator=grade_estimator(status, named, snapshot.t_s, fix, config),  # type: ignore[arg-type]
         sensors=grade_sensors(snapshot.sensors),
         vibration=grade_vibration(snapshot.vibration, config),
+        agreement=grade_agreement(differences, chosen, snapshot.t_s, config),
+        differences=differences,
     )
+
+
+def estimate_differences(
+    estimates: tuple[EstimateState, ...], now_s: float, config: HealthConfig
+) -> tuple[EstimateDifference, ...]:
+    """Each estimator against the autopilot's (the first heard when there is no autopilot estimate)."""
+    if len(estimates) < 2:
+        return ()
+    ref = next((e for e in estimates if e.component == MAV_COMP_ID_AUTOPILOT1), estimates[0])
+    return tuple(difference(e, ref, now_s, config.estimator_stale_s) for e in estimates if e is not ref)
+
+
+def grade_agreement(
+    differences: tuple[EstimateDifference, ...], chosen: EstimateState | None, now_s: float, config: HealthConfig
+) -> HealthReport:
+    """Findings for two estimators further apart than the thresholds, and for a followed estimate gone stale."""
+    findings = []
+    for d in differences:
+        for value, limit, unit, how in (
+            (d.horizontal_m, config.estimator_disagree_horiz_m, "m", "horizontally"),
+            (d.vertical_m, config.estimator_disagree_vert_m, "m", "vertically"),
+            (d.attitude_deg, config.estimator_disagree_deg, "°", "in attitude"),
+        ):
+            if math.isfinite(value) and value > limit:
+                findings.append(Finding(Grade.AMBER, f"estimate:{d.component}",
+                                        f"The {d.name} and autopilot estimates disagree {how}: {value:.1f} {unit} (> {limit:g} {unit})"))  # fmt: skip
+    if chosen is not None:
+        times = [t for t in (chosen.attitude_t_s, chosen.position_t_s) if t is not None]
+        age_s = now_s - max(times) if times else math.inf
+        if age_s > config.estimator_stale_s:
+            when = f"last received {age_s:.0f} s ago" if times else "no attitude or position received"
+            findings.append(Finding(Grade.AMBER, f"estimate:{chosen.component}", f"The {chosen.name} estimate is stale: {when}"))
+    return _report({}, findings)
 
 
 def _report(ratios: dict[str, float], findings: list[Finding]) -> HealthReport:

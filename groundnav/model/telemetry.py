@@ -5,6 +5,11 @@ as little as possible (store the message, append history samples, keep the
 STATUSTEXT log); `TelemetryStore.snapshot` decodes the latest messages into a
 frozen `VehicleSnapshot` in SI units for the UI poll and the CLI. Unknown values
 are None, never NaN. Thread-safe.
+
+Estimate messages (attitude, local position, ODOMETRY, ESTIMATOR_STATUS, per-source
+NAMED_VALUE_FLOATs) are also kept per component, one `EstimateState` per estimator
+(``model/estimates.py``); the vehicle's own fields are the autopilot's (the component
+of its HEARTBEAT), so a companion's estimate never overwrites them.
 """
 
 from __future__ import annotations
@@ -21,6 +26,17 @@ import numpy as np
 from groundnav.config import TelemetryConfig
 from groundnav.link.monitor import is_vehicle_heartbeat
 from groundnav.link.signing import UNSIGNED, signing_state
+from groundnav.model.estimates import (
+    ESTIMATE_MESSAGES,
+    ESTIMATOR_MESSAGES,
+    MAV_COMP_ID_AUTOPILOT1,
+    MAV_FRAME_LOCAL_NED,
+    EstimateState,
+    component_name,
+    euler_from_quaternion,
+    quaternion_from_euler,
+    unit_quaternion,
+)
 from groundnav.model.modes import mode_name
 
 _UINT16_MAX = 65535
@@ -36,6 +52,9 @@ GPS_FIX_NAMES = ("NO_GPS", "NO_FIX", "2D_FIX", "3D_FIX", "DGPS", "RTK_FLOAT", "R
 
 #: ESTIMATOR_STATUS test-ratio fields, in the message's order.
 ESTIMATOR_RATIO_FIELDS = ("vel_ratio", "pos_horiz_ratio", "pos_vert_ratio", "mag_ratio", "hagl_ratio", "tas_ratio")
+
+#: Per-source values kept per estimator (a hostile sender's fresh names are dropped beyond it).
+NAMED_VALUES_MAX = 128
 
 _STATUSTEXT_CHUNK_LEN = 50
 #: Chunks of one text kept at most (MAVLink's chunk_seq is a uint8).
@@ -206,6 +225,7 @@ class VehicleSnapshot:
         statustexts: the STATUSTEXT log, oldest first.
         message_counts: messages ingested per name.
         message_age_s: seconds since the last message of each name.
+        estimates: every estimator heard on this system, by component id (the autopilot's too).
         signing: ``"signed"`` (its latest HEARTBEAT carried our key's signature),
             ``"UNSIGNED"``, or ``"signed: no key"`` (it signs and we cannot check).
     """
@@ -246,6 +266,11 @@ class VehicleSnapshot:
     message_counts: MappingProxyType
     message_age_s: MappingProxyType
     signing: str = UNSIGNED
+    estimates: tuple[EstimateState, ...] = ()
+
+    def estimate(self, component: int) -> EstimateState | None:
+        """The estimator of `component`, None if it was not heard."""
+        return next((e for e in self.estimates if e.component == component), None)
 
     @property
     def booting(self) -> bool:
@@ -259,10 +284,22 @@ class VehicleSnapshot:
         return names[self.landed_state] if 0 <= self.landed_state < len(names) else str(self.landed_state)
 
 
+class _Estimate:
+    """One component's latest estimate messages and per-source values; only touched under the store's lock."""
+
+    __slots__ = ("latest", "arrival_s", "named")
+
+    def __init__(self) -> None:
+        self.latest: dict[str, Any] = {}
+        self.arrival_s: dict[str, float] = {}
+        self.named: dict[str, float] = {}
+
+
 class _Vehicle:
     """Mutable per-vehicle state; only touched under the store's lock."""
 
-    __slots__ = ("latest", "arrival_s", "counts", "history", "statustexts", "chunks", "named", "reached_seq")
+    __slots__ = ("latest", "arrival_s", "counts", "history", "statustexts", "chunks", "named", "reached_seq",
+                 "autopilot_component", "estimates")  # fmt: skip
 
     def __init__(self, config: TelemetryConfig) -> None:
         self.latest: dict[str, Any] = {}
@@ -274,6 +311,9 @@ class _Vehicle:
         self.chunks: dict[tuple[int, int], tuple[float, int, list[str]]] = {}
         self.named: dict[str, float] = {}
         self.reached_seq: int | None = None
+        #: The component of its vehicle HEARTBEAT: the one whose estimate is the vehicle's own.
+        self.autopilot_component = MAV_COMP_ID_AUTOPILOT1
+        self.estimates: dict[int, _Estimate] = {}
 
 
 class TelemetryStore:
@@ -308,12 +348,35 @@ class TelemetryStore:
             vehicle = self._vehicles.get(sysid)
             if vehicle is None:
                 vehicle = self._vehicles[sysid] = _Vehicle(self.config)
+            if name in ESTIMATE_MESSAGES and not self._keep_estimate(vehicle, msg, name, now_s):
+                return
             handler = self._handlers.get(name)
             if handler is not None and handler(vehicle, msg, now_s, sysid) is False:
                 return
             vehicle.latest[name] = msg
             vehicle.arrival_s[name] = now_s
             vehicle.counts[name] = vehicle.counts.get(name, 0) + 1
+
+    def _keep_estimate(self, vehicle: _Vehicle, msg: Any, name: str, now_s: float) -> bool:
+        """Keep an estimate message with its component's; True when it is the autopilot's (the vehicle's own)."""
+        component = msg.get_srcComponent()
+        record = vehicle.estimates.get(component)
+        if record is None:
+            record = vehicle.estimates[component] = _Estimate()
+        own = component == vehicle.autopilot_component
+        if name == "NAMED_VALUE_FLOAT":
+            key, value = _text(msg.name), float(msg.value)
+            if not math.isfinite(value):
+                record.named.pop(key, None)
+            elif key in record.named or len(record.named) < NAMED_VALUES_MAX:
+                record.named[key] = value
+                if not own:  # its own series, for the innovation plots
+                    self._push(vehicle, f"{key}@{component}", now_s, value)
+        record.latest[name] = msg
+        record.arrival_s[name] = now_s
+        if not own:
+            vehicle.counts[name] = vehicle.counts.get(name, 0) + 1
+        return own
 
     def _push(self, vehicle: _Vehicle, key: str, now_s: float, value: float) -> None:
         if not math.isfinite(value):  # histories never hold NaN or inf
@@ -327,6 +390,7 @@ class TelemetryStore:
         # Heartbeats of cameras, gimbals, companion computers must not overwrite the mode.
         if not is_vehicle_heartbeat(msg):
             return False
+        vehicle.autopilot_component = msg.get_srcComponent()
         if sysid not in self._vehicle_ids:
             self._vehicle_ids.append(sysid)
         return True
@@ -433,7 +497,8 @@ class TelemetryStore:
 
         Keys: ``roll_rad pitch_rad yaw_rad alt_rel_m lat_deg lon_deg north_m east_m down_m
         groundspeed_mps climb_mps battery_v vibration_{x,y,z}_mps2``, the ESTIMATOR_STATUS
-        ratio field names and every NAMED_VALUE_FLOAT name.
+        ratio field names and every NAMED_VALUE_FLOAT name (``NAME@COMPONENT`` for those of
+        an estimator other than the autopilot's).
         """
         with self._lock:
             vehicle = self._vehicles.get(sysid)
@@ -461,7 +526,9 @@ class TelemetryStore:
             named = dict(vehicle.named)
             texts = tuple(vehicle.statustexts)
             reached = vehicle.reached_seq
-        return _decode(sysid, now_s, latest, arrival, counts, named, texts, reached)
+            estimates = [(c, dict(r.latest), dict(r.arrival_s), dict(r.named)) for c, r in sorted(vehicle.estimates.items())
+                         if not ESTIMATOR_MESSAGES.isdisjoint(r.latest)]  # fmt: skip
+        return _decode(sysid, now_s, latest, arrival, counts, named, texts, reached, tuple(_estimate(*e) for e in estimates))
 
 
 def _decode(
@@ -473,6 +540,7 @@ def _decode(
     named: dict[str, float],
     texts: tuple[StatusText, ...],
     reached: int | None,
+    estimates: tuple[EstimateState, ...],
 ) -> VehicleSnapshot:
     hb = latest.get("HEARTBEAT")
     att = latest.get("ATTITUDE")
@@ -525,6 +593,7 @@ def _decode(
         statustexts=texts,
         message_counts=MappingProxyType(counts),
         message_age_s=MappingProxyType({name: now_s - t for name, t in arrival.items()}),
+        estimates=estimates,
     )
 
 
@@ -625,3 +694,38 @@ def _vibration(msg: Any | None, t_s: float | None) -> VibrationState | None:
         vibration_mps2=(float(msg.vibration_x), float(msg.vibration_y), float(msg.vibration_z)),
         clipping=(int(msg.clipping_0), int(msg.clipping_1), int(msg.clipping_2)),
     )
+
+
+def _estimate(component: int, latest: dict[str, Any], arrival: dict[str, float], named: dict[str, float]) -> EstimateState:
+    q = att_t = pos = pos_t = None
+    for name in sorted(("ATTITUDE_QUATERNION", "ODOMETRY", "ATTITUDE"), key=lambda n: -arrival.get(n, -math.inf)):
+        msg = latest.get(name)
+        if msg is None:
+            continue
+        if name == "ATTITUDE":
+            angles = (msg.roll, msg.pitch, msg.yaw)
+            q = unit_quaternion(quaternion_from_euler(*angles)) if all(map(math.isfinite, angles)) else None
+        elif name == "ATTITUDE_QUATERNION":
+            q = unit_quaternion((msg.q1, msg.q2, msg.q3, msg.q4))
+        else:
+            q = unit_quaternion(tuple(msg.q))
+        if q is not None:
+            att_t = arrival[name]
+            break
+    for name in sorted(("LOCAL_POSITION_NED", "ODOMETRY"), key=lambda n: -arrival.get(n, -math.inf)):
+        msg = latest.get(name)
+        if msg is None or (name == "ODOMETRY" and msg.frame_id != MAV_FRAME_LOCAL_NED):
+            continue
+        pos = _vec3(msg.x, msg.y, msg.z)
+        if pos is not None:
+            pos_t = arrival[name]
+            break
+    roll = pitch = yaw = None
+    if q is not None:
+        roll, pitch, yaw = euler_from_quaternion(q)
+    return EstimateState(
+        component=component, name=component_name(component), q_wxyz=q, roll_rad=roll, pitch_rad=pitch, yaw_rad=yaw,
+        attitude_t_s=att_t, pos_ned_m=pos, position_t_s=pos_t,
+        status=_estimator(latest.get("ESTIMATOR_STATUS"), arrival.get("ESTIMATOR_STATUS")),
+        named_values=MappingProxyType(named),
+    )  # fmt: skip

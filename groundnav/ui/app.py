@@ -85,6 +85,7 @@ class GroundnavApp(App[None]):
         Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
         Binding("f5", "next_vehicle", "Next vehicle", key_display="F5", show=False),
+        Binding("f6", "next_estimator", "Next estimator (autopilot, companion)", key_display="F6", show=False),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
     ]
@@ -279,6 +280,16 @@ class GroundnavApp(App[None]):
         self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
         self.poll()
 
+    def action_next_estimator(self) -> None:
+        """Follow the vehicle's next estimator; the status line names it."""
+        self._report(self.session.select_estimator("next"))
+
+    def _report(self, outcome: Outcome) -> None:
+        self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
+        if not outcome.ok:
+            self.notify(outcome.text, severity="warning")
+        self.poll()
+
     def action_command_line(self) -> None:
         """Open the `:` command line."""
         line = self.command_input
@@ -344,6 +355,8 @@ class GroundnavApp(App[None]):
             self.action_show_pane(command.name)
         elif action == "help":
             self.action_help()
+        elif action == "estimator":
+            self._report(self.session.select_estimator(command.name))
         elif action == "wp_load":
             plan.open_path_asking(Path(command.path).expanduser(), lambda: self.action_show_pane("plan"))
         elif action == "wp_save":

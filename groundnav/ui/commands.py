@@ -44,6 +44,8 @@ VOCABULARY: tuple[tuple[str, str], ...] = (
     ("param load FILE", "load a parameter file and review the differences"),
     ("param save FILE", "save the vehicle's parameters to a file"),
     ("screen fly|plan|health|params", "switch screen"),
+    ("estimator next|autopilot|companion|N", "follow one of the vehicle's estimators (F6: the next): the fly screen's "
+     "attitude and position, the health screen's details"),
     ("help", "this list"),
 )
 
@@ -53,7 +55,8 @@ COMPLETIONS: tuple[str, ...] = (
     "mode mission", "mode hold", "mode rtl", "mode land", "mode posctl", "mode altctl", "mode manual",
     "mission start", "wp load ", "wp save ", "wp upload", "wp download", "wp list", "wp clear", "wp set ",
     "wp changealt ", "fence circle ", "fence square ", "fence clear", "rally add", "rally clear", "param fetch", "param set ", "param show ", "param load ", "param save ",
-    "screen fly", "screen plan", "screen health", "screen params", "help",
+    "screen fly", "screen plan", "screen health", "screen params", "estimator next", "estimator autopilot",
+    "estimator companion", "help",
 )
 
 
@@ -248,6 +251,12 @@ def parse_command(line: str) -> Command:
         if rest[0].lower() not in SCREENS:
             raise CommandError(f"unknown screen {rest[0]!r}; known: {', '.join(SCREENS)}")
         return Command("screen", f"screen {rest[0].lower()}", name=rest[0].lower())
+    if verb == "estimator":
+        _need(rest, 1, "estimator next|autopilot|companion|COMPONENT")
+        which = rest[0].lower()
+        if which not in ("next", "autopilot", "companion") and not which.isdigit():
+            raise CommandError(f"unknown estimator {rest[0]!r}; known: next, autopilot, companion or a component id")
+        return Command("estimator", f"estimator {which}", name=which)
     if verb in ("help", "?"):
         return Command("help", "help")
     raise CommandError(f"unknown command {verb!r}; type help for the list")

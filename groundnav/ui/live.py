@@ -19,11 +19,14 @@ from typing import Any
 
 from groundnav.config import Config, HealthConfig
 from groundnav.link.monitor import LinkEvent, LinkEventKind
+from groundnav.model.estimates import MAV_COMP_ID_AUTOPILOT1, MAV_COMP_ID_ONBOARD_COMPUTER, EstimateState, component_name
 from groundnav.model.health import (
     AIRSPEED_SENSOR_BIT,
     SENSOR_BITS,
     Grade,
+    VehicleHealth,
     describe_flags,
+    grade_estimator,
     grade_vehicle,
     ratio_grade,
     source_ratios,
@@ -39,7 +42,7 @@ from groundnav.protocol.param_fetch import HASH_CHECK, fetch_vehicle_params
 from groundnav.protocol.params import ParamRead, ParamSet, decode_value, param_name
 from groundnav.station import Station
 from groundnav.ui.commands import Command
-from groundnav.model.geodesy import geodetic_to_local_ne
+from groundnav.model.geodesy import geodetic_to_local_ne, local_ne_to_geodetic
 from groundnav.ui.mission_edit import is_positional
 from groundnav.ui.session import DoneCallback, DownloadCallback, Outcome, ProgressCallback, UrgentEvent
 from groundnav.ui.views import (
@@ -47,6 +50,7 @@ from groundnav.ui.views import (
     LINK_OK,
     LINK_WAITING,
     AttitudeView,
+    EstimatorView,
     FlightView,
     HealthView,
     LogLine,
@@ -99,11 +103,36 @@ def _whole(seconds: float) -> float:
 #: (`LiveSession.next_vehicle`), so each keeps its own parameters, mission, track and log.
 _PER_VEHICLE = (
     "_params", "_params_expected", "_params_tuple", "_log", "_log_total", "_last_text",
-    "_armed_since_s", "_flight_time_s", "_mission", "_track", "_synced", "_synced_seq",
+    "_armed_since_s", "_flight_time_s", "_mission", "_track", "_synced", "_synced_seq", "_estimate_component",
 )  # fmt: skip
 #: What is downloaded when a vehicle is first heard (sync on connect), one transfer per
 #: mission type, and offered to the planner as one plan.
 SYNC_MISSION_TYPES = (MissionType.MISSION, MissionType.FENCE, MissionType.RALLY)
+
+def _as_seen_by(snap: VehicleSnapshot, estimate: EstimateState | None, stale_s: float) -> VehicleSnapshot:
+    """The snapshot with its attitude and position from `estimate` (as is for the autopilot's or None).
+
+    A companion's position is about the autopilot's origin, so its offset from the autopilot's own
+    local position, applied to the autopilot's global position, places it; parts older than
+    `stale_s` are unknown, never a frozen last value.
+    """
+    if estimate is None or estimate.component == MAV_COMP_ID_AUTOPILOT1:
+        return snap
+    now = snap.t_s
+    fresh_att = estimate.attitude_t_s is not None and now - estimate.attitude_t_s <= stale_s
+    ap = snap.estimate(MAV_COMP_ID_AUTOPILOT1)
+    lat = lon = alt_rel = alt_amsl = None
+    if (estimate.pos_ned_m is not None and estimate.position_t_s is not None and now - estimate.position_t_s <= stale_s
+            and ap is not None and ap.pos_ned_m is not None and snap.lat_deg is not None and snap.lon_deg is not None):
+        dn, de, dd = (a - b for a, b in zip(estimate.pos_ned_m, ap.pos_ned_m))
+        lat, lon = local_ne_to_geodetic(dn, de, snap.lat_deg, snap.lon_deg)
+        alt_rel = None if snap.alt_rel_m is None else snap.alt_rel_m - dd
+        alt_amsl = None if snap.alt_amsl_m is None else snap.alt_amsl_m - dd
+    return dataclasses.replace(
+        snap, roll_rad=estimate.roll_rad if fresh_att else None, pitch_rad=estimate.pitch_rad if fresh_att else None,
+        yaw_rad=estimate.yaw_rad if fresh_att else None, lat_deg=lat, lon_deg=lon, alt_rel_m=alt_rel, alt_amsl_m=alt_amsl,
+    )  # fmt: skip
+
 
 def _thin(values: list, n: int) -> list:
     if len(values) <= n:
@@ -141,6 +170,8 @@ class LiveSession:
         self._track: deque[tuple[float, float]] = deque(maxlen=TRACK_KEEP)
         self._synced: Mission | None = None
         self._synced_seq = 0
+        #: The estimator whose attitude and position the screens show (component id; None: the autopilot's).
+        self._estimate_component: int | None = None
         self._fresh = {name: getattr(self, name) for name in _PER_VEHICLE}
         self._parked: dict[int, dict[str, Any]] = {}
         self._workers: list[threading.Thread] = []
@@ -273,6 +304,39 @@ class LiveSession:
                 self._sysid = sysid
         return Outcome(True, f"following vehicle {sysid} ({len(self.vehicles())} heard)")
 
+    def estimators(self) -> list[int]:
+        """Component ids of the followed vehicle's estimators, ascending."""
+        sysid = self.sysid
+        snap = None if sysid is None else self.station.snapshot(sysid)
+        return [] if snap is None else [e.component for e in snap.estimates]
+
+    def next_estimator(self) -> Outcome:
+        """Follow the followed vehicle's next estimator (by component id, wrapping round)."""
+        components = self.estimators()
+        if not components:
+            return Outcome(False, "no estimator heard yet")
+        current = self._estimate_component if self._estimate_component in components else components[0]
+        later = [c for c in components if c > current]
+        return self.select_estimator(str(later[0] if later else components[0]))
+
+    def select_estimator(self, which: str) -> Outcome:
+        """Follow one estimator: ``autopilot``, ``companion``, ``next`` or a component id."""
+        if which == "next":
+            return self.next_estimator()
+        names = {"autopilot": MAV_COMP_ID_AUTOPILOT1, "companion": MAV_COMP_ID_ONBOARD_COMPUTER}
+        component = names.get(which)
+        if component is None:
+            try:
+                component = int(which)
+            except ValueError:
+                return Outcome(False, f"unknown estimator {which!r}: autopilot, companion, next or a component id")
+        components = self.estimators()
+        if component not in components:
+            heard = ", ".join(f"{component_name(c)} ({c})" for c in components) or "none"
+            return Outcome(False, f"no estimator from component {component}; heard: {heard}")
+        self._estimate_component = component
+        return Outcome(True, f"following the {component_name(component)} estimate (component {component})")
+
     def snapshot(self) -> Snapshot:
         """Decode the telemetry into the screens' views (and fetch the parameters once a vehicle is heard)."""
         sysid = self.sysid
@@ -284,7 +348,10 @@ class LiveSession:
             return Snapshot(status=StatusView(link_state=LINK_WAITING), params=self._param_views(), params_expected=self._params_expected)
         stats = self.station.link.stats(sysid)
         self._track_flight_time(snap)
-        health = grade_vehicle(snap, self.config.health)
+        chosen = None if self._estimate_component is None else snap.estimate(self._estimate_component)
+        health = grade_vehicle(snap, self.config.health, None if chosen is None else chosen.component)
+        vehicle_snap, snap = snap, _as_seen_by(snap, chosen, self.config.health.estimator_stale_s)
+        shown_estimate = chosen or vehicle_snap.estimate(MAV_COMP_ID_AUTOPILOT1)
         status = StatusView(
             link_state=LINK_OK if stats is not None and stats.connected else LINK_LOST,
             link_loss_pct=0.0 if stats is None else stats.loss_pct,
@@ -305,6 +372,7 @@ class LiveSession:
             signing=snap.signing,
             sysid=sysid,
             vehicles=len(self.vehicles()),
+            estimator_source="" if len(snap.estimates) < 2 or shown_estimate is None else shown_estimate.name,
         )
         self._collect_texts(snap)
         return Snapshot(
@@ -320,7 +388,7 @@ class LiveSession:
                 landed_state=snap.landed_state_name,
             ),
             map=self._map(snap),
-            health=self._health(sysid, snap, health),
+            health=self._health(sysid, snap, health, chosen),
             message_count=self._log_total,
             messages=tuple(self._log),
             params=self._param_views(),
@@ -387,13 +455,14 @@ class LiveSession:
             return -1
         return sum(1 for item in mission.items[:seq] if is_positional(item))
 
-    def _health(self, sysid: int, snap: VehicleSnapshot, health) -> HealthView:
+    def _health(self, sysid: int, snap: VehicleSnapshot, health: VehicleHealth, chosen: EstimateState | None) -> HealthView:
         airspeed = snap.sensors is not None and bool(snap.sensors.present & AIRSPEED_SENSOR_BIT)
         cfg = self.config.health
         ratios = tuple(RatioView(row.label, row.value, "  ".join(f"{name} {_ratio_text(v)}" for name, v in row.raw),
                                  _shown_grade(row.value, ratio_grade, cfg))
                        for row in source_ratios(health.estimator.ratios, airspeed))
-        findings = tuple(f.text for report in (health.estimator, health.sensors, health.vibration) for f in report.findings)
+        reports = (health.estimator, health.agreement, health.sensors, health.vibration)
+        findings = tuple(f.text for report in reports for f in report.findings)
         sensors: tuple[SensorView, ...] = ()
         if snap.sensors is not None:
             s = snap.sensors
@@ -402,10 +471,12 @@ class LiveSession:
             )
         vib = snap.vibration
         innovations = []
+        own = "" if chosen is None or chosen.component == MAV_COMP_ID_AUTOPILOT1 else f"@{chosen.component}"
         for key in self.station.telemetry.history_keys(sysid):
-            if key.endswith(_INNOVATION_SUFFIX):
+            if key.endswith(_INNOVATION_SUFFIX + own):
                 _, values = self.station.telemetry.history(sysid, key)
-                innovations.append((key, tuple(values[-INNOVATION_POINTS:].tolist())))
+                innovations.append((key.removesuffix(own), tuple(values[-INNOVATION_POINTS:].tolist())))
+        status = snap.estimator if chosen is None else chosen.status
         reasons: list[str] = []
         for t in snap.statustexts:
             if t.severity <= 4 and any(w in t.text.lower() for w in _ARMING_WORDS) and t.text not in reasons:
@@ -413,7 +484,7 @@ class LiveSession:
         return HealthView(
             grade=health.grade.value,
             ratios=ratios,
-            flags=tuple(describe_flags(snap.estimator.flags)) if snap.estimator is not None else (),
+            flags=tuple(describe_flags(status.flags)) if status is not None else (),
             findings=findings,
             sensors=sensors,
             vibration_mps2=vib.vibration_mps2 if vib is not None else (math.nan,) * 3,
@@ -422,7 +493,24 @@ class LiveSession:
             clipping=vib.clipping if vib is not None else (0, 0, 0),
             arming_reasons=tuple(reasons[-5:]),
             innovations=tuple(innovations),
+            estimators=self._estimator_views(snap, health, chosen) if len(snap.estimates) > 1 else (),
         )
+
+    def _estimator_views(self, snap: VehicleSnapshot, health: VehicleHealth, chosen: EstimateState | None) -> tuple[EstimatorView, ...]:
+        """One row per estimator: its own grade and its difference from the autopilot's."""
+        fix = None if snap.gps is None else snap.gps.fix_type
+        followed = MAV_COMP_ID_AUTOPILOT1 if chosen is None else chosen.component
+        by_component = {d.component: d for d in health.differences}
+        rows = []
+        for e in snap.estimates:
+            grade = grade_estimator(e.status, e.named_values, snap.t_s, fix, self.config.health).grade  # type: ignore[arg-type]
+            d = by_component.get(e.component)
+            rows.append(EstimatorView(
+                e.name, e.component, e.component == followed, grade.value,
+                math.nan if d is None else d.horizontal_m, math.nan if d is None else d.vertical_m,
+                math.nan if d is None else d.attitude_deg,
+            ))  # fmt: skip
+        return tuple(rows)
 
     def _param_views(self) -> tuple[ParamView, ...]:
         with self._lock:

@@ -70,6 +70,9 @@ class Session(Protocol):
     def next_vehicle(self) -> Outcome:
         """Follow the next vehicle heard (by system id, wrapping round)."""
 
+    def select_estimator(self, which: str) -> Outcome:
+        """Follow one of the vehicle's estimators: ``next``, ``autopilot``, ``companion`` or a component id."""
+
     def close(self) -> None:
         """Stop the link and every thread the session started."""
 
@@ -101,6 +104,10 @@ class OfflineSession:
         done(Outcome(False, NOT_CONNECTED))
 
     def next_vehicle(self) -> Outcome:
+        """Refuse: no vehicle."""
+        return Outcome(False, NOT_CONNECTED)
+
+    def select_estimator(self, which: str) -> Outcome:
         """Refuse: no vehicle."""
         return Outcome(False, NOT_CONNECTED)
 

@@ -54,6 +54,8 @@ class StatusView:
     #: The vehicle followed and how many are heard: the line names it when there are several.
     sysid: int = 0
     vehicles: int = 0
+    #: The estimator the screens follow ("autopilot", "companion"), "" when the vehicle has only one.
+    estimator_source: str = ""
 
 
 @dataclass(frozen=True)
@@ -134,6 +136,27 @@ class SensorView:
 
 
 @dataclass(frozen=True)
+class EstimatorView:
+    """One of a vehicle's estimators (autopilot, companion) on the health screen.
+
+    Attributes:
+        name: "autopilot", "companion", ... component: its MAVLink component id.
+        followed: the screens show this one's attitude, position and details.
+        grade: its own estimator grade ("green" | "amber" | "red").
+        horizontal_m, vertical_m, attitude_deg: its difference from the autopilot's, NaN for the
+            autopilot itself or when either estimate is missing or stale.
+    """
+
+    name: str
+    component: int
+    followed: bool
+    grade: str
+    horizontal_m: float = float("nan")
+    vertical_m: float = float("nan")
+    attitude_deg: float = float("nan")
+
+
+@dataclass(frozen=True)
 class HealthView:
     """Everything the health screen shows."""
 
@@ -149,6 +172,8 @@ class HealthView:
     arming_reasons: tuple[str, ...] = ()
     #: Innovation history per aiding-source value name, oldest first.
     innovations: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    #: Every estimator the vehicle carries, when it carries more than one.
+    estimators: tuple[EstimatorView, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,10 @@ def group_innovations(series: tuple[tuple[str, tuple[float, ...]], ...]) -> dict
     return {k: tuple(v) for k, v in groups.items()}
 
 
+def _figure(value: float, unit: str) -> str:
+    return f"{value:.1f} {unit}" if math.isfinite(value) else "-"
+
+
 def status_text(h: HealthView) -> Text:
     """Flags, findings, sensors, vibration and arming-check reasons as text."""
     out = Text()
@@ -35,6 +39,15 @@ def status_text(h: HealthView) -> Text:
         out.append(h.grade.upper(), f"bold {GRADE_COLOUR[h.grade]}")
     else:
         out.append("no grade yet", "dim")
+    if h.estimators:
+        out.append("\nEstimators", "bold")
+        out.append("  (difference from the autopilot's)", "dim")
+        for e in h.estimators:
+            out.append(f"\n {'>' if e.followed else ' '} {e.name} ({e.component}) ", "bold" if e.followed else "")
+            out.append(e.grade.upper(), GRADE_COLOUR.get(e.grade, GRADE_COLOUR["unknown"]))
+            if e.component != 1:
+                out.append(f"  horiz {_figure(e.horizontal_m, 'm')}  vert {_figure(e.vertical_m, 'm')}"
+                           f"  att {_figure(e.attitude_deg, '°')}")
     out.append("\nFlags: ", "bold")
     out.append(", ".join(h.flags) if h.flags else "none reported", "" if h.flags else "dim")
     out.append("\nFindings:", "bold")

@@ -62,7 +62,8 @@ def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, st
         ("ARMED", "bold red") if v.armed else ("disarmed", "green"),
         (gps, "green" if v.gps_fix_type >= 3 else "yellow"),
         (bat, "red" if low else ""),
-        (f"EST {v.estimator_grade}", GRADE_STYLE.get(v.estimator_grade, "dim")),
+        (" ".join(("EST", *([v.estimator_source] if v.estimator_source else []), v.estimator_grade)),
+         GRADE_STYLE.get(v.estimator_grade, "dim")),
         (wp, ""),
         (format_flight_time(v.flight_time_s), ""),
     ]

@@ -52,5 +52,8 @@ class ScriptedSession:
         self.vehicle_switches += 1
         return Outcome(True, f"following vehicle {self.vehicle_switches + 1}")
 
+    def select_estimator(self, which: str) -> Outcome:
+        return Outcome(False, "no estimator heard yet")
+
     def close(self) -> None:
         self.closed = True
