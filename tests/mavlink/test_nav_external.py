@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from tests.mavlink.harness import API, Harness
-from vehicle_sim.autopilot.nav_source import ExternalPose, NavSelector
+from vehicle_sim.autopilot.nav_source import BLEND_S, ExternalPose, NavSelector
 from vehicle_sim.mavlink.endpoint import Endpoint
 from vehicle_sim.mavlink.flight import FlightVehicle
 from vehicle_sim.mavlink.odometry import external_pose
@@ -29,8 +29,8 @@ _Z = np.zeros(3)
 TAKEOFF_ALT_M = 5.0  # MIS_TAKEOFF_ALT's default
 
 
-def _own(pos=(0.0, 0.0, 0.0), yaw=0.0) -> NavSolution:
-    return NavSolution(0.0, np.array(pos, float), np.array([1.0, 0, 0]), quat_from_euler(0, 0, yaw), _Z, _Z,
+def _own(pos=(0.0, 0.0, 0.0), yaw=0.0, t_s=0.0) -> NavSolution:
+    return NavSolution(t_s, np.array(pos, float), np.array([1.0, 0, 0]), quat_from_euler(0, 0, yaw), _Z, _Z,
                        0.5, 0.8, True, True, True, True, 32.0, 118.0, 20.0)
 
 
@@ -54,11 +54,18 @@ def test_the_selector_flies_on_the_pose_after_5_fresh_ones_and_falls_back_after_
         assert sel.solution() is est.now
         sel.on_pose(_pose(), 0.03 * k)
         said.append(sel.update(0.03 * k))
-    assert said[:4] == [None] * 4 and "flying on the companion" in said[4]
+    assert said[:4] == [None] * 4 and said[4] == "Nav: flying on the companion's ODOMETRY (own estimate monitoring)" \
+        " (11.2 m apart)"
+    assert np.allclose(sel.solution().pos_ned_m, (0.0, 0.0, 0.0))  # no step: the 11.2 m are blended out...
+    est.now = _own(t_s=BLEND_S / 2)
+    assert np.allclose(sel.solution().pos_ned_m, (5.0, 0.0, -2.5))
+    est.now = _own(t_s=BLEND_S)  # ...over BLEND_S
     assert np.allclose(sel.solution().pos_ned_m, (10.0, 0.0, -5.0)) and sel.solution().pos_horiz_accuracy_m == 0.1
     assert sel.update(0.12 + 0.5) is None  # 0.5 s after the last pose: still fresh
     text = sel.update(0.12 + 0.51)
-    assert "lost" in text and not sel.external and sel.solution() is est.now
+    assert "lost" in text and not sel.external
+    est.now = _own(t_s=2 * BLEND_S)
+    assert sel.solution() is est.now
     for k in range(4):  # one pose is not recovery; 5 in a row are
         sel.on_pose(_pose(), 1.0 + 0.03 * k)
         assert sel.update(1.0 + 0.03 * k) is None
@@ -71,7 +78,7 @@ def test_between_poses_the_selector_carries_the_pose_forward_by_what_the_own_est
     sel = NavSelector(est, recover_messages=1)
     sel.on_pose(_pose(yaw=math.radians(30)), 0.0)
     sel.update(0.0)
-    est.now = _own(pos=(0.4, -0.2, 0.1), yaw=math.radians(5))  # moved and turned since the pose arrived
+    est.now = _own(pos=(0.4, -0.2, 0.1), yaw=math.radians(5), t_s=BLEND_S)  # moved and turned since the pose
     s = sel.solution()
     assert np.allclose(s.pos_ned_m, (10.4, -0.2, -4.9))
     assert np.allclose(s.q_wxyz, quat_from_euler(0, 0, math.radians(35)))
@@ -163,7 +170,7 @@ def flown():
     t_stop = c.last_sent_wall
     c.run(4.0, wall_per_sim=0.25)  # simulated 4x faster than the wall clock: the timeout is wall time
     record["fallback"] = [(t - t_stop, text) for t, text in c.texts if "lost" in text]
-    c.run(5.0)
+    c.run(8.0)
     record["after"] = c.vehicle.sim.world.truth
     record["snap"] = c.vehicle.snapshot()
     fc = c.vehicle.sim.fc

@@ -16,7 +16,11 @@ the geodetic origin, which ODOMETRY is about) comes from the own estimator.
 Failsafe: the pose is fresh while the last one is younger than `TIMEOUT_S` of
 wall clock (a companion's silence is real time: ``--speed`` must not change it).
 A stale pose falls back to the own estimate at once; `RECOVER_MESSAGES` fresh
-poses in a row bring the companion's back. `update` returns what to say each time.
+poses in a row bring the companion's back. `update` returns what to say each
+time, with how far apart the two estimates were. Where they disagree the switch
+would be a step in the position flown on, so the difference is blended out
+over `BLEND_S` (the idea of PX4's position-reset handling): the vehicle moves
+to where the new source wants it at a walking pace instead of jumping.
 """
 
 from __future__ import annotations
@@ -35,6 +39,8 @@ from vehicle_sim.quat import qmul_wxyz
 TIMEOUT_S = 0.5
 #: Consecutive fresh poses (each within `TIMEOUT_S` of the previous) before flying on them again.
 RECOVER_MESSAGES = 5
+#: Flight-computer time over which the position difference at a switch is blended out, s.
+BLEND_S = 5.0
 
 
 @dataclass(frozen=True, slots=True)
@@ -74,6 +80,8 @@ class NavSelector:
         self._own_at_pose: NavSolution | None = None
         self._wall_last_s = -math.inf
         self._streak = 0
+        self._blend_m = np.zeros(3)  # position difference (old source - new) at the last switch
+        self._t_switch_s = -math.inf
 
     def on_pose(self, pose: ExternalPose, wall_s: float) -> None:
         """Take a companion pose that arrived at wall time `wall_s` (valid now, flight-computer time)."""
@@ -87,20 +95,32 @@ class NavSelector:
         """Switch source if due at wall time `wall_s`; the sentence to say when it switched, else None."""
         fresh = wall_s - self._wall_last_s <= self.timeout_s
         if self.external and not fresh:
-            self.external = False
-            return f"Nav: companion ODOMETRY lost for {self.timeout_s:.1f} s: flying on own estimate"
-        if not self.external and fresh and self._streak >= self.recover_messages:
-            self.external = True
-            return "Nav: flying on the companion's ODOMETRY (own estimate monitoring)"
-        return None
+            text = f"Nav: companion ODOMETRY lost for {self.timeout_s:.1f} s: flying on own estimate"
+        elif not self.external and fresh and self._streak >= self.recover_messages:
+            text = "Nav: flying on the companion's ODOMETRY (own estimate monitoring)"
+        else:
+            return None
+        before = self.solution()
+        self.external = not self.external
+        self._t_switch_s = -math.inf
+        after = self.solution()
+        self._blend_m = before.pos_ned_m - after.pos_ned_m
+        self._t_switch_s = after.t_s
+        apart = float(np.linalg.norm(self._blend_m))
+        return f"{text} ({apart:.1f} m apart)"
 
     def solution(self) -> NavSolution:
         """The solution to fly on now."""
         own = self.estimator.solution()
+        left = 1.0 - (own.t_s - self._t_switch_s) / BLEND_S
         if not self.external:
-            return own
+            if left <= 0.0:
+                return own
+            pos = own.pos_ned_m + left * self._blend_m
+            pos.setflags(write=False)
+            return dataclasses.replace(own, pos_ned_m=pos)
         pose, ref = self._pose, self._own_at_pose
-        pos = pose.pos_ned_m + (own.pos_ned_m - ref.pos_ned_m)
+        pos = pose.pos_ned_m + (own.pos_ned_m - ref.pos_ned_m) + max(left, 0.0) * self._blend_m
         vel = pose.vel_ned_mps + (own.vel_ned_mps - ref.vel_ned_mps)
         # body-frame rotation the own estimate saw since the pose: conj(q_ref) (x) q_own
         rw, rx, ry, rz = (float(v) for v in ref.q_wxyz)
