@@ -36,6 +36,13 @@ class FenceCmd(IntEnum):
 
 #: The `geoFence` key of the breach return point, as QGC writes it for ArduPilot.
 BREACH_RETURN = "breachReturn"
+#: MAV_SYS_STATUS_GEOFENCE: SYS_STATUS's geofence bit (health cleared while breached, PX4 and ArduPilot).
+SYS_STATUS_GEOFENCE = 1 << 20
+
+
+def fence_breached(present: int, enabled: int, health: int) -> bool:
+    """True when SYS_STATUS says the geofence is in force and breached."""
+    return bool(present & enabled & SYS_STATUS_GEOFENCE) and not health & SYS_STATUS_GEOFENCE
 
 
 @dataclass(frozen=True)

@@ -223,13 +223,16 @@ class GroundnavApp(App[None]):
         self._pane_changed = False
 
     def _fly_map(self, snap: Snapshot) -> MapView:
-        """The fly map: the session's map with the planner's waypoints when it has none."""
+        """The fly map: the session's map with the planner's waypoints, geofence and rally points
+        when it has none (the planner holds the vehicle's after sync on connect or an upload)."""
         m = snap.map
-        if m.waypoints_ne_m:
-            return m
         ref = (m.home_lat_deg, m.home_lon_deg) if math.isfinite(m.home_lat_deg) else None
-        pts, radii = self.plan.editor.local_waypoints(ref)
-        return replace(m, waypoints_ne_m=pts, acceptance_radius_m=radii)
+        if not m.waypoints_ne_m:
+            pts, radii = self.plan.editor.local_waypoints(ref)
+            m = replace(m, waypoints_ne_m=pts, acceptance_radius_m=radii)
+        if not (m.fence_polygons_ne_m or m.fence_circles_ne_m or m.rally_ne_m):
+            m = replace(m, **self.plan.editor.local_fence_rally(ref))
+        return m
 
     def _show_link(self, state: str, age_s: float) -> None:
         banner = self.banner
@@ -354,6 +357,9 @@ class GroundnavApp(App[None]):
         elif action in ("fence_zone", "fence_clear", "rally_add", "rally_clear"):
             plan.edit_fence_rally(command)
             self.action_show_pane("plan")
+        elif action in ("fence_edit", "rally_edit"):
+            plan.fence_command(command)
+            self.action_show_pane("plan")
         elif action == "wp_upload":
             plan.action_upload()
         elif action == "wp_download":
@@ -425,7 +431,9 @@ class GroundnavApp(App[None]):
         groups = [
             ("Everywhere", _describe(self.BINDINGS) + [("ctrl+q", "Quit"), ("ctrl+p", "Command palette")]),
             ("Fly screen", _describe(FlyPane.BINDINGS)),
-            ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell")]),
+            ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell"),
+                             ("in fence mode (f)", "a: a vertex (or rally point) after the row, x: delete it, e / enter: "
+                              "edit lat, lon, radius or altitude, shift+arrows: move it 1 m, t: keep in / out, u: undo")]),
             ("Health screen", [("pgup / pgdn / home / end / ↑ / ↓", "Scroll"), ("tab", "Next column")]),
             ("Params screen", _describe(ParamsPane.BINDINGS) + [("enter", "Edit value")]),
         ]

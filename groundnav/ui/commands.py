@@ -38,6 +38,12 @@ VOCABULARY: tuple[tuple[str, str], ...] = (
     ("fence square SIDE_M [out]", "planner: a square fence polygon centred on the selected item"),
     ("fence clear | rally clear", "planner: drop the plan's fence or rally points"),
     ("rally add [ALT_M]", "planner: a rally point at the selected item (RTL lands there if nearer than home)"),
+    ("fence move REF LAT LON", "planner: put vertex P1.2 (polygon 1, vertex 2) or circle C1's centre there"),
+    ("fence insert P1.2", "planner: a new vertex after P1.2, halfway to the next"),
+    ("fence delete REF", "planner: delete vertex P1.2, polygon P1 or circle C1"),
+    ("fence in|out|toggle REF", "planner: make polygon P1 (or circle C1) keep-in or keep-out"),
+    ("fence radius C1 RADIUS_M", "planner: set a fence circle's radius"),
+    ("rally move|alt|delete R1 ...", "planner: rally point R1 to LAT LON, to ALT_M above home, or deleted"),
     ("param fetch", "download every parameter"),
     ("param set NAME VALUE", "set a parameter (checked, echo confirmed)"),
     ("param show [PATTERN]", "filter the parameter list"),
@@ -52,7 +58,9 @@ COMPLETIONS: tuple[str, ...] = (
     "arm", "disarm", "takeoff", "land", "rtl", "auto", "hold", "loiter",
     "mode mission", "mode hold", "mode rtl", "mode land", "mode posctl", "mode altctl", "mode manual",
     "mission start", "wp load ", "wp save ", "wp upload", "wp download", "wp list", "wp clear", "wp set ",
-    "wp changealt ", "fence circle ", "fence square ", "fence clear", "rally add", "rally clear", "param fetch", "param set ", "param show ", "param load ", "param save ",
+    "wp changealt ", "fence circle ", "fence square ", "fence clear", "rally add", "rally clear",
+    "fence move ", "fence insert ", "fence delete ", "fence in ", "fence out ", "fence toggle ", "fence radius ",
+    "rally move ", "rally alt ", "rally delete ", "param fetch", "param set ", "param show ", "param load ", "param save ",
     "screen fly", "screen plan", "screen health", "screen params", "help",
 )
 
@@ -71,7 +79,8 @@ class Command:
         mode: PX4 mode display name for ``set_mode`` (``groundnav.model.modes``: MISSION, HOLD, RTL...).
         path: File path for load/save actions.
         name: Parameter name, filter pattern or screen name.
-        value: Numeric argument (altitude m, item index, parameter value); NaN if none.
+        value: Numeric argument (altitude m, item index, parameter value, latitude); NaN if none.
+        value2: Second numeric argument (the longitude of `fence move`); NaN if none.
         first: First item of a range (``wp changealt``).
         last: Last item of a range (``wp changealt``).
     """
@@ -82,6 +91,7 @@ class Command:
     path: str = ""
     name: str = ""
     value: float = math.nan
+    value2: float = math.nan
     first: int = -1
     last: int = -1
 
@@ -188,8 +198,35 @@ def _fence_rally(verb: str, words: list[str]) -> Command:
             raise CommandError(f"fence {sub}: expected in or out, got {words[2]!r}")
         zone = "out" if len(words) == 3 and words[2].lower() == "out" else "in"
         return Command("fence_zone", f"fence {sub} {size:g} {zone}", name=sub, mode=zone, value=size)
-    usage = "fence circle RADIUS_M [in|out] | fence square SIDE_M [in|out] | fence clear" if verb == "fence" else "rally add [ALT_M] | rally clear"
+    edit = _FENCE_EDITS.get((verb, sub))
+    if edit is not None:
+        usage, numbers = edit
+        _need(words, 2 + len(numbers), f"{verb} {sub} {usage}")
+        values = [_number(w, what) for w, what in zip(words[2:], numbers)]
+        return Command(f"{verb}_edit", " ".join([verb, sub, words[1].upper(), *(f"{v:g}" for v in values)]),
+                       mode=sub, name=words[1].upper(), value=values[0] if values else math.nan,
+                       value2=values[1] if len(values) > 1 else math.nan)  # fmt: skip
+    if verb == "fence":
+        usage = ("fence circle RADIUS_M [in|out] | fence square SIDE_M [in|out] | fence clear | "
+                 "fence move|insert|delete|in|out|toggle|radius REF ...")  # fmt: skip
+    else:
+        usage = "rally add [ALT_M] | rally clear | rally move|alt|delete REF ..."
     raise CommandError(f"usage: {usage}")
+
+
+#: (verb, sub-command) -> (usage after the verb and sub-command, names of its numbers after REF).
+_FENCE_EDITS: dict[tuple[str, str], tuple[str, tuple[str, ...]]] = {
+    ("fence", "move"): ("REF LAT LON", ("LAT", "LON")),
+    ("fence", "insert"): ("REF", ()),
+    ("fence", "delete"): ("REF", ()),
+    ("fence", "in"): ("REF", ()),
+    ("fence", "out"): ("REF", ()),
+    ("fence", "toggle"): ("REF", ()),
+    ("fence", "radius"): ("REF RADIUS_M", ("RADIUS_M",)),
+    ("rally", "move"): ("REF LAT LON", ("LAT", "LON")),
+    ("rally", "alt"): ("REF ALT_M", ("ALT_M",)),
+    ("rally", "delete"): ("REF", ()),
+}
 
 
 def parse_command(line: str) -> Command:

@@ -20,7 +20,7 @@ from typing import Any
 from groundnav.config import Config
 from groundnav.link.monitor import LinkEvent, LinkEventKind
 from groundnav.model.health import AIRSPEED_SENSOR_BIT, SENSOR_BITS, describe_flags, grade_vehicle, source_ratios
-from groundnav.model.geofence import plan_from_lists, transfer_lists
+from groundnav.model.geofence import fence_breached, plan_from_lists, transfer_lists
 from groundnav.model.mission import MavCmd, Mission, MissionItem, MissionType, downloaded_plan_meta
 from groundnav.model.param_meta import ParamMeta
 from groundnav.model.telemetry import VehicleSnapshot
@@ -66,6 +66,12 @@ _INNOVATION_SUFFIX = "_inn"
 
 #: The vehicle's cruise speed parameter (PX4), which a downloaded plan's speeds come from.
 _CRUISE_PARAM = "MPC_XY_CRUISE"
+
+
+def _breached(snap: VehicleSnapshot) -> bool:
+    """The vehicle's SYS_STATUS reports a geofence breach."""
+    sensors = snap.sensors
+    return sensors is not None and fence_breached(sensors.present, sensors.enabled, sensors.health)
 
 
 def _nan(value: float | None) -> float:
@@ -291,6 +297,7 @@ class LiveSession:
             signing=snap.signing,
             sysid=sysid,
             vehicles=len(self.vehicles()),
+            fence_breached=_breached(snap),
         )
         self._collect_texts(snap)
         return Snapshot(
@@ -365,6 +372,7 @@ class LiveSession:
             current_wp=self._positional_index(snap.mission.current_seq),
             home_lat_deg=home[0],
             home_lon_deg=home[1],
+            fence_breached=_breached(snap),
         )
 
     def _positional_index(self, seq: int | None) -> int:

@@ -445,6 +445,15 @@ class MissionEditor:
         self._push()
         self.mission = replace(self.mission, fence=fence, rally=rally)
 
+    def edit_fence(self, edit: Callable[[GeoFence, RallyPoints], tuple[GeoFence, RallyPoints]]) -> None:
+        """Apply one `groundnav.ui.fence_edit` operation to the plan's fence and rally points; undoable.
+
+        ``edit`` may raise (`FenceEditError`): the plan is then unchanged. A fence or rally
+        list left with nothing in it becomes None, as a plan that never had one.
+        """
+        fence, rally = edit(self.mission.fence or GeoFence(), self.mission.rally or RallyPoints())
+        self.edit_fence_rally(None if fence.empty else fence, None if rally.empty else rally)
+
     def add_fence_zone(self, kind: str, lat_deg: float, lon_deg: float, size_m: float, inclusion: bool) -> None:
         """Add a fence circle (``size_m`` = radius) or a square polygon (``size_m`` = side) centred here."""
         if not (math.isfinite(size_m) and size_m > 0):

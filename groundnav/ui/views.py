@@ -54,6 +54,8 @@ class StatusView:
     #: The vehicle followed and how many are heard: the line names it when there are several.
     sysid: int = 0
     vehicles: int = 0
+    #: The vehicle reports a geofence breach (SYS_STATUS GEOFENCE enabled and unhealthy).
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,8 @@ class MapView:
     fence_polygons_ne_m: tuple[tuple[bool, tuple[tuple[float, float], ...]], ...] = ()
     fence_circles_ne_m: tuple[tuple[bool, float, float, float], ...] = ()
     rally_ne_m: tuple[tuple[float, float], ...] = ()
+    #: The vehicle reports a geofence breach: the map marks the vehicle and says so.
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)

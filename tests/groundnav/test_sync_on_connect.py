@@ -4,17 +4,28 @@ from __future__ import annotations
 
 import io
 import threading
+from dataclasses import replace
 
 import pytest
 
 from groundnav.config import Config, load_config, with_overrides
+from groundnav.model.geofence import (
+    SYS_STATUS_GEOFENCE,
+    FenceCircle,
+    FencePolygon,
+    GeoFence,
+    RallyPoint,
+    RallyPoints,
+    fence_breached,
+)
 from groundnav.model.mission import Mission, waypoint
 from groundnav.protocol.mission import MissionUpload
 from groundnav.station import Station
 from groundnav.ui.app import GroundnavApp
 from groundnav.ui.live import LiveSession
-from groundnav.ui.views import LINK_OK, Snapshot, StatusView
+from groundnav.ui.views import LINK_OK, MapView, Snapshot, StatusView
 from groundnav.ui.widgets.confirm import ConfirmDialog
+from groundnav.ui.widgets.local_map import map_text
 from tests.groundnav.ui.fakes import ScriptedSession
 from tests.groundnav.ui.test_live_session import wait_for
 from tests.mavlink.scripted_vehicle import HOME_LAT_DEG, HOME_LON_DEG, ScriptedVehicle
@@ -85,3 +96,40 @@ async def test_a_plan_of_ones_own_is_replaced_only_on_yes():
             assert app.plan.editor.items == expected
             await pilot.pause(0.3)
             assert not isinstance(app.screen, ConfirmDialog)  # asked once per sync, not per poll
+
+
+FENCE = GeoFence(polygons=(FencePolygon(True, ((47.3970, 8.5450), (47.3970, 8.5465), (47.3985, 8.5465))),),
+                 circles=(FenceCircle(False, 47.3978, 8.5457, 12.0),))  # fmt: skip
+RALLY = RallyPoints((RallyPoint(47.3980, 8.5452, 15.0),))
+
+
+async def test_a_synced_fence_and_rally_points_reach_the_planner_and_the_fly_map_and_a_breach_shows():
+    home = dict(home_lat_deg=47.3977419, home_lon_deg=8.5455938)
+    snap = replace(_synced(), vehicle_mission=Mission(items=ITEMS, fence=FENCE, rally=RALLY), map=MapView(**home))
+    session = ScriptedSession(snap)
+    app = GroundnavApp(session=session, refresh_period_s=3600.0)
+    async with app.run_test(size=(140, 40)) as pilot:
+        app.poll()
+        await pilot.pause()
+        assert app.plan.editor.mission.fence == FENCE and app.plan.editor.mission.rally == RALLY
+        view = app._fly_map(app.snapshot)
+        assert [inclusion for inclusion, _ in view.fence_polygons_ne_m] == [True]
+        (circle,) = view.fence_circles_ne_m
+        assert circle[0] is False and circle[3] == 12.0 and len(view.rally_ne_m) == 1
+        drawn = map_text(view, 60, 20).plain
+        assert "R" in drawn and "fence: green keep in, red keep out" in drawn and "FENCE BREACH" not in drawn
+        breached = replace(snap, status=replace(snap.status, fence_breached=True),
+                           map=replace(snap.map, fence_breached=True))  # fmt: skip
+        session.snap = breached
+        app.poll()
+        await pilot.pause()
+        assert "FENCE BREACH" in str(app.status_line.render())
+        assert "FENCE BREACH" in map_text(app._fly_map(app.snapshot), 60, 20).plain
+
+
+def test_sys_status_geofence_bit_means_breach_only_when_enabled_and_unhealthy():
+    bit = SYS_STATUS_GEOFENCE
+    assert fence_breached(bit, bit, 0)
+    assert not fence_breached(bit, bit, bit)  # in force, healthy
+    assert not fence_breached(0, 0, 0)  # no fence: PX4 leaves the bit out
+    assert not fence_breached(bit, 0, 0)  # present, disabled

@@ -1,7 +1,9 @@
 """The plan screen: keyboard waypoint table, map preview, files, upload and download.
 
 Works with no vehicle connected. The mission lives in a `MissionEditor`; the table,
-the map and the summary are redrawn from it after every edit.
+the map and the summary are redrawn from it after every edit. In fence mode (f) the
+table lists the geofence vertices, circles and rally points instead, and the same
+keys add, delete, edit and move those (`groundnav.ui.fence_edit`), undo included.
 """
 
 from __future__ import annotations
@@ -27,12 +29,14 @@ from groundnav.model.mission import (
     MissionValidationError,
     planned_home,
 )
+from groundnav.ui import fence_edit
 from groundnav.ui.commands import Command
 from groundnav.ui.mission_edit import COLUMN_BY_FIELD, CellError, MissionEditor, column_label, is_positional
 from groundnav.ui.session import Outcome
 from groundnav.ui.views import MapView
 from groundnav.ui.widgets.confirm import ConfirmDialog
 from groundnav.ui.widgets.edit_field import EditField
+from groundnav.ui.widgets.fence_table import FenceTable
 from groundnav.ui.widgets.file_picker import FilePicker
 from groundnav.ui.widgets.local_map import LocalMap
 from groundnav.ui.widgets.mission_table import MissionTable
@@ -50,7 +54,12 @@ class PlanPane(Vertical):
         Binding("x,delete", "delete", "Delete"),
         Binding("shift+up,alt+up", "move(-1)", "Move up"),
         Binding("shift+down,alt+down", "move(1)", "Move down"),
+        Binding("shift+left,alt+left", "nudge(0, -1)", "Fence: move 1 m west", show=False),
+        Binding("shift+right,alt+right", "nudge(0, 1)", "Fence: move 1 m east", show=False),
         Binding("e", "edit", "Edit cell"),
+        Binding("f", "toggle_fence", "Fence/rally"),
+        Binding("t", "toggle_inclusion", "Fence: keep in / keep out", show=False),
+        Binding("X", "delete_zone", "Fence: delete the whole zone", show=False),
         Binding("v", "select_range", "Select range"),
         Binding("c", "change_alt", "Range altitude"),
         Binding("u,ctrl+z", "undo", "Undo"),
@@ -102,12 +111,15 @@ class PlanPane(Vertical):
         self._uploading: tuple[MissionItem, ...] = ()
         #: How the plan differs from the vehicle's mission ("" when they match), kept by `refresh_view`.
         self.upload_note = ""
+        #: The table lists the fence and rally points (f) instead of the mission items.
+        self.fence_mode = False
 
     def compose(self) -> ComposeResult:
         """Summary, table and map side by side, error line, edit field, transfer bar."""
         yield Static(id="plan-summary")
         with Horizontal(id="plan-body"):
             yield MissionTable(id="plan-table")
+            yield FenceTable(id="plan-fence", classes="hidden")
             yield LocalMap(id="plan-map")
         yield Static(id="plan-error")
         yield EditField(id="plan-edit", classes="hidden", select_on_focus=False)
@@ -135,6 +147,11 @@ class PlanPane(Vertical):
     def table(self) -> MissionTable:
         """The waypoint table."""
         return self.query_one(MissionTable)
+
+    @property
+    def fence_table(self) -> FenceTable:
+        """The fence and rally table (shown in fence mode)."""
+        return self.query_one(FenceTable)
 
     def selected_range(self) -> tuple[int, int] | None:
         """Inclusive row range between the range anchor and the cursor, or None."""
@@ -169,6 +186,8 @@ class PlanPane(Vertical):
         typed = {cell: text for cell, (text, _) in self.rejected.items()}
         self._shown_range = self.selected_range()
         self.table.show(self.editor.items, problems, typed, self._shown_range, self.vehicle_item)
+        if self.fence_mode:
+            self.fence_table.show(fence_edit.rows(self.editor.mission.fence, self.editor.mission.rally))
         pts, radii = self.editor.local_waypoints()
         self.query_one(LocalMap).view = MapView(waypoints_ne_m=pts, acceptance_radius_m=radii,
                                                 **self.editor.local_fence_rally())  # fmt: skip
@@ -249,32 +268,35 @@ class PlanPane(Vertical):
         self.refresh_view()
 
     def offer_vehicle_mission(self, sysid: int, mission: Mission) -> None:
-        """Show the mission a vehicle was found holding (sync on connect).
+        """Show the mission, geofence and rally points a vehicle was found holding (sync on connect).
 
-        An empty planner takes it at once; a plan with items of its own (saved or not) is
-        replaced only when the user says yes; an empty vehicle mission replaces nothing.
+        An empty planner takes them at once; a plan with items, a fence or rally points of its
+        own (saved or not) is replaced only when the user says yes; a vehicle holding nothing
+        replaces nothing.
         """
-        if mission.items == self.editor.items:
+        plan = self.editor.mission
+        if (mission.items, mission.fence, mission.rally) == (plan.items, plan.fence, plan.rally):
             self.vehicle_confirmed(mission.items, "download")
             return
-        if not mission.items:
+        if not (mission.items or mission.fence or mission.rally):
             return
-        home = self.editor.mission.planned_home
+        home = plan.planned_home
+        holds = _holding(mission)
 
         def load(yes: bool = True) -> None:
             if not yes:
-                self.app.log_note(f"vehicle {sysid}'s {len(mission.items)}-item mission not loaded; ctrl+r downloads it", 6)
+                self.app.log_note(f"vehicle {sysid}'s {holds} not loaded; ctrl+r downloads it", 6)
                 return
             self.vehicle_items, self.vehicle_items_by = mission.items, "download"
-            self.set_mission(Mission(items=mission.items, planned_home=home), None, dirty=True)
-            self.app.log_note(f"vehicle {sysid} holds a {len(mission.items)}-item mission: loaded into the planner", 6)
+            self.set_mission(replace(mission, planned_home=home), None, dirty=True)
+            self.app.log_note(f"vehicle {sysid} holds {holds}: loaded into the planner", 6)
 
-        if not self.editor.items:
+        if not (plan.items or plan.fence or plan.rally):
             load()
             return
-        what = self.discard_question() or f"the plan's {len(self.editor.items)} items"
+        what = self.discard_question() or f"the plan's {_holding(plan)}"
         self.app.push_screen(
-            ConfirmDialog(f"Vehicle {sysid} holds a {len(mission.items)}-item mission: load it, replacing {what}",
+            ConfirmDialog(f"Vehicle {sysid} holds {holds}: load it, replacing {what}",
                           "n keeps the plan (ctrl+r downloads the vehicle's later)."),
             load)  # fmt: skip
 
@@ -344,7 +366,21 @@ class PlanPane(Vertical):
     # ----- key actions ----------------------------------------------------------
 
     def action_add(self) -> None:
-        """Append a waypoint 10 m north of the last one."""
+        """Append a waypoint 10 m north of the last one (fence mode: a vertex or rally point after the row)."""
+        if self.fence_mode:
+            ref = self.fence_table.cursor_ref
+            if ref is None:
+                self._error("no fence yet: fence square SIDE_M, fence circle RADIUS_M or rally add make one")
+                return
+            made: list[fence_edit.FenceRef] = []
+
+            def insert(fence, rally):
+                values, new = fence_edit.insert_after(fence, rally, ref)
+                made.append(new)
+                return values
+
+            self._fence_edit(insert, lambda: made[0])
+            return
         self._after_edit(self.editor.add())
 
     def action_insert(self) -> None:
@@ -353,18 +389,98 @@ class PlanPane(Vertical):
         self._after_edit(self.editor.insert_after(row))
 
     def action_delete(self) -> None:
-        """Delete the item under the cursor."""
+        """Delete the item under the cursor (fence mode: the vertex, circle or rally point)."""
+        if self.fence_mode:
+            ref = self.fence_table.cursor_ref
+            if ref is not None:
+                self._fence_edit(lambda fence, rally: fence_edit.delete(fence, rally, ref))
+            return
         row = self.table.cursor_coordinate.row
         if self.editor.delete(row):
             self.rejected = {k: v for k, v in self.rejected.items() if k[0] != row}
             self._after_edit(min(row, len(self.editor.items) - 1))
 
     def action_move(self, delta: int) -> None:
-        """Move the item under the cursor up or down."""
+        """Move the item under the cursor up or down (fence mode: the vertex or point 1 m north or south)."""
+        if self.fence_mode:
+            self.action_nudge(-delta, 0)
+            return
         row = self.table.cursor_coordinate.row
         to = self.editor.move(row, delta)
         if to != row:
             self._after_edit(to)
+
+    def action_nudge(self, north: int, east: int) -> None:
+        """Fence mode: move the vertex, circle centre or rally point under the cursor by `NUDGE_M` steps."""
+        ref = self.fence_table.cursor_ref if self.fence_mode else None
+        if ref is None:
+            return
+        step = fence_edit.NUDGE_M
+        self._fence_edit(lambda fence, rally: fence_edit.nudge(fence, rally, ref, north * step, east * step), lambda: ref)
+
+    def action_toggle_fence(self) -> None:
+        """Show the fence and rally points in the table instead of the mission items, or back."""
+        if self._edit is not None:
+            self._close_editor()
+        self.fence_mode = not self.fence_mode
+        self.range_anchor = None
+        self.table.set_class(self.fence_mode, "hidden")
+        self.fence_table.set_class(not self.fence_mode, "hidden")
+        (self.fence_table if self.fence_mode else self.table).focus()
+        self.refresh_view()
+
+    def action_toggle_inclusion(self) -> None:
+        """Fence mode: make the zone under the cursor keep-out if it was keep-in, and back."""
+        ref = self.fence_table.cursor_ref if self.fence_mode else None
+        if ref is not None:
+            self._fence_edit(lambda fence, rally: fence_edit.set_inclusion(fence, rally, ref, None), lambda: ref)
+
+    def action_delete_zone(self) -> None:
+        """Fence mode: delete the whole polygon (or circle, or rally point) under the cursor."""
+        ref = self.fence_table.cursor_ref if self.fence_mode else None
+        if ref is not None:
+            zone = fence_edit.FenceRef(ref.kind, ref.zone)
+            self._fence_edit(lambda fence, rally: fence_edit.delete(fence, rally, zone))
+
+    def _fence_edit(self, edit, cursor: Callable[[], fence_edit.FenceRef] | None = None) -> bool:
+        """Apply one fence operation (undoable); a refusal goes to the error line. ``cursor`` gives
+        the row to put the cursor on afterwards."""
+        try:
+            self.editor.edit_fence(edit)
+        except fence_edit.FenceEditError as exc:
+            self._error(str(exc))
+            return False
+        self.refresh_view()
+        if cursor is not None and self.fence_mode:
+            self.fence_table.select_ref(cursor())
+        return True
+
+    def fence_command(self, command: Command) -> None:
+        """`fence move|delete|insert|in|out|toggle|radius REF ...`, `rally move|alt|delete REF ...`."""
+        try:
+            ref = fence_edit.parse_ref(command.name)
+        except fence_edit.FenceEditError as exc:
+            self._error(f"{command.text}: {exc}")
+            return
+        kind = "rally" if command.action.startswith("rally") else "fence"
+        if (ref.kind == "rally") != (kind == "rally"):
+            self._error(f"{command.text}: {ref.text} is {'a rally point' if ref.kind == 'rally' else 'a fence row'}: use {'rally' if ref.kind == 'rally' else 'fence'} ...")
+            return
+        op = command.mode
+
+        def edit(fence, rally):
+            if op == "move":
+                return fence_edit.move_to(fence, rally, ref, command.value, command.value2)
+            if op == "delete":
+                return fence_edit.delete(fence, rally, ref)
+            if op == "insert":
+                return fence_edit.insert_after(fence, rally, ref)[0]
+            if op in ("in", "out", "toggle"):
+                return fence_edit.set_inclusion(fence, rally, ref, None if op == "toggle" else op == "in")
+            return fence_edit.set_size(fence, rally, ref, command.value)  # radius, alt
+
+        if self._fence_edit(edit) and not self.fence_mode:
+            self.action_toggle_fence()
 
     def action_undo(self) -> None:
         """Undo the last edit."""
@@ -376,6 +492,8 @@ class PlanPane(Vertical):
 
     def action_select_range(self) -> None:
         """Start (or end) a row range at the cursor for a range edit."""
+        if self.fence_mode:
+            return
         self.range_anchor = None if self.range_anchor is not None else self.table.cursor_coordinate.row
         self.refresh_view()
 
@@ -395,6 +513,10 @@ class PlanPane(Vertical):
 
     def action_edit(self) -> None:
         """Edit the cell under the cursor."""
+        if self.fence_mode:
+            if self.fence_table.cursor_ref is not None:
+                self.on_fence_table_edit_requested(FenceTable.EditRequested(self.fence_table.cursor_coordinate.row, self.fence_table.cursor_field))
+            return
         if self.editor.items:
             self.on_mission_table_edit_requested(MissionTable.EditRequested(self.table.cursor_coordinate.row, self.table.cursor_field))
 
@@ -405,9 +527,43 @@ class PlanPane(Vertical):
         current = rejected[0] if rejected else column.fmt(getattr(self.editor.items[event.row], event.field))
         self._open_editor("cell", event.row, event.field, f"item {event.row} {self._field_label(event.row, event.field)} (Enter to set, Esc to cancel)", current)
 
+    def on_fence_table_edit_requested(self, event: FenceTable.EditRequested) -> None:
+        """Edit a fence cell: lat/lon move the point, radius/alt set the size, the zone toggles keep in/out."""
+        rows = self.fence_table.fence_rows
+        if not 0 <= event.row < len(rows):
+            return
+        row = rows[event.row]
+        if event.field == "zone":
+            if row.ref.kind != "rally":
+                self.action_toggle_inclusion()
+            return
+        if event.field == "size" and row.ref.kind == "polygon":
+            self._error(f"{row.ref.text} is a polygon vertex: it has no radius or altitude")
+            return
+        value = {"lat": f"{row.lat_deg:.7f}", "lon": f"{row.lon_deg:.7f}", "size": f"{row.size:g}"}[event.field]
+        label = {"lat": "latitude deg", "lon": "longitude deg", "size": "radius m" if row.ref.kind == "circle" else "altitude m above home"}
+        self._open_editor("fence", event.row, event.field, f"{row.ref.text} {label[event.field]} (Enter to set, Esc to cancel)", value)
+
+    def _set_fence_cell(self, row: int, field: str, text: str) -> None:
+        rows = self.fence_table.fence_rows
+        if not 0 <= row < len(rows):
+            return
+        fence_row = rows[row]
+        ref = fence_row.ref
+        try:
+            value = float(text)
+        except ValueError:
+            self._error(f"{ref.text}: {text!r} is not a number")
+            return
+        if field == "size":
+            self._fence_edit(lambda f, r: fence_edit.set_size(f, r, ref, value), lambda: ref)
+            return
+        lat, lon = (value, fence_row.lon_deg) if field == "lat" else (fence_row.lat_deg, value)
+        self._fence_edit(lambda f, r: fence_edit.move_to(f, r, ref, lat, lon), lambda: ref)
+
     def action_change_alt(self) -> None:
         """Ask for an altitude for the selected range (or the cursor row)."""
-        if not self.editor.items:
+        if not self.editor.items or self.fence_mode:
             return
         first, last = self.selected_range() or (self.table.cursor_coordinate.row,) * 2
         self._open_editor("alt", first, str(last), f"altitude m for items {first}..{last}", "")
@@ -430,7 +586,7 @@ class PlanPane(Vertical):
         self._edit = None
         edit = self.query_one("#plan-edit", Input)
         edit.add_class("hidden")
-        self.table.focus()
+        (self.fence_table if self.fence_mode else self.table).focus()
 
     def on_input_submitted(self, event: Input.Submitted) -> None:
         """Apply the edit field."""
@@ -449,6 +605,8 @@ class PlanPane(Vertical):
                 return
             self.rejected.pop((row, field), None)
             self._after_edit(row)
+        elif kind == "fence":
+            self._set_fence_cell(row, field, text)
         elif kind == "alt":
             try:
                 alt = float(text)
@@ -585,3 +743,15 @@ class PlanPane(Vertical):
                 self.vehicle_items, self.vehicle_items_by = mission.items, "download"
                 self.set_mission(mission, None, dirty=True)
         self.app.log_note(f"mission {event.what}: {event.outcome.text}", 6 if event.outcome.ok else 3)
+
+
+def _holding(mission: Mission) -> str:
+    """What a plan holds, for notes and questions ("a 6-item mission, a fence of 1 polygon(s), 2 rally point(s)")."""
+    parts = [f"a {len(mission.items)}-item mission"] if mission.items else []
+    fence = mission.fence
+    if fence is not None and (fence.polygons or fence.circles):
+        zones = [f"{len(fence.polygons)} polygon(s)"] * bool(fence.polygons) + [f"{len(fence.circles)} circle(s)"] * bool(fence.circles)
+        parts.append("a fence of " + " and ".join(zones))
+    if mission.rally is not None and mission.rally.points:
+        parts.append(f"{len(mission.rally.points)} rally point(s)")
+    return ", ".join(parts) or "nothing"

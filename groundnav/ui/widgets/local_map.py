@@ -1,4 +1,5 @@
-"""The local map: home, vehicle, its track, waypoints and their acceptance circles, in braille."""
+"""The local map: home, vehicle, its track, waypoints and their acceptance circles, the
+geofence (green keep-in, red keep-out) and rally points, in braille; a breach marks the vehicle."""
 
 from __future__ import annotations
 
@@ -77,13 +78,17 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
         vx, vy = to_dot(view.vehicle_ne_m)
         arrows = "^>v<"  # north, east, south, west
         arrow = arrows[int(((math.degrees(view.heading_rad) % 360) + 45) // 90) % 4]
-        canvas.text(int(vx // 2), int(vy // 4), arrow, "bold white on red")
+        marker = ("!", "bold yellow on red") if view.fence_breached else (arrow, "bold white on red")
+        canvas.text(int(vx // 2), int(vy // 4), *marker)
     out = Text(no_wrap=True)
     for row in canvas.runs():
         for run, colour in row:
             out.append(run, colour or "")
         out.append("\n")
     metres_per_cell = 2 / scale
+    if view.fence_breached:
+        out.append("FENCE BREACH", "bold white on red")
+        out.append(" ")
     legend = f"N up  1 cell = {metres_per_cell:.1f} m  H home  ^ vehicle  1..n waypoints"
     if view.fence_polygons_ne_m or view.fence_circles_ne_m:
         legend += "  fence: green keep in, red keep out"

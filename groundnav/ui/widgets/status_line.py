@@ -54,9 +54,11 @@ def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, st
     signed = (v.signing, "green" if v.signing == "signed" else "bold yellow")
     signing = [signed] if v.link_state == LINK_OK and sign else []
     which = [(f"SYS {v.sysid}" + ("" if short else f" of {v.vehicles}"), "bold cyan")] if v.vehicles > 1 else []
+    breach = [("FENCE BREACH", "bold white on red")] if v.fence_breached else []
     return [
         *which,
         link,
+        *breach,
         *signing,
         (v.mode, "bold"),
         ("ARMED", "bold red") if v.armed else ("disarmed", "green"),

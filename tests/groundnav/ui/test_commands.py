@@ -90,3 +90,22 @@ def test_fence_and_rally_commands_parse_with_their_sizes_and_refuse_bad_ones():
                           ("rally add high", "ALT_M")):  # fmt: skip
         with pytest.raises(CommandError, match=fragment):
             parse_command(bad)
+
+
+def test_fence_and_rally_edit_commands_parse_with_their_reference_and_numbers():
+    move = parse_command("fence move p1.2 47.5 8.25")
+    assert (move.action, move.mode, move.name, move.value, move.value2) == ("fence_edit", "move", "P1.2", 47.5, 8.25)
+    assert move.text == "fence move P1.2 47.5 8.25"
+    assert parse_command("fence radius C1 40").value == 40.0
+    assert parse_command("fence out P2").mode == "out"
+    assert parse_command("rally alt R1 25").action == "rally_edit"
+    assert parse_command("rally delete R3").name == "R3"
+
+
+@pytest.mark.parametrize(("line", "match"), [("fence move P1.2 47.5", "usage: fence move REF LAT LON"),
+                                             ("fence radius C1 wide", "RADIUS_M must be a number"),
+                                             ("rally alt R1", "usage: rally alt REF ALT_M"),
+                                             ("fence spin P1", "usage: fence circle")])
+def test_bad_fence_edit_commands_say_what_is_wrong(line, match):
+    with pytest.raises(CommandError, match=match):
+        parse_command(line)

@@ -2,11 +2,14 @@
 
 from pathlib import Path
 
+import pytest
+
 from textual.widgets import DirectoryTree
 
 from groundnav.formats.mission_file import load_mission
 from groundnav.model.mission import Mission, planned_home
 from groundnav.ui.app import GroundnavApp
+from groundnav.ui.fence_edit import FenceRef
 from groundnav.ui.session import Outcome
 from groundnav.ui.widgets.mission_table import ERROR_STYLE
 from groundnav.ui.widgets.status_line import format_flight_time
@@ -559,3 +562,69 @@ async def test_fence_and_rally_are_planned_from_the_command_line_at_the_selected
         assert plan.editor.mission.fence is None and plan.editor.mission.rally is not None
         await pilot.press("u")
         assert plan.editor.mission.fence == fence
+
+
+async def test_fence_vertices_circles_and_rally_points_are_edited_by_keys_in_fence_mode_and_undone():
+    from groundnav.model.geodesy import geodetic_to_local_ne
+
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a")
+        app.run_command_line("fence square 100")
+        app.run_command_line("fence circle 20")
+        app.run_command_line("rally add 15")
+        await pilot.press("f")
+        assert plan.fence_mode and not plan.table.display
+        table = plan.fence_table
+        assert [r.ref.text for r in table.fence_rows] == ["P1.1", "P1.2", "P1.3", "P1.4", "C1", "R1"]
+        square = plan.editor.mission.fence.polygons[0]
+        await pilot.press("home", "a")  # a vertex after P1.1, halfway to P1.2; the cursor follows it
+        assert len(plan.editor.mission.fence.polygons[0].vertices) == 5 and table.cursor_ref.text == "P1.2"
+        await pilot.press("shift+up", "shift+up", "shift+right")  # 2 m north, 1 m east
+        new = plan.editor.mission.fence.polygons[0].vertices[1]
+        halfway = geodetic_to_local_ne(*new, *square.vertices[0])
+        assert halfway == (pytest.approx(2.0, abs=0.01), pytest.approx(51.0, abs=0.01))
+        await pilot.press("x")
+        assert plan.editor.mission.fence.polygons[0] == square
+        await pilot.press("t")  # P1 becomes keep-out
+        assert not plan.editor.mission.fence.polygons[0].inclusion
+        assert "keep out" in str(table.get_row_at(1)[1])
+        table.select_ref(FenceRef("circle", 0))
+        await pilot.press("right", "right", "right", "enter")  # the radius cell
+        await enter_text(pilot, app, "35")
+        assert plan.editor.mission.fence.circles[0].radius_m == 35.0
+        table.select_ref(FenceRef("rally", 0))
+        await pilot.press("left", "left", "enter")  # the latitude cell
+        await enter_text(pilot, app, "47.4")
+        assert plan.editor.mission.rally.points[0].lat_deg == 47.4
+        view = plan.query_one("LocalMap").view
+        assert view.fence_polygons_ne_m[0][0] is False and view.fence_circles_ne_m[0][3] == 35.0
+        await pilot.press("x")  # the rally point goes
+        assert plan.editor.mission.rally is None
+        for _ in range(4):
+            await pilot.press("u")
+        assert plan.editor.mission.fence.polygons[0].inclusion and plan.editor.mission.rally is not None
+        await pilot.press("f")
+        assert not plan.fence_mode and plan.table.display and not table.display
+
+
+async def test_fence_edit_commands_address_rows_and_refuse_what_does_not_exist():
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a")
+        app.run_command_line("fence square 100")
+        app.run_command_line("fence move P1.3 47.4 8.55")
+        app.run_command_line("fence out P1")
+        app.run_command_line("fence insert P1.4")
+        await pilot.pause()
+        polygon = plan.editor.mission.fence.polygons[0]
+        assert polygon.vertices[2] == (47.4, 8.55) and not polygon.inclusion and len(polygon.vertices) == 5
+        app.run_command_line("fence delete P2")
+        await pilot.pause()
+        assert "the plan has no P2" in str(plan.query_one("#plan-error").render())
+        app.run_command_line("rally delete P1")
+        await pilot.pause()
+        assert "use fence" in str(plan.query_one("#plan-error").render())
+        assert plan.editor.mission.fence.polygons[0] == polygon
