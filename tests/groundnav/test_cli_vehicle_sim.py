@@ -37,12 +37,17 @@ def simulator(*extra: str):
         assert port is not None, "vehicle-sim did not report its GCS port"
         yield f"udpout:127.0.0.1:{port}"
     finally:
-        proc.terminate()
-        try:
-            proc.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            proc.wait()
+        stop(proc)
+
+
+def stop(proc: subprocess.Popen) -> None:
+    """Terminate a `vehicle-sim` process (SIGTERM, then SIGKILL after 10 s) and reap it."""
+    proc.terminate()
+    try:
+        proc.wait(timeout=10)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
 
 
 @pytest.fixture(scope="module")
