@@ -357,7 +357,7 @@ class LiveSession:
 
     def _map(self, snap: VehicleSnapshot) -> MapView:
         if snap.home_lat_deg is None or snap.home_lon_deg is None:
-            return MapView()
+            return MapView(fence_breached=_breached(snap))
         home = (snap.home_lat_deg, snap.home_lon_deg)
         vehicle = None
         if snap.lat_deg is not None and snap.lon_deg is not None:

@@ -17,8 +17,10 @@ from groundnav.model.geofence import (
     RallyPoint,
     RallyPoints,
     fence_breached,
+    fence_items,
+    rally_items,
 )
-from groundnav.model.mission import Mission, waypoint
+from groundnav.model.mission import Mission, MissionType, waypoint
 from groundnav.protocol.mission import MissionUpload
 from groundnav.station import Station
 from groundnav.ui.app import GroundnavApp
@@ -35,11 +37,20 @@ from vehicle_sim.mavlink.transport import Link, parse_url
 
 ITEMS = tuple(waypoint(HOME_LAT_DEG + i * 1e-4, HOME_LON_DEG, 10.0 + i) for i in range(5))
 
+FENCE = GeoFence(polygons=(FencePolygon(True, ((47.3970, 8.5450), (47.3970, 8.5465), (47.3985, 8.5465))),),
+                 circles=(FenceCircle(False, 47.3978, 8.5457, 12.0),))  # fmt: skip
+RALLY = RallyPoints((RallyPoint(47.3980, 8.5452, 15.0),))
+
 
 @pytest.fixture
-def vehicle_url():
+def vehicle():
+    return ScriptedVehicle()
+
+
+@pytest.fixture
+def vehicle_url(vehicle):
     link = Link(parse_url("udpin:127.0.0.1:0"))
-    runner = Runner(ScriptedVehicle(), [link], [LinkKind.GCS], 1.0, io.StringIO())
+    runner = Runner(vehicle, [link], [LinkKind.GCS], 1.0, io.StringIO())
     stop = threading.Event()
     thread = threading.Thread(target=runner.run, args=(stop,), daemon=True)
     thread.start()
@@ -53,8 +64,10 @@ def test_a_vehicle_that_already_has_a_mission_is_synced_when_first_heard(vehicle
     config = with_overrides(Config(), link={"url": vehicle_url}, log={"enabled": False})
     with Station.open(config, log_name="sync") as station:  # someone else flew it before us
         link = station.config.link
-        upload = MissionUpload(ITEMS, 1, 1, own_system=link.source_system, own_component=link.source_component)
-        assert station.run(upload, timeout_s=30.0).ok
+        own = dict(own_system=link.source_system, own_component=link.source_component)
+        assert station.run(MissionUpload(ITEMS, 1, 1, **own), timeout_s=30.0).ok
+        assert station.run(MissionUpload(fence_items(FENCE), 1, 1, MissionType.FENCE, **own), timeout_s=30.0).ok
+        assert station.run(MissionUpload(rally_items(RALLY), 1, 1, MissionType.RALLY, **own), timeout_s=30.0).ok
     session = LiveSession(Station.open(with_overrides(load_config(None), link={"url": vehicle_url}, log={"enabled": False}), "sync"))
     try:
         assert wait_for(lambda: session.snapshot().vehicle_mission_seq == 1, 20.0)
@@ -62,6 +75,27 @@ def test_a_vehicle_that_already_has_a_mission_is_synced_when_first_heard(vehicle
         assert [(round(i.lat_deg * 1e7), i.alt_m) for i in snap.vehicle_mission.items] == [
             (round(i.lat_deg * 1e7), i.alt_m) for i in ITEMS
         ]
+        fence, rally = snap.vehicle_mission.fence, snap.vehicle_mission.rally  # the three lists, as one plan
+        assert [len(p.vertices) for p in fence.polygons] == [3] and [c.radius_m for c in fence.circles] == [12.0]
+        assert [round(p.lat_deg * 1e7) for p in rally.points] == [round(RALLY.points[0].lat_deg * 1e7)]
+        assert not snap.status.fence_breached and not snap.map.fence_breached
+    finally:
+        session.close()
+
+
+class BreachingVehicle(ScriptedVehicle):
+    """A vehicle whose SYS_STATUS says its geofence is in force and breached."""
+
+    def snapshot(self):
+        return replace(super().snapshot(), fence_enabled=True, fence_breached=True)
+
+
+@pytest.mark.parametrize("vehicle", [BreachingVehicle()])
+def test_the_session_reads_a_breach_from_sys_status(vehicle_url):
+    session = LiveSession(Station.open(with_overrides(load_config(None), link={"url": vehicle_url}, log={"enabled": False}), "breach"))
+    try:
+        assert wait_for(lambda: session.snapshot().status.fence_breached, 10.0)
+        assert session.snapshot().map.fence_breached  # home or not
     finally:
         session.close()
 
@@ -97,10 +131,6 @@ async def test_a_plan_of_ones_own_is_replaced_only_on_yes():
             await pilot.pause(0.3)
             assert not isinstance(app.screen, ConfirmDialog)  # asked once per sync, not per poll
 
-
-FENCE = GeoFence(polygons=(FencePolygon(True, ((47.3970, 8.5450), (47.3970, 8.5465), (47.3985, 8.5465))),),
-                 circles=(FenceCircle(False, 47.3978, 8.5457, 12.0),))  # fmt: skip
-RALLY = RallyPoints((RallyPoint(47.3980, 8.5452, 15.0),))
 
 
 async def test_a_synced_fence_and_rally_points_reach_the_planner_and_the_fly_map_and_a_breach_shows():
