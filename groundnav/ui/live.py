@@ -32,7 +32,7 @@ from groundnav.model.health import (
     source_ratios,
     vibration_grade,
 )
-from groundnav.model.geofence import plan_from_lists, transfer_lists
+from groundnav.model.geofence import fence_breached, plan_from_lists, transfer_lists
 from groundnav.model.mission import MavCmd, Mission, MissionItem, MissionType, downloaded_plan_meta
 from groundnav.model.param_meta import ParamMeta
 from groundnav.model.telemetry import VehicleSnapshot
@@ -79,6 +79,12 @@ _INNOVATION_SUFFIX = "_inn"
 
 #: The vehicle's cruise speed parameter (PX4), which a downloaded plan's speeds come from.
 _CRUISE_PARAM = "MPC_XY_CRUISE"
+
+
+def _breached(snap: VehicleSnapshot) -> bool:
+    """The vehicle's SYS_STATUS reports a geofence breach."""
+    sensors = snap.sensors
+    return sensors is not None and fence_breached(sensors.present, sensors.enabled, sensors.health)
 
 
 def _nan(value: float | None) -> float:
@@ -373,6 +379,7 @@ class LiveSession:
             sysid=sysid,
             vehicles=len(self.vehicles()),
             estimator_source="" if len(snap.estimates) < 2 or shown_estimate is None else shown_estimate.name,
+            fence_breached=_breached(snap),
         )
         self._collect_texts(snap)
         return Snapshot(
@@ -432,7 +439,7 @@ class LiveSession:
 
     def _map(self, snap: VehicleSnapshot) -> MapView:
         if snap.home_lat_deg is None or snap.home_lon_deg is None:
-            return MapView()
+            return MapView(fence_breached=_breached(snap))
         home = (snap.home_lat_deg, snap.home_lon_deg)
         vehicle = None
         if snap.lat_deg is not None and snap.lon_deg is not None:
@@ -447,6 +454,7 @@ class LiveSession:
             current_wp=self._positional_index(snap.mission.current_seq),
             home_lat_deg=home[0],
             home_lon_deg=home[1],
+            fence_breached=_breached(snap),
         )
 
     def _positional_index(self, seq: int | None) -> int:

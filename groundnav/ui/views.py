@@ -56,6 +56,8 @@ class StatusView:
     vehicles: int = 0
     #: The estimator the screens follow ("autopilot", "companion"), "" when the vehicle has only one.
     estimator_source: str = ""
+    #: The vehicle reports a geofence breach (SYS_STATUS GEOFENCE enabled and unhealthy).
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,8 @@ class MapView:
     fence_polygons_ne_m: tuple[tuple[bool, tuple[tuple[float, float], ...]], ...] = ()
     fence_circles_ne_m: tuple[tuple[bool, float, float, float], ...] = ()
     rally_ne_m: tuple[tuple[float, float], ...] = ()
+    #: The vehicle reports a geofence breach: the map marks the vehicle and says so.
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)
