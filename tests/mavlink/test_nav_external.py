@@ -17,7 +17,7 @@ import pytest
 from tests.mavlink.harness import API, Harness
 from vehicle_sim.autopilot.nav_source import BLEND_S, ExternalPose, NavSelector
 from vehicle_sim.mavlink.endpoint import Endpoint
-from vehicle_sim.mavlink.flight import FlightVehicle
+from vehicle_sim.flight_vehicle import FlightVehicle
 from vehicle_sim.mavlink.odometry import external_pose
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.wire import Decoder, Encoder, mav
