@@ -92,21 +92,3 @@ def test_a_gps_height_error_alone_does_not_move_the_estimate_off_the_baro(hover_
     assert during and all(a.fused and "down rejected" in a.reason for a in during)
     truth_d = np.interp(downs[:, 0], hover_flight.t_s, hover_flight.pos_ned_m[:, 2])
     assert np.max(np.abs(downs[:, 1] - truth_d)[downs[:, 0] > 8.0]) < 1.5  # the baro keeps the height
-
-
-@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
-def test_a_yaw_reset_keeps_the_gps_delay_buffer(kind):
-    # A field disturbance in flight rejects the heading for > 5 s: the yaw resets to the magnetometer.
-    flight = make_flight(SynthOptions(duration_s=24.0, seed=5, flow=False, mag_disturb=(9.0, 24.0, 0.25)))
-    est = Estimator(kind=kind)
-    t_reset = None
-    after = []
-    for s in flight.samples:
-        est.handle(s)
-        if t_reset is None and est.aligned and est.aid["mag"].reason == "heading: yaw reset to magnetometer":
-            t_reset = s.t_s
-        elif t_reset is not None and isinstance(s, GpsSample):
-            after.append(est.aid["gps_p"].reason)
-    assert t_reset is not None, "the disturbance never reset the yaw"
-    assert after and not any("older than the delay buffer" in r for r in after[:3])
-    assert est.replayed_windows > 0

@@ -71,7 +71,16 @@ def test_a_turning_vehicle_does_not_align_and_says_why():
     assert est.alignment.waiting_reason.startswith("alignment: turning, |mean rate| 0.100 rad/s")
 
 
-def test_without_magnetometer_the_reason_names_it():
-    est, t_aligned = _align([s for s in _still_stream(duration_s=3.0) if isinstance(s, ImuSample)])
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+def test_without_magnetometer_the_reason_names_it_then_the_alignment_is_tilt_only(kind):
+    imu = [s for s in _still_stream() if isinstance(s, ImuSample)]
+    est, t_aligned = _align([s for s in imu if s.t_s < 2.9], kind)
     assert t_aligned is None
-    assert est.alignment.waiting_reason == "alignment: 0 magnetometer samples in the window, needs 3"
+    assert est.alignment.waiting_reason == ("alignment: 0 magnetometer samples in the window, needs 3"
+                                            " (tilt-only after 3.0 s without any)")
+    est, t_aligned = _align(imu, kind)  # no wait for the origin either: no declination to look up
+    assert t_aligned == pytest.approx(3.0, abs=0.05)
+    assert est.alignment.waiting_reason.startswith("aligned tilt-only (no magnetometer)")
+    assert est.awaiting_heading and est.mag.field_ref_ned_gauss is None
+    roll, pitch, _ = quat_to_euler(est.filt.x[st.QUAT])
+    assert abs(roll - ROLL) < math.radians(0.2) and abs(pitch - PITCH) < math.radians(0.2)

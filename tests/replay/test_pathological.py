@@ -159,21 +159,21 @@ def _dataflash(zero_mag: bool, second_imu: bool, n: int = 1500, hole_after: int 
     return w.to_bytes()
 
 
-def test_an_all_zero_magnetometer_is_absent_and_the_exit_says_nothing_could_be_estimated(tmp_path, capsys):
-    # the real gps_issues flight logs MAG as zeros throughout; without a heading this filter cannot align
-    code, out, err = replay(tmp_path, capsys, _dataflash(zero_mag=True, second_imu=False), "zero_mag.bin")
+def test_an_all_zero_magnetometer_is_absent_and_the_filter_aligns_on_tilt_only(tmp_path, capsys):
+    # the real gps_issues flight logs MAG as zeros throughout: without a compass the filter aligns
+    # on gravity alone (its heading would come from GPS velocity in flight; this log has no GPS)
+    code, out, _ = replay(tmp_path, capsys, _dataflash(zero_mag=True, second_imu=False), "zero_mag.bin")
     assert "absent: mag (MAG: every one of its 300 magnetometer readings is zero)" in out
-    assert code == 1
-    assert err.endswith("nothing to estimate: zero_mag.bin: no filter aligned (no magnetometer data: MAG: every"
-                        " one of its 300 magnetometer readings is zero)\n")
+    assert code == 0 and aligned(tmp_path) == [True, True]
+    assert "no position aiding in the log: attitude only" in out
 
 
-def test_a_stuck_magnetometer_is_absent(tmp_path, capsys):
+def test_a_stuck_magnetometer_is_absent_and_the_filter_aligns_on_tilt_only(tmp_path, capsys):
     # the real 20150331_83 flight logs the same field (its compass offsets) 786 times
     content = _dataflash(zero_mag=False, second_imu=False, stuck_mag=True)
     code, out, _ = replay(tmp_path, capsys, content, "stuck.bin")
     assert "absent: mag (MAG: every one of its 300 magnetometer readings is the same)" in out
-    assert code == 1
+    assert code == 0 and aligned(tmp_path) == [True, True]
 
 
 def test_a_second_imu_is_named_and_the_first_one_used(tmp_path, capsys):

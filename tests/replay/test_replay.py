@@ -195,9 +195,9 @@ def test_a_log_the_filter_cannot_align_on_says_so(tmp_path, capsys):
     assert run_cli(path, "--json", tmp_path / "m.json") == 1
     out, err = capsys.readouterr()
     assert "absent: mag (not in the log)" in out
-    assert "srcdkf: the filter never aligned (no magnetometer data: not in the log)" in out
-    assert err.endswith("vehicle-sim replay: nothing to estimate: imu_only.bin: no filter aligned"
-                        " (no magnetometer data: not in the log)\n")
+    why = "no magnetometer data: not in the log; a tilt-only alignment needs 3.0 s of IMU data, the last 1.0 s steady"
+    assert f"srcdkf: the filter never aligned ({why})" in out
+    assert err.endswith(f"vehicle-sim replay: nothing to estimate: imu_only.bin: no filter aligned ({why})\n")
     assert json.loads((tmp_path / "m.json").read_text())["tilt_rmse_deg"] is None
 
 

@@ -11,6 +11,10 @@ the mean specific force, gyro bias from the mean rate, yaw from the
 tilt-compensated mean field plus the declination at the origin (it waits up to
 ``align_wait_origin_s`` for the origin, else uses ``declination_default_rad``).
 The 3-axis field reference is the mean field rotated into NED with that attitude.
+Without any magnetometer sample ``align_wait_mag_s`` after the first IMU sample (a
+log without a usable compass) the alignment is tilt-only: a placeholder yaw 0, no
+field reference, no wait for the origin; the heading comes later from GPS velocity
+(``aiding/yaw_gsf.py``).
 Until it aligns, ``waiting_reason`` says precisely what it waits for.
 """
 
@@ -38,12 +42,17 @@ class Alignment:
         x: initial nominal state (16,): attitude and gyro bias set, the accelerometer
             bias when |f| is off 1 g, the rest zero.
         P0_15: initial covariance in the error15 layout (15, 15).
-        field_ref_ned_gauss: the expected magnetic field in NED (3,).
+        field_ref_ned_gauss: the expected magnetic field in NED (3,), None when tilt-only.
     """
 
     x: np.ndarray
     P0_15: np.ndarray
-    field_ref_ned_gauss: np.ndarray
+    field_ref_ned_gauss: np.ndarray | None
+
+    @property
+    def heading_known(self) -> bool:
+        """False for a tilt-only alignment (no magnetometer): the yaw is a placeholder."""
+        return self.field_ref_ned_gauss is not None
 
 
 def initial_covariance15(c: NavConfig) -> np.ndarray:
@@ -68,11 +77,13 @@ class StaticAlignment:
         self._imu: deque[ImuSample] = deque()
         self._mag: deque[MagSample] = deque()
         self._t_first_imu_s: float | None = None
+        self._mag_seen = False
         self.waiting_reason = "alignment: no IMU sample yet"
 
     def add_mag(self, s: MagSample) -> None:
         """Keep a magnetometer sample (the last 500) for the yaw."""
         self._mag.append(s)
+        self._mag_seen = True
         while len(self._mag) > 500:
             self._mag.popleft()
 
@@ -96,10 +107,13 @@ class StaticAlignment:
         if span + 1e-9 < c.align_time_s:
             self.waiting_reason = f"alignment: {span:.2f} s of steady IMU, needs {c.align_time_s:.1f} s"
             return None
-        if len(mags) < 3:
-            self.waiting_reason = f"alignment: {len(mags)} magnetometer samples in the window, needs 3"
+        tilt_only = not self._mag_seen and waited >= c.align_wait_mag_s
+        if len(mags) < 3 and not tilt_only:
+            self.waiting_reason = (f"alignment: {len(mags)} magnetometer samples in the window, needs 3"
+                                   + ("" if self._mag_seen else
+                                      f" (tilt-only after {c.align_wait_mag_s:.1f} s without any)"))
             return None
-        if not origin_set and waited < c.align_wait_origin_s:
+        if not origin_set and waited < c.align_wait_origin_s and not tilt_only:
             self.waiting_reason = (f"alignment: waiting for the GPS origin ({waited:.1f} of "
                                    f"{c.align_wait_origin_s:.1f} s)")
             return None
@@ -107,22 +121,30 @@ class StaticAlignment:
         w = np.mean([m.gyro_rad_s for m in self._imu], axis=0)
         if not self._window_still(f, w):
             return None
-        mb = np.mean([m.field_body_gauss for m in mags], axis=0)
         roll = math.atan2(-f[1], -f[2])
         pitch = math.atan2(f[0], math.hypot(f[1], f[2]))
-        yaw = tilt_compensated_heading_rad(mb, roll, pitch, self.declination_rad)
         x = np.zeros(st.N_STATES)
-        x[st.QUAT] = quat_from_euler(roll, pitch, yaw)
         x[st.BG] = w
         f_mean = float(norm(f))
         if abs(f_mean - GRAVITY_MPS2) >= c.align_accel_tol_mps2:  # a scale error: start the bias on it
             x[st.BA] = f * (1.0 - GRAVITY_MPS2 / f_mean)
+        self._imu.clear()
+        P0 = initial_covariance15(c)
+        if tilt_only:
+            # The yaw is a placeholder that nothing observes until GPS-velocity heading resets it;
+            # its variance stays the usual one, since a wide yaw spread through the sigma points
+            # would tilt the SR-CDKF's mean while it coasts without horizontal aiding.
+            x[st.QUAT] = quat_from_euler(roll, pitch, 0.0)
+            self.waiting_reason = "aligned tilt-only (no magnetometer): the heading comes from GPS velocity"
+            return Alignment(x, P0, None)
+        mb = np.mean([m.field_body_gauss for m in mags], axis=0)
+        yaw = tilt_compensated_heading_rad(mb, roll, pitch, self.declination_rad)
+        x[st.QUAT] = quat_from_euler(roll, pitch, yaw)
         R = np.empty((3, 3))
         quat_to_dcm(x[st.QUAT], R)
-        self._imu.clear()
         self._mag.clear()
         self.waiting_reason = "aligned"
-        return Alignment(x, initial_covariance15(c), R @ mb)
+        return Alignment(x, P0, R @ mb)
 
     def _window_still(self, f_mean: np.ndarray, w_mean: np.ndarray) -> bool:
         """The window's means pass (else ``waiting_reason`` says which test failed)."""

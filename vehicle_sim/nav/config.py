@@ -68,6 +68,29 @@ class NavConfig:
     align_accel_scale_tol: float = 0.15
     align_accel_vibration_mps2: float = 5.0
     align_gyro_vibration_rad_s: float = 1.0
+    # No magnetometer sample this long after the first IMU sample: align on tilt alone
+    # (a placeholder yaw 0, no field reference) and hold the GPS back until the heading
+    # comes from GPS velocity (aiding/yaw_gsf.py).
+    align_wait_mag_s: float = 3.0
+    # Heading from GPS velocity (aiding/yaw_gsf.py, PX4 EKF2's EKFGSF_yaw): models spread
+    # round the circle; their horizontal acceleration and heading random walks; converged
+    # when one model holds yaw_gsf_min_weight of the weight and the heading's std is below
+    # yaw_gsf_converged_std_rad; restarted after a GPS gap of yaw_gsf_max_gap_s. A yaw reset
+    # to the magnetometer needs the converged heading within yaw_gsf_agree_rad of it.
+    yaw_gsf_models: int = 5
+    yaw_gsf_accel_noise_mps2_rthz: float = 0.5
+    yaw_gsf_dv_noise_frac: float = 0.1
+    yaw_gsf_yaw_noise_rad_rthz: float = 0.02
+    yaw_gsf_min_weight: float = 0.5
+    yaw_gsf_converged_std_rad: float = math.radians(10.0)
+    yaw_gsf_max_gap_s: float = 1.0
+    yaw_gsf_agree_rad: float = math.radians(15.0)
+    # The yaw reset from it takes at least this 1-sigma: the bank takes the main filter's
+    # tilt as exact, so its own variance is optimistic after a manoeuvre.
+    yaw_gsf_reset_std_min_rad: float = math.radians(15.0)
+    # Before the heading is known the gravity update waits while the GPS ground speed, or
+    # its change over the last second, is above this.
+    yaw_gsf_moving_mps: float = 0.3
     # Accelerometer gravity update (3.1): "always" (paper, gated), "unaided" (PX4), "off".
     accel_mode: str = "always"
     accel_noise_mps2: float = 0.5
@@ -158,5 +181,7 @@ class NavConfig:
             raise ValueError(f"NavConfig.srcdkf_update must be joseph_qr|downdate, got {self.srcdkf_update!r}")
         if self.gps_pos_bias_tau_s <= 0.0:
             raise ValueError(f"NavConfig.gps_pos_bias_tau_s must be > 0, got {self.gps_pos_bias_tau_s}")
+        if self.yaw_gsf_models < 3:
+            raise ValueError(f"NavConfig.yaw_gsf_models must be >= 3, got {self.yaw_gsf_models}")
         if self.buffer_slots < 8:
             raise ValueError(f"NavConfig.buffer_slots must be >= 8, got {self.buffer_slots}")

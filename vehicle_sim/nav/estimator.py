@@ -4,8 +4,9 @@
 
 1. garbage (non-finite, out-of-range, time going backwards) is refused at the
    door and counted in ``refused``;
-2. until aligned, samples feed the alignment (``alignment.py``); the NED origin
-   is set by the GPS source (``aiding/gps.py``);
+2. until aligned, samples feed the alignment (``alignment.py``; tilt-only without a
+   compass, GPS then held back until ``aiding/yaw_gsf.py`` has the heading from GPS
+   velocity); the NED origin is set by the GPS source (``aiding/gps.py``);
 3. then each IMU window runs the time update and each other sample its aiding
    source (``aiding/``, one object per source, written once against the
    ``core.FilterCore`` protocol), asynchronously, in arrival order (1.7); GPS goes
@@ -33,6 +34,7 @@ from vehicle_sim.nav.aiding.flow import FlowAiding
 from vehicle_sim.nav.aiding.gps import GpsAiding
 from vehicle_sim.nav.aiding.mag import MagAiding
 from vehicle_sim.nav.aiding.range import RangeAiding
+from vehicle_sim.nav.aiding.yaw_gsf import YawGsf
 from vehicle_sim.nav.alignment import StaticAlignment
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15, to_mode
@@ -109,6 +111,8 @@ class Estimator:
         self.aid: dict[str, AidStatus] = {name: never_status(ny) for name, ny in _AID_SIZES.items()}
         self.gps, self.mag, self.baro = GpsAiding(self.aid, c), MagAiding(self.aid, c), BaroAiding(self.aid, c)
         self.flow, self.accel, self.range = FlowAiding(self.aid, c), AccelAiding(self.aid, c), RangeAiding(self.aid, c)
+        self.yaw_gsf = YawGsf(c)
+        self.awaiting_heading = False  # aligned tilt-only: GPS held back until yaw_gsf has the heading
 
     # ------------------------------------------------------------ public API
     @property
@@ -209,10 +213,15 @@ class Estimator:
                                   min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
         self._housekeeping(code)
         self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot(), accel_noise)
+        if self.gps.origin is not None:
+            self.yaw_gsf.add_imu(s.t_s, self.filt.x, gyro, accel, dt)
         self.flow.add_imu(s.t_s, gyro)
         if self.accel.due(s.t_s):
+            hold = ("accel: held after an impact" if s.t_s < self._impact_until_s else  # moving without a heading:
+                    "accel: held while moving before the heading is known"  # a turn would tilt what the
+                    if self.awaiting_heading and self.yaw_gsf.moving else None)  # bank levels its force with
             prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)), float(norm(self._gyro_rate_lp)),
-                                 self._recent("gps_p", "gps_v", "flow"), s.t_s < self._impact_until_s, self.cfg)
+                                 self._recent("gps_p", "gps_v", "flow"), hold, self.cfg)
             t_s = s.t_s
             self._event(lambda: self.accel.fuse(self.filt, prep, t_s))
 
@@ -265,21 +274,23 @@ class Estimator:
         else:
             self.filt = InsEkf(a.x, P, self.mode)
         self.mag.field_ref_ned_gauss = a.field_ref_ned_gauss
+        self.awaiting_heading = not a.heading_known
         self.t_s = s.t_s
         self.baro.on_alignment()
         self._last_good_x = self.filt.x
 
     # ------------------------------------------------------------ dispatch to the sources
     def _on_mag(self, s: MagSample) -> None:
-        if self.filt is None:
-            self.alignment.add_mag(s)
+        if self.mag.field_ref_ned_gauss is None:  # not aligned yet, or aligned tilt-only (no compass then)
+            if self.filt is None:
+                self.alignment.add_mag(s)
             return
         full = self.mag.full_vector(self.filt.x, self._accel_lp, self._gyro_lp)
         prep = self.mag.prepare(s, full)
         t_s = s.t_s
         self._event(lambda: self.mag.fuse(self.filt, prep, t_s))
-        yaw = self.mag.yaw_reset_due(s.t_s, full)
-        if yaw is not None:  # persistent heading rejection: trust the magnetometer again (4.5)
+        yaw = self.mag.yaw_reset_due(s.t_s, full, self.yaw_gsf.heading_rad())
+        if yaw is not None:  # persistent heading rejection, GPS velocity agrees: trust the magnetometer (4.5)
             self.reset_yaw(yaw, 3.0 * self.cfg.heading_noise_rad)
             self.mag.on_yaw_reset()
 
@@ -313,7 +324,14 @@ class Estimator:
             return
         if self.filt is None:
             return
+        self.yaw_gsf.add_gps(s.t_pps_s, s.vel_ned_mps, max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps))
         obs = g.observe(s)
+        if self.awaiting_heading:  # aligned tilt-only: the fix waits for the GPS-velocity heading
+            delta_down_m = self.yaw_gsf.heading_reset(self.filt, g, obs, s, self.t_s)
+            if delta_down_m is not None:
+                self.awaiting_heading = False
+                self._after_reset(delta_down_m)
+            return
         lag = s.t_s - s.t_pps_s
         if lag > self.cfg.gps_max_delay_s:
             g.skip(obs, f"gps: latency {lag:.3f} s above gps_max_delay_s, dropped")

@@ -150,6 +150,10 @@ def main(args: argparse.Namespace) -> int:
 
 def _why_not_aligned(log) -> str:
     """The likeliest reason a replay never aligned, from what the log lacks."""
+    from vehicle_sim.nav.config import NavConfig
+
+    c = NavConfig()
     if "mag" in log.absent:
-        return f"no magnetometer data: {log.absent['mag']}"
-    return "it needs 1 s at rest and magnetometer data"
+        return (f"no magnetometer data: {log.absent['mag']}; a tilt-only alignment needs {c.align_wait_mag_s:.1f} s"
+                f" of IMU data, the last {c.align_time_s:.1f} s steady")
+    return f"it needs {c.align_time_s:.0f} s at rest and magnetometer data"

@@ -19,7 +19,7 @@ _NO_PAR = np.zeros(1)
 
 def prepare_accel(
     accel_lp_mps2: np.ndarray, gyro_lp_norm_rad_s: float, gyro_rate_lp_norm_rad_s2: float,
-    horizontally_aided: bool, after_impact: bool, cfg: NavConfig,
+    horizontally_aided: bool, hold_reason: str | None, cfg: NavConfig,
 ) -> tuple[np.ndarray, np.ndarray, str | None]:
     """The state-independent part of a gravity update, computed once (replays reuse it).
 
@@ -28,7 +28,8 @@ def prepare_accel(
         gyro_lp_norm_rad_s: |low-pass body rate|.
         gyro_rate_lp_norm_rad_s2: |low-pass angular acceleration|.
         horizontally_aided: GPS or flow fused within the no-aid timeout.
-        after_impact: within ``accel_impact_hold_s`` of an impact sample.
+        hold_reason: why the update is held now (after an impact, moving before the heading
+            is known), None when it is not.
         cfg: tuning.
 
     Returns:
@@ -39,8 +40,8 @@ def prepare_accel(
         return accel_lp_mps2, var, "accel: disabled"
     if cfg.accel_mode == "unaided" and horizontally_aided:
         return accel_lp_mps2, var, "accel: off while horizontally aided"
-    if after_impact:
-        return accel_lp_mps2, var, "accel: held after an impact"
+    if hold_reason is not None:
+        return accel_lp_mps2, var, hold_reason
     static_ok = abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < cfg.accel_sigma_a_mps2
     rate_ok = gyro_lp_norm_rad_s < cfg.accel_sigma_g_rad_s
     rate_rate_ok = gyro_rate_lp_norm_rad_s2 < cfg.accel_sigma_w_rad_s2

@@ -121,7 +121,10 @@ class MagAiding(AidingSource):
     Starting condition: a field reference (set at alignment). Continuing
     conditions (checked per sample in ``fuse_prepared_mag``): field strength and
     inclination near the reference. A heading rejected for ``mag_reset_after_s``
-    asks for a yaw reset to the magnetometer (4.5).
+    asks for a yaw reset to the magnetometer (4.5), but only when the converged
+    GPS-velocity heading (``yaw_gsf.py``) agrees with it within ``yaw_gsf_agree_rad``:
+    a disturbed field rejected for long is still wrong, and resetting to it would
+    carry its error into the yaw.
     """
 
     def __init__(self, board: dict[str, AidStatus], cfg: NavConfig) -> None:
@@ -153,8 +156,13 @@ class MagAiding(AidingSource):
         """Try one update (also in GPS replays)."""
         self.status = fuse_prepared_mag(filt, prep, self.cfg, t_s, self.status)
 
-    def yaw_reset_due(self, t_s: float, full: bool) -> float | None:
-        """The heading to reset the yaw to when the heading has been rejected too long, else None."""
+    def yaw_reset_due(self, t_s: float, full: bool, gps_heading_rad: float | None) -> float | None:
+        """The heading to reset the yaw to when it has been rejected too long and GPS velocity agrees, else None.
+
+        Args:
+            t_s: time, s. full: this sample was a 3-axis one (no reset then).
+            gps_heading_rad: the converged GPS-velocity heading, None while it has not converged.
+        """
         m = self.status
         if full or not m.rejected or m.innovation.size != 1:
             self._heading_reject_since_s = None
@@ -165,7 +173,15 @@ class MagAiding(AidingSource):
         if t_s - self._heading_reject_since_s <= self.cfg.mag_reset_after_s:
             return None
         self._heading_reject_since_s = None
-        return float(m.observation[0])
+        heading = float(m.observation[0])
+        if gps_heading_rad is None:
+            why = "the GPS-velocity heading has not converged"
+        elif abs(wrap_pi(heading - gps_heading_rad)) >= self.cfg.yaw_gsf_agree_rad:
+            why = f"the GPS-velocity heading is {math.degrees(wrap_pi(heading - gps_heading_rad)):.0f} deg away"
+        else:
+            return heading
+        self.status = skipped(m, m.observation, m.observation_var, f"heading: rejected too long, no yaw reset ({why})")
+        return None
 
     @staticmethod
     def reset_yaw(filt: FilterCore, yaw_rad: float, yaw_std_rad: float) -> None:
