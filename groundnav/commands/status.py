@@ -109,6 +109,15 @@ def status_dict(snap: VehicleSnapshot, health: VehicleHealth, stats: LinkStats |
         },
         "sensors": {**health.sensors.to_dict(), **_sensors(snap.sensors)},
         "vibration": {**health.vibration.to_dict(), **_vibration(snap.vibration)},
+        "estimators": {
+            "components": [{"component": e.component, "name": e.name} for e in snap.estimates],
+            "differences": [
+                {"component": d.component, "name": d.name, "reference": d.reference, "horizontal_m": d.horizontal_m,
+                 "vertical_m": d.vertical_m, "attitude_deg": d.attitude_deg}
+                for d in health.differences
+            ],
+            **health.agreement.to_dict(),
+        },
         "health_grade": health.grade.value,
         "mission": {
             "current_seq": snap.mission.current_seq,
@@ -194,6 +203,7 @@ def format_status(data: dict[str, Any]) -> str:
     if est["flag_names"] is not None:
         lines.append(f"  flags {est['flags']}: {' '.join(est['flag_names'])}")
     lines += [f"  - {f}" for f in est["findings"]]
+    lines += [f"estimators: {f}" for f in data["estimators"]["findings"]]
     vib = data["vibration"]["vibration_mps2"]
     if vib is not None:
         lines.append(f"vibration x {vib['x']:.1f}  y {vib['y']:.1f}  z {vib['z']:.1f} m/s²  "

@@ -91,6 +91,16 @@ def test_differences_and_a_disagreement_finding_beyond_the_thresholds():
     assert grade_vehicle(tilted, HealthConfig(estimator_disagree_deg=5.0)).agreement.findings == ()
 
 
+def test_status_json_lists_the_estimators_and_their_difference():
+    from groundnav.commands.status import json_safe, status_dict
+
+    snap = two_estimators().snapshot(1, 1.0)
+    out = json_safe(status_dict(snap, grade_vehicle(snap, HealthConfig()), None))["estimators"]
+    assert [c["name"] for c in out["components"]] == ["autopilot", "companion"]
+    assert out["differences"][0]["horizontal_m"] == pytest.approx(5.0) and out["grade"] == "amber"
+    assert out["findings"] == ["The companion and autopilot estimates disagree horizontally: 5.0 m (> 2 m)"]
+
+
 def test_the_followed_estimator_is_the_one_graded():
     snap = two_estimators(companion_pos=(0.0, 0.0, -10.0), companion_yaw=0.0).snapshot(1, 1.0)
     assert grade_vehicle(snap, HealthConfig()).estimator.grade.value == "green"
