@@ -13,7 +13,7 @@ from vehicle_sim.autopilot.mission import MissionItem
 from vehicle_sim.autopilot.status import LandedState, MavResult
 from vehicle_sim.geodesy import Home, geodetic_to_ned, ned_to_geodetic
 from vehicle_sim.mavlink.endpoint import Endpoint
-from vehicle_sim.mavlink.flight import FlightVehicle
+from vehicle_sim.flight_vehicle import FlightVehicle
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.streams import LinkKind
 from vehicle_sim.mavlink.wire import Decoder, Encoder, mav
@@ -91,6 +91,33 @@ def test_streams_from_the_simulation_carry_health_home_and_aid_sources(flying):
         assert {f"{src}_tr", f"{src}_inn", f"{src}_ivar"} <= names
     gps = of_type(msgs, "GPS_RAW_INT")[-1]
     assert gps.fix_type >= 3 and gps.satellites_visible > 0
+
+
+def test_gps_global_origin_is_said_once_when_the_estimator_sets_it_and_again_on_request(flying):
+    (origin,) = of_type(flying["ground_msgs"], "GPS_GLOBAL_ORIGIN")  # not a stream: once, when set
+    nav = flying["vehicle"].sim.fc.nav
+    assert (origin.latitude, origin.longitude) == (round(nav.origin_lat_deg * 1e7), round(nav.origin_lon_deg * 1e7))
+    assert origin.altitude == round(nav.origin_alt_m * 1e3)
+    endpoint = flying["loop"].endpoint
+    ask = mav.MAVLink_command_long_message(1, 1, mav.MAV_CMD_REQUEST_MESSAGE, 0,
+                                           mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN, 0, 0, 0, 0, 0, 0)
+    endpoint.receive(0, Encoder(245, 190).pack(ask), flying["loop"].wall.t)
+    answer = [m for _, d in endpoint.drain() for m in Decoder().decode_datagram(d)]
+    (again,) = of_type(answer, "GPS_GLOBAL_ORIGIN")
+    assert (again.latitude, again.longitude, again.altitude) == (origin.latitude, origin.longitude, origin.altitude)
+
+
+def test_the_companion_takes_the_vehicles_gps_global_origin_as_its_local_origin(flying):
+    from vehicle_sim.companion.reference import AutopilotView
+
+    view = AutopilotView()
+    for m in flying["ground_msgs"]:
+        if m.get_type() in ("HOME_POSITION", "GPS_GLOBAL_ORIGIN"):
+            view.handle(m.get_type(), m)
+    nav = flying["vehicle"].sim.fc.nav
+    o = view.origin
+    assert abs(o.lat_deg - nav.origin_lat_deg) < 1e-7 and abs(o.lon_deg - nav.origin_lon_deg) < 1e-7
+    assert abs(o.alt_amsl_m - nav.origin_alt_m) < 1e-3
 
 
 def test_arm_and_takeoff_reach_mis_takeoff_alt_and_hold(flying):

@@ -187,6 +187,16 @@ def home_position(s: VehicleSnapshot) -> Message | None:
     )  # fmt: skip
 
 
+def gps_global_origin(s: VehicleSnapshot) -> Message | None:
+    """GPS_GLOBAL_ORIGIN: where LOCAL_POSITION_NED's (0, 0, 0) is (None before the estimator has an origin)."""
+    if s.origin_lla is None:
+        return None
+    lat, lon, alt = s.origin_lla
+    return mav.MAVLink_gps_global_origin_message(
+        _e7(lat), _e7(lon), _int(alt * 1e3, -(2**31), 2**31 - 1, 0), _us(s.t_boot_s)
+    )
+
+
 def battery_status(s: VehicleSnapshot) -> Message:
     """BATTERY_STATUS with per-cell voltages (MAVSDK sums them)."""
     b = s.battery
@@ -201,18 +211,26 @@ def battery_status(s: VehicleSnapshot) -> Message:
 
 
 def vfr_hud(s: VehicleSnapshot) -> Message:
-    """VFR_HUD: ground speed, heading, throttle, AMSL altitude, climb rate."""
+    """VFR_HUD: ground speed, heading, throttle, AMSL altitude, climb rate.
+
+    Before the estimate has an origin the altitude is the barometer's, as PX4 falls
+    back to it: VFR_HUD has no "unknown" altitude, and a NaN there stops MAVProxy's
+    main loop (its "GPS lock at %u meters").
+    """
     vn, ve, vd = s.vel_ned_mps
     speed = math.hypot(vn, ve)
     heading_deg = _cdeg_heading(s.yaw_rad) // 100 if math.isfinite(s.yaw_rad) else 0
-    return mav.MAVLink_vfr_hud_message(
-        speed, speed, heading_deg, _int(s.throttle_pct, 0, 100), s.alt_amsl_m, -vd
-    )
+    alt_m = next((a for a in (s.alt_amsl_m, s.sensors.pressure_alt_m) if math.isfinite(a)), 0.0)
+    return mav.MAVLink_vfr_hud_message(speed, speed, heading_deg, _int(s.throttle_pct, 0, 100), alt_m, -vd)
 
 
-def estimator_status(s: VehicleSnapshot) -> Message:
-    """ESTIMATOR_STATUS from the filter's health summary."""
-    return health_wire.estimator_status(s.estimator, _us(s.t_boot_s))
+def estimator_status(s: VehicleSnapshot) -> Message | None:
+    """ESTIMATOR_STATUS from the filter's health summary; none until the filter knows
+    its accuracy (MAVLink gives these floats no "unknown" value)."""
+    e = s.estimator
+    if not (math.isfinite(e.pos_horiz_accuracy_m) and math.isfinite(e.pos_vert_accuracy_m)):
+        return None
+    return health_wire.estimator_status(e, _us(s.t_boot_s))
 
 
 def named_value_floats(s: VehicleSnapshot) -> list[Message]:
@@ -280,6 +298,7 @@ BUILDERS: dict[int, Callable[[VehicleSnapshot], Message | list[Message] | None]]
     mav.MAVLINK_MSG_ID_GPS_RAW_INT: gps_raw_int,
     mav.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: extended_sys_state,
     mav.MAVLINK_MSG_ID_HOME_POSITION: home_position,
+    mav.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN: gps_global_origin,
     mav.MAVLINK_MSG_ID_BATTERY_STATUS: battery_status,
     mav.MAVLINK_MSG_ID_VFR_HUD: vfr_hud,
     mav.MAVLINK_MSG_ID_ESTIMATOR_STATUS: estimator_status,

@@ -2,7 +2,7 @@
 
 The endpoint reads one immutable :class:`VehicleSnapshot` per tick and calls
 the :class:`Vehicle` methods for commands, mission storage and parameters; it
-never reaches into the autopilot. An adapter (``vehicle_sim/mavlink/flight.py``)
+never reaches into the autopilot. An adapter (``vehicle_sim/flight_vehicle.py``)
 maps the closed-loop flight computer onto it; tests use a scripted vehicle.
 """
 
@@ -12,6 +12,7 @@ from dataclasses import dataclass
 from typing import Protocol
 
 from vehicle_sim.autopilot.mission import MissionItem
+from vehicle_sim.autopilot.nav_source import ExternalPose
 from vehicle_sim.autopilot.params import ParamStore
 from vehicle_sim.autopilot.status import CommandResult, HomePosition, LandedState, MissionState
 from vehicle_sim.mavlink.px4_modes import Px4Mode
@@ -177,6 +178,8 @@ class VehicleSnapshot:
         mission_state: MISSION_STATE.
         fence_enabled: the geofence is in force (SYS_STATUS GEOFENCE present and enabled).
         fence_breached: the estimate breaches it (SYS_STATUS GEOFENCE not healthy).
+        origin_lla: the estimator's local origin (lat deg, lon deg, alt m AMSL), the
+            point ``pos_ned_m`` is about (GPS_GLOBAL_ORIGIN); None before it has one.
     """
 
     t_boot_s: float
@@ -212,6 +215,7 @@ class VehicleSnapshot:
     mission_state: MissionState
     fence_enabled: bool = False
     fence_breached: bool = False
+    origin_lla: tuple[float, float, float] | None = None
 
 
 @dataclass(frozen=True, slots=True)
@@ -299,4 +303,8 @@ class Vehicle(Protocol):
 
     def set_gcs_silence(self, silence_s: float | None) -> None:
         """Wall seconds since the last ground-station heartbeat (None: none seen yet)."""
+        ...
+
+    def on_odometry(self, pose: ExternalPose, wall_s: float) -> None:
+        """A companion's pose (ODOMETRY) that arrived at wall time ``wall_s``; ignored unless flying on it."""
         ...
