@@ -77,7 +77,9 @@ def map_text(view: MapView, width_cells: int, height_cells: int) -> Text:
     if view.vehicle_ne_m is not None and all(math.isfinite(v) for v in view.vehicle_ne_m):
         vx, vy = to_dot(view.vehicle_ne_m)
         arrows = "^>v<"  # north, east, south, west
-        arrow = arrows[int(((math.degrees(view.heading_rad) % 360) + 45) // 90) % 4]
+        heading_deg = math.degrees(view.heading_rad)
+        # no heading yet (position before any ATTITUDE, or the followed estimator's went stale): a dot
+        arrow = arrows[int(((heading_deg % 360) + 45) // 90) % 4] if math.isfinite(heading_deg) else "o"
         marker = ("!", "bold yellow on red") if view.fence_breached else (arrow, "bold white on red")
         canvas.text(int(vx // 2), int(vy // 4), *marker)
     out = Text(no_wrap=True)
