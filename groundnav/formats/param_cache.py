@@ -1,9 +1,12 @@
-"""Per-vehicle cache of parameter metadata and values, keyed by the vehicle's UID and firmware version.
+"""Per-vehicle cache of parameter metadata and values, keyed by the vehicle's UID, firmware version
+and metadata CRC.
 
 QGC keeps what it fetched from a vehicle under the vehicle's identity so a reconnect
 need not fetch it again; groundnav does the same for the parameter metadata (the
 FTP transfer) and the last values seen, keyed by AUTOPILOT_VERSION's ``uid`` and
-``flight_sw_version``: a new firmware may change ranges, so it gets a new entry.
+``flight_sw_version``: a new firmware may change ranges, so it gets a new entry; and, when
+the vehicle announces one in COMPONENT_METADATA, the general metadata file's CRC32 (as
+QGC caches by it), so metadata changed under the same firmware is fetched again.
 Cached values are used only when the vehicle's ``_HASH_CHECK`` equals their hash
 (`groundnav.protocol.param_fetch`), so a value changed meanwhile is never shown stale. The cache lives in
 ``$GROUNDNAV_CACHE_DIR``, else ``$XDG_CACHE_HOME/groundnav``, else
@@ -32,11 +35,17 @@ def default_cache_dir() -> Path:
     return Path(base) / "groundnav"
 
 
-def vehicle_key(uid: int, flight_sw_version: int) -> str | None:
-    """The cache key of a vehicle, or None when it reports no UID (then nothing is cached)."""
+def vehicle_key(uid: int, flight_sw_version: int, metadata_crc: int = 0) -> str | None:
+    """The cache key of a vehicle, or None when it reports no UID (then nothing is cached).
+
+    Args:
+        uid, flight_sw_version: from AUTOPILOT_VERSION.
+        metadata_crc: COMPONENT_METADATA's ``file_crc`` (0: not announced, not part of the key).
+    """
     if uid == 0:
         return None
-    return f"{uid & (2**64 - 1):016x}-{flight_sw_version & 0xFFFFFFFF:08x}"
+    crc = f"-{metadata_crc & 0xFFFFFFFF:08x}" if metadata_crc else ""
+    return f"{uid & (2**64 - 1):016x}-{flight_sw_version & 0xFFFFFFFF:08x}{crc}"
 
 
 class ParamCache:

@@ -424,7 +424,8 @@ def fetch_vehicle_params(
     compid: int = 1,
     on_note: Callable[[str], None] | None = None,
 ) -> VehicleParams:
-    """Identity, metadata (from `cache` when it has this vehicle's, else by FTP) and values.
+    """Identity, metadata (from `cache` when it has this vehicle's, else by FTP from where
+    COMPONENT_METADATA points; cached by UID, firmware and that file's CRC) and values.
 
     Args:
         station: anything with ``run(machine, timeout_s)`` (a `groundnav.station.Station`).
@@ -446,12 +447,12 @@ def fetch_vehicle_params(
             on_note(line)
 
     version = station.run(VersionRequest(sysid, compid), timeout_s=10.0)
-    key = vehicle_key(version.uid, version.flight_sw_version)
+    general = station.run(MetadataLocation(sysid, compid), timeout_s=10.0)
+    key = vehicle_key(version.uid, version.flight_sw_version, general.crc)
     metadata = cache.load(key) if cache is not None and key is not None else None
     if metadata is not None:
         note(f"metadata for {len(metadata)} parameters from the cache ({key})")
     else:
-        general = station.run(MetadataLocation(sysid, compid), timeout_s=10.0)
         note(general.text)
         fetched = station.run(MetadataFetch(sysid, compid, general.path), timeout_s=60.0)
         note(fetched.text if fetched.ok else f"no parameter metadata: {fetched.text}")

@@ -2,6 +2,7 @@
 range check before sending, the vehicle's refusal with its reason, the metadata cache."""
 
 import json
+import zlib
 from pathlib import Path
 
 import pytest
@@ -13,9 +14,11 @@ from groundnav.link.tlog import read_tlog
 from tests.groundnav.test_cli_vehicle_sim import simulator
 from vehicle_sim.autopilot.params import PARAMS
 from vehicle_sim.mavlink.identity import UID, flight_sw_version
-from vehicle_sim.mavlink.metadata import parameters_json
+from vehicle_sim.mavlink.metadata import GENERAL_PATH, ftp_files, parameters_json
 
 pytestmark = pytest.mark.e2e
+#: The simulator's cache key: COMPONENT_METADATA announces the CRC32 of the general file as served.
+KEY = vehicle_key(UID, flight_sw_version(), zlib.crc32(ftp_files()[GENERAL_PATH]))
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +57,8 @@ def test_get_json_has_exactly_the_issue_keys_from_the_vehicles_metadata(capsys, 
     assert list(data) == ["name", "value", "type", "default", "min", "max", "units", "description"]
     assert data == {"name": "NAV_ACC_RAD", "value": 3.0, "type": "REAL32", "default": 3.0, "min": 0.05,
                     "max": 200.0, "units": "m", "description": "default acceptance radius (paper: 3 m)"}
-    # the second run takes the metadata from the cache, keyed by the vehicle's UID and firmware
-    assert (tmp_path / "cache" / f"{vehicle_key(UID, flight_sw_version())}.parameters.json").is_file()
+    # the second run takes the metadata from the cache, keyed by the vehicle's UID, firmware and metadata CRC
+    assert (tmp_path / "cache" / f"{KEY}.parameters.json").is_file()
     code, out, err = run(capsys, tmp_path, "param", "get", "NAV_DLL_ACT", "--connect", sim_url)
     assert code == 0 and "from the cache" in err
     assert "(Return to launch)" in out and "[0..3]" in out
@@ -90,7 +93,7 @@ def test_vehicle_refusal_exits_1_with_its_reason(capsys, tmp_path, sim_url):
             entry["min"] = -10.0
     cache = tmp_path / "cache"
     cache.mkdir()
-    (cache / f"{vehicle_key(UID, flight_sw_version())}.parameters.json").write_text(json.dumps(doc))
+    (cache / f"{KEY}.parameters.json").write_text(json.dumps(doc))
     code, out, err = run(capsys, tmp_path, "param", "set", "NAV_ACC_RAD", "-1", "--connect", sim_url)
     assert code == 1, err
     assert "refused: NAV_ACC_RAD: -1.0 outside [0.05, 200.0] m (vehicle kept 3)" in out

@@ -17,7 +17,7 @@ from groundnav.protocol.param_fetch import MetadataFetch, MetadataLocation, Para
 from tests.groundnav.mission_harness import LossyLink
 from vehicle_sim.autopilot.params import PARAMS, ParamStore
 from vehicle_sim.mavlink.ftp import FtpService
-from vehicle_sim.mavlink.metadata import build_component_metadata, ftp_files
+from vehicle_sim.mavlink.metadata import build_component_metadata, ftp_files, parameters_json
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.routing import Sender
 from vehicle_sim.mavlink.statustext import StatusTextService
@@ -158,7 +158,7 @@ class Vehicle:
 
         self.store = ParamStore()
         self.params = Served(ParamService(self.store, StatusTextService()))
-        self.ftp = Served(FtpService(ftp_files()))
+        self.serve(ftp_files())
         self.version = build_autopilot_version
         self.seen: list[str] = []
 
@@ -169,7 +169,14 @@ class Vehicle:
             return self.ftp.on_message(msg, now_s)
         if kind == "COMMAND_LONG" and msg.command == 512 and msg.param1 == 148:
             return [self.version()]
+        if kind == "COMMAND_LONG" and msg.command == 512 and msg.param1 == 397:
+            return [build_component_metadata(self.files, 0)]
         return self.params.on_message(msg, now_s)
+
+    def serve(self, files) -> None:
+        """Serve these metadata files (and announce their CRC)."""
+        self.files = files
+        self.ftp = Served(FtpService(files))
 
     def on_tick(self, now_s):
         return self.params.on_tick(now_s)
@@ -205,6 +212,24 @@ def test_a_reconnect_takes_metadata_and_values_from_the_cache_while_the_hash_mat
     vehicle.seen.clear()
     changed = fetch_vehicle_params(HarnessStation(vehicle), 1, cache)
     assert "PARAM_REQUEST_LIST" in vehicle.seen and changed.values["NAV_ACC_RAD"].value == 7.0
+
+
+def test_metadata_changed_under_the_same_firmware_is_fetched_again_by_its_announced_crc(tmp_path):
+    from dataclasses import replace
+
+    from groundnav.formats.param_cache import ParamCache
+    from groundnav.protocol.param_fetch import fetch_vehicle_params
+    from vehicle_sim.mavlink.metadata import GENERAL_PATH, PARAMETERS_PATH, component_general_json
+
+    vehicle, cache = Vehicle(), ParamCache(tmp_path)
+    assert fetch_vehicle_params(HarnessStation(vehicle), 1, cache, values=False).metadata["NAV_ACC_RAD"].max == 200.0
+    wider = [replace(p, max=500.0) if p.name == "NAV_ACC_RAD" else p for p in PARAMS]  # a new table, same version
+    params_xz = lzma.compress(json.dumps(parameters_json(wider)).encode(), format=lzma.FORMAT_XZ)
+    general_xz = lzma.compress(json.dumps(component_general_json(params_xz)).encode(), format=lzma.FORMAT_XZ)
+    vehicle.serve({GENERAL_PATH: general_xz, PARAMETERS_PATH: params_xz})
+    vehicle.seen.clear()
+    again = fetch_vehicle_params(HarnessStation(vehicle), 1, cache, values=False)
+    assert "FILE_TRANSFER_PROTOCOL" in vehicle.seen and again.metadata["NAV_ACC_RAD"].max == 500.0
 
 
 class MetadataVehicle:
