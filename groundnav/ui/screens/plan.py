@@ -498,7 +498,10 @@ class PlanPane(Vertical):
         self.refresh_view()
 
     def on_data_table_cell_highlighted(self, event: MissionTable.CellHighlighted) -> None:
-        """Keep the range highlight and the column labels following the cursor."""
+        """Keep the range highlight and the column labels following the cursor (of the waypoint table:
+        the fence table's cursor changes neither, and redrawing for it would move it again)."""
+        if event.data_table is not self.table:
+            return
         items = self.editor.items
         command = items[event.coordinate.row].command if 0 <= event.coordinate.row < len(items) else None
         if self.selected_range() != self._shown_range or command != self.table.header_command:

@@ -628,3 +628,20 @@ async def test_fence_edit_commands_address_rows_and_refuse_what_does_not_exist()
         await pilot.pause()
         assert "use fence" in str(plan.query_one("#plan-error").render())
         assert plan.editor.mission.fence.polygons[0] == polygon
+
+
+async def test_moving_the_fence_tables_cursor_does_not_redraw_the_plan():
+    """The waypoint table's highlight handler once took the fence table's events too: every cursor move
+    redrew both tables, which moved the cursor again (57 redraws for three keys)."""
+    app = planner_app()
+    async with app.run_test(size=SIZE) as pilot:
+        plan = app.query_one(PlanPane)
+        await pilot.press("a")
+        app.run_command_line("fence square 100")
+        await pilot.press("f")
+        redraws = []
+        redraw = plan.refresh_view
+        plan.refresh_view = lambda: (redraws.append(1), redraw())
+        await pilot.press("down", "down", "down")
+        await pilot.pause(0.5)
+        assert redraws == [] and plan.fence_table.cursor_ref.text == "P1.4"
