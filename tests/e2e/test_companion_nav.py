@@ -100,7 +100,16 @@ class Station:
                 if m.get_type() == kind and (component is None or m.get_srcComponent() == component)]
 
     def texts(self) -> list[tuple[float, str]]:
-        return [(t, m.text) for t, m in self.of("STATUSTEXT")]
+        """Each STATUSTEXT, its chunks (same ``id``) joined, at the time of its first chunk."""
+        out: list[tuple[float, str]] = []
+        last_id = 0
+        for t, m in self.of("STATUSTEXT"):
+            if m.id and m.id == last_id and m.chunk_seq:
+                out[-1] = (out[-1][0], out[-1][1] + m.text)
+            else:
+                out.append((t, m.text))
+            last_id = m.id
+        return out
 
     def wait_for(self, predicate, timeout_s: float, what: str) -> None:
         deadline = time.monotonic() + timeout_s
@@ -260,7 +269,8 @@ def test_every_waypoint_is_reached_and_killing_the_companion_falls_back_within_h
     reached = {m.seq for _, m in flight.own.of("MISSION_ITEM_REACHED")}
     assert {0, 2, 3} <= reached  # takeoff, 15 m north on the companion's estimate, back on the own one
     t_last_odometry = max(t for t, _ in flight.via.of("ODOMETRY", 191))
-    (t_fallback, text), = [(t, x) for t, x in flight.own.texts() if "lost" in x]
+    # (a loaded machine may stall the companion 0.5 s mid-flight too: that fallback and return are said as well)
+    (t_fallback, text), = [(t, x) for t, x in flight.own.texts() if "lost" in x and t > flight.t_killed]
     assert 0.45 < t_fallback - t_last_odometry < 0.5 + 0.3, text  # 0.5 s timeout, plus a loaded machine's latency
     alts = [m.relative_alt * 1e-3 for t, m in flight.own.of("GLOBAL_POSITION_INT") if t > t_fallback]
     assert alts and min(alts) > 4.0 and max(alts) < 6.0  # it holds its altitude on its own estimate
@@ -302,6 +312,8 @@ def _main() -> int:
     parser.add_argument("--nav", choices=("internal", "external"), default="external")
     parser.add_argument("--timeout", type=float, default=400.0)
     parser.add_argument("--speed", type=float, default=1.0)
+    parser.add_argument("--stop-after", type=int, default=None, metavar="SEQ",
+                        help="stop the companion once mission item SEQ is reached")
     parser.add_argument("--record", type=Path, default=None, metavar="DIR",
                         help="write flight.tlog and the companion's live.csv there, replay the tlog twice")
     args = parser.parse_args()
@@ -310,17 +322,23 @@ def _main() -> int:
     items = load_mission(args.plan).items if args.plan else short_mission()
     if args.record:
         args.record.mkdir(parents=True, exist_ok=True)
-    f = fly(items, nav=args.nav, timeout_s=args.timeout, speed=args.speed, record=args.record)
+    f = fly(items, nav=args.nav, kill_after_seq=args.stop_after, timeout_s=args.timeout, speed=args.speed,
+            record=args.record)  # fmt: skip
     t0 = f.via.of("ODOMETRY", 191)[0][0] + 1.0
     t1 = f.via.of("ODOMETRY", 191)[-1][0]
     horiz, angle = f.agreement(t0, t1)
     reached = sorted({m.seq for _, m in f.own.of("MISSION_ITEM_REACHED")})
     print(f.phases)
+    print("\n".join(text for _, text in f.own.texts() if text.startswith("Nav:")))
     for out in f.outputs:
         print("\n".join(out.splitlines()[-12:]))
     print(f"nav {args.nav}: reached {reached} of {len(items)} items; ODOMETRY {f.odometry_rate_hz(t0, t1):.1f} Hz at"
           f" the GCS over {t1 - t0:.0f} s; horizontal max {horiz.max():.2f} m p95 {np.percentile(horiz, 95):.2f} m;"
           f" attitude max {angle.max():.2f} deg p95 {np.percentile(angle, 95):.2f} deg")
+    if f.t_killed is not None:
+        t_last = max(t for t, _ in f.via.of("ODOMETRY", 191))
+        lost = [t for t, x in f.own.texts() if "lost" in x and t > f.t_killed]
+        print(f"fallback said {lost[0] - t_last:.3f} s after the last ODOMETRY" if lost else "no fallback said")
     if args.record:
         _compare_replays(args.record)
     return 0
