@@ -35,6 +35,7 @@ from vehicle_sim.control.gains import ControlGains
 from vehicle_sim.control.guidance import GoalKind, Guidance
 from vehicle_sim.control.vehicle import VehicleModel
 from vehicle_sim.nav.config import NavConfig
+from vehicle_sim.nav.health import FAULT_NONFINITE_RESET
 from vehicle_sim.nav.solution import NavSolution
 from vehicle_sim.samples import BatterySample, GpsSample, ImuSample, Sample
 
@@ -219,7 +220,7 @@ class FlightComputer:
 
     def _estimator_ok(self) -> bool:
         flags = getattr(self.estimator, "fault_flags", 0)
-        return not flags & 1  # FAULT_NONFINITE_RESET: the filter had to be restarted
+        return not flags & FAULT_NONFINITE_RESET  # the filter had to be restarted
 
     def _control_tick(self, imu: ImuSample) -> None:
         self.last_imu = imu
