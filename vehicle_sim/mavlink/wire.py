@@ -1,4 +1,7 @@
-"""MAVLink 2 framing for the vehicle: the only vehicle_sim module that imports pymavlink.
+"""MAVLink 2 framing for the vehicle: the only vehicle_sim module that frames with pymavlink.
+
+(``nav/health.py`` reads the ESTIMATOR_STATUS_FLAGS values from the same dialect module,
+the estimator's verdict being defined in those bits; it frames nothing.)
 
 The dialect module is chosen here explicitly (``pymavlink.dialects.v20.common``,
 with the project's additions such as COMPONENT_METADATA registered by ``mavlink_dialect``),
