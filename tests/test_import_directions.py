@@ -43,11 +43,11 @@ ALLOWED: dict[str, dict[str, set[str]]] = {
         "nav": set(),
         "control": {"nav"},
         "autopilot": {"nav", "control"},
-        # the vehicle's MAVLink endpoint speaks to the autopilot's types, never to the runner
-        "mavlink": {"autopilot"},
+        # the vehicle's MAVLink endpoint speaks the autopilot's and the filter's types, never the runner's
+        "mavlink": {"autopilot", "nav"},
         # composition: the closed loop and what runs it
         "simulate": {"world", "scenario", "nav", "control", "autopilot"},
-        "flight_vehicle": {"simulate", "autopilot", "mavlink"},
+        "flight_vehicle": {"simulate", "nav", "autopilot", "mavlink"},
         "warmup": {"simulate"},
         "signing_options": {"mavlink"},
         "run": {"simulate", "scenario", "autopilot", "mavlink", "flight_vehicle", "profile_option",
@@ -56,7 +56,7 @@ ALLOWED: dict[str, dict[str, set[str]]] = {
         "replay": {"nav"},
         "companion": {"nav", "mavlink", "replay"},
         "evaluation": {"simulate", "world", "scenario", "nav", "autopilot", "replay", "profile_option"},
-        "campaign": {"evaluation", "scenario", "world"},
+        "campaign": {"evaluation", "simulate", "scenario", "world"},
         "cli": set(),
         # the benchmarks measure everything and are imported by nothing
         "bench": {"world", "scenario", "nav", "control", "autopilot", "mavlink", "simulate",
