@@ -7,7 +7,9 @@ of its own product it may import (module-level or inside a function, both count)
 the navigation filter never sees the world, the controllers, the autopilot, the MAVLink
 endpoint, the simulation runner or the evaluation; no product module imports a bench;
 the vehicle and the ground station never import each other; `bench_harness` (the
-harness both benches share) is imported by the two bench packages only.
+harness both benches share) is imported by the two bench packages only; `mavlink_dialect`
+(the wire definition both speak) by each product's one MAVLink adapter only
+(`vehicle_sim.mavlink`, `groundnav.link`), and it imports neither product.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 PRODUCTS = ("vehicle_sim", "groundnav")
 HARNESS = "bench_harness"
+DIALECT = "mavlink_dialect"
 
 #: Leaf modules any unit of the product may use.
 BASE = {
@@ -40,11 +43,11 @@ ALLOWED: dict[str, dict[str, set[str]]] = {
         "nav": set(),
         "control": {"nav"},
         "autopilot": {"nav", "control"},
-        # the vehicle's MAVLink endpoint speaks to the autopilot's types, never to the runner
-        "mavlink": {"autopilot"},
+        # the vehicle's MAVLink endpoint speaks the autopilot's and the filter's types, never the runner's
+        "mavlink": {"autopilot", "nav"},
         # composition: the closed loop and what runs it
         "simulate": {"world", "scenario", "nav", "control", "autopilot"},
-        "flight_vehicle": {"simulate", "autopilot", "mavlink"},
+        "flight_vehicle": {"simulate", "nav", "autopilot", "mavlink"},
         "warmup": {"simulate"},
         "signing_options": {"mavlink"},
         "run": {"simulate", "scenario", "autopilot", "mavlink", "flight_vehicle", "profile_option",
@@ -53,7 +56,7 @@ ALLOWED: dict[str, dict[str, set[str]]] = {
         "replay": {"nav"},
         "companion": {"nav", "mavlink", "replay"},
         "evaluation": {"simulate", "world", "scenario", "nav", "autopilot", "replay", "profile_option"},
-        "campaign": {"evaluation", "scenario", "world"},
+        "campaign": {"evaluation", "simulate", "scenario", "world"},
         "cli": set(),
         # the benchmarks measure everything and are imported by nothing
         "bench": {"world", "scenario", "nav", "control", "autopilot", "mavlink", "simulate",
@@ -76,6 +79,8 @@ ALLOWED: dict[str, dict[str, set[str]]] = {
 }
 #: Units that may import `bench_harness`.
 HARNESS_USERS = {("vehicle_sim", "bench"), ("groundnav", "bench")}
+#: Units that may import `mavlink_dialect`: the one MAVLink adapter of each product.
+DIALECT_USERS = {("vehicle_sim", "mavlink"), ("groundnav", "link")}
 
 
 def product_sources(root: Path = ROOT) -> list[tuple[str, str]]:
@@ -91,8 +96,8 @@ def product_sources(root: Path = ROOT) -> list[tuple[str, str]]:
 def _unit(dotted: str) -> tuple[str, str] | None:
     """``vehicle_sim.nav.ins`` -> ("vehicle_sim", "nav"); None outside the products and the harness."""
     parts = dotted.split(".")
-    if parts[0] == HARNESS:
-        return (HARNESS, "")
+    if parts[0] in (HARNESS, DIALECT):
+        return (parts[0], "")
     if parts[0] not in PRODUCTS:
         return None
     return (parts[0], parts[1] if len(parts) > 1 else "__init__")
@@ -138,6 +143,9 @@ def violations(sources: Iterable[tuple[str, str]]) -> list[str]:
             if target[0] == HARNESS:
                 if (product, unit) not in HARNESS_USERS:
                     found.append(f"{module} imports {name}: only the bench packages use the bench harness")
+            elif target[0] == DIALECT:
+                if (product, unit) not in DIALECT_USERS:
+                    found.append(f"{module} imports {name}: only vehicle_sim.mavlink and groundnav.link use the dialect")
             elif target[0] != product:
                 found.append(f"{module} imports {name}: the vehicle and the ground station never import each other")
             elif target[1] not in allowed:
@@ -164,9 +172,16 @@ def test_a_forbidden_import_is_caught():
         ("vehicle_sim.world.spy", "from vehicle_sim.bench import world\n", "vehicle_sim.world may not import bench"),
         ("groundnav.link.spy", "from vehicle_sim.mavlink import wire\n", "never import each other"),
         ("groundnav.ui.spy", "import bench_harness\n", "only the bench packages"),
+        ("groundnav.protocol.spy", "from mavlink_dialect import common\n", "use the dialect"),
         ("vehicle_sim.newpart", "x = 1\n", "vehicle_sim.newpart is not in ALLOWED"),
     ]
     real = product_sources()
     for module, source, why in bad:
         found = violations([*real, (module, source)])
         assert len(found) == 1 and why in found[0], (module, found)
+
+
+def test_the_dialect_imports_neither_product():
+    for path in sorted((ROOT / DIALECT).glob("*.py")):
+        names = _imported(f"{DIALECT}.{path.stem}", path.read_text(encoding="utf-8"))
+        assert not [n for n in names if n.split(".")[0] in PRODUCTS], path

@@ -5,7 +5,10 @@ and the vehicle's per-source NAMED_VALUE_FLOAT ``<source>_tr`` values sets the
 grade (green < 0.5, amber 0.5 to < 1, red >= 1, thresholds in `HealthConfig`);
 red also when a required solution flag is missing or GPS_GLITCH / ACCEL_ERROR is
 set. Each problem becomes a plain-language `Finding` ("GPS position rejected:
-test ratio 1.8"). SYS_STATUS and VIBRATION are graded the same way.
+test ratio 1.8"). SYS_STATUS and VIBRATION are graded the same way. When a vehicle
+carries several estimators (autopilot and companion, ``model/estimates.py``), the one
+the user follows is graded and each other is compared with the autopilot's: a
+difference beyond `HealthConfig`'s ``estimator_disagree_*`` is a finding.
 """
 
 from __future__ import annotations
@@ -16,7 +19,10 @@ from dataclasses import dataclass
 from enum import Enum
 from types import MappingProxyType
 
+from pymavlink.dialects.v20 import common as _dialect
+
 from groundnav.config import HealthConfig
+from groundnav.model.estimates import MAV_COMP_ID_AUTOPILOT1, EstimateDifference, EstimateState, difference
 from groundnav.model.telemetry import EstimatorState, SensorStatus, VehicleSnapshot, VibrationState
 
 
@@ -74,48 +80,53 @@ class HealthReport:
         }
 
 
+_NO_FINDINGS = HealthReport(Grade.GREEN, MappingProxyType({}), ())
+
+
 @dataclass(frozen=True)
 class VehicleHealth:
-    """All three gradings of one vehicle and their worst."""
+    """All gradings of one vehicle and their worst.
+
+    Attributes:
+        estimator: the followed estimator's. sensors, vibration: the vehicle's.
+        agreement: the estimators' agreement (findings when two disagree or one goes stale).
+        differences: each estimator other than the autopilot's against it.
+    """
 
     estimator: HealthReport
     sensors: HealthReport
     vibration: HealthReport
+    agreement: HealthReport = _NO_FINDINGS
+    differences: tuple[EstimateDifference, ...] = ()
 
     @property
     def grade(self) -> Grade:
-        """The worst of the three."""
-        return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade)
+        """The worst of them."""
+        return worst(self.estimator.grade, self.sensors.grade, self.vibration.grade, self.agreement.grade)
 
 
-# ESTIMATOR_STATUS_FLAGS
-ATTITUDE = 1
-VELOCITY_HORIZ = 2
-VELOCITY_VERT = 4
-POS_HORIZ_REL = 8
-POS_HORIZ_ABS = 16
-POS_VERT_ABS = 32
-POS_VERT_AGL = 64
-CONST_POS_MODE = 128
-PRED_POS_HORIZ_REL = 256
-PRED_POS_HORIZ_ABS = 512
-GPS_GLITCH = 1024
-ACCEL_ERROR = 2048
+# ESTIMATOR_STATUS_FLAGS bits the grading tests, from the dialect.
+ATTITUDE = _dialect.ESTIMATOR_ATTITUDE
+VELOCITY_HORIZ = _dialect.ESTIMATOR_VELOCITY_HORIZ
+VELOCITY_VERT = _dialect.ESTIMATOR_VELOCITY_VERT
+POS_HORIZ_ABS = _dialect.ESTIMATOR_POS_HORIZ_ABS
+POS_VERT_ABS = _dialect.ESTIMATOR_POS_VERT_ABS
+CONST_POS_MODE = _dialect.ESTIMATOR_CONST_POS_MODE
+GPS_GLITCH = _dialect.ESTIMATOR_GPS_GLITCH
+ACCEL_ERROR = _dialect.ESTIMATOR_ACCEL_ERROR
 
-#: (bit, plain-language meaning when set), in bit order.
-ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = (
-    (ATTITUDE, "attitude valid"),
-    (VELOCITY_HORIZ, "horizontal velocity valid"),
-    (VELOCITY_VERT, "vertical velocity valid"),
-    (POS_HORIZ_REL, "relative horizontal position valid"),
-    (POS_HORIZ_ABS, "absolute horizontal position valid"),
-    (POS_VERT_ABS, "absolute height valid"),
-    (POS_VERT_AGL, "height above ground valid"),
-    (CONST_POS_MODE, "constant-position mode (no horizontal aiding)"),
-    (PRED_POS_HORIZ_REL, "predicted relative position good for takeoff"),
-    (PRED_POS_HORIZ_ABS, "predicted absolute position good for takeoff"),
-    (GPS_GLITCH, "GPS glitch"),
-    (ACCEL_ERROR, "accelerometer error"),
+
+def _flag_meaning(description: str) -> str:
+    """The dialect's "True if the attitude estimate is good" as "attitude estimate is good"."""
+    text = " ".join(description.split()).removeprefix("True if ").removeprefix("the ")
+    return text.rstrip(".")
+
+
+#: (bit, plain-language meaning when set), in bit order, generated from the dialect's enum.
+ESTIMATOR_FLAG_NAMES: tuple[tuple[int, str], ...] = tuple(
+    (bit, _flag_meaning(entry.description))
+    for bit, entry in sorted(_dialect.enums["ESTIMATOR_STATUS_FLAGS"].items())
+    if not entry.name.endswith("_ENUM_END")
 )
 
 _GPS_FIX_3D = 3
@@ -130,20 +141,25 @@ _RATIO_LABELS = {
     "hagl_ratio": "Height above ground",
     "tas_ratio": "Airspeed",
 }
-_SOURCE_LABELS = {
-    "gps": "GPS",
+#: The per-source NAMED_VALUE_FLOATs are ``<source><suffix>``: test ratio, innovation, innovation variance.
+NAMED_SUFFIXES = (NAMED_RATIO_SUFFIX, "_inn", "_ivar")
+#: The sources vehicle-sim sends (its ``nav/health.py`` SOURCES: the wire contract, held by a test) and
+#: their plain labels; then names other vehicles use for the same sources, and ``acc``, what
+#: vehicle-sim called the accelerometer before it had one vocabulary.
+SOURCE_LABELS = {
     "gps_p": "GPS position",
     "gps_v": "GPS velocity",
+    "mag": "Magnetometer",
+    "baro": "Baro height",
+    "flow": "Optical flow",
+    "accel": "Accelerometer tilt",
+    "hagl": "Height above ground",
+    "acc": "Accelerometer tilt",
+    "gps": "GPS",
     "gps_pos": "GPS position",
     "gps_vel": "GPS velocity",
-    "baro": "Baro height",
     "baro_h": "Baro height",
-    "mag": "Magnetometer",
-    "flow": "Optical flow",
-    "acc": "Accelerometer tilt",
-    "accel": "Accelerometer tilt",
     "rng": "Range finder",
-    "hagl": "Height above ground",
 }
 
 #: MAV_SYS_STATUS_SENSOR bits: (bit, label, grade when unhealthy).
@@ -187,13 +203,23 @@ def describe_flags(flags: int) -> list[str]:
     return [text for bit, text in ESTIMATOR_FLAG_NAMES if flags & bit]
 
 
-def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
-    """Grade one test ratio: green below amber, red at or above red (NaN counts as red)."""
-    if ratio >= config.ratio_red or ratio != ratio:
+def threshold_grade(value: float, amber: float, red: float) -> Grade:
+    """The one grading rule: green below `amber`, amber below `red`, red at or above it (NaN is red)."""
+    if value >= red or value != value:
         return Grade.RED
-    if ratio >= config.ratio_amber:
+    if value >= amber:
         return Grade.AMBER
     return Grade.GREEN
+
+
+def ratio_grade(ratio: float, config: HealthConfig) -> Grade:
+    """Grade one test ratio against ``HealthConfig.ratio_amber`` / ``ratio_red``."""
+    return threshold_grade(ratio, config.ratio_amber, config.ratio_red)
+
+
+def vibration_grade(level_mps2: float, config: HealthConfig) -> Grade:
+    """Grade one axis's vibration level against ``HealthConfig.vibration_amber_mps2`` / ``vibration_red_mps2``."""
+    return threshold_grade(level_mps2, config.vibration_amber_mps2, config.vibration_red_mps2)
 
 
 @dataclass(frozen=True)
@@ -244,7 +270,7 @@ def ratio_label(name: str) -> str:
     if name in _RATIO_LABELS:
         return _RATIO_LABELS[name]
     source = name.removesuffix(NAMED_RATIO_SUFFIX)
-    return _SOURCE_LABELS.get(source, source.replace("_", " ").upper())
+    return SOURCE_LABELS.get(source, source.replace("_", " ").upper())
 
 
 def grade_estimator(
@@ -333,9 +359,10 @@ def grade_vibration(vibration: VibrationState | None, config: HealthConfig) -> H
         return _report({}, [])
     findings = []
     for axis, level in zip("xyz", vibration.vibration_mps2):
-        if level >= config.vibration_red_mps2:
+        grade = vibration_grade(level, config)
+        if grade is Grade.RED:
             findings.append(Finding(Grade.RED, "VIBRATION", f"Vibration very high on {axis}: {level:.0f} m/s²"))
-        elif level >= config.vibration_amber_mps2:
+        elif grade is Grade.AMBER:
             findings.append(Finding(Grade.AMBER, "VIBRATION", f"Vibration high on {axis}: {level:.0f} m/s²"))
     for index, clips in enumerate(vibration.clipping):
         if clips > 0:
@@ -343,14 +370,52 @@ def grade_vibration(vibration: VibrationState | None, config: HealthConfig) -> H
     return _report({}, findings)
 
 
-def grade_vehicle(snapshot: VehicleSnapshot, config: HealthConfig) -> VehicleHealth:
-    """All gradings of a telemetry snapshot."""
+def grade_vehicle(snapshot: VehicleSnapshot, config: HealthConfig, component: int | None = None) -> VehicleHealth:
+    """All gradings of a telemetry snapshot; the estimator graded is `component`'s (the autopilot's when None)."""
     fix = None if snapshot.gps is None else snapshot.gps.fix_type
+    chosen = None if component is None else snapshot.estimate(component)
+    status, named = (snapshot.estimator, snapshot.named_values) if chosen is None else (chosen.status, chosen.named_values)
+    differences = estimate_differences(snapshot.estimates, snapshot.t_s, config)
     return VehicleHealth(
-        estimator=grade_estimator(snapshot.estimator, snapshot.named_values, snapshot.t_s, fix, config),
+        estimator=grade_estimator(status, named, snapshot.t_s, fix, config),  # type: ignore[arg-type]
         sensors=grade_sensors(snapshot.sensors),
         vibration=grade_vibration(snapshot.vibration, config),
+        agreement=grade_agreement(differences, chosen, snapshot.t_s, config),
+        differences=differences,
     )
+
+
+def estimate_differences(
+    estimates: tuple[EstimateState, ...], now_s: float, config: HealthConfig
+) -> tuple[EstimateDifference, ...]:
+    """Each estimator against the autopilot's (the first heard when there is no autopilot estimate)."""
+    if len(estimates) < 2:
+        return ()
+    ref = next((e for e in estimates if e.component == MAV_COMP_ID_AUTOPILOT1), estimates[0])
+    return tuple(difference(e, ref, now_s, config.estimator_stale_s) for e in estimates if e is not ref)
+
+
+def grade_agreement(
+    differences: tuple[EstimateDifference, ...], chosen: EstimateState | None, now_s: float, config: HealthConfig
+) -> HealthReport:
+    """Findings for two estimators further apart than the thresholds, and for a followed estimate gone stale."""
+    findings = []
+    for d in differences:
+        for value, limit, unit, how in (
+            (d.horizontal_m, config.estimator_disagree_horiz_m, "m", "horizontally"),
+            (d.vertical_m, config.estimator_disagree_vert_m, "m", "vertically"),
+            (d.attitude_deg, config.estimator_disagree_deg, "°", "in attitude"),
+        ):
+            if math.isfinite(value) and value > limit:
+                findings.append(Finding(Grade.AMBER, f"estimate:{d.component}",
+                                        f"The {d.name} and autopilot estimates disagree {how}: {value:.1f} {unit} (> {limit:g} {unit})"))  # fmt: skip
+    if chosen is not None:
+        times = [t for t in (chosen.attitude_t_s, chosen.position_t_s) if t is not None]
+        age_s = now_s - max(times) if times else math.inf
+        if age_s > config.estimator_stale_s:
+            when = f"last received {age_s:.0f} s ago" if times else "no attitude or position received"
+            findings.append(Finding(Grade.AMBER, f"estimate:{chosen.component}", f"The {chosen.name} estimate is stale: {when}"))
+    return _report({}, findings)
 
 
 def _report(ratios: dict[str, float], findings: list[Finding]) -> HealthReport:

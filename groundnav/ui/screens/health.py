@@ -18,10 +18,6 @@ from groundnav.ui.views import HealthView
 from groundnav.ui.widgets.health_bars import GRADE_COLOUR, HealthBars
 from groundnav.ui.widgets.history_plot import HistoryPlot
 
-#: Vibration levels, m/s^2: green below the first, amber below the second, red above (Mission Planner).
-VIBE_AMBER_MPS2 = 30.0
-VIBE_RED_MPS2 = 60.0
-
 
 def group_innovations(series: tuple[tuple[str, tuple[float, ...]], ...]) -> dict[str, tuple[tuple[str, tuple[float, ...]], ...]]:
     """Group innovation series by aiding source, the name's first word (``gps_p_inn`` -> ``gps``)."""
@@ -29,6 +25,10 @@ def group_innovations(series: tuple[tuple[str, tuple[float, ...]], ...]) -> dict
     for name, samples in series:
         groups.setdefault(name.split("_", 1)[0], []).append((name, samples))
     return {k: tuple(v) for k, v in groups.items()}
+
+
+def _figure(value: float, unit: str) -> str:
+    return f"{value:.1f} {unit}" if math.isfinite(value) else "-"
 
 
 def status_text(h: HealthView) -> Text:
@@ -39,6 +39,15 @@ def status_text(h: HealthView) -> Text:
         out.append(h.grade.upper(), f"bold {GRADE_COLOUR[h.grade]}")
     else:
         out.append("no grade yet", "dim")
+    if h.estimators:
+        out.append("\nEstimators", "bold")
+        out.append("  (difference from the autopilot's)", "dim")
+        for e in h.estimators:
+            out.append(f"\n {'>' if e.followed else ' '} {e.name} ({e.component}) ", "bold" if e.followed else "")
+            out.append(e.grade.upper(), GRADE_COLOUR.get(e.grade, GRADE_COLOUR["unknown"]))
+            if e.component != 1:
+                out.append(f"  horiz {_figure(e.horizontal_m, 'm')}  vert {_figure(e.vertical_m, 'm')}"
+                           f"  att {_figure(e.attitude_deg, '°')}")
     out.append("\nFlags: ", "bold")
     out.append(", ".join(h.flags) if h.flags else "none reported", "" if h.flags else "dim")
     out.append("\nFindings:", "bold")
@@ -56,8 +65,8 @@ def status_text(h: HealthView) -> Text:
         out.append(f"\n  {s.name:<24}")
         out.append(state, style)
     out.append("\nVibration: ", "bold")
-    for axis, v in zip("xyz", h.vibration_mps2):
-        style = "grey50" if not math.isfinite(v) else ("green" if v < VIBE_AMBER_MPS2 else "yellow" if v < VIBE_RED_MPS2 else "red")
+    for axis, v, grade in zip("xyz", h.vibration_mps2, h.vibration_grades):
+        style = GRADE_COLOUR.get(grade, GRADE_COLOUR["unknown"])
         out.append(f"{axis} {v:5.1f} " if math.isfinite(v) else f"{axis}   -  ", style)
     out.append("m/s2  clipping ")
     out.append(" ".join(str(c) for c in h.clipping), "red" if any(h.clipping) else "")

@@ -54,15 +54,18 @@ def _fields(v: StatusView, short: bool, sign: bool = True) -> list[tuple[str, st
     signed = (v.signing, "green" if v.signing == "signed" else "bold yellow")
     signing = [signed] if v.link_state == LINK_OK and sign else []
     which = [(f"SYS {v.sysid}" + ("" if short else f" of {v.vehicles}"), "bold cyan")] if v.vehicles > 1 else []
+    breach = [("FENCE BREACH", "bold white on red")] if v.fence_breached else []
     return [
         *which,
         link,
+        *breach,
         *signing,
         (v.mode, "bold"),
         ("ARMED", "bold red") if v.armed else ("disarmed", "green"),
         (gps, "green" if v.gps_fix_type >= 3 else "yellow"),
         (bat, "red" if low else ""),
-        (f"EST {v.estimator_grade}", GRADE_STYLE.get(v.estimator_grade, "dim")),
+        (" ".join(("EST", *([v.estimator_source] if v.estimator_source else []), v.estimator_grade)),
+         GRADE_STYLE.get(v.estimator_grade, "dim")),
         (wp, ""),
         (format_flight_time(v.flight_time_s), ""),
     ]
