@@ -112,8 +112,9 @@ def test_accelerometer_clips_at_16_g_before_the_average():
     """A violent shake: the raw sensor saturates at +-16 g, so no average can exceed it, and the mean shifts."""
     cfg = WorldConfig.for_profile("realistic")
     # The fundamental alone and no DLPF: the harmonic and the smoothing keep the 250 Hz averages inside the rails.
-    shaky = dataclasses.replace(cfg, imu=dataclasses.replace(cfg.imu, vibration_accel_mps2=120.0, gyro_dlpf_hz=0.0,
-                                                             accel_dlpf_hz=0.0, vibration_harmonic_ratio=0.0))  # fmt: skip
+    raw = dataclasses.replace(cfg.imu, vibration_accel_mps2=120.0, gyro_dlpf_hz=0.0, accel_dlpf_hz=0.0,
+                              vibration_harmonic_ratio=0.0)  # fmt: skip
+    shaky = dataclasses.replace(cfg, imu=raw)
     a = _hover_imu(_aloft(shaky), 1.0)
     assert np.abs(a[:, :3]).max() <= 16 * G + 1e-9
     assert np.abs(a[:, 2]).max() > 12 * G  # it does reach the rails
