@@ -146,3 +146,9 @@ def test_a_scenario_anomaly_shows_in_the_magnetometer_where_the_vehicle_is():
 
     d_here, d_far = mean_mag(here) - mean_mag(Scenario()), mean_mag(far) - mean_mag(Scenario())
     assert d_here[0] == pytest.approx(0.04, abs=0.004) and np.linalg.norm(d_far) < 1e-6
+
+
+def test_a_dlpf_runs_at_the_physics_rate_or_the_config_says_why():
+    with pytest.raises(ConfigError, match="imu.internal_rate_hz"):
+        WorldConfig(physics_rate_hz=500.0, imu=ImuConfig(gyro_dlpf_hz=100.0))
+    assert WorldConfig(physics_rate_hz=500.0, imu=ImuConfig(gyro_dlpf_hz=100.0, internal_rate_hz=500.0)).imu.dlpf
