@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from types import MappingProxyType
 
 import numpy as np
@@ -69,6 +70,17 @@ def test_varying_errors_give_their_rms():
     assert m.yaw_rmse_deg == pytest.approx(np.sqrt(2.0), rel=0.02)
     assert m.hpos_rmse_m == pytest.approx(3.0 / np.sqrt(2.0), rel=0.02)
     assert m.tilt_rmse_deg < 0.05
+
+
+def test_a_placeholder_yaw_before_the_heading_is_known_is_not_scored_but_its_tilt_is():
+    roll, pitch, yaw, pos, vel = motion()
+    q_ref = euler_to_q_wxyz(roll, pitch, yaw)
+    known = T >= 20.0  # a tilt-only alignment: yaw 0 until the heading from GPS velocity at 20 s
+    q = euler_to_q_wxyz(roll + np.radians(1.0), pitch, np.where(known, yaw, 0.0))
+    r = dataclasses.replace(result(q, pos, vel), heading_known=known)
+    m = compare(r, onboard(q_ref, pos, vel))
+    assert m.yaw_rmse_deg < 0.3 and m.tilt_rmse_deg == pytest.approx(1.0, abs=0.05)
+    assert compare(result(q, pos, vel), onboard(q_ref, pos, vel)).yaw_rmse_deg > 30.0  # scored, it would dominate
 
 
 def test_rows_without_an_estimate_are_left_out_and_no_overlap_is_nan():

@@ -64,3 +64,15 @@ def test_a_window_of_the_main_flight_replays_aligned_against_the_ekf(tmp_path, c
     s = json.loads((tmp_path / "m.json").read_text())
     assert s["reference"] == "EKF1 (EKF)" and s["aligned_at_s"] is not None
     assert s["tilt_rmse_deg"] < 2.0 and s["gps_delay_ms"] == 220.0
+
+
+def test_a_flight_with_a_stuck_compass_aligns_tilt_only_and_takes_its_heading_from_gps_velocity(tmp_path, capsys):
+    # 20150331_83: its compass logs its offsets only; before this it exited 1 (no filter aligned)
+    code = run_cli(flight("arducopter_pxf_20150331_83.BIN"), "--estimator", "ekf", "--to", "35",
+                   "--json", tmp_path / "m.json")
+    out, err = capsys.readouterr()
+    assert code == 0 and "Traceback" not in out + err
+    s = json.loads((tmp_path / "m.json").read_text())
+    assert s["aligned_at_s"] is not None and s["heading_at_s"] is not None
+    assert s["heading_at_s"] > s["aligned_at_s"]  # tilt first, the heading in flight
+    assert s["fused"]["gps_p"] > 0 and s["yaw_rmse_deg"] is not None

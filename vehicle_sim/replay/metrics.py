@@ -106,12 +106,15 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x))) if x.size else float("nan")
 
 
-def attitude_rmse(t_s: np.ndarray, q_wxyz: np.ndarray, onboard: OnboardEstimate) -> tuple[float, float, float, int]:
+def attitude_rmse(t_s: np.ndarray, q_wxyz: np.ndarray, onboard: OnboardEstimate,
+                  heading_known: np.ndarray | None = None) -> tuple[float, float, float, int]:
     """Tilt and yaw (constant offset removed) RMSE of an attitude history against the onboard one.
 
     Args:
         t_s: row times, s, (N,). q_wxyz: attitudes, (N, 4); NaN rows are skipped.
         onboard: the reference.
+        heading_known: rows whose yaw is an estimate (N,) (a tilt-only alignment's placeholder
+            yaw is not scored); None: every row with an attitude.
 
     Returns:
         (tilt_deg, yaw_deg, yaw_offset_deg, rows compared); NaN when none overlap.
@@ -119,7 +122,8 @@ def attitude_rmse(t_s: np.ndarray, q_wxyz: np.ndarray, onboard: OnboardEstimate)
     q_ref = interp_quaternions(t_s, onboard.t_s, onboard.q_wxyz)
     att = np.all(np.isfinite(q_wxyz), axis=1) & np.all(np.isfinite(q_ref), axis=1)
     tilt = tilt_error_rad(q_wxyz[att], q_ref[att])
-    dyaw = _wrap(yaw_rad(q_wxyz[att]) - yaw_rad(q_ref[att]))
+    hdg = att if heading_known is None else att & heading_known
+    dyaw = _wrap(yaw_rad(q_wxyz[hdg]) - yaw_rad(q_ref[hdg]))
     offset = float(np.arctan2(np.mean(np.sin(dyaw)), np.mean(np.cos(dyaw)))) if dyaw.size else np.nan
     yaw_resid = _wrap(dyaw - offset)
     return (float(np.degrees(_rms(tilt**2))), float(np.degrees(_rms(yaw_resid**2))),
@@ -137,7 +141,7 @@ def compare(result: ReplayResult, onboard: OnboardEstimate) -> Comparison:
         The metrics; NaN (and count 0) for any part the two do not share.
     """
     t = result.t_s
-    tilt_deg, yaw_deg, offset_deg, n_att = attitude_rmse(t, result.q_wxyz, onboard)
+    tilt_deg, yaw_deg, offset_deg, n_att = attitude_rmse(t, result.q_wxyz, onboard, result.heading_known)
     p_ref = interp_columns(t, onboard.t_s, onboard.pos_ned_m, _MAX_GAP_S)
     v_ref = interp_columns(t, onboard.t_s, onboard.vel_ned_mps, _MAX_GAP_S)
 

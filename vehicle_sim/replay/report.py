@@ -78,7 +78,9 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison,
     yaw_offset_deg, onboard, gps_delay_ms, gps_delay_source, realtime_factor,
     refused, resets, restarts (fresh filters after holes in the IMU data),
     aligned_at_s (when the filter aligned, s from the
-    log's first IMU sample; null if it never did), aligned_fraction (of the
+    log's first IMU sample; null if it never did), heading_at_s (when its yaw became an
+    estimate: the alignment, or after a tilt-only one the heading from GPS velocity; the
+    yaw figures are over the rows from then on), aligned_fraction (of the
     rows, those with an attitude: the figures are over these), reference (the onboard
     estimator compared with), second_opinion (attitude against another onboard
     estimate, ArduPilot's DCM, or null), profile (the noise profile run, why,
@@ -113,6 +115,7 @@ def summary(log: LogData, result: ReplayResult, comparison: Comparison,
         "resets": result.resets,
         "restarts": result.restarts,
         "aligned_at_s": _number(aligned_at_s(log, result)),
+        "heading_at_s": _number(heading_at_s(log, result)),
         "aligned_fraction": _number(float(np.mean(np.all(np.isfinite(result.q_wxyz), axis=1)))
                                     if result.t_s.size else 0.0),
         "reference": log.onboard.reference or None,
@@ -146,6 +149,14 @@ def _baseline(log: LogData, result: ReplayResult, baseline: Baseline | None) -> 
 def aligned_at_s(log: LogData, result: ReplayResult) -> float | None:
     """When the filter first had an attitude, s from the log's first IMU sample; None if never."""
     rows = np.flatnonzero(np.all(np.isfinite(result.q_wxyz), axis=1))
+    return float(result.t_s[rows[0]] - log.imu_span_s[0]) if rows.size else None
+
+
+def heading_at_s(log: LogData, result: ReplayResult) -> float | None:
+    """When the filter's yaw first was an estimate, s from the log's first IMU sample; None if never."""
+    if result.heading_known is None:
+        return aligned_at_s(log, result)
+    rows = np.flatnonzero(result.heading_known & np.all(np.isfinite(result.q_wxyz), axis=1))
     return float(result.t_s[rows[0]] - log.imu_span_s[0]) if rows.size else None
 
 

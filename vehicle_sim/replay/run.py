@@ -78,6 +78,9 @@ class ReplayResult:
             (`logdata.RESTART_AFTER_GAP_S`); positions stay about the first origin.
         position_aided: False when nothing could aid position (attitude-only run).
         wall_s: wall-clock time spent in the estimator, s.
+        heading_known: per row, the yaw is an estimate (False before alignment and, after a
+            tilt-only alignment without a compass, until the heading from GPS velocity), shape
+            (N,); None: wherever there is an attitude.
     """
 
     estimator: str
@@ -100,6 +103,7 @@ class ReplayResult:
     restarts: int
     position_aided: bool
     wall_s: float
+    heading_known: np.ndarray | None = None
 
     @property
     def duration_s(self) -> float:
@@ -340,6 +344,7 @@ class _Recorder:
         self.valid = np.zeros((n, len(VALID_FLAGS)), dtype=bool)
         self.acc = np.full((n, 2), np.nan)
         self.aligned = np.zeros(n, dtype=bool)
+        self.heading = np.zeros(n, dtype=bool)
 
     def row(self, est, pos_offset_m: np.ndarray) -> None:
         """Record the estimate after the IMU sample of row `i`; its origin is `pos_offset_m` from the first."""
@@ -349,6 +354,7 @@ class _Recorder:
         if f is None:  # not aligned yet
             self._pending.append(None)
         else:
+            self.heading[i] = not est.awaiting_heading
             aid = est.aid
             self._pending.append((
                 f.x.copy(), est.pos_variances_m2(), est.t_s, est.fault_flags, aid["gps_p"].t_last_fuse_s,
@@ -400,5 +406,5 @@ class _Recorder:
             vel = np.full_like(vel, np.nan)
         return {
             "t_s": self.t, "q_wxyz": self.q, "pos_ned_m": pos, "vel_ned_mps": vel,
-            "flags": flags, "valid": self.valid, "accuracy_m": self.acc,
+            "flags": flags, "valid": self.valid, "accuracy_m": self.acc, "heading_known": self.heading,
         }
