@@ -111,7 +111,9 @@ class Estimator:
         self.aid: dict[str, AidStatus] = {name: never_status(ny) for name, ny in _AID_SIZES.items()}
         self.gps, self.mag, self.baro = GpsAiding(self.aid, c), MagAiding(self.aid, c), BaroAiding(self.aid, c)
         self.flow, self.accel, self.range = FlowAiding(self.aid, c), AccelAiding(self.aid, c), RangeAiding(self.aid, c)
-        self.yaw_gsf = YawGsf(c)
+        # The heading from GPS velocity, run only while wanted (it costs): after a tilt-only
+        # alignment until it has the heading, and from a magnetometer rejection until it fuses again.
+        self.yaw_gsf: YawGsf | None = None
         self.awaiting_heading = False  # aligned tilt-only: GPS held back until yaw_gsf has the heading
 
     # ------------------------------------------------------------ public API
@@ -213,7 +215,7 @@ class Estimator:
                                   min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
         self._housekeeping(code)
         self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot(), accel_noise)
-        if self.gps.origin is not None:
+        if self.yaw_gsf is not None:
             self.yaw_gsf.add_imu(s.t_s, self.filt.x, gyro, accel, dt)
         self.flow.add_imu(s.t_s, gyro)
         if self.accel.due(s.t_s):
@@ -275,6 +277,7 @@ class Estimator:
             self.filt = InsEkf(a.x, P, self.mode)
         self.mag.field_ref_ned_gauss = a.field_ref_ned_gauss
         self.awaiting_heading = not a.heading_known
+        self.yaw_gsf = None if a.heading_known else YawGsf(self.cfg)
         self.t_s = s.t_s
         self.baro.on_alignment()
         self._last_good_x = self.filt.x
@@ -289,7 +292,9 @@ class Estimator:
         prep = self.mag.prepare(s, full)
         t_s = s.t_s
         self._event(lambda: self.mag.fuse(self.filt, prep, t_s))
-        yaw = self.mag.yaw_reset_due(s.t_s, full, self.yaw_gsf.heading_rad())
+        yaw = self.mag.yaw_reset_due(s.t_s, full, None if self.yaw_gsf is None else self.yaw_gsf.heading_rad())
+        if self.mag.status.rejected if self.yaw_gsf is None else self.mag.status.fused:  # runs until fused again
+            self.yaw_gsf = YawGsf(self.cfg) if self.yaw_gsf is None else None
         if yaw is not None:  # persistent heading rejection, GPS velocity agrees: trust the magnetometer (4.5)
             self.reset_yaw(yaw, 3.0 * self.cfg.heading_noise_rad)
             self.mag.on_yaw_reset()
@@ -324,12 +329,13 @@ class Estimator:
             return
         if self.filt is None:
             return
-        self.yaw_gsf.add_gps(s.t_pps_s, s.vel_ned_mps, max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps))
+        if self.yaw_gsf is not None:
+            self.yaw_gsf.add_gps(s.t_pps_s, s.vel_ned_mps, max(s.sacc_mps, self.cfg.gps_vel_noise_min_mps))
         obs = g.observe(s)
         if self.awaiting_heading:  # aligned tilt-only: the fix waits for the GPS-velocity heading
             delta_down_m = self.yaw_gsf.heading_reset(self.filt, g, obs, s, self.t_s)
             if delta_down_m is not None:
-                self.awaiting_heading = False
+                self.awaiting_heading, self.yaw_gsf = False, None
                 self._after_reset(delta_down_m)
             return
         lag = s.t_s - s.t_pps_s

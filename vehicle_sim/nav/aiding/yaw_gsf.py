@@ -15,8 +15,9 @@ It has converged when one model holds most of the weight and that variance is sm
 hovering leaves every hypothesis equally likely, a few manoeuvres pick one.
 
 Vectorised over the models (numpy, no per-model loop); the per-IMU step is one
-compiled call. The estimator uses it for the heading after a tilt-only alignment
-and to check the magnetometer before a yaw reset.
+compiled call. The estimator runs it only while it needs it: for the heading after a
+tilt-only alignment, and while the magnetometer heading is rejected, to check it
+before a yaw reset.
 """
 
 from __future__ import annotations
@@ -169,8 +170,8 @@ class YawGsf:
     def _row_at(self, t_s: float) -> np.ndarray | None:
         """The ring row of the latest IMU sample at or before ``t_s`` (a copy), None if outside the ring."""
         t = self._ring[:, 0]
-        ok = t <= t_s + 1e-9
-        if not ok.any() or np.min(t) > t_s:
+        ok = np.isfinite(t) & (t <= t_s + 1e-9)
+        if not ok.any():
             return None
         return self._ring[int(np.argmax(np.where(ok, t, -math.inf)))].copy()
 
