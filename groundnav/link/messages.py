@@ -2,7 +2,8 @@
 
 This is the message factory the sans-IO protocol modules use, so they never
 import pymavlink's ``mavutil``. The dialect is pymavlink's generated MAVLink 2
-``common`` module, imported directly: the wire version is a property of the
+``common`` module, imported directly (with the project's additions registered by
+``mavlink_dialect``, e.g. COMPONENT_METADATA): the wire version is a property of the
 module chosen here, not of the ``MAVLINK20`` environment variable.
 
 Typical use::
@@ -21,7 +22,7 @@ from collections.abc import Callable
 from types import MappingProxyType
 from typing import Any
 
-from pymavlink.dialects.v20 import common as _dialect
+from mavlink_dialect import common as _dialect
 
 #: The base class of every decoded or built message (``get_type()``, fields as attributes).
 MAVLinkMessage = _dialect.MAVLink_message
@@ -45,11 +46,6 @@ def message_class(name: str) -> type:
     if cls is None:
         raise ValueError(f"unknown MAVLink message {name!r}")
     return cls
-
-
-def field_names(name: str) -> tuple[str, ...]:
-    """The field names of a message, in constructor order (extensions last)."""
-    return tuple(message_class(name).fieldnames)
 
 
 def make(name: str, /, **fields: Any) -> MAVLinkMessage:

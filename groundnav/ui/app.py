@@ -85,6 +85,7 @@ class GroundnavApp(App[None]):
         Binding("f4,4", "show_pane('params')", "Params", key_display="4"),
         Binding("colon", "command_line", "Command"),
         Binding("f5", "next_vehicle", "Next vehicle", key_display="F5", show=False),
+        Binding("f6", "next_estimator", "Next estimator (autopilot, companion)", key_display="F6", show=False),
         Binding("question_mark,f10", "help", "Help"),
         Binding("escape", "close_command_line", "Close command line", show=False),
     ]
@@ -223,13 +224,16 @@ class GroundnavApp(App[None]):
         self._pane_changed = False
 
     def _fly_map(self, snap: Snapshot) -> MapView:
-        """The fly map: the session's map with the planner's waypoints when it has none."""
+        """The fly map: the session's map with the planner's waypoints, geofence and rally points
+        when it has none (the planner holds the vehicle's after sync on connect or an upload)."""
         m = snap.map
-        if m.waypoints_ne_m:
-            return m
         ref = (m.home_lat_deg, m.home_lon_deg) if math.isfinite(m.home_lat_deg) else None
-        pts, radii = self.plan.editor.local_waypoints(ref)
-        return replace(m, waypoints_ne_m=pts, acceptance_radius_m=radii)
+        if not m.waypoints_ne_m:
+            pts, radii = self.plan.editor.local_waypoints(ref)
+            m = replace(m, waypoints_ne_m=pts, acceptance_radius_m=radii)
+        if not (m.fence_polygons_ne_m or m.fence_circles_ne_m or m.rally_ne_m):
+            m = replace(m, **self.plan.editor.local_fence_rally(ref))
+        return m
 
     def _show_link(self, state: str, age_s: float) -> None:
         banner = self.banner
@@ -277,6 +281,16 @@ class GroundnavApp(App[None]):
         """Follow the next vehicle heard; the status line names it."""
         outcome = self.session.next_vehicle()
         self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
+        self.poll()
+
+    def action_next_estimator(self) -> None:
+        """Follow the vehicle's next estimator; the status line names it."""
+        self._report(self.session.select_estimator("next"))
+
+    def _report(self, outcome: Outcome) -> None:
+        self.log_note(outcome.text, SEV_INFO if outcome.ok else SEV_WARNING)
+        if not outcome.ok:
+            self.notify(outcome.text, severity="warning")
         self.poll()
 
     def action_command_line(self) -> None:
@@ -344,6 +358,8 @@ class GroundnavApp(App[None]):
             self.action_show_pane(command.name)
         elif action == "help":
             self.action_help()
+        elif action == "estimator":
+            self._report(self.session.select_estimator(command.name))
         elif action == "wp_load":
             plan.open_path_asking(Path(command.path).expanduser(), lambda: self.action_show_pane("plan"))
         elif action == "wp_save":
@@ -353,6 +369,9 @@ class GroundnavApp(App[None]):
             self.log_note(f"{command.text}: {n} item(s) changed")
         elif action in ("fence_zone", "fence_clear", "rally_add", "rally_clear"):
             plan.edit_fence_rally(command)
+            self.action_show_pane("plan")
+        elif action in ("fence_edit", "rally_edit"):
+            plan.fence_command(command)
             self.action_show_pane("plan")
         elif action == "wp_upload":
             plan.action_upload()
@@ -425,7 +444,9 @@ class GroundnavApp(App[None]):
         groups = [
             ("Everywhere", _describe(self.BINDINGS) + [("ctrl+q", "Quit"), ("ctrl+p", "Command palette")]),
             ("Fly screen", _describe(FlyPane.BINDINGS)),
-            ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell")]),
+            ("Plan screen", _describe(PlanPane.BINDINGS) + [("arrows", "Move the cursor"), ("enter", "Edit cell"),
+                             ("in fence mode (f)", "a: a vertex (or rally point) after the row, x: delete it, e / enter: "
+                              "edit lat, lon, radius or altitude, shift+arrows: move it 1 m, t: keep in / out, u: undo")]),
             ("Health screen", [("pgup / pgdn / home / end / ↑ / ↓", "Scroll"), ("tab", "Next column")]),
             ("Params screen", _describe(ParamsPane.BINDINGS) + [("enter", "Edit value")]),
         ]

@@ -54,6 +54,10 @@ class StatusView:
     #: The vehicle followed and how many are heard: the line names it when there are several.
     sysid: int = 0
     vehicles: int = 0
+    #: The estimator the screens follow ("autopilot", "companion"), "" when the vehicle has only one.
+    estimator_source: str = ""
+    #: The vehicle reports a geofence breach (SYS_STATUS GEOFENCE enabled and unhealthy).
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)
@@ -95,6 +99,8 @@ class MapView:
     fence_polygons_ne_m: tuple[tuple[bool, tuple[tuple[float, float], ...]], ...] = ()
     fence_circles_ne_m: tuple[tuple[bool, float, float, float], ...] = ()
     rally_ne_m: tuple[tuple[float, float], ...] = ()
+    #: The vehicle reports a geofence breach: the map marks the vehicle and says so.
+    fence_breached: bool = False
 
 
 @dataclass(frozen=True)
@@ -114,11 +120,13 @@ class RatioView:
         name: plain label ("Magnetometer").
         value: the worst raw ratio behind it.
         detail: the raw names and values ("mag_tr 0.40  mag_ratio 0.10"), "" when unknown.
+        grade: "green" | "amber" | "red" by the model's rule and the config's thresholds, "unknown" for NaN.
     """
 
     name: str
     value: float
     detail: str = ""
+    grade: str = "unknown"
 
 
 @dataclass(frozen=True)
@@ -132,6 +140,27 @@ class SensorView:
 
 
 @dataclass(frozen=True)
+class EstimatorView:
+    """One of a vehicle's estimators (autopilot, companion) on the health screen.
+
+    Attributes:
+        name: "autopilot", "companion", ... component: its MAVLink component id.
+        followed: the screens show this one's attitude, position and details.
+        grade: its own estimator grade ("green" | "amber" | "red").
+        horizontal_m, vertical_m, attitude_deg: its difference from the autopilot's, NaN for the
+            autopilot itself or when either estimate is missing or stale.
+    """
+
+    name: str
+    component: int
+    followed: bool
+    grade: str
+    horizontal_m: float = float("nan")
+    vertical_m: float = float("nan")
+    attitude_deg: float = float("nan")
+
+
+@dataclass(frozen=True)
 class HealthView:
     """Everything the health screen shows."""
 
@@ -141,10 +170,14 @@ class HealthView:
     findings: tuple[str, ...] = ()
     sensors: tuple[SensorView, ...] = ()
     vibration_mps2: tuple[float, float, float] = (float("nan"),) * 3
+    #: Per axis, by the model's rule and the config's thresholds ("unknown" without a level).
+    vibration_grades: tuple[str, str, str] = ("unknown",) * 3
     clipping: tuple[int, int, int] = (0, 0, 0)
     arming_reasons: tuple[str, ...] = ()
     #: Innovation history per aiding-source value name, oldest first.
     innovations: tuple[tuple[str, tuple[float, ...]], ...] = ()
+    #: Every estimator the vehicle carries, when it carries more than one.
+    estimators: tuple[EstimatorView, ...] = ()
 
 
 @dataclass(frozen=True)

@@ -25,18 +25,19 @@ from vehicle_sim.mavlink.commands import CommandService
 from vehicle_sim.mavlink.ftp import FtpService
 from vehicle_sim.mavlink.heartbeat import HeartbeatService, build_heartbeat
 from vehicle_sim.mavlink.identity import build_autopilot_version
-from vehicle_sim.mavlink.metadata import ftp_files
+from vehicle_sim.mavlink.metadata import build_component_metadata, ftp_files
 from vehicle_sim.mavlink.mission import MissionService
+from vehicle_sim.mavlink.odometry import external_pose
 from vehicle_sim.mavlink.params import ParamService
 from vehicle_sim.mavlink.px4_modes import Px4Mode
 from vehicle_sim.mavlink.routing import DEFAULT_SYSTEM_ID, Out, Sender, addressed_to_us
 from vehicle_sim.mavlink.signing import Drop, SigningPolicy, is_signed
 from vehicle_sim.mavlink.statustext import StatusTextService
 from vehicle_sim.mavlink.streams import LinkKind, StreamScheduler
-from vehicle_sim.mavlink.telemetry import BUILDERS
+from vehicle_sim.mavlink.telemetry import BUILDERS, gps_global_origin
 from vehicle_sim.mavlink.timesync import on_ping, on_timesync
 from vehicle_sim.mavlink.vehicle import ItemReached, StatusMessage, Vehicle
-from vehicle_sim.mavlink.wire import Decoder, Encoder, Message, mav
+from vehicle_sim.mavlink.wire import MAVLINK_MSG_ID_COMPONENT_METADATA, Decoder, Encoder, Message, mav
 
 log = logging.getLogger(__name__)
 
@@ -76,6 +77,8 @@ class EndpointStats:
         sent: messages queued for sending.
         signing_dropped: messages refused by the signing policy (per reason in
             :attr:`Endpoint.signing`'s ``dropped``).
+        odometry_refused: ODOMETRY from a member of this vehicle that cannot be flown on
+            (the first reason is said in STATUSTEXT).
     """
 
     frames_ok: int = 0
@@ -87,6 +90,7 @@ class EndpointStats:
     encode_errors: int = 0
     sent: int = 0
     signing_dropped: int = 0
+    odometry_refused: int = 0
 
 
 class Endpoint:
@@ -127,11 +131,13 @@ class Endpoint:
         self._heartbeat = HeartbeatService()
         self._mission = MissionService(vehicle, self._text)
         self._params = ParamService(vehicle.params, self._text)
-        self._ftp = FtpService(ftp_files())
+        self._files = ftp_files()
+        self._ftp = FtpService(self._files)
         self._commands = CommandService(
             vehicle, self._mission, self._text, self._schedulers, self._one_shot
         )
         self._out: list[tuple[int, bytes, Hashable | None]] = []
+        self._origin_said: tuple[float, float, float] | None = None
 
     # ----- I/O boundary ---------------------------------------------------
 
@@ -269,7 +275,18 @@ class Endpoint:
             self._queue(on_ping(msg, sender), link)
         elif kind == "SET_MODE":
             self._on_set_mode(msg)
+        elif kind == "ODOMETRY" and sender.system_id == self.system_id:  # a companion of ours, not anyone
+            self._on_odometry(msg, now_s)
         return True
+
+    def _on_odometry(self, msg: Message, now_s: float) -> None:
+        pose, why = external_pose(msg)
+        if pose is not None:
+            self.vehicle.on_odometry(pose, now_s)
+            return
+        self.stats.odometry_refused += 1
+        if self.stats.odometry_refused == 1:
+            self._broadcast(self._text.build(mav.MAV_SEVERITY_WARNING, f"Nav: companion ODOMETRY refused: {why}"))
 
     def _refuse(self, msg: Message, reason: Drop) -> None:
         """Count a frame the signing policy refused; say so once per reason."""
@@ -305,6 +322,8 @@ class Endpoint:
         if msg_id == mav.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return [build_autopilot_version()]
         snap = self.vehicle.snapshot()
+        if msg_id == MAVLINK_MSG_ID_COMPONENT_METADATA:
+            return [build_component_metadata(self._files, int(snap.t_boot_s * 1000))]
         if msg_id == mav.MAVLINK_MSG_ID_HEARTBEAT:
             return [build_heartbeat(snap)]
         builder = BUILDERS.get(msg_id)
@@ -318,7 +337,7 @@ class Endpoint:
     # ----- periodic -------------------------------------------------------
 
     def tick(self, now_s: float) -> None:
-        """Run timers: heartbeat, events, mission protocol, parameter lists, telemetry streams.
+        """Run timers: heartbeat, events, the local origin once set, mission protocol, parameter lists, streams.
 
         Args:
             now_s: wall clock, s.
@@ -331,6 +350,10 @@ class Endpoint:
                 self._queue(self._mission.on_reached(event.seq, now_s), 0)
             elif isinstance(event, StatusMessage):
                 self._broadcast(self._text.build(event.severity, event.text))
+        if snap.origin_lla is not None and snap.origin_lla != self._origin_said:
+            # PX4 announces the local origin on every link when it is set (and again on request)
+            self._origin_said = snap.origin_lla
+            self._broadcast([gps_global_origin(snap)])
         heartbeat = self._heartbeat.due(snap, now_s)
         if heartbeat is not None:
             self._broadcast([heartbeat])
