@@ -179,7 +179,7 @@ def test_gps_consider_update_leaves_attitude_and_matches_dense_joseph(filt_cls):
     H[:, :6] = np.eye(6)
     Pxy = P @ H.T
     Pyy = H @ P @ H.T + np.diag(sigma**2)
-    K = mask[:, None] * (Pxy @ np.linalg.inv(Pyy))
+    K = mask @ (Pxy @ np.linalg.inv(Pyy))
     P_joseph = P - K @ Pxy.T - Pxy @ K.T + K @ Pyy @ K.T
     P_new = c.cov @ c.cov.T if filt_cls is InsSrcdkf else c.cov
     assert np.allclose(P_new, P_joseph, atol=1e-12)
@@ -233,3 +233,33 @@ def test_sigma_columns_the_sensor_cannot_see_leave_its_observation_unchanged(mod
         boxplus(x, d, mode, xs)
         observe(sensor, xs, p, y1)
         assert not np.array_equal(y0, y1), sensor
+
+
+@pytest.mark.parametrize("filt_cls", [InsSrcdkf, InsEkf])
+def test_yaw_only_heading_moves_neither_tilt_nor_accel_bias(filt_cls):
+    """heading_yaw_only: a heading update with correlated P moves the yaw, not the tilt or b_a (issue #14 cause 1)."""
+    from vehicle_sim.nav.aiding.mag import yaw_only_gain_map
+    from vehicle_sim.nav.ins import SENSOR_HEADING
+
+    rng = np.random.default_rng(5)
+    x = np.zeros(st.N_STATES)
+    x[st.QUAT] = quat_from_euler(0.3, -0.2, 1.0)  # tilted 0.36 rad: body z is not down
+    A = rng.normal(size=(st.N_ERR15, st.N_ERR15))
+    P = 0.01 * (A @ A.T) + 0.01 * np.eye(st.N_ERR15)
+    f = filt_cls(x, P, st.MODE_ERROR15)
+    y, sigma = np.array([1.2]), np.array([0.05])
+    G = yaw_only_gain_map(x[st.QUAT], st.MODE_ERROR15)
+    c = f.candidate(SENSOR_HEADING, y, sigma, np.zeros(1), G)
+    free = f.candidate(SENSOR_HEADING, y, sigma, np.zeros(1))
+    r0, p0, y0 = quat_to_euler(x[st.QUAT])
+    r1, p1, y1 = quat_to_euler(c.x[st.QUAT])
+    rf, pf, _ = quat_to_euler(free.x[st.QUAT])
+    down = lambda q: np.array([2 * (q[1] * q[3] - q[0] * q[2]), 2 * (q[2] * q[3] + q[0] * q[1]),  # noqa: E731
+                               q[0] ** 2 - q[1] ** 2 - q[2] ** 2 + q[3] ** 2])
+    assert np.allclose(down(c.x[st.QUAT]), down(x[st.QUAT]), atol=1e-9)  # gravity in the body frame unchanged
+    assert not np.allclose(down(free.x[st.QUAT]), down(x[st.QUAT]), atol=1e-4)
+    assert abs(y1 - y0) > 0.01
+    assert np.array_equal(c.x[st.BA], x[st.BA]) and not np.allclose(free.x[st.BA], x[st.BA])
+    P_new = c.cov @ c.cov.T if filt_cls is InsSrcdkf else c.cov
+    assert np.allclose(np.diag(P_new)[st.E_BA], np.diag(P)[st.E_BA], rtol=0, atol=1e-12)  # b_a keeps its variance
+    assert np.all(np.linalg.eigvalsh(0.5 * (P_new + P_new.T)) > 0)

@@ -24,6 +24,9 @@ def test_the_real_profile_has_px4_default_like_figures():
     assert real.gyro_noise_rad_s_rthz == pytest.approx(1.5e-3)
     assert real.heading_noise_rad > NavConfig().heading_noise_rad
     assert real.gps_pos_noise_min_m >= 0.5 and real.gps_vel_noise_min_mps >= 0.3
+    assert real.heading_yaw_only and real.accel_bias_learn_inhibit and real.init_accel_bias_std_mps2 < 0.2
+    sim = NavConfig()
+    assert not (sim.heading_yaw_only or sim.accel_bias_learn_inhibit)  # both cost the simulated loop roll
 
 
 def write(tmp_path, text: str):

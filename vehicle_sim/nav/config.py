@@ -49,6 +49,13 @@ class NavConfig:
     # Bias learning limits (4.4).
     gyro_bias_limit_rad_s: float = 0.15
     accel_bias_limit_mps2: float = 0.6
+    # Accelerometer-bias learning inhibited (EKF2's EKF2_ABL_ACCLIM / EKF2_ABL_GYRLIM idea,
+    # nav.bias_learning): above these low-passed |f| and |w|, for accel_bias_learn_takeoff_s
+    # after leaving the ground, and (horizontal axes) without horizontal aiding.
+    accel_bias_learn_inhibit: bool = False
+    accel_bias_learn_accel_lim_mps2: float = 25.0
+    accel_bias_learn_gyro_lim_rad_s: float = 3.0
+    accel_bias_learn_takeoff_s: float = 5.0
     # Initial uncertainty (4.6).
     init_tilt_std_rad: float = 0.05
     init_yaw_std_rad: float = 0.15
@@ -91,6 +98,9 @@ class NavConfig:
     mag_strength_tol_gauss: float = 0.2
     mag_incl_tol_rad: float = math.radians(20.0)
     mag_reset_after_s: float = 5.0
+    # The heading update moves only the yaw (and the gyro bias about the vertical):
+    # its gain rows for tilt and accelerometer bias are zeroed (aiding.mag.yaw_only_gain_map).
+    heading_yaw_only: bool = False
     field_date: dt.date = dt.date(2013, 6, 1)
     declination_default_rad: float = 0.0
     # GPS (3.3).

@@ -24,6 +24,7 @@ class FilterCore(Protocol):
     kind: str
     mode: int
     x: np.ndarray
+    gain_hold: np.ndarray | None  # states no update may move for now (``ins.held_gain_map``)
 
     def covariance(self) -> np.ndarray: ...
 
@@ -38,11 +39,11 @@ class FilterCore(Protocol):
                     Sq: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]: ...
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-                  gain_mask: np.ndarray | None = None) -> UpdateCandidate: ...
+                  gain_map: np.ndarray | None = None) -> UpdateCandidate: ...
 
     def gated_update(
         self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
-        gate_sigma: float, gain_mask: np.ndarray | None = None,
+        gate_sigma: float, gain_map: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, int]: ...
 
     def commit(self, c: UpdateCandidate) -> None: ...

@@ -43,6 +43,7 @@ from vehicle_sim.nav.ins import (
     biases_within,
     boxplus,
     gate,
+    held_gain_map,
     ins_step,
     lowpass_step,
     observe,
@@ -193,11 +194,12 @@ def measurement_jacobian(sensor: int, x: np.ndarray, par: np.ndarray, ny: int) -
 @njit(cache=True, error_model="numpy")
 def ekf_measure(
     x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-    gain_mask: np.ndarray | None = None,
+    gain_map: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """EKF measurement update with the Joseph form (5.2), exact for any gain.
 
-    ``gain_mask`` (15,) scales the rows of K (0 = consider state, docs/estimator.md 3.3).
+    ``gain_map`` (15, 15) maps the gain, K' = G K (consider states, docs/estimator.md 3.3;
+    the heading's yaw-only gain).
 
     Returns:
         (x+, P+, innovation, innovation variances, NIS), not yet committed.
@@ -214,8 +216,8 @@ def ekf_measure(
     Pyy = H @ PHt + Rm
     Pyy_inv = np.linalg.inv(Pyy)
     K = PHt @ Pyy_inv
-    if gain_mask is not None:
-        K = K * gain_mask[:, None]
+    if gain_map is not None:
+        K = gain_map @ K
     IKH = np.eye(st.N_ERR15) - K @ H
     P_new = IKH @ P @ IKH.T + K @ Rm @ K.T
     x_new = np.empty(st.N_STATES)
@@ -242,6 +244,7 @@ class InsEkf:
             raise ValueError("the EKF baseline implements attitude='error15' only")
         self.mode = mode
         self.n = st.N_ERR15
+        self.gain_hold: np.ndarray | None = None  # see ``ins.held_gain_map``
         self.x = np.array(x, dtype=float)
         self.P = np.array(P, dtype=float)
 
@@ -270,14 +273,15 @@ class InsEkf:
         return list(zip(xs, Ps))
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-                  gain_mask: np.ndarray | None = None) -> UpdateCandidate:
-        """Compute the update for one measurement without committing it (``gain_mask``: see ``ekf_measure``)."""
-        x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par, gain_mask)
+                  gain_map: np.ndarray | None = None) -> UpdateCandidate:
+        """Compute the update for one measurement without committing it (``gain_map``: see ``ekf_measure``)."""
+        G = held_gain_map(self.gain_hold, gain_map)
+        x, P, nu, ivar, e = ekf_measure(self.x, self.P, sensor, y, sigma_y, par, G)
         return UpdateCandidate(nu, ivar, e, x, P)
 
     def gated_update(
         self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
-        gate_sigma: float, gain_mask: np.ndarray | None = None,
+        gate_sigma: float, gain_map: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, int]:
         """Update, gate and keep the posterior iff the verdict is ``GATE_FUSE``, in one compiled call.
 
@@ -285,7 +289,7 @@ class InsEkf:
             (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
         """
         x, P, nu, ivar, e, tr, verdict = ekf_measure_gated(
-            self.x, self.P, sensor, y, sigma_y, par, gain_mask, var, gate_sigma)
+            self.x, self.P, sensor, y, sigma_y, par, held_gain_map(self.gain_hold, gain_map), var, gate_sigma)
         if verdict == GATE_FUSE:
             self.x, self.P = x, P
         return nu, ivar, e, tr, verdict
@@ -318,10 +322,10 @@ class InsEkf:
 @njit(cache=True, error_model="numpy")
 def ekf_measure_gated(
     x: np.ndarray, P: np.ndarray, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-    gain_mask: np.ndarray | None, var: np.ndarray, gate_sigma: float,
+    gain_map: np.ndarray | None, var: np.ndarray, gate_sigma: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, int]:
     """``ekf_measure`` then ``gate`` in one compiled call (every aiding source's path)."""
-    xn, Pn, nu, ivar, e = ekf_measure(x, P, sensor, y, sigma_y, par, gain_mask)
+    xn, Pn, nu, ivar, e = ekf_measure(x, P, sensor, y, sigma_y, par, gain_map)
     tr, verdict = gate(xn, Pn, nu, ivar, e, var, gate_sigma)
     return xn, Pn, nu, ivar, e, tr, verdict
 

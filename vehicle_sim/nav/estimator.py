@@ -34,6 +34,7 @@ from vehicle_sim.nav.aiding.gps import GpsAiding
 from vehicle_sim.nav.aiding.mag import MagAiding
 from vehicle_sim.nav.aiding.range import RangeAiding
 from vehicle_sim.nav.alignment import StaticAlignment
+from vehicle_sim.nav.bias_learning import AccelBiasLearning
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15, to_mode
 from vehicle_sim.nav.datum import datum_covariance15, gps_datum_variances_m2
@@ -91,6 +92,7 @@ class Estimator:
         self.fault_flags = 0
         self.replayed_windows = 0
         self.noise = ProcessNoise(c, self.mode)
+        self.bias_learning = AccelBiasLearning(c, self.mode)
         self.alignment = StaticAlignment(c)
         self._buffer = DelayBuffer(c.buffer_slots)
         self._last_imu_t: float | None = None
@@ -208,13 +210,15 @@ class Estimator:
         code = self.filt.imu_tick(gyro, accel, dt, sigma, Sq, self._lowpass_state,
                                   min(1.0, dt / self.cfg.accel_lowpass_tau_s), *self._bias_limits)
         self._housekeeping(code)
+        if self.cfg.accel_bias_learn_inhibit:  # which bias states updates may move now (bias_learning.py)
+            self.filt.gain_hold = self.bias_learning.hold(s.t_s, self.filt.x, self._accel_lp, self._gyro_lp,
+                                                          self._recent("gps_p", "gps_v", "flow"))
         self._buffer.push(s.t_s, gyro, accel, dt, self.filt.snapshot(), accel_noise)
         self.flow.add_imu(s.t_s, gyro)
         if self.accel.due(s.t_s):
             prep = prepare_accel(self._accel_lp.copy(), float(norm(self._gyro_lp)), float(norm(self._gyro_rate_lp)),
                                  self._recent("gps_p", "gps_v", "flow"), s.t_s < self._impact_until_s, self.cfg)
-            t_s = s.t_s
-            self._event(lambda: self.accel.fuse(self.filt, prep, t_s))
+            self._event(lambda: self.accel.fuse(self.filt, prep, s.t_s))
 
     def _lowpass(self, gyro: np.ndarray, accel: np.ndarray, dt: float) -> None:
         k = min(1.0, dt / self.cfg.accel_lowpass_tau_s)
@@ -276,8 +280,7 @@ class Estimator:
             return
         full = self.mag.full_vector(self.filt.x, self._accel_lp, self._gyro_lp)
         prep = self.mag.prepare(s, full)
-        t_s = s.t_s
-        self._event(lambda: self.mag.fuse(self.filt, prep, t_s))
+        self._event(lambda: self.mag.fuse(self.filt, prep, s.t_s))
         yaw = self.mag.yaw_reset_due(s.t_s, full)
         if yaw is not None:  # persistent heading rejection: trust the magnetometer again (4.5)
             self.reset_yaw(yaw, 3.0 * self.cfg.heading_noise_rad)
@@ -338,7 +341,6 @@ class Estimator:
         self.range.on_height_reset(delta_down_m)
         self._buffer.clear()
 
-    # ------------------------------------------------------------ delay buffer
     def _replay(self, slots: list[Slot]) -> None:
         """Re-run the time updates of stored windows (``delay.replay_windows``)."""
         replay_windows(self.filt, slots, self.noise, self.cfg.gps_replay_window_s)

@@ -421,7 +421,7 @@ def wrap_pi(a: float) -> float:
 @njit(cache=True, error_model="numpy")
 def srcdkf_measure(
     x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray,
-    par: np.ndarray, downdate: bool = False, gain_mask: np.ndarray | None = None,
+    par: np.ndarray, downdate: bool = False, gain_map: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """SR-CDKF measurement update of one sensor, additive noise (1.4, 1.5).
 
@@ -430,7 +430,7 @@ def srcdkf_measure(
         sensor: ``SENSOR_*``. y: measurement (ny,). sigma_y: its 1-sigma noise (ny,).
         par: model parameters (see ``observe``).
         downdate: thesis Cholesky downdate instead of the Joseph-QR factor.
-        gain_mask: (n,) row scale of K, 0 for consider states (None: all updated).
+        gain_map: (n, n) map of the gain, K' = G K (``srcdkf.update_factor``; None: K as it is).
 
     Returns:
         (x+, S+, innovation nu, innovation variances, NIS); the caller gates
@@ -466,7 +466,7 @@ def srcdkf_measure(
     Sn = np.zeros((ny, ny))
     for i in range(ny):
         Sn[i, i] = sigma_y[i]
-    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h, downdate, gain_mask)
+    dx, S_new, nu, Sy, _ = update_factor(S, Y, yy, Sn, h, downdate, gain_map)
     x_new = np.empty(st.N_STATES)
     boxplus(x, dx, mode, x_new)
     if mode == st.MODE_ADDITIVE16:
@@ -475,6 +475,18 @@ def srcdkf_measure(
 
 
 # ------------------------------------------------------------ Python wrapper
+def held_gain_map(hold: np.ndarray | None, gain_map: np.ndarray | None) -> np.ndarray | None:
+    """The gain map of one update under the core's ``gain_hold``: hold G (either may be None).
+
+    ``gain_hold`` (n, n), set by the estimator, holds states no update may move for
+    now (the accelerometer bias while its learning is inhibited); ``gain_map`` is
+    the update's own (a consider update, the heading's yaw-only gain).
+    """
+    if hold is None:
+        return gain_map
+    return hold if gain_map is None else hold @ gain_map
+
+
 @dataclass(frozen=True, slots=True)
 class UpdateCandidate:
     """A computed but not yet committed measurement update.
@@ -507,6 +519,7 @@ class InsSrcdkf:
     def __init__(self, x: np.ndarray, P: np.ndarray, mode: int, downdate: bool = False) -> None:
         self.mode = mode
         self.downdate = downdate
+        self.gain_hold: np.ndarray | None = None  # see ``held_gain_map``
         self.n = st.n_err(mode)
         self.x = np.array(x, dtype=float)
         self.S = np.linalg.cholesky(P)
@@ -536,23 +549,24 @@ class InsSrcdkf:
         return list(zip(xs, Ss))
 
     def candidate(self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-                  gain_mask: np.ndarray | None = None) -> UpdateCandidate:
-        """Compute the update for one measurement without committing it (``gain_mask``: see ``update_factor``)."""
+                  gain_map: np.ndarray | None = None) -> UpdateCandidate:
+        """Compute the update for one measurement without committing it (``gain_map``: see ``update_factor``)."""
         x, S, nu, ivar, e = srcdkf_measure(self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate,
-                                           gain_mask)
+                                           held_gain_map(self.gain_hold, gain_map))
         return UpdateCandidate(nu, ivar, e, x, S)
 
     def gated_update(
         self, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray, var: np.ndarray,
-        gate_sigma: float, gain_mask: np.ndarray | None = None,
+        gate_sigma: float, gain_map: np.ndarray | None = None,
     ) -> tuple[np.ndarray, np.ndarray, float, np.ndarray, int]:
         """Update, gate and keep the posterior iff the verdict is ``GATE_FUSE``, in one compiled call.
 
         Returns:
             (innovation, innovation variances, NIS, test ratios, ``GATE_*`` verdict).
         """
+        G = held_gain_map(self.gain_hold, gain_map)
         x, S, nu, ivar, e, tr, verdict = srcdkf_measure_gated(
-            self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, gain_mask, var, gate_sigma)
+            self.x, self.S, self.mode, sensor, y, sigma_y, par, self.downdate, G, var, gate_sigma)
         if verdict == GATE_FUSE:
             self.x, self.S = x, S
         return nu, ivar, e, tr, verdict
@@ -647,10 +661,10 @@ def gate(
 @njit(cache=True, error_model="numpy")
 def srcdkf_measure_gated(
     x: np.ndarray, S: np.ndarray, mode: int, sensor: int, y: np.ndarray, sigma_y: np.ndarray, par: np.ndarray,
-    downdate: bool, gain_mask: np.ndarray | None, var: np.ndarray, gate_sigma: float,
+    downdate: bool, gain_map: np.ndarray | None, var: np.ndarray, gate_sigma: float,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, int]:
     """``srcdkf_measure`` then ``gate`` in one compiled call (every aiding source's path)."""
-    xn, Sn, nu, ivar, e = srcdkf_measure(x, S, mode, sensor, y, sigma_y, par, downdate, gain_mask)
+    xn, Sn, nu, ivar, e = srcdkf_measure(x, S, mode, sensor, y, sigma_y, par, downdate, gain_map)
     tr, verdict = gate(xn, Sn, nu, ivar, e, var, gate_sigma)
     return xn, Sn, nu, ivar, e, tr, verdict
 

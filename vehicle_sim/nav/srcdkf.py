@@ -186,14 +186,16 @@ def predict_factor(D: np.ndarray, Sq: np.ndarray, h: float) -> tuple[np.ndarray,
 @njit(cache=True, error_model="numpy")
 def update_factor(
     S: np.ndarray, Y: np.ndarray, y: np.ndarray, Sn: np.ndarray, h: float, downdate: bool = False,
-    gain_mask: np.ndarray | None = None,
+    gain_map: np.ndarray | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Additive-noise measurement update (1.4 with 1.5 and the Joseph-QR of 1.6).
 
     ``downdate=True`` uses the thesis form S+ = cholupdate(S-, K Sy, -1) instead,
-    falling back to the Joseph-QR factor when a pivot fails. ``gain_mask`` (n,)
-    scales the rows of K (0 = consider state, 3.3); the Joseph-QR factor stays
-    exact for that suboptimal gain, the downdate does not, so it is not used.
+    falling back to the Joseph-QR factor when a pivot fails. ``gain_map`` (n, n)
+    maps the gain, K' = G K: a diagonal of 0/1 leaves consider states alone (3.3),
+    a projector keeps only one direction of a block (the heading's yaw); the
+    Joseph-QR factor stays exact for that suboptimal gain, the downdate does not,
+    so it is not used.
 
     Args:
         S: (n, n) prior factor; sigma points were drawn as x (+) [0, +hS, -hS].
@@ -249,11 +251,16 @@ def update_factor(
                 acc += S[i, j] * C[r, j]
             PxyT[r, i] = acc
     KT = backward_solve_t(Sy, forward_solve(Sy, PxyT))
-    if gain_mask is not None:
+    if gain_map is not None:
         downdate = False
+        mapped = np.empty((ny, n))
         for r in range(ny):
             for i in range(n):
-                KT[r, i] *= gain_mask[i]
+                acc = 0.0
+                for j in range(n):
+                    acc += gain_map[i, j] * KT[r, j]
+                mapped[r, i] = acc
+        KT = mapped
     dx = np.zeros(n)
     for i in range(n):
         for r in range(ny):

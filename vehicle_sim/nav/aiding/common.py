@@ -11,8 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vehicle_sim.nav import state as st
 from vehicle_sim.nav.config import NavConfig
-from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_FUSE, GATE_NONFINITE, UpdateCandidate
+from vehicle_sim.nav.ins import GATE_BELOW_NOISE, GATE_FUSE, GATE_NONFINITE, GRAVITY_MPS2, UpdateCandidate, norm
 
 
 @dataclass(frozen=True, slots=True)
@@ -78,7 +79,7 @@ def finish(
 def try_fuse(
     filt, sensor: int, y: np.ndarray, sigma: np.ndarray, par: np.ndarray, gate_sigma: float,
     t_s: float, prev: AidStatus, name: str, var: np.ndarray | None = None,
-    gain_mask: np.ndarray | None = None,
+    gain_map: np.ndarray | None = None,
 ) -> AidStatus:
     """Innovation and gate, then fuse or reject (the shared middle of every source).
 
@@ -88,14 +89,14 @@ def try_fuse(
         par: model parameters. gate_sigma: gate in standard deviations.
         t_s: time of validity, s. prev: the source's previous status. name: for the reason.
         var: ``sigma * sigma`` when the caller already has it (replays reuse it).
-        gain_mask: row scale of the gain, 0 for states the update must not move.
+        gain_map: (n, n) map of the gain, K' = G K, for states (or directions) the update must not move.
 
     Returns:
         The new status; the filter holds the posterior iff ``fused``.
     """
     if var is None:
         var = sigma * sigma
-    nu, ivar, nis, tr, verdict = filt.gated_update(sensor, y, sigma, par, var, gate_sigma, gain_mask)
+    nu, ivar, nis, tr, verdict = filt.gated_update(sensor, y, sigma, par, var, gate_sigma, gain_map)
     if verdict == GATE_FUSE:
         return AidStatus(y, var, nu, ivar, tr, True, False, t_s, name + ": fused", nis)
     if verdict == GATE_NONFINITE:
@@ -105,6 +106,19 @@ def try_fuse(
     else:
         reason = f"{name}: rejected, test ratio {np.max(tr):.2f} > 1"
     return AidStatus(y, var, nu, ivar, tr, False, True, prev.t_last_fuse_s, reason, nis)
+
+
+def on_ground(x: np.ndarray, accel_lp_mps2: np.ndarray, gyro_lp_rad_s: np.ndarray, gyro_tol_rad_s: float) -> bool:
+    """Stationary and within 0.5 m of the alignment height: on the ground (3-axis mag, bias learning).
+
+    Args:
+        x: the nominal state. accel_lp_mps2, gyro_lp_rad_s: the low-passed IMU signals.
+        gyro_tol_rad_s: largest |rate| (gyro bias removed) still at rest.
+    """
+    return (abs(float(x[st.I_POS + 2])) < 0.5
+            and abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < 0.2
+            and float(norm(gyro_lp_rad_s - x[st.BG])) < gyro_tol_rad_s
+            and float(norm(x[st.VEL])) < 0.3)
 
 
 class AidingSource:

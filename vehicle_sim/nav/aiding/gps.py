@@ -108,13 +108,13 @@ def fuse_gps(
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
         sp = try_fuse(filt, SENSOR_GPS_P, obs.pos_ned_m, obs.pos_std_m, _NO_PAR, cfg.gps_pos_gate_sigma,
-                      t_s, prev_p, "gps_p", gain_mask=mask)
+                      t_s, prev_p, "gps_p", gain_map=mask)
         return sp, sv
     sp = finish(_half(c, 0), obs.pos_ned_m, var[:3], tr[:3], False, t_s, prev_p,
                 f"gps_p: rejected, test ratio {np.max(tr[:3]):.2f} > 1 (glitch)")
     if v_ok:
         sv = try_fuse(filt, SENSOR_GPS_V, obs.vel_ned_mps, obs.vel_std_mps, _NO_PAR, cfg.gps_vel_gate_sigma,
-                      t_s, prev_v, "gps_v", gain_mask=mask)
+                      t_s, prev_v, "gps_v", gain_map=mask)
     else:
         sv = finish(_half(c, 3), obs.vel_ned_mps, var[3:], tr[3:], False, t_s, prev_v,
                     f"gps_v: rejected, test ratio {np.max(tr[3:]):.2f} > 1")
@@ -145,10 +145,10 @@ def _fuse_without_down(
 
 
 def attitude_consider_mask(mode: int) -> np.ndarray:
-    """Gain row scale with zeros on the attitude rows of the error space of ``mode``."""
+    """Gain map (diagonal) with zeros on the attitude rows of the error space of ``mode``."""
     mask = np.ones(st.n_err(mode))
     mask[st.err_blocks(mode)["att"]] = 0.0
-    return mask
+    return np.diag(mask)
 
 
 def _half(c: UpdateCandidate, start: int) -> UpdateCandidate:

@@ -2,7 +2,9 @@
 
 3-axis model m = R(q)^T m_n (+ n). Heading model psi(q) against the
 tilt-compensated heading psi_m = atan2(-m_h,y, m_h,x) + D, m_h = R_y(theta) R_x(phi) m,
-using the *estimated* roll/pitch, so a disturbed field can move yaw only.
+using the *estimated* roll/pitch, so a disturbed field can move yaw only;
+``heading_yaw_only`` also keeps the update's gain off the tilt and the
+accelerometer bias (``yaw_only_gain_map``).
 Field checks: |m| within ``mag_strength_tol_gauss`` of the reference and the
 inclination within ``mag_incl_tol_rad``; a failing sample is not fused.
 """
@@ -14,11 +16,11 @@ import math
 import numpy as np
 from numba import njit
 
-from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, skipped, try_fuse
+from vehicle_sim.nav.aiding.common import AidingSource, AidStatus, on_ground, skipped, try_fuse
 from vehicle_sim.nav.config import NavConfig
 from vehicle_sim.nav import state as st
 from vehicle_sim.nav.core import FilterCore, covariance15, set_covariance15
-from vehicle_sim.nav.ins import GRAVITY_MPS2, SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
+from vehicle_sim.nav.ins import SENSOR_HEADING, SENSOR_MAG, norm, quat_to_dcm, quat_to_euler, wrap_pi
 from vehicle_sim.quat import quat_from_euler
 from vehicle_sim.samples import MagSample
 
@@ -57,6 +59,45 @@ def field_angles(q_wxyz: np.ndarray, field_body_gauss: np.ndarray, declination_r
         ned[i] = R[i, 0] * field_body_gauss[0] + R[i, 1] * field_body_gauss[1] + R[i, 2] * field_body_gauss[2]
     roll, pitch, _ = quat_to_euler(q_wxyz)
     return inclination_rad(ned), tilt_compensated_heading_rad(field_body_gauss, roll, pitch, declination_rad)
+
+
+@njit(cache=True, error_model="numpy")
+def yaw_only_gain_map(q_wxyz: np.ndarray, mode: int) -> np.ndarray:
+    """Gain map (n, n) of a heading update that moves the yaw and nothing that tilts.
+
+    The attitude rows keep only the rotation about NED down (in error15 the body
+    vector u = R^T e_3; in additive16 the quaternion direction Xi(q) u), the gyro
+    bias rows only the bias about u, the accelerometer bias rows nothing; position
+    and velocity rows stay. A heading then cannot pull the tilt or the horizontal
+    accelerometer bias through their cross-covariance with yaw (issue #14 cause 1:
+    0.005 -> 0.2 m/s^2 in 0.3 s after takeoff), as EKF2's yaw fusion cannot.
+    """
+    e15 = mode == st.MODE_ERROR15
+    n = st.N_ERR15 if e15 else st.N_STATES
+    i_att = st.IE_ATT if e15 else st.I_QUAT
+    i_ba = st.IE_BA if e15 else st.I_BA
+    i_bg = st.IE_BG if e15 else st.I_BG
+    R = np.empty((3, 3))
+    quat_to_dcm(q_wxyz, R)
+    u = R[2, :].copy()  # NED down in the body frame
+    G = np.eye(n)
+    for i in range(3):
+        G[i_ba + i, i_ba + i] = 0.0
+        for j in range(3):
+            G[i_bg + i, i_bg + j] = u[i] * u[j]
+    if e15:
+        for i in range(3):
+            for j in range(3):
+                G[i_att + i, i_att + j] = u[i] * u[j]
+        return G
+    qw, qx, qy, qz = q_wxyz[0], q_wxyz[1], q_wxyz[2], q_wxyz[3]
+    w = np.array([-qx * u[0] - qy * u[1] - qz * u[2], qw * u[0] - qz * u[1] + qy * u[2],
+                  qz * u[0] + qw * u[1] - qx * u[2], -qy * u[0] + qx * u[1] + qw * u[2]])  # Xi(q) u
+    ww = w[0] * w[0] + w[1] * w[1] + w[2] * w[2] + w[3] * w[3]
+    for i in range(4):
+        for j in range(4):
+            G[i_att + i, i_att + j] = w[i] * w[j] / ww
+    return G
 
 
 def prepare_mag(
@@ -112,7 +153,9 @@ def fuse_prepared_mag(filt, prep: tuple, cfg: NavConfig, t_s: float, prev: AidSt
         return skipped(prev, y, var, strength_reason)
     if not incl_ok:
         return skipped(prev, y, var, f"mag: inclination {math.degrees(incl):.1f} deg off reference")
-    return try_fuse(filt, sensor, y, sigma, par, gate, t_s, prev, "mag" if full_vector else "heading", var)
+    gain_map = None if full_vector or not cfg.heading_yaw_only else yaw_only_gain_map(filt.x[st.QUAT], filt.mode)
+    return try_fuse(filt, sensor, y, sigma, par, gate, t_s, prev, "mag" if full_vector else "heading", var,
+                    gain_map)
 
 
 class MagAiding(AidingSource):
@@ -135,15 +178,8 @@ class MagAiding(AidingSource):
         return c.mag_mode == "3axis" or (c.mag_mode == "auto" and self.on_ground(x, accel_lp_mps2, gyro_lp_rad_s))
 
     def on_ground(self, x: np.ndarray, accel_lp_mps2: np.ndarray, gyro_lp_rad_s: np.ndarray) -> bool:
-        """Stationary and within 0.5 m of the alignment height: where 3-axis mag is safe.
-
-        Args:
-            x: the nominal state. accel_lp_mps2, gyro_lp_rad_s: the low-passed IMU signals.
-        """
-        return (abs(float(x[st.I_POS + 2])) < 0.5
-                and abs(float(norm(accel_lp_mps2)) - GRAVITY_MPS2) < 0.2
-                and float(norm(gyro_lp_rad_s - x[st.BG])) < self.cfg.align_gyro_tol_rad_s
-                and float(norm(x[st.VEL])) < 0.3)
+        """Where 3-axis mag is safe: ``common.on_ground`` at the alignment's rate tolerance."""
+        return on_ground(x, accel_lp_mps2, gyro_lp_rad_s, self.cfg.align_gyro_tol_rad_s)
 
     def prepare(self, s: MagSample, full: bool) -> tuple:
         """The state-independent part of one sample."""
