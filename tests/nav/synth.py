@@ -39,7 +39,7 @@ class SynthOptions:
     gps_white_m: float = 0.2
     gps_bias_m: tuple = (0.0, 0.0, 0.0)
     gps_outage: tuple | None = None
-    gps_jump: tuple | None = None  # (t0, t1, offset_north_m)
+    gps_jump: tuple | None = None  # (t0, t1, offset_north_m[, offset_down_m])
     mag_disturb: tuple | None = None  # (t0, t1, gauss along body x)
     baro_spike: tuple | None = None  # (t, metres)
     flow: bool = True
@@ -165,7 +165,7 @@ def make_flight(o: SynthOptions | None = None) -> SynthFlight:
         k = int(round(te / dt))
         p = pos[k] + bias + rng.normal(0, [o.gps_white_m, o.gps_white_m, 2 * o.gps_white_m])
         if o.gps_jump and o.gps_jump[0] <= te < o.gps_jump[1]:
-            p = p + np.array([o.gps_jump[2], 0, 0])
+            p = p + np.array([o.gps_jump[2], 0, o.gps_jump[3] if len(o.gps_jump) > 3 else 0.0])
         v = vel[k] + rng.normal(0, [0.1, 0.1, 0.2])
         out = o.gps_outage and o.gps_outage[0] <= te < o.gps_outage[1]
         if not out:

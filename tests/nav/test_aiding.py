@@ -54,6 +54,34 @@ def test_a_gps_height_reset_moves_the_estimate_not_the_baro_datum(hover_flight, 
     assert abs(est.filt.x[st.I_POS + 2] - hover_flight.pos_ned_m[k, 2]) < 1.5  # origin: a noisy fix
 
 
+@pytest.mark.parametrize("kind", ["srcdkf", "ekf"])
+@pytest.mark.parametrize("jump", [(10.0, 20.0, 500.0, 0.0), (10.0, 20.0, 0.0, -50.0)], ids=["500m-north", "50m-up"])
+def test_a_gps_jump_for_10_s_is_rejected_and_never_followed(kind, jump):
+    """Issue #21 item 10: a reset after rejection needs the GPS consistent with itself and the IMU.
+
+    Before, the estimate reset onto the jumped fixes after 7 s (moved 499 m / 50 m).
+    Now the fixes' displacement over the rejection window disagrees with their own
+    velocity and the INS, so the reset is refused and the estimate stays on truth.
+    """
+    flight = make_flight(SynthOptions(duration_s=26.0, seed=4, flow=False, gps_jump=jump))
+    est = Estimator(kind=kind)
+    fixes, rows = [], []
+    for s in flight.samples:
+        est.handle(s)
+        if isinstance(s, GpsSample) and est.aligned:
+            fixes.append((s.t_pps_s, est.aid["gps_p"]))
+        elif est.aligned and type(s).__name__ == "ImuSample":
+            rows.append((s.t_s, *est.filt.x[st.POS]))
+    rows = np.array(rows)
+    truth = np.stack([np.interp(rows[:, 0], flight.t_s, flight.pos_ned_m[:, i]) for i in range(3)], axis=1)
+    err = np.abs(rows[:, 1:] - truth)[rows[:, 0] > 8.0]
+    assert np.max(np.linalg.norm(err[:, :2], axis=1)) < 3.0  # before: 500 m after the reset at 17 s
+    assert np.max(err[:, 2]) < 3.0  # before: 50 m
+    assert any("reset refused" in a.reason for t, a in fixes if 17.5 < t < 20.0)
+    after = [a for t, a in fixes if t > 21.0]
+    assert after and all(a.fused for a in after)  # fused again once the jump is over
+
+
 def _run(samples, kind: str, kick_t_s: float | None = None, kick_ned_m=(0.0, 0.0, 0.0)):
     """Feed samples; record (t, gps_p status) per fix and (t, estimated down) per IMU sample."""
     est = Estimator(kind=kind)

@@ -114,6 +114,12 @@ class NavConfig:
     gps_max_sacc_mps: float = 0.5
     gps_origin_checks: int = 5
     gps_reset_timeout_s: float = 7.0
+    # ... and only when the fixes over the rejection window moved as their own velocity and
+    # the INS say, within gps_reset_consistency_m + gps_reset_consistency_mps * window
+    # (aiding.gps.reset_inconsistency); a gap longer than gps_reset_max_gap_s starts the window.
+    gps_reset_consistency_m: float = 5.0
+    gps_reset_consistency_mps: float = 0.5
+    gps_reset_max_gap_s: float = 1.0
     # A down position rejected this long while the baro agrees with it against the
     # estimate resets the height to the fix (alone, after gps_reset_timeout_s).
     gps_height_reset_s: float = 1.0

@@ -13,6 +13,9 @@ horizontal position fails -> a GPS glitch (position rejected, velocity alone if 
 passes). A down position rejected for ``gps_height_reset_s`` while the baro agrees
 with it against the estimate (or for ``gps_reset_timeout_s`` alone) resets the
 height to the fix: the estimate gives way to two sensors that agree.
+A reset after a long rejection (horizontal, or the height alone) also needs the
+GPS consistent with itself and with the IMU over the rejection window
+(``reset_inconsistency``), so a GPS that jumped is never followed (issue #21 item 10).
 """
 
 from __future__ import annotations
@@ -144,6 +147,62 @@ def _fuse_without_down(
     return sp, sv
 
 
+@dataclass(frozen=True, slots=True)
+class FixRecord:
+    """One fix as the reset consistency check sees it.
+
+    Attributes:
+        t_pps_s: time of validity, s. pos_ned_m, vel_ned_mps: the fix (3,) each.
+        est_vel_ned_mps: the filter's velocity at that time, before the fix (3,): the INS.
+        horiz_fused, down_fused: whether its horizontal / down position was fused.
+    """
+
+    t_pps_s: float
+    pos_ned_m: np.ndarray
+    vel_ned_mps: np.ndarray
+    est_vel_ned_mps: np.ndarray
+    horiz_fused: bool
+    down_fused: bool
+
+
+def reset_inconsistency(records: list[FixRecord], axes: slice, cfg: NavConfig) -> str | None:
+    """Why a reset onto the newest fix would follow a GPS jump, or None when the GPS can be trusted.
+
+    The window runs from the last fix whose position (on ``axes``) was fused, or
+    from the first fix after a gap longer than ``gps_reset_max_gap_s`` (after an
+    outage nothing joins the old fixes to the new ones), to the newest fix. Over it
+    the fixes' displacement must match their own velocity, integrated (the GPS is
+    consistent with itself), and the INS velocity, integrated (it is consistent
+    with the IMU), within ``gps_reset_consistency_m`` plus
+    ``gps_reset_consistency_mps`` per second of window. A jump fails both: its
+    step is in the displacement and in neither velocity. A wrong estimate with a
+    right GPS passes: its velocity is right even where its position is not.
+    """
+    start = len(records) - 1
+    while start > 0:
+        prev, cur = records[start - 1], records[start]
+        if cur.t_pps_s - prev.t_pps_s > cfg.gps_reset_max_gap_s:
+            break
+        start -= 1
+        if prev.down_fused if axes.start == 2 else prev.horiz_fused:
+            break
+    w = records[start:]
+    if len(w) < 2:
+        return None
+    t = np.array([r.t_pps_s for r in w])
+    dt = np.diff(t)[:, None]
+    moved = w[-1].pos_ned_m[axes] - w[0].pos_ned_m[axes]
+    tol = cfg.gps_reset_consistency_m + cfg.gps_reset_consistency_mps * float(t[-1] - t[0])
+    for name, vel in (("their own velocity", np.array([r.vel_ned_mps[axes] for r in w])),
+                      ("the INS", np.array([r.est_vel_ned_mps[axes] for r in w]))):
+        travelled = np.sum(0.5 * (vel[1:] + vel[:-1]) * dt, axis=0)
+        off = float(np.linalg.norm(moved - travelled))
+        if off > tol:
+            return (f"gps: reset refused, the fixes moved {off:.1f} m more than {name} over"
+                    f" {t[-1] - t[0]:.1f} s (> {tol:.1f} m: a jump)")
+    return None
+
+
 def attitude_consider_mask(mode: int) -> np.ndarray:
     """Gain map (diagonal) with zeros on the attitude rows of the error space of ``mode``."""
     mask = np.ones(st.n_err(mode))
@@ -171,6 +230,8 @@ class GpsAiding(AidingSource):
         self._origin_passes = 0
         self._reject_since_s: float | None = None
         self._down_reject_since_s: float | None = None
+        self._records: list[FixRecord] = []  # recent fixes, in time order (reset consistency)
+        self._max_records = 64 + int(20.0 * cfg.gps_reset_timeout_s)  # the reset window at 20 Hz
 
     @property
     def vel_status(self) -> AidStatus:
@@ -214,10 +275,25 @@ class GpsAiding(AidingSource):
 
     def fuse(self, filt: FilterCore, obs: GpsObservation, t_s: float) -> None:
         """Gate and fuse one fix at the filter's current time (also in GPS replays)."""
+        est_vel = filt.x[st.VEL].copy()
         self.status, self.vel_status = fuse_gps(filt, obs, self.cfg, t_s, self.status, self.vel_status)
+        p = self.status
+        rec = FixRecord(obs.t_pps_s, obs.pos_ned_m, obs.vel_ned_mps, est_vel, p.fused,
+                        p.fused and p.test_ratio.size == 3 and p.test_ratio[2] <= 1.0)
+        r = self._records
+        i = len(r) - 1
+        while i >= 0 and r[i].t_pps_s > obs.t_pps_s:
+            i -= 1
+        if i >= 0 and r[i].t_pps_s == obs.t_pps_s:  # a replay fuses it again: keep the latest verdict
+            r[i] = rec
+        else:
+            r.insert(i + 1, rec)
+            if len(r) > self._max_records:
+                del r[0]
 
     def reset_due(self, t_s: float) -> bool:
-        """True when the position has been rejected for longer than ``gps_reset_timeout_s``."""
+        """True when the position has been rejected for longer than ``gps_reset_timeout_s``
+        and the GPS is consistent with itself and the IMU over that window (``reset_inconsistency``)."""
         if not self.status.rejected:
             self._reject_since_s = None
             return False
@@ -225,9 +301,20 @@ class GpsAiding(AidingSource):
             self._reject_since_s = t_s
             return False
         if t_s - self._reject_since_s > self.cfg.gps_reset_timeout_s:
+            if self._refused(slice(0, 2)):
+                return False
             self._reject_since_s = None
             return True
         return False
+
+    def _refused(self, axes: slice) -> bool:
+        """The reset onto the newest fix is refused (the status says why)."""
+        why = reset_inconsistency(self._records, axes, self.cfg)
+        if why is not None:
+            p = self.status
+            self.status = AidStatus(p.observation, p.observation_var, p.innovation, p.innovation_var,
+                                    p.test_ratio, p.fused, p.rejected, p.t_last_fuse_s, why, p.nis)
+        return why is not None
 
     def height_reset_due(self, t_s: float, baro_agrees: bool) -> bool:
         """True when the down position alone has been rejected long enough to reset the height.
@@ -242,7 +329,10 @@ class GpsAiding(AidingSource):
         if self._down_reject_since_s is None:
             self._down_reject_since_s = t_s
         waited = t_s - self._down_reject_since_s
-        if waited > self.cfg.gps_reset_timeout_s or (baro_agrees and waited >= self.cfg.gps_height_reset_s):
+        if baro_agrees and waited >= self.cfg.gps_height_reset_s:
+            self._down_reject_since_s = None
+            return True
+        if waited > self.cfg.gps_reset_timeout_s and not self._refused(slice(2, 3)):
             self._down_reject_since_s = None
             return True
         return False
