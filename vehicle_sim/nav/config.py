@@ -49,6 +49,13 @@ class NavConfig:
     # Bias learning limits (4.4).
     gyro_bias_limit_rad_s: float = 0.15
     accel_bias_limit_mps2: float = 0.6
+    # Accelerometer-bias learning inhibited (EKF2's EKF2_ABL_ACCLIM / EKF2_ABL_GYRLIM idea,
+    # nav.bias_learning): above these low-passed |f| and |w|, for accel_bias_learn_takeoff_s
+    # after leaving the ground, and (horizontal axes) without horizontal aiding.
+    accel_bias_learn_inhibit: bool = False
+    accel_bias_learn_accel_lim_mps2: float = 25.0
+    accel_bias_learn_gyro_lim_rad_s: float = 3.0
+    accel_bias_learn_takeoff_s: float = 5.0
     # Initial uncertainty (4.6).
     init_tilt_std_rad: float = 0.05
     init_yaw_std_rad: float = 0.15
@@ -114,6 +121,9 @@ class NavConfig:
     mag_strength_tol_gauss: float = 0.2
     mag_incl_tol_rad: float = math.radians(20.0)
     mag_reset_after_s: float = 5.0
+    # The heading update moves only the yaw (and the gyro bias about the vertical):
+    # its gain rows for tilt and accelerometer bias are zeroed (aiding.mag.yaw_only_gain_map).
+    heading_yaw_only: bool = False
     field_date: dt.date = dt.date(2013, 6, 1)
     declination_default_rad: float = 0.0
     # GPS (3.3).
@@ -127,6 +137,12 @@ class NavConfig:
     gps_max_sacc_mps: float = 0.5
     gps_origin_checks: int = 5
     gps_reset_timeout_s: float = 7.0
+    # ... and only when the fixes over the rejection window moved as their own velocity and
+    # the INS say, within gps_reset_consistency_m + gps_reset_consistency_mps * window
+    # (aiding.gps.reset_inconsistency); a gap longer than gps_reset_max_gap_s starts the window.
+    gps_reset_consistency_m: float = 5.0
+    gps_reset_consistency_mps: float = 0.5
+    gps_reset_max_gap_s: float = 1.0
     # A down position rejected this long while the baro agrees with it against the
     # estimate resets the height to the fix (alone, after gps_reset_timeout_s).
     gps_height_reset_s: float = 1.0
