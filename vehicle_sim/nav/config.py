@@ -49,6 +49,13 @@ class NavConfig:
     # Bias learning limits (4.4).
     gyro_bias_limit_rad_s: float = 0.15
     accel_bias_limit_mps2: float = 0.6
+    # Accelerometer-bias learning inhibited (EKF2's EKF2_ABL_ACCLIM / EKF2_ABL_GYRLIM idea,
+    # nav.bias_learning): above these low-passed |f| and |w|, for accel_bias_learn_takeoff_s
+    # after leaving the ground, and (horizontal axes) without horizontal aiding.
+    accel_bias_learn_inhibit: bool = False
+    accel_bias_learn_accel_lim_mps2: float = 25.0
+    accel_bias_learn_gyro_lim_rad_s: float = 3.0
+    accel_bias_learn_takeoff_s: float = 5.0
     # Initial uncertainty (4.6).
     init_tilt_std_rad: float = 0.05
     init_yaw_std_rad: float = 0.15
@@ -68,6 +75,29 @@ class NavConfig:
     align_accel_scale_tol: float = 0.15
     align_accel_vibration_mps2: float = 5.0
     align_gyro_vibration_rad_s: float = 1.0
+    # No magnetometer sample this long after the first IMU sample: align on tilt alone
+    # (a placeholder yaw 0, no field reference) and hold the GPS back until the heading
+    # comes from GPS velocity (aiding/yaw_gsf.py).
+    align_wait_mag_s: float = 3.0
+    # Heading from GPS velocity (aiding/yaw_gsf.py, PX4 EKF2's EKFGSF_yaw): models spread
+    # round the circle; their horizontal acceleration and heading random walks; converged
+    # when one model holds yaw_gsf_min_weight of the weight and the heading's std is below
+    # yaw_gsf_converged_std_rad; restarted after a GPS gap of yaw_gsf_max_gap_s. A yaw reset
+    # to the magnetometer needs the converged heading within yaw_gsf_agree_rad of it.
+    yaw_gsf_models: int = 5
+    yaw_gsf_accel_noise_mps2_rthz: float = 0.5
+    yaw_gsf_dv_noise_frac: float = 0.1
+    yaw_gsf_yaw_noise_rad_rthz: float = 0.02
+    yaw_gsf_min_weight: float = 0.5
+    yaw_gsf_converged_std_rad: float = math.radians(10.0)
+    yaw_gsf_max_gap_s: float = 1.0
+    yaw_gsf_agree_rad: float = math.radians(15.0)
+    # The yaw reset from it takes at least this 1-sigma: the bank takes the main filter's
+    # tilt as exact, so its own variance is optimistic after a manoeuvre.
+    yaw_gsf_reset_std_min_rad: float = math.radians(15.0)
+    # Before the heading is known the gravity update waits while the GPS ground speed, or
+    # its change over the last second, is above this.
+    yaw_gsf_moving_mps: float = 0.3
     # Accelerometer gravity update (3.1): "always" (paper, gated), "unaided" (PX4), "off".
     accel_mode: str = "always"
     accel_noise_mps2: float = 0.5
@@ -91,6 +121,9 @@ class NavConfig:
     mag_strength_tol_gauss: float = 0.2
     mag_incl_tol_rad: float = math.radians(20.0)
     mag_reset_after_s: float = 5.0
+    # The heading update moves only the yaw (and the gyro bias about the vertical):
+    # its gain rows for tilt and accelerometer bias are zeroed (aiding.mag.yaw_only_gain_map).
+    heading_yaw_only: bool = False
     field_date: dt.date = dt.date(2013, 6, 1)
     declination_default_rad: float = 0.0
     # GPS (3.3).
@@ -104,6 +137,12 @@ class NavConfig:
     gps_max_sacc_mps: float = 0.5
     gps_origin_checks: int = 5
     gps_reset_timeout_s: float = 7.0
+    # ... and only when the fixes over the rejection window moved as their own velocity and
+    # the INS say, within gps_reset_consistency_m + gps_reset_consistency_mps * window
+    # (aiding.gps.reset_inconsistency); a gap longer than gps_reset_max_gap_s starts the window.
+    gps_reset_consistency_m: float = 5.0
+    gps_reset_consistency_mps: float = 0.5
+    gps_reset_max_gap_s: float = 1.0
     # A down position rejected this long while the baro agrees with it against the
     # estimate resets the height to the fix (alone, after gps_reset_timeout_s).
     gps_height_reset_s: float = 1.0
@@ -158,5 +197,7 @@ class NavConfig:
             raise ValueError(f"NavConfig.srcdkf_update must be joseph_qr|downdate, got {self.srcdkf_update!r}")
         if self.gps_pos_bias_tau_s <= 0.0:
             raise ValueError(f"NavConfig.gps_pos_bias_tau_s must be > 0, got {self.gps_pos_bias_tau_s}")
+        if self.yaw_gsf_models < 3:
+            raise ValueError(f"NavConfig.yaw_gsf_models must be >= 3, got {self.yaw_gsf_models}")
         if self.buffer_slots < 8:
             raise ValueError(f"NavConfig.buffer_slots must be >= 8, got {self.buffer_slots}")
