@@ -4,7 +4,7 @@ The messages carry the samples in MAVLink's units (the reverse of
 ``vehicle_sim.companion.convert``), so a conversion bug shows as an estimate
 far from the synthetic truth. Link faults are applied to the message list:
 loss, adjacent swaps (reordering), duplicates, a reboot (clock back to 0), a
-GPS that stops, a slower IMU stream.
+GPS that stops, a slower IMU stream, an IMU stream that stalls (a loaded autopilot).
 """
 
 from __future__ import annotations
@@ -26,6 +26,7 @@ T0_UNIX_S = 1.7e9
 @dataclass
 class LinkFaults:
     imu_every: int = 1  # 1: 250 Hz, 5: 50 Hz
+    imu_stall: tuple[float, float] | None = None  # (every s, for s): no HIGHRES_IMU for a while
     loss: float = 0.0
     reorder: float = 0.0
     duplicate: float = 0.0
@@ -65,7 +66,7 @@ def messages(flight: SynthFlight, faults: LinkFaults) -> list[tuple[float, objec
             last_mag, mag_new = s.field_body_gauss, True
         elif isinstance(s, ImuSample):
             imu_k += 1
-            if imu_k % faults.imu_every:
+            if imu_k % faults.imu_every or (faults.imu_stall and t % faults.imu_stall[0] < faults.imu_stall[1]):
                 continue
             bits = 0x3F | (0x1C0 if mag_new else 0)
             mag_new = False

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from vehicle_sim.companion.convert import CONVERSIONS, MAX_IMU_DT_S, Converter, message_time_s
+from vehicle_sim.companion.convert import CONVERSIONS, MAX_IMU_DT_S, MAX_STEP_S, Converter, message_time_s
 from vehicle_sim.mavlink.wire import mav
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 from vehicle_sim.world.sensors.baro import pressure_pa
@@ -50,6 +50,19 @@ def test_a_50_hz_imu_gives_20_ms_windows_and_a_hole_gives_none():
     assert imu[0].dt_s == pytest.approx(0.02)
     after_hole = int((0.02 + MAX_IMU_DT_S + 0.01) * 1e6)
     assert not [s for s in _convert(conv, _highres(after_hole)) if isinstance(s, ImuSample)]
+
+
+def test_a_0_33_s_hole_is_integrated_in_full_in_short_windows_along_the_line_between_the_samples():
+    # a loaded autopilot's stream: skipping the hole (as before) lost 0.33 s of turn
+    conv = Converter(0.11)
+    yaw_rate = lambda t_us, r: mav.MAVLink_highres_imu_message(  # noqa: E731
+        t_us, 0.0, 0.0, -9.8, 0.0, 0.0, r, 0.2, 0.0, 0.4, 1000.0, 0.0, 0.0, 25.0, 0x3F, 0)
+    _convert(conv, yaw_rate(1_000_000, 0.0))
+    imu = [s for s in _convert(conv, yaw_rate(1_330_000, 1.0)) if isinstance(s, ImuSample)]
+    dts = np.array([s.dt_s for s in imu])
+    assert np.all(dts <= MAX_STEP_S) and dts.sum() == pytest.approx(0.33)
+    assert imu[-1].t_s == pytest.approx(1.33) and np.all(np.diff([s.t_s for s in imu]) > 0)
+    assert sum(s.dt_s * s.gyro_rad_s[2] for s in imu) == pytest.approx(0.5 * 0.33)  # the ramp's area
 
 
 def test_scaled_imu_is_milli_g_milli_rad_and_milli_gauss():

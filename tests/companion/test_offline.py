@@ -2,7 +2,7 @@
 
 Truth is the synthetic flight's (tests/nav/synth.py); the faults are those of a
 real companion link: loss, reordering and duplicates, an autopilot reboot, a GPS
-that stops, a 50 Hz IMU stream.
+that stops, a 50 Hz IMU stream, one that stalls.
 """
 
 from __future__ import annotations
@@ -90,3 +90,17 @@ def test_gps_stopping_on_a_50_hz_imu_is_said_and_stays_finite(tmp_path):
     assert np.max(np.hypot(err[before, 0], err[before, 1])) < 1.0
     assert np.all(np.isfinite(d["q_w"][d["t_s"] > 10.0]))
     assert p.est.solution().pos_ned_m is not None and np.all(np.isfinite(p.est.solution().q_wxyz))
+
+
+def test_a_50_hz_imu_stalling_for_0_3_s_every_2_s_is_integrated_through_the_holes(tmp_path):
+    # the loaded vehicle of the loop flight: skipping the holes lost 0.3 s of turn and travel each time
+    p, fl, csv = _run(tmp_path, "stall", LinkFaults(imu_every=5, imu_stall=(2.0, 0.3)))
+    d, err = _errors(fl, csv)
+    late = d["t_s"] > 10.0
+    assert np.max(np.hypot(err[late, 0], err[late, 1])) < 1.0
+    k = np.clip(np.round(d["t_s"][late] / 0.004).astype(int), 0, len(fl.t_s) - 1)
+    q = np.column_stack([d[c][late] for c in ("q_w", "q_x", "q_y", "q_z")])
+    angle_deg = np.degrees(2 * np.arccos(np.minimum(np.abs(np.sum(q * fl.q_wxyz[k], axis=1)), 1.0)))
+    assert np.max(angle_deg) < 2.0
+    assert p.restarts == 0
+    assert any(e.text.startswith("imu: 4") and "250 Hz asked" in e.text for e in p.events)  # ~43 Hz: said

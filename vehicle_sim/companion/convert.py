@@ -8,9 +8,17 @@ integrated rad over us; DISTANCE_SENSOR cm. Times are the autopilot's own
 (``time_usec`` / ``time_boot_ms``), passed in already as seconds by the caller
 (`clock.py` decides what a time means).
 
+An IMU message is one sample of the rates and specific force, and the stream
+may be sparser and more irregular than the sensor (a loaded autopilot sends
+50 Hz with holes of 0.3 s). The interval since the previous message is
+integrated in full, never skipped (a skipped interval is motion the filter
+never sees: in a turn, heading lost for good): up to `MAX_STEP_S` as one
+window holding this sample; longer, in equal windows of at most `MAX_STEP_S`
+whose values go linearly from the previous sample to this one.
+
 A message is a value: the converter is duck-typed on pymavlink's field names,
 so it never imports pymavlink. It keeps only what a message alone cannot say:
-the previous IMU time (an IMU window's length), the previous magnetometer
+the previous IMU sample (an IMU window's length and start), the previous magnetometer
 reading (HIGHRES_IMU repeats it between magnetometer samples) and the recent
 fixes (GPS_RAW_INT carries no vertical velocity: it is the slope of the fixes'
 altitudes over `VD_BASELINE_S`).
@@ -23,14 +31,16 @@ from collections import deque
 
 import numpy as np
 
-from vehicle_sim.replay.logdata import pressure_to_alt_m
+from vehicle_sim.replay.logdata import RESTART_AFTER_GAP_S, pressure_to_alt_m
 from vehicle_sim.samples import BaroSample, FlowSample, GpsSample, ImuSample, MagSample, RangeSample
 
 G0_MPS2 = 9.80665
 #: HIGHRES_IMU ``fields_updated`` bits.
 HIGHRES_MAG_BITS = 0x1C0
-#: Longest IMU window accepted, s: beyond it the IMU stream has a hole (the caller restarts).
-MAX_IMU_DT_S = 0.1
+#: Longest IMU interval integrated, s: beyond it the IMU stream has a hole (the caller restarts).
+MAX_IMU_DT_S = RESTART_AFTER_GAP_S
+#: Longest window one IMU sample is held over, s; a longer interval is split (a 50 Hz stream is not).
+MAX_STEP_S = 0.02
 #: GPS_RAW_INT has no vertical velocity: the slope of the fixes' altitudes over this span, s.
 VD_BASELINE_S = 1.0
 #: MAV_SENSOR_ROTATION_PITCH_270: a downward-looking distance sensor.
@@ -54,7 +64,7 @@ class Converter:
 
     def __init__(self, gps_delay_s: float) -> None:
         self.gps_delay_s = gps_delay_s
-        self._last_imu_t: float | None = None
+        self._last_imu: ImuSample | None = None
         self.last_gyro_rad_s = np.zeros(3)  # ODOMETRY's body rates
         self._last_mag: tuple[float, float, float] | None = None
         self._last_fix: tuple | None = None
@@ -65,21 +75,27 @@ class Converter:
         self.__init__(self.gps_delay_s)
 
     # ---------------------------------------------------------------- IMU
-    def _imu(self, t_s: float, gyro: np.ndarray, accel: np.ndarray, temp_c: float) -> ImuSample | None:
-        last = self._last_imu_t
-        self._last_imu_t = t_s
+    def _imu(self, t_s: float, gyro: np.ndarray, accel: np.ndarray, temp_c: float) -> list[ImuSample]:
+        """The IMU windows from the previous sample to this one (none for the first, or after a hole)."""
+        last, self._last_imu = self._last_imu, ImuSample(t_s, 0.0, gyro, accel, temp_c)
         self.last_gyro_rad_s = gyro
-        if last is None or not 0.0 < t_s - last <= MAX_IMU_DT_S:
-            return None  # the first sample, or after a hole: it only starts the next window
-        return ImuSample(t_s, t_s - last, gyro, accel, temp_c)
+        dt = t_s - last.t_s if last is not None else math.nan
+        if not 0.0 < dt <= MAX_IMU_DT_S:
+            return []  # the first sample, or after a hole: it only starts the next window
+        n = math.ceil(round(dt / MAX_STEP_S, 6))  # (microsecond times: 20 ms is one window, not two)
+        if n == 1:
+            return [ImuSample(t_s, dt, gyro, accel, temp_c)]
+        step = dt / n
+        w = (np.arange(1, n + 1) - 0.5) / n  # each window's mean of the line from the previous sample to this one
+        gyros = np.outer(1 - w, last.gyro_rad_s) + np.outer(w, gyro)
+        accels = np.outer(1 - w, last.accel_mps2) + np.outer(w, accel)
+        ends = [last.t_s + k * step for k in range(1, n)] + [t_s]
+        return [ImuSample(t, step, _vec(*g), _vec(*a), temp_c) for t, g, a in zip(ends, gyros, accels, strict=True)]
 
     def highres_imu(self, msg, t_s: float) -> list:
-        """HIGHRES_IMU: an IMU window ending now, and a magnetometer sample when the field is new."""
-        out: list = []
-        imu = self._imu(t_s, _vec(msg.xgyro, msg.ygyro, msg.zgyro), _vec(msg.xacc, msg.yacc, msg.zacc),
-                        float(msg.temperature))
-        if imu is not None:
-            out.append(imu)
+        """HIGHRES_IMU: the IMU windows ending now, and a magnetometer sample when the field is new."""
+        out: list = self._imu(t_s, _vec(msg.xgyro, msg.ygyro, msg.zgyro), _vec(msg.xacc, msg.yacc, msg.zacc),
+                              float(msg.temperature))
         mag = (msg.xmag, msg.ymag, msg.zmag)
         if msg.fields_updated & HIGHRES_MAG_BITS and mag != self._last_mag:
             self._last_mag = mag
@@ -88,12 +104,9 @@ class Converter:
 
     def scaled_imu(self, msg, t_s: float) -> list:
         """SCALED_IMU or ArduPilot's RAW_IMU: mG, mrad/s, mgauss."""
-        out: list = []
         g = 1e-3 * G0_MPS2
-        imu = self._imu(t_s, _vec(msg.xgyro * 1e-3, msg.ygyro * 1e-3, msg.zgyro * 1e-3),
-                        _vec(msg.xacc * g, msg.yacc * g, msg.zacc * g), 25.0)
-        if imu is not None:
-            out.append(imu)
+        out: list = self._imu(t_s, _vec(msg.xgyro * 1e-3, msg.ygyro * 1e-3, msg.zgyro * 1e-3),
+                              _vec(msg.xacc * g, msg.yacc * g, msg.zacc * g), 25.0)
         mag = (msg.xmag * 1e-3, msg.ymag * 1e-3, msg.zmag * 1e-3)
         if any(mag) and mag != self._last_mag:
             self._last_mag = mag

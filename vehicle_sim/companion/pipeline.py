@@ -14,7 +14,8 @@ What goes wrong on a link is handled here, and said in `events`:
   reordered) is dropped and counted, so the filter never propagates twice;
 - the autopilot's clock going back (`clock.RebootDetector`) or the IMU silent
   for `RESTART_AFTER_GAP_S` restarts the filter from scratch;
-- GPS fixes stopping for `GPS_LOST_S`, and coming back.
+- GPS fixes stopping for `GPS_LOST_S`, and coming back;
+- an IMU stream sparser than the companion asks for (`imu_rate.ImuRate`).
 
 ``--profile auto`` picks its noise profile from the first `AUTO_WINDOW_S` of
 IMU data (`nav.profile.choose`); samples wait in a bounded buffer until then.
@@ -28,6 +29,8 @@ from dataclasses import dataclass
 
 from vehicle_sim.companion.clock import RebootDetector
 from vehicle_sim.companion.convert import CONVERSIONS, Converter, message_time_s
+from vehicle_sim.companion.imu_rate import ImuRate
+from vehicle_sim.companion.link import STREAMS
 from vehicle_sim.companion.reference import ESTIMATE_TYPES, ORIGIN_TYPES, AutopilotView
 from vehicle_sim.nav import profile as nav_profile
 from vehicle_sim.nav.config import NavConfig
@@ -80,6 +83,7 @@ class Pipeline:
         self._pending: list = []  # samples waiting for the auto profile
         self._last_t: dict[str, float] = {}
         self._last_imu_t: float | None = None
+        self.imu_rate = ImuRate(STREAMS["HIGHRES_IMU"])
         self._last_fix_t: float | None = None
         self._gps_lost = False
         self.t_s = 0.0  # the latest IMU time fed, autopilot clock
@@ -113,6 +117,8 @@ class Pipeline:
             self._restart(t_s, f"IMU silent for {t_s - self._last_imu_t:.1f} s: filter restarted")
         if is_imu:
             self._last_imu_t = t_s
+            if (said := self.imu_rate.observe(t_s)) is not None:
+                self._say(t_s, said)
         for sample in method(self.conv, msg, t_s):
             self._feed(sample)
 
@@ -174,6 +180,7 @@ class Pipeline:
         self.conv.reset()
         self._last_t.clear()
         self._last_imu_t = None
+        self.imu_rate.reset()
         self._last_fix_t, self._gps_lost = None, False
         self._pending = []
         self.est = None if self.config is None else Estimator(self.kind, config=self.config)

@@ -16,6 +16,10 @@ def describe(pipeline, duration_s: float, events: bool = True) -> list[str]:
     other = [f"{k} {hz:.1f} Hz" for k, hz in rates.items() if k not in CONVERSIONS]
     if other:
         lines.append("other: " + ", ".join(other))
+    r = p.imu_rate
+    if r.rate_hz is not None:
+        lines.append(f"imu: {r.rate_hz:.0f} Hz of new samples ({r.asked_hz:.0f} Hz asked),"
+                     f" longest interval {r.longest_s * 1e3:.0f} ms")
     if p.dropped:
         lines.append("dropped (duplicate, late or reordered): "
                      + ", ".join(f"{k} {n}" for k, n in sorted(p.dropped.items())))
