@@ -10,7 +10,10 @@ navigation solution, the last sensor samples, the autopilot status) and never
 from the world's truth. Snapshots are rebuilt at most every
 :data:`SNAPSHOT_PERIOD_S` of wall clock (and at once after a command), the
 estimator summary every :data:`ESTIMATOR_PERIOD_S`, so a fast simulation does
-not spend its time formatting telemetry.
+not spend its time formatting telemetry. The raw sensors are the exception:
+a snapshot always carries the newest IMU sample with its own time, so a
+HIGHRES_IMU stream faster than the cache sends a fresh sample each time, as
+PX4 does, never one sample under several times.
 
 Home: the autopilot sets home at arming; before that HOME_POSITION reports the
 estimated position at the first good fix (PX4 does the same), so clients see
@@ -26,6 +29,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from dataclasses import replace
 
 import numpy as np
 
@@ -158,6 +162,8 @@ class FlightVehicle:
         if self._snap is None or now - self._t_snap_wall >= SNAPSHOT_PERIOD_S:
             self._snap = self._build(now)
             self._t_snap_wall = now
+        elif (imu := self.sim.fc.last_imu) is not None and imu.t_s != self._snap.sensors.imu_t_s:
+            self._snap = replace(self._snap, sensors=self._raw_sensors())
         return self._snap
 
     def _invalidate(self) -> None:
@@ -182,6 +188,20 @@ class FlightVehicle:
                 self._estimator = status()
         return self._estimator
 
+    def _raw_sensors(self) -> RawSensors:
+        imu = self.sim.fc.last_imu
+        mag: MagSample | None = self._last.get(MagSample)  # type: ignore[assignment]
+        baro: BaroSample | None = self._last.get(BaroSample)  # type: ignore[assignment]
+        return RawSensors(
+            _vec(imu.accel_mps2 if imu else None, 3),  # type: ignore[arg-type]
+            _vec(imu.gyro_rad_s if imu else None, 3),  # type: ignore[arg-type]
+            _vec(mag.field_body_gauss if mag else None, 3),  # type: ignore[arg-type]
+            baro.pressure_pa / 100.0 if baro else 0.0,
+            baro.alt_m if baro else 0.0,
+            imu.temperature_c if imu else 25.0,
+            imu.t_s if imu else 0.0,
+        )
+
     def _fresh(self, kind: type, t_s: float) -> bool:
         sample = self._last.get(kind)
         return sample is not None and t_s - sample.t_s < SENSOR_TIMEOUT_S  # type: ignore[attr-defined]
@@ -205,8 +225,6 @@ class FlightVehicle:
         roll, pitch, yaw = quat_to_euler(nav.q_wxyz)
         imu = fc.last_imu
         gyro = (imu.gyro_rad_s - nav.gyro_bias_rad_s) if imu is not None else None
-        mag: MagSample | None = self._last.get(MagSample)  # type: ignore[assignment]
-        baro: BaroSample | None = self._last.get(BaroSample)  # type: ignore[assignment]
         flow: FlowSample | None = self._last.get(FlowSample)  # type: ignore[assignment]
         rng: RangeSample | None = self._last.get(RangeSample)  # type: ignore[assignment]
         battery = status.battery
@@ -234,14 +252,7 @@ class FlightVehicle:
             position_valid=position_ok,
             home=home,
             gps=self._gps(gps_sample),
-            sensors=RawSensors(
-                _vec(imu.accel_mps2 if imu else None, 3),  # type: ignore[arg-type]
-                _vec(imu.gyro_rad_s if imu else None, 3),  # type: ignore[arg-type]
-                _vec(mag.field_body_gauss if mag else None, 3),  # type: ignore[arg-type]
-                baro.pressure_pa / 100.0 if baro else 0.0,
-                baro.alt_m if baro else 0.0,
-                imu.temperature_c if imu else 25.0,
-            ),
+            sensors=self._raw_sensors(),
             flow=None if flow is None else FlowRaw(
                 flow.integration_time_s, _vec(flow.integrated_flow_rad, 2),  # type: ignore[arg-type]
                 _vec(flow.integrated_gyro_rad, 3), flow.quality, flow.distance_m,  # type: ignore[arg-type]

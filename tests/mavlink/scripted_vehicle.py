@@ -106,7 +106,7 @@ class ScriptedVehicle:
             home=self.home,
             gps=GpsRaw(3, lat, lon, alt, 0.8, 1.2, 0.0, 0.0, 12, 0.2),
             sensors=RawSensors((0.0, 0.0, -9.81), (0.0, 0.0, 0.0), (0.2, 0.0, 0.4),
-                               1013.0, alt, 25.0),
+                               1013.0, alt, 25.0, self.t_s),
             flow=None, range=None, health=replace(self.health, prearm_ok=self.prearm_ok),
             estimator=EstimatorHealth(self.t_s, 831, 0.1, 0.2, 0.1, 0.1, 0.0, 0.0, 0.5, 0.8, 0, 0, 0,
                                       {"gps_p": SourceHealth(0.2, 0.3, 0.5)}),

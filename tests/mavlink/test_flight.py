@@ -241,3 +241,29 @@ def test_outside_an_inclusion_fence_sys_status_shows_the_breach_and_arming_is_re
     loop.msgs.clear()
     loop.run(1.5)
     assert of_type(loop.msgs, "SYS_STATUS")[-1].onboard_control_sensors_health & bit
+
+
+def test_highres_imu_at_100_hz_carries_a_new_imu_sample_each_time_at_its_own_time():
+    # the companion's stream: the 20 ms snapshot cache once gave at most 50 Hz, under the snapshot's time
+    from tests.mavlink.harness import command_long
+
+    wall = FakeWall()
+    vehicle = FlightVehicle(Simulation(seed=4), wall_clock=wall)
+    endpoint = Endpoint(vehicle, [LinkKind.API])
+    ask = command_long(mav.MAV_CMD_SET_MESSAGE_INTERVAL, mav.MAVLINK_MSG_ID_HIGHRES_IMU, 10_000)
+    endpoint.receive(0, Encoder(1, 191).pack(ask), 0.0)
+    imu_t_s, sent = {}, []
+    while vehicle.t_s < 2.0:
+        vehicle.step()
+        imu = vehicle.sim.fc.last_imu
+        imu_t_s[round(imu.t_s * 1e6)] = imu
+        wall.t = vehicle.t_s
+        endpoint.tick(wall.t)
+        for _, data in endpoint.drain():
+            sent += of_type(Decoder().decode_datagram(data), "HIGHRES_IMU")
+    late = [m for m in sent if m.time_usec > 1_000_000]
+    times = np.array([m.time_usec for m in late])
+    assert np.all(np.diff(times) > 0) and 95 <= len(late) <= 101  # 100 Hz over the last second, none repeated
+    for m in late:  # the very sample of that time, not the snapshot's older one
+        np.testing.assert_allclose([m.xacc, m.ygyro], [imu_t_s[m.time_usec].accel_mps2[0],
+                                                       imu_t_s[m.time_usec].gyro_rad_s[1]], rtol=1e-6)

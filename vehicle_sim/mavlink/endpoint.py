@@ -138,6 +138,7 @@ class Endpoint:
         )
         self._out: list[tuple[int, bytes, Hashable | None]] = []
         self._origin_said: tuple[float, float, float] | None = None
+        self._imu_said: dict[int, float] = {}  # link -> the IMU sample time its last HIGHRES_IMU carried
 
     # ----- I/O boundary ---------------------------------------------------
 
@@ -361,6 +362,11 @@ class Endpoint:
         self._queue(self._params.on_tick(now_s), 0)
         for link, scheduler in self._schedulers.items():
             for msg_id in scheduler.due(now_s):
+                if msg_id == mav.MAVLINK_MSG_ID_HIGHRES_IMU:  # a sensor stream: each message a new sample
+                    if self._imu_said.get(link) == snap.sensors.imu_t_s:
+                        scheduler.again(msg_id, now_s)
+                        continue
+                    self._imu_said[link] = snap.sensors.imu_t_s
                 try:
                     built = BUILDERS[msg_id](snap)
                 except Exception:  # a builder bug costs one message, not the link

@@ -116,6 +116,11 @@ class StreamScheduler:
         interval = self._interval_s.get(msg_id)
         return -1 if interval is None else int(round(interval * 1e6))
 
+    def again(self, msg_id: int, now_s: float) -> None:
+        """A due message that had nothing new to say: due again at the next call (PX4 retries each loop)."""
+        if msg_id in self._interval_s:
+            self._next_s[msg_id] = now_s
+
     def due(self, now_s: float) -> list[int]:
         """Message ids whose period elapsed; each is then scheduled one period on."""
         out = []

@@ -239,10 +239,10 @@ def named_value_floats(s: VehicleSnapshot) -> list[Message]:
 
 
 def highres_imu(s: VehicleSnapshot) -> Message:
-    """HIGHRES_IMU: raw accel, gyro, mag, pressure, temperature."""
+    """HIGHRES_IMU: raw accel, gyro, mag, pressure, temperature, at the IMU sample's own time (as PX4)."""
     r = s.sensors
     return mav.MAVLink_highres_imu_message(
-        _us(s.t_boot_s), *r.accel_mps2, *r.gyro_rad_s, *r.mag_gauss,
+        _us(r.imu_t_s), *r.accel_mps2, *r.gyro_rad_s, *r.mag_gauss,
         r.pressure_hpa, 0.0, r.pressure_alt_m, r.temperature_c, 0x1BFF, 0,
     )  # fmt: skip
 

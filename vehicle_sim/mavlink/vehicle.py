@@ -55,6 +55,7 @@ class RawSensors:
         pressure_hpa: static pressure, hPa.
         pressure_alt_m: barometric altitude, m.
         temperature_c: IMU temperature, deg C.
+        imu_t_s: flight-computer time of the IMU sample (HIGHRES_IMU's own time), s.
     """
 
     accel_mps2: tuple[float, float, float]
@@ -63,6 +64,7 @@ class RawSensors:
     pressure_hpa: float
     pressure_alt_m: float
     temperature_c: float
+    imu_t_s: float
 
 
 @dataclass(frozen=True, slots=True)
