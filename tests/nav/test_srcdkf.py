@@ -106,7 +106,7 @@ def test_downdate_and_joseph_qr_updates_agree():
 
 
 def test_masked_gain_update_factor_equals_dense_joseph_form():
-    """A consider update (rows of K zeroed) keeps an exact factor, also when a downdate was asked for."""
+    """A consider update (rows of K zeroed by a diagonal gain map) keeps an exact factor, also when a downdate was asked for."""
     rng = np.random.default_rng(7)
     n, ny = 6, 3
     S = _random_factor(rng, n)
@@ -120,7 +120,7 @@ def test_masked_gain_update_factor_equals_dense_joseph_form():
     K = mask[:, None] * (Pxy @ np.linalg.inv(Pyy))
     P_joseph = P - K @ Pxy.T - Pxy @ K.T + K @ Pyy @ K.T
     for downdate in (False, True):
-        dx, S_new, nu, _, _ = update_factor(S, Y, np.ones(ny), Sn, H_STEP, downdate, mask)
+        dx, S_new, nu, _, _ = update_factor(S, Y, np.ones(ny), Sn, H_STEP, downdate, np.diag(mask))
         assert np.allclose(S_new @ S_new.T, P_joseph, atol=1e-12)
         assert np.all(dx[mask == 0.0] == 0.0)
         assert np.allclose(dx, K @ nu, atol=1e-12)
