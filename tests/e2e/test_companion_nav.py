@@ -35,6 +35,7 @@ from groundnav.model.mission import MavCmd, MavFrame, MissionItem, waypoint
 from groundnav.protocol.mission import MissionUpload
 from tests.e2e.test_vehicle_run import _free_udp_port
 from vehicle_sim.mavlink.wire import Decoder, Encoder, mav
+from vehicle_sim.warmup import warm_kernel_cache
 
 ROOT = Path(__file__).resolve().parents[2]
 VEHICLE_SIM = [sys.executable, "-m", "vehicle_sim"]
@@ -205,6 +206,8 @@ def fly(items, nav: str = "external", kill_after_seq: int | None = None, speed: 
     MISSION_ITEM_REACHED `kill_after_seq` (None: never). Returns when the last item is reached.
     With `record` (a folder), the ground station on the companion writes ``flight.tlog`` there and the
     companion its estimate, ``live.csv``."""
+    reason = warm_kernel_cache()  # on a fresh install both programs would compile every kernel at once
+    assert reason is None, reason
     port = _free_udp_port()
     via, own = Station(record / "flight.tlog" if record else None), Station()
     log = ("--log", str(record / "live.csv")) if record else ()
