@@ -161,6 +161,9 @@ class LiveSession:
         self._sysid = sysid
         self._urgent: Callable[[UrgentEvent], None] | None = None
         self._lock = threading.Lock()
+        #: One mission-protocol transfer at a time on the link: the sync on connect, the user's
+        #: uploads, downloads and clears share the vehicle's one transfer slot per partner.
+        self._transfer_lock = threading.Lock()
         self._params: dict[str, ParamView] = {}
         self._params_expected = 0
         self._params_tuple: tuple[ParamView, ...] = ()
@@ -570,6 +573,9 @@ class LiveSession:
         thread.start()
 
     def _run(self, machine: Any, timeout_s: float) -> Any:
+        if isinstance(machine, (MissionUpload, MissionDownload, MissionClear)):  # after the one in progress (sync)
+            with self._transfer_lock:
+                return self.station.run(machine, timeout_s=timeout_s)
         return self.station.run(machine, timeout_s=timeout_s)
 
     def _no_vehicle(self) -> Outcome | None:
